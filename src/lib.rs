@@ -1,0 +1,4 @@
+//! ensemble-racer: the CarRacing environment, hand-written neural nets, DDPG and the paper's
+//! bootstrapped / multi-stage / ensemble methods, for native and WebAssembly targets.
+pub mod env;
+pub mod rng;
