@@ -1,4 +1,8 @@
 //! ensemble-racer: the CarRacing environment, hand-written neural nets, DDPG and the paper's
 //! bootstrapped / multi-stage / ensemble methods, for native and WebAssembly targets.
 pub mod env;
+pub mod nn;
+pub mod rl;
 pub mod rng;
+pub mod train;
+pub mod web;

@@ -1,1 +1,4 @@
-pub fn x(){}
+//! The CarRacing environment (spec: ../shared/spec/car-racing-env.md).
+pub mod consts;
+pub mod geom;
+pub mod track;
