@@ -1,0 +1,120 @@
+# ensemble-racer: build, serve, test and package.
+#
+#   make serve [PORT=8080]   install what is missing, build the wasm (release), serve www/
+#   make test                the same setup plus Chromium, then cargo test, wasm-pack test --node, e2e
+#   make package             the npm package in pkg/, fields shaped by pkg-config/
+#   make bench | fmt | lint
+#
+# Every install step checks what is already there (exact versions where a version matters) and
+# does nothing when it is, so a re-run goes straight to building and testing.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -euo pipefail -c
+.DEFAULT_GOAL := help
+
+# Tools installed by cargo and npm live here; recipes must find them even when the caller's PATH
+# does not (CI, a fresh shell).
+export PATH := $(HOME)/.cargo/bin:$(CURDIR)/node_modules/.bin:$(PATH)
+export DEBIAN_FRONTEND := noninteractive
+
+PORT ?= 8080
+WASM_TARGET := wasm32-unknown-unknown
+# wasm-pack's own version does not have to match anything; pinned so every machine builds alike.
+WASM_PACK_VERSION := 0.15.1
+# wasm-bindgen-cli must be exactly the wasm-bindgen the crate links, or the generated glue breaks:
+# read it from Cargo.lock rather than repeating it here.
+WASM_BINDGEN_VERSION := $(shell awk '/^name = "wasm-bindgen"$$/ { getline; gsub(/"/, "", $$3); print $$3 }' Cargo.lock)
+SUDO := $(if $(filter 0,$(shell id -u)),,sudo)
+
+WASM_OUT := www/pkg
+WASM_BUILT := $(WASM_OUT)/ensemble_racer_bg.wasm
+RUST_SOURCES := $(shell find src -name '*.rs') Cargo.toml Cargo.lock
+NPM_STAMP := node_modules/.installed-from-lock
+
+.PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
+        setup-npm setup-chromium wasm test-native test-wasm-node test-e2e
+
+help:
+	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
+
+# ---------------------------------------------------------------------------------------------
+# Installs: each one a cheap check first.
+
+setup: setup-rust setup-wasm-pack setup-wasm-bindgen setup-npm
+
+setup-rust:
+	@rustup target list --installed | grep -qx '$(WASM_TARGET)' \
+	  || { echo '==> rustup target add $(WASM_TARGET)'; rustup target add $(WASM_TARGET); }
+
+setup-wasm-pack:
+	@if [ "$$(wasm-pack --version 2>/dev/null)" != 'wasm-pack $(WASM_PACK_VERSION)' ]; then \
+	  echo '==> cargo install wasm-pack $(WASM_PACK_VERSION) (about 2 min)'; \
+	  cargo install --locked wasm-pack --version '$(WASM_PACK_VERSION)'; \
+	fi
+
+# wasm-pack would download wasm-bindgen itself, which cannot work here; with the right version on
+# PATH it uses that one. The same package brings wasm-bindgen-test-runner for `wasm-pack test`.
+setup-wasm-bindgen:
+	@test -n '$(WASM_BINDGEN_VERSION)' || { echo 'wasm-bindgen not found in Cargo.lock' >&2; exit 1; }
+	@if [ "$$(wasm-bindgen --version 2>/dev/null)" != 'wasm-bindgen $(WASM_BINDGEN_VERSION)' ]; then \
+	  echo '==> cargo install wasm-bindgen-cli $(WASM_BINDGEN_VERSION) (about 5 min)'; \
+	  cargo install --locked wasm-bindgen-cli --version '$(WASM_BINDGEN_VERSION)' --force; \
+	fi
+
+# binaryen gives wasm-opt (wasm-pack runs it on release builds); playwright-core drives Chromium.
+setup-npm: $(NPM_STAMP)
+$(NPM_STAMP): package.json package-lock.json
+	@echo '==> npm ci'
+	npm ci --no-audit --no-fund
+	@touch $@
+
+# Debian's Chromium: playwright's own browser download does not work on these machines.
+setup-chromium:
+	@test -x /usr/bin/chromium || { \
+	  echo '==> apt-get install chromium'; \
+	  $(SUDO) apt-get update && $(SUDO) apt-get install -y --no-install-recommends chromium; }
+
+# ---------------------------------------------------------------------------------------------
+# Build and serve.
+
+wasm: $(WASM_BUILT)
+$(WASM_BUILT): $(RUST_SOURCES) | setup
+	wasm-pack build --target web --release --out-dir $(WASM_OUT) --no-pack
+	@touch $@
+
+# http.server on Python >= 3.10 already sends .wasm as application/wasm and .js as
+# text/javascript, which WebAssembly.instantiateStreaming and ES modules need.
+serve: wasm
+	@echo '==> http://127.0.0.1:$(PORT)/'
+	python3 -m http.server '$(PORT)' --bind 127.0.0.1 --directory www
+
+# ---------------------------------------------------------------------------------------------
+# Tests: native (test profile, no lto), wasm on node, then the page in headless Chromium.
+
+test: setup setup-chromium test-native test-wasm-node test-e2e
+
+test-native:
+	cargo test
+
+# Only tests/wasm_node.rs: the native suites (proptest and friends) are not meant for wasm32.
+test-wasm-node: setup
+	wasm-pack test --node -- --test wasm_node
+
+test-e2e: wasm setup-chromium
+	node --test tests/e2e/
+
+# ---------------------------------------------------------------------------------------------
+# Package: pkg/ as wasm-pack emits it, then the fields pkg-config/ owns merged into package.json.
+
+package: setup
+	wasm-pack build --target web --release --out-dir pkg
+	node pkg-config/shape.mjs pkg/package.json
+
+bench:
+	cargo run --release --bin racer -- bench env
+
+fmt:
+	cargo fmt --all -- --check
+
+lint: fmt
+	cargo clippy --all-targets -- -D warnings

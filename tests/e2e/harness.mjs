@@ -1,0 +1,108 @@
+// What every browser test needs: the static server `make serve` uses (on a free port) and Debian's
+// headless Chromium driven by playwright-core, with every console error and page error recorded.
+import { spawn } from "node:child_process";
+import { mkdirSync, mkdtempSync, rmSync } from "node:fs";
+import { tmpdir } from "node:os";
+import { dirname, join } from "node:path";
+import { fileURLToPath } from "node:url";
+import { chromium } from "playwright-core";
+
+export const ROOT = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
+export const SCREENSHOTS = join(ROOT, "target", "e2e");
+const CHROMIUM = process.env.CHROMIUM ?? "/usr/bin/chromium";
+const CHROMIUM_FLAGS = [
+  "--headless",
+  "--no-sandbox",
+  "--disable-gpu",
+  "--disable-background-networking",
+  "--disable-component-update",
+  "--disable-sync",
+  "--no-first-run",
+  "--disable-quic",
+];
+
+/** Serves www/ with python's http.server on a port the OS picks; resolves to { url, close }. */
+export function startServer() {
+  const server = spawn("python3", ["-u", "-m", "http.server", "0", "--bind", "127.0.0.1",
+    "--directory", join(ROOT, "www")], { stdio: ["ignore", "pipe", "pipe"] });
+  return new Promise((resolve, reject) => {
+    let out = "";
+    const timer = setTimeout(() => fail(new Error(`http.server did not start: ${out}`)), 10_000);
+    function fail(err) {
+      clearTimeout(timer);
+      server.kill();
+      reject(err);
+    }
+    server.on("error", fail);
+    server.on("exit", (code) => fail(new Error(`http.server exited (${code}): ${out}`)));
+    server.stdout.on("data", (chunk) => {
+      out += chunk;
+      const port = /port (\d+)/.exec(out)?.[1];
+      if (!port) return;
+      clearTimeout(timer);
+      server.removeAllListeners("exit");
+      resolve({
+        url: `http://127.0.0.1:${port}/`,
+        close: () => server.kill(),
+      });
+    });
+    server.stderr.on("data", (chunk) => { out += chunk; });
+  });
+}
+
+/**
+ * Launches Chromium with a fresh profile; resolves to { context, newPage, errors, close }.
+ * `errors` collects console errors, uncaught page errors and failed requests of every page.
+ */
+export async function startBrowser() {
+  const profile = mkdtempSync(join(tmpdir(), "racer-e2e-"));
+  const context = await chromium.launchPersistentContext(profile, {
+    executablePath: CHROMIUM,
+    headless: true,
+    args: CHROMIUM_FLAGS,
+    viewport: { width: 1280, height: 800 },
+  });
+  const errors = [];
+  context.on("page", (page) => {
+    page.on("console", (msg) => {
+      if (msg.type() === "error") errors.push(`console: ${msg.text()}`);
+    });
+    page.on("pageerror", (err) => errors.push(`page error: ${err.message}`));
+    page.on("requestfailed", (req) => errors.push(`request failed: ${req.url()}`));
+  });
+  return {
+    errors,
+    newPage: () => context.newPage(),
+    close: async () => {
+      await context.close();
+      rmSync(profile, { recursive: true, force: true });
+    },
+  };
+}
+
+/** Saves a screenshot of `page` as target/e2e/<name>.png and returns its path. */
+export async function screenshot(page, name) {
+  mkdirSync(SCREENSHOTS, { recursive: true });
+  const path = join(SCREENSHOTS, `${name}.png`);
+  await page.screenshot({ path, fullPage: true });
+  return path;
+}
+
+/**
+ * Counts canvas pixels near each named RGB colour ({ name: [r, g, b] }), within `tolerance` per
+ * channel. Runs in the page, so only the counts cross back.
+ */
+export function countColours(page, selector, colours, tolerance) {
+  return page.evaluate(({ selector, colours, tolerance }) => {
+    const canvas = document.querySelector(selector);
+    const data = canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data;
+    const counts = Object.fromEntries(Object.keys(colours).map((k) => [k, 0]));
+    for (let i = 0; i < data.length; i += 4) {
+      for (const [name, [r, g, b]] of Object.entries(colours)) {
+        if (Math.abs(data[i] - r) <= tolerance && Math.abs(data[i + 1] - g) <= tolerance &&
+            Math.abs(data[i + 2] - b) <= tolerance) counts[name]++;
+      }
+    }
+    return { counts, total: data.length / 4 };
+  }, { selector, colours, tolerance });
+}

@@ -1,0 +1,73 @@
+// The page in headless Chromium: it loads without a single console or page error, draws the track
+// in gym's colours, and turns a bad seed into a message on the page rather than a crash.
+import assert from "node:assert/strict";
+import { after, before, test } from "node:test";
+import { countColours, screenshot, startBrowser, startServer } from "./harness.mjs";
+
+const COLOURS = {
+  road: [103, 103, 103], // gym road_color (102) plus its 0..5 tint per tile
+  grass: [102, 204, 102],
+  grassLight: [102, 230, 102],
+  kerbRed: [255, 0, 0],
+};
+const TOLERANCE = 6;
+
+let server;
+let browser;
+
+before(async () => {
+  server = await startServer();
+  browser = await startBrowser();
+});
+
+after(async () => {
+  await browser?.close();
+  server?.close();
+});
+
+test("the server sends wasm and modules with the MIME types browsers require", async () => {
+  const wasm = await fetch(new URL("pkg/ensemble_racer_bg.wasm", server.url));
+  assert.equal(wasm.status, 200);
+  assert.equal(wasm.headers.get("content-type"), "application/wasm");
+  const js = await fetch(new URL("main.js", server.url));
+  assert.match(js.headers.get("content-type"), /^(text|application)\/javascript/);
+});
+
+test("the track is drawn: road, grass and kerbs cover the canvas, no errors", async () => {
+  const page = await browser.newPage();
+  await page.goto(`${server.url}#seed=7`);
+  await page.waitForSelector("html[data-ready=track]", { timeout: 15_000 });
+  const path = await screenshot(page, "track-seed-7");
+  const { counts, total } = await countColours(page, "#track", COLOURS, TOLERANCE);
+  console.log(`seed 7: ${JSON.stringify(counts)} of ${total} pixels; screenshot ${path}`);
+  assert.ok(counts.road > 0.03 * total, `road covers too little: ${counts.road} of ${total}`);
+  assert.ok(counts.grass + counts.grassLight > 0.3 * total, `grass covers too little: ${JSON.stringify(counts)}`);
+  assert.ok(counts.kerbRed > 50, `no red kerbs drawn: ${counts.kerbRed}`);
+  assert.match(await page.textContent("#track-info"), /^\d+ tiles · \d+ m · \d+ attempts?$/);
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
+
+test("another seed draws another track", async () => {
+  const page = await browser.newPage();
+  await page.goto(`${server.url}#seed=7`);
+  await page.waitForSelector("canvas[data-seed='7']");
+  const first = await page.evaluate(() => document.getElementById("track").toDataURL());
+  await page.fill("#seed", "8");
+  await page.dispatchEvent("#seed", "change");
+  await page.waitForSelector("canvas[data-seed='8']");
+  const second = await page.evaluate(() => document.getElementById("track").toDataURL());
+  assert.notEqual(first, second);
+  assert.equal(new URL(page.url()).hash, "#seed=8");
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
+
+test("a bad seed is reported on the page, not thrown", async () => {
+  const page = await browser.newPage();
+  await page.goto(`${server.url}#seed=-1`);
+  await page.waitForSelector("#error:not([hidden])");
+  assert.match(await page.textContent("#error"), /seed must be a whole number/);
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
