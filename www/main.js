@@ -1,6 +1,6 @@
 // Entry point: loads the wasm module, keeps the URL hash and the seed control in step with the
 // state, and draws the track for the current seed.
-import init, { trackGeometry } from "./pkg/ensemble_racer.js";
+import init, { carShape, trackGeometry } from "./pkg/ensemble_racer.js";
 import { drawScene, overviewView } from "./render.js";
 import { hashFromState, randomSeed, stateFromHash } from "./state.js";
 
@@ -30,7 +30,7 @@ function showTrack(seed) {
     kerbRed: geometry.kerbRed,
     playfieldM: geometry.playfieldM,
   };
-  drawScene(canvas, overviewView(canvas, snapshot.tiles), snapshot, [{ x, y, angle }]);
+  drawScene(canvas, overviewView(canvas, snapshot.tiles), snapshot, shape, [{ x, y, angle, id: 0 }]);
   info.textContent = `${geometry.tileCount} tiles · ${geometry.lengthM.toFixed(0)} m · ` +
     `${geometry.attempts} attempt${geometry.attempts === 1 ? "" : "s"}`;
   geometry.free();
@@ -50,6 +50,7 @@ function setSeed(seed) {
 }
 
 await init();
+const shape = carShape();
 seedInput.addEventListener("change", () => setSeed(Number(seedInput.value)));
 document.getElementById("new-track").addEventListener("click", () => setSeed(randomSeed()));
 window.addEventListener("hashchange", applyHash);

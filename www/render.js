@@ -1,21 +1,18 @@
-// Draws the track overview in gym CarRacing's colours: grass checkerboard, road tiles, red/white
-// kerbs and the car. Everything is drawn in world metres (x right, y up) through one transform.
+// Draws the track overview in gym CarRacing's colours (spec §6.2): field and grass patches, road
+// tiles, red/white kerbs and the cars. Everything is drawn in world metres (x right, y up) through one transform.
 
-const GRASS = "rgb(102, 204, 102)";
-const GRASS_LIGHT = "rgb(102, 230, 102)";
+const OUTSIDE = "rgb(0, 0, 0)";
+const FIELD = "rgb(102, 204, 102)";
+const GRASS_PATCH = "rgb(102, 230, 102)";
 const KERB_RED = "rgb(255, 0, 0)";
 const KERB_WHITE = "rgb(255, 255, 255)";
-const CAR = "rgb(204, 0, 0)";
+const WHEEL = "rgb(0, 0, 0)";
 const FLOATS_PER_QUAD = 8;
-// gym: GRASS_DIM = PLAYFIELD / 20, squares in a checkerboard.
-const GRASS_SQUARES_PER_HALF = 20;
+// Spec §6.2: patches of side PLAYFIELD / 20 at every other cell in x and in y.
+const GRASS_CELLS_PER_HALF = 20;
 // Margin around the track's bounding box, metres.
 const VIEW_MARGIN_M = 12;
-// gym car hull: 4.4 m long (body y from -1.8 to 2.6), about 2.4 m wide.
-const CAR_HALF_WIDTH_M = 1.2;
-const CAR_REAR_M = -1.8;
-const CAR_FRONT_M = 2.6;
-// At overview scale the car is a few pixels; draw it this much larger so it can be seen.
+// At overview scale a 4.4 m car is a few pixels; draw it this much larger so it can be seen.
 const CAR_OVERVIEW_ZOOM = 3;
 
 /** gym tints every third tile slightly lighter: road_color + 0.01 * (i % 3) * 255. */
@@ -67,15 +64,15 @@ function toWorld(ctx, canvas, view) {
 }
 
 function drawGrass(ctx, playfield) {
-  const dim = playfield / GRASS_SQUARES_PER_HALF;
-  // Beyond the playfield too, so the canvas never shows a blank edge.
-  const reach = 2 * playfield;
-  ctx.fillStyle = GRASS;
-  ctx.fillRect(-reach, -reach, 2 * reach, 2 * reach);
-  ctx.fillStyle = GRASS_LIGHT;
-  for (let i = -2 * GRASS_SQUARES_PER_HALF; i < 2 * GRASS_SQUARES_PER_HALF; i++) {
-    for (let j = -2 * GRASS_SQUARES_PER_HALF; j < 2 * GRASS_SQUARES_PER_HALF; j++) {
-      if ((i + j) % 2 === 0) ctx.fillRect(i * dim, j * dim, dim, dim);
+  const k = playfield / GRASS_CELLS_PER_HALF;
+  ctx.fillStyle = OUTSIDE;
+  ctx.fillRect(-4 * playfield, -4 * playfield, 8 * playfield, 8 * playfield);
+  ctx.fillStyle = FIELD;
+  ctx.fillRect(-playfield, -playfield, 2 * playfield, 2 * playfield);
+  ctx.fillStyle = GRASS_PATCH;
+  for (let x = -GRASS_CELLS_PER_HALF; x < GRASS_CELLS_PER_HALF; x += 2) {
+    for (let y = -GRASS_CELLS_PER_HALF; y < GRASS_CELLS_PER_HALF; y += 2) {
+      ctx.fillRect(k * x, k * y, k, k);
     }
   }
 }
@@ -98,33 +95,47 @@ function drawRoad(ctx, geometry) {
   }
 }
 
-/** Draws one car at pose { x, y, angle } (metres, radians; body forward is +y as in Box2D). */
-export function drawCar(ctx, pose) {
+function polygonPath(ctx, points) {
+  ctx.beginPath();
+  ctx.moveTo(points[0][0], points[0][1]);
+  for (const [x, y] of points.slice(1)) ctx.lineTo(x, y);
+  ctx.closePath();
+}
+
+function rgb([r, g, b]) {
+  return `rgb(${Math.round(255 * r)}, ${Math.round(255 * g)}, ${Math.round(255 * b)})`;
+}
+
+/**
+ * Draws one car at pose { x, y, angle, id } (metres, radians, hull frame forward = +y) with the
+ * wheels and hull of `shape` (the facade's carShape()).
+ */
+export function drawCar(ctx, shape, pose) {
   ctx.save();
   ctx.translate(pose.x, pose.y);
   ctx.rotate(pose.angle);
   ctx.scale(CAR_OVERVIEW_ZOOM, CAR_OVERVIEW_ZOOM);
-  ctx.fillStyle = CAR;
-  ctx.strokeStyle = "rgb(40, 0, 0)";
-  ctx.lineWidth = 0.25;
-  ctx.beginPath();
-  ctx.rect(-CAR_HALF_WIDTH_M, CAR_REAR_M, 2 * CAR_HALF_WIDTH_M, CAR_FRONT_M - CAR_REAR_M);
-  ctx.fill();
-  ctx.stroke();
-  // Windscreen, so the heading reads at a glance.
-  ctx.fillStyle = "rgb(30, 30, 30)";
-  ctx.fillRect(-0.8 * CAR_HALF_WIDTH_M, 0.9, 1.6 * CAR_HALF_WIDTH_M, 0.8);
+  ctx.fillStyle = WHEEL;
+  for (const wheel of shape.wheels) {
+    polygonPath(ctx, wheel);
+    ctx.fill();
+  }
+  ctx.fillStyle = rgb(shape.colors[(pose.id ?? 0) % shape.colors.length]);
+  for (const polygon of shape.hull) {
+    polygonPath(ctx, polygon);
+    ctx.fill();
+  }
   ctx.restore();
 }
 
-/** Draws the whole scene: grass, road, kerbs, then each car pose in `cars`. */
-export function drawScene(canvas, view, geometry, cars) {
+/** Draws the whole scene: grass, road, kerbs, then each car pose in `cars` with `shape`. */
+export function drawScene(canvas, view, geometry, shape, cars) {
   const ctx = canvas.getContext("2d");
   ctx.setTransform(1, 0, 0, 1, 0, 0);
   ctx.clearRect(0, 0, canvas.width, canvas.height);
   toWorld(ctx, canvas, view);
   drawGrass(ctx, geometry.playfieldM);
   drawRoad(ctx, geometry);
-  for (const pose of cars) drawCar(ctx, pose);
+  for (const pose of cars) drawCar(ctx, shape, pose);
   ctx.setTransform(1, 0, 0, 1, 0, 0);
 }

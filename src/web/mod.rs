@@ -46,6 +46,12 @@ pub fn seed_from_js(seed: f64) -> Result<u64, BadInput> {
 /// Number of `f64`s per quad in the flat arrays: 4 corners, x then y, in the track's own order.
 pub const FLOATS_PER_QUAD: usize = 8;
 
+/// A quad's corners as x0, y0, … x3, y3.
+fn flat_corners(quad: &[glam::DVec2; 4]) -> [f64; FLOATS_PER_QUAD] {
+    let [a, b, c, d] = quad;
+    [a.x, a.y, b.x, b.y, c.x, c.y, d.x, d.y]
+}
+
 /// A generated track laid out for drawing: road tiles and kerbs as flat corner arrays, in metres,
 /// world coordinates (x right, y up).
 #[wasm_bindgen]
@@ -62,13 +68,12 @@ pub struct TrackGeometry {
 impl TrackGeometry {
     /// Lays out `track` for the page.
     pub fn from_track(track: &Track) -> TrackGeometry {
-        let flatten = |quad: &[glam::DVec2; 4]| quad.iter().flat_map(|p| [p.x, p.y]);
-        let first = &track.points[0];
+        let (start, heading) = track.start();
         TrackGeometry {
-            tiles: track.tiles.iter().flat_map(flatten).collect(),
-            kerbs: track.kerbs.iter().flat_map(|k| flatten(&k.quad)).collect(),
+            tiles: track.tiles.iter().flat_map(flat_corners).collect(),
+            kerbs: track.kerbs.iter().flat_map(|k| flat_corners(&k.quad)).collect(),
             kerb_red: track.kerbs.iter().map(|k| u8::from(k.red)).collect(),
-            start: [first.x, first.y, first.beta],
+            start: [start.x, start.y, heading],
             length_m: track.length_m(),
             attempts: track.attempts,
         }
@@ -101,8 +106,8 @@ impl TrackGeometry {
         self.tiles.len() / FLOATS_PER_QUAD
     }
 
-    /// Start pose of the first car: x and y in metres and heading in radians (gym's `init_angle`,
-    /// the track direction `beta` at the first point).
+    /// Start pose of the first car: x and y in metres and heading in radians (the hull angle:
+    /// 0 faces north, counter-clockwise positive; the body's forward axis is its local +y).
     #[wasm_bindgen(getter)]
     pub fn start(&self) -> Vec<f64> {
         self.start.to_vec()
@@ -127,6 +132,47 @@ impl TrackGeometry {
     }
 }
 
+/// What the page needs to draw a car, all from `env::consts` so that no dimension is repeated in
+/// JavaScript: hull polygons and wheel boxes in the hull frame (metres, forward = +y) and the
+/// hull colour of each car id (0..1 RGB).
+#[derive(serde::Serialize)]
+struct CarShape {
+    hull: Vec<Vec<[f64; 2]>>,
+    wheels: Vec<[[f64; 2]; 4]>,
+    colors: Vec<[f64; 3]>,
+}
+
+fn car_shape_value() -> CarShape {
+    use crate::env::consts::*;
+    let metres = |poly: &[[f64; 2]]| poly.iter().map(|&[x, y]| [x * SIZE, y * SIZE]).collect();
+    CarShape {
+        hull: vec![
+            metres(&HULL_POLY1),
+            metres(&HULL_POLY2),
+            metres(&HULL_POLY3),
+            metres(&HULL_POLY4),
+        ],
+        wheels: WHEEL_POS
+            .iter()
+            .map(|&[x, y]| {
+                [
+                    [x - WHEEL_W, y + WHEEL_R],
+                    [x + WHEEL_W, y + WHEEL_R],
+                    [x + WHEEL_W, y - WHEEL_R],
+                    [x - WHEEL_W, y - WHEEL_R],
+                ]
+            })
+            .collect(),
+        colors: CAR_COLORS.to_vec(),
+    }
+}
+
+/// The car's drawing: `{ hull: [[[x, y], …], …], wheels: [[[x, y] ×4], …], colors: [[r, g, b], …] }`.
+#[wasm_bindgen(js_name = carShape)]
+pub fn car_shape() -> Result<JsValue, JsError> {
+    Ok(serde_wasm_bindgen::to_value(&car_shape_value())?)
+}
+
 /// Generates the track for `seed` (a whole number, 0 ..= 2^53 - 1) and lays it out for drawing.
 #[wasm_bindgen(js_name = trackGeometry)]
 pub fn track_geometry(seed: f64) -> Result<TrackGeometry, JsError> {
@@ -146,6 +192,15 @@ mod tests {
             let err = seed_from_js(bad).unwrap_err();
             assert!(err.0.contains("seed must be a whole number"), "{err}");
         }
+    }
+
+    #[test]
+    fn car_shape_is_in_metres() {
+        let shape = car_shape_value();
+        assert_eq!(shape.hull.iter().map(Vec::len).collect::<Vec<_>>(), [4, 4, 8, 4]);
+        let front = shape.hull[0].iter().map(|p| p[1]).fold(f64::MIN, f64::max);
+        assert!((front - 2.6).abs() < 1e-12, "front wing at 130 SIZE units = 2.6 m");
+        assert_eq!(shape.wheels.len(), 4);
     }
 
     #[test]

@@ -65,7 +65,7 @@ export async function startBrowser() {
   const errors = [];
   context.on("page", (page) => {
     page.on("console", (msg) => {
-      if (msg.type() === "error") errors.push(`console: ${msg.text()}`);
+      if (msg.type() === "error") errors.push(`console: ${msg.text()} (${msg.location().url})`);
     });
     page.on("pageerror", (err) => errors.push(`page error: ${err.message}`));
     page.on("requestfailed", (req) => errors.push(`request failed: ${req.url()}`));
