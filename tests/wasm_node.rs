@@ -27,7 +27,10 @@ fn same_seed_gives_the_same_geometry() {
 #[wasm_bindgen_test]
 fn geometry_is_laid_out_in_whole_quads() {
     let g = track_geometry(1.0).expect("seed 1 is valid");
-    assert!(g.tile_count() > 100, "a CarRacing track has hundreds of tiles");
+    assert!(
+        g.tile_count() > 100,
+        "a CarRacing track has hundreds of tiles"
+    );
     assert_eq!(g.tiles().len(), FLOATS_PER_QUAD * g.tile_count());
     assert_eq!(g.kerbs().len(), FLOATS_PER_QUAD * g.kerb_red().len());
     assert_eq!(g.start().len(), 3);
@@ -44,7 +47,7 @@ fn different_seeds_give_different_tracks() {
 #[wasm_bindgen_test]
 fn bad_seeds_are_errors_not_panics() {
     for bad in [-1.0, 0.5, f64::NAN, f64::INFINITY, 1e300] {
-        let err = track_geometry(bad).err().expect("bad seed must be rejected");
+        let err = track_geometry(bad).expect_err("bad seed must be rejected");
         assert!(message(err).contains("seed must be a whole number"));
     }
 }

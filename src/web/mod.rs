@@ -71,7 +71,11 @@ impl TrackGeometry {
         let (start, heading) = track.start();
         TrackGeometry {
             tiles: track.tiles.iter().flat_map(flat_corners).collect(),
-            kerbs: track.kerbs.iter().flat_map(|k| flat_corners(&k.quad)).collect(),
+            kerbs: track
+                .kerbs
+                .iter()
+                .flat_map(|k| flat_corners(&k.quad))
+                .collect(),
             kerb_red: track.kerbs.iter().map(|k| u8::from(k.red)).collect(),
             start: [start.x, start.y, heading],
             length_m: track.length_m(),
@@ -197,9 +201,15 @@ mod tests {
     #[test]
     fn car_shape_is_in_metres() {
         let shape = car_shape_value();
-        assert_eq!(shape.hull.iter().map(Vec::len).collect::<Vec<_>>(), [4, 4, 8, 4]);
+        assert_eq!(
+            shape.hull.iter().map(Vec::len).collect::<Vec<_>>(),
+            [4, 4, 8, 4]
+        );
         let front = shape.hull[0].iter().map(|p| p[1]).fold(f64::MIN, f64::max);
-        assert!((front - 2.6).abs() < 1e-12, "front wing at 130 SIZE units = 2.6 m");
+        assert!(
+            (front - 2.6).abs() < 1e-12,
+            "front wing at 130 SIZE units = 2.6 m"
+        );
         assert_eq!(shape.wheels.len(), 4);
     }
 
