@@ -49,7 +49,7 @@ setup-rust:
 setup-wasm-pack:
 	@if [ "$$(wasm-pack --version 2>/dev/null)" != 'wasm-pack $(WASM_PACK_VERSION)' ]; then \
 	  echo '==> cargo install wasm-pack $(WASM_PACK_VERSION) (about 2 min)'; \
-	  cargo install --locked wasm-pack --version '$(WASM_PACK_VERSION)'; \
+	  cargo install wasm-pack --version '$(WASM_PACK_VERSION)'; \
 	fi
 
 # wasm-pack would download wasm-bindgen itself, which cannot work here; with the right version on
@@ -58,7 +58,7 @@ setup-wasm-bindgen:
 	@test -n '$(WASM_BINDGEN_VERSION)' || { echo 'wasm-bindgen not found in Cargo.lock' >&2; exit 1; }
 	@if [ "$$(wasm-bindgen --version 2>/dev/null)" != 'wasm-bindgen $(WASM_BINDGEN_VERSION)' ]; then \
 	  echo '==> cargo install wasm-bindgen-cli $(WASM_BINDGEN_VERSION) (about 5 min)'; \
-	  cargo install --locked wasm-bindgen-cli --version '$(WASM_BINDGEN_VERSION)' --force; \
+	  cargo install wasm-bindgen-cli --version '$(WASM_BINDGEN_VERSION)' --force; \
 	fi
 
 # binaryen gives wasm-opt (wasm-pack runs it on release builds); playwright-core drives Chromium.
@@ -72,7 +72,7 @@ $(NPM_STAMP): package.json package-lock.json
 setup-chromium:
 	@test -x /usr/bin/chromium || { \
 	  echo '==> apt-get install chromium'; \
-	  $(SUDO) apt-get update && $(SUDO) apt-get install -y --no-install-recommends chromium; }
+	  $(SUDO) apt-get update && $(SUDO) apt-get install -y chromium; }
 
 # ---------------------------------------------------------------------------------------------
 # Build and serve.
