@@ -1,4 +1,606 @@
-//! The CarRacing environment (spec: ../shared/spec/car-racing-env.md).
+//! The CarRacing environment (spec: ../shared/spec/car-racing-env.md): CarRacing-v0 for one car,
+//! MultiCarRacing-v0 for 2–8, without Box2D.
+//!
+//! [`Env`] owns a track, the cars and gym's reward bookkeeping. `reset(seed)` builds the track and
+//! the cars and runs gym's reset step (one physics step without an action, whose reward is never
+//! returned, §5.2); `step(actions)` applies one action per car and advances 0.02 s. Sensors are
+//! computed after every physics step.
+pub mod car;
 pub mod consts;
 pub mod geom;
+pub mod multi;
+pub mod reward;
+pub mod sensors;
 pub mod track;
+
+use core::fmt;
+use core::ops::Deref;
+
+use glam::DVec2;
+
+use self::car::{Car, CAR_BOUND_RADIUS};
+use self::consts::*;
+use self::reward::TileLedger;
+use self::sensors::{NearestPointFinder, Sensors};
+use self::track::Track;
+use crate::rng::Rng;
+
+/// One car's controls, gym's `[steer, gas, brake]` (§4.3). Nominal ranges are steer −1..1
+/// (+1 = right), gas 0..1 and brake 0..1, but like gym the env does not clip them: gas is
+/// clipped by the car, steer saturates through the joint limit, brake ≥ 0.9 locks the wheels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Action {
+    /// Steering, +1 = full right.
+    pub steer: f64,
+    /// Throttle, 0..1.
+    pub gas: f64,
+    /// Brake, 0..1 (≥ 0.9 locks the wheels).
+    pub brake: f64,
+}
+
+/// What kind of episode the env runs.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct EnvConfig {
+    /// Cars on the track, 1..=8. One car is CarRacing-v0; more is MultiCarRacing-v0 (§8).
+    pub num_cars: usize,
+    /// The paper's option: end the episode with −100 as soon as a car is on grass (the §9
+    /// sensor: hull origin outside every tile and kerb). Off in gym.
+    pub grass_terminates: bool,
+    /// Steps after which the episode is truncated (gym's TimeLimit, 1000).
+    pub max_steps: u32,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            num_cars: 1,
+            grass_terminates: false,
+            max_steps: MAX_EPISODE_STEPS,
+        }
+    }
+}
+
+/// Errors from configuring or stepping the env.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EnvError {
+    /// `num_cars` was 0.
+    NoCars,
+    /// `num_cars` was above [`MAX_CARS`].
+    TooManyCars {
+        /// The requested number.
+        requested: usize,
+    },
+    /// `max_steps` was 0.
+    ZeroMaxSteps,
+    /// `step` got a different number of actions than there are cars.
+    WrongActionCount {
+        /// Cars in the env.
+        expected: usize,
+        /// Actions given.
+        got: usize,
+    },
+    /// An action channel was NaN or infinite.
+    NonFiniteAction {
+        /// Which car.
+        car: usize,
+        /// "steer", "gas" or "brake".
+        channel: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// `step` was called after the episode ended.
+    EpisodeDone {
+        /// How it ended.
+        termination: Termination,
+    },
+    /// A car index past the last car.
+    NoSuchCar {
+        /// The index asked for.
+        car: usize,
+        /// Cars in the env.
+        num_cars: usize,
+    },
+}
+
+impl fmt::Display for EnvError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EnvError::NoCars => write!(f, "num_cars is 0; use 1 to {MAX_CARS} cars"),
+            EnvError::TooManyCars { requested } => {
+                write!(f, "num_cars is {requested}; at most {MAX_CARS} cars are supported")
+            }
+            EnvError::ZeroMaxSteps => {
+                write!(f, "max_steps is 0; use a positive step limit (gym uses 1000)")
+            }
+            EnvError::WrongActionCount { expected, got } => write!(
+                f,
+                "step got {got} action(s) but the env has {expected} car(s); pass one action per car"
+            ),
+            EnvError::NonFiniteAction {
+                car,
+                channel,
+                value,
+            } => write!(
+                f,
+                "action of car {car}: {channel} is {value}; every channel must be a finite number"
+            ),
+            EnvError::EpisodeDone { termination } => write!(
+                f,
+                "the episode has ended ({termination:?}); call reset before stepping again"
+            ),
+            EnvError::NoSuchCar { car, num_cars } => {
+                write!(f, "car {car} does not exist; the env has {num_cars} car(s)")
+            }
+        }
+    }
+}
+
+impl std::error::Error for EnvError {}
+
+/// Why an episode ended (or `Running`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum Termination {
+    /// Not ended.
+    Running,
+    /// A car visited every tile (§5.2).
+    AllTilesVisited,
+    /// A car's hull origin left the playfield (|x| or |y| > 333.3): −100 for it.
+    OutOfBounds,
+    /// With `grass_terminates`, a car was on grass: −100 for it.
+    Grass,
+    /// `max_steps` reached (a truncation, not a failure).
+    TimeLimit,
+}
+
+/// Step rewards, one per car, without allocating: derefs to `&[f64]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rewards {
+    values: [f64; MAX_CARS],
+    len: usize,
+}
+
+impl Deref for Rewards {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        &self.values[..self.len]
+    }
+}
+
+/// What one `step` returns.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutcome {
+    /// gym's step reward per car (−100 replaces it for a car that crashed out).
+    pub rewards: Rewards,
+    /// The episode has ended (for every car).
+    pub done: bool,
+    /// Why it ended, or `Running`.
+    pub termination: Termination,
+}
+
+/// Seed stream label of the start-grid permutation (keeps it independent of the track's draws).
+const GRID_STREAM: u64 = 0x6772_6964;
+
+/// The environment: a track, 1–8 cars, gym's rewards and the §9 sensors.
+#[derive(Clone, Debug)]
+pub struct Env {
+    cfg: EnvConfig,
+    track: Track,
+    cars: Vec<Car>,
+    sensors: Vec<Sensors>,
+    ledger: TileLedger,
+    /// Tiles any wheel or hull has touched (they are drawn in plain ROAD_COLOR, §5.1).
+    touched: Vec<bool>,
+    /// Axis-aligned bounds of each tile, for a cheap reject before the exact overlap test.
+    tile_bounds: Vec<(DVec2, DVec2)>,
+    finder: NearestPointFinder,
+    /// Per car: the nearest-point search's memory.
+    nearest_hints: Vec<usize>,
+    /// Reused candidate list of the tile lookups (no allocation per step).
+    scratch: Vec<usize>,
+    steps: u32,
+    time_s: f64,
+    termination: Termination,
+}
+
+impl Env {
+    /// An env for `cfg`, already reset on seed 0 so it can be stepped at once.
+    pub fn new(cfg: EnvConfig) -> Result<Env, EnvError> {
+        if cfg.num_cars == 0 {
+            return Err(EnvError::NoCars);
+        }
+        if cfg.num_cars > MAX_CARS {
+            return Err(EnvError::TooManyCars {
+                requested: cfg.num_cars,
+            });
+        }
+        if cfg.max_steps == 0 {
+            return Err(EnvError::ZeroMaxSteps);
+        }
+        let track = Track::generate(0);
+        let mut env = Env {
+            finder: NearestPointFinder::new(&track),
+            ledger: TileLedger::new(track.len(), cfg.num_cars),
+            track,
+            cars: Vec::new(),
+            sensors: Vec::new(),
+            touched: Vec::new(),
+            tile_bounds: Vec::new(),
+            nearest_hints: Vec::new(),
+            scratch: Vec::with_capacity(32),
+            steps: 0,
+            time_s: 0.0,
+            termination: Termination::Running,
+            cfg,
+        };
+        env.reset(0);
+        Ok(env)
+    }
+
+    /// Starts a new episode on the track of `seed`: builds the cars on the start grid and runs
+    /// gym's reset step (one physics step with no action; it visits the tiles under the wheels,
+    /// usually 2, and that reward surfaces in the first real step, §5.2).
+    pub fn reset(&mut self, seed: u64) {
+        if self.track.seed != seed || self.track.is_empty() {
+            self.track = Track::generate(seed);
+            self.finder = NearestPointFinder::new(&self.track);
+            self.tile_bounds = self.track.tiles.iter().map(|t| geom::bounds(t)).collect();
+        } else if self.tile_bounds.is_empty() {
+            self.tile_bounds = self.track.tiles.iter().map(|t| geom::bounds(t)).collect();
+        }
+        let n = self.cfg.num_cars;
+        let mut rng = Rng::derive(seed, GRID_STREAM);
+        self.cars = multi::start_grid(&self.track, n, &mut rng)
+            .into_iter()
+            .map(|(p, angle)| Car::new(p, angle))
+            .collect();
+        self.ledger = TileLedger::new(self.track.len(), n);
+        self.touched = vec![false; self.track.len()];
+        self.nearest_hints = vec![0; n];
+        self.sensors = vec![Sensors::default(); n];
+        self.steps = 0;
+        self.time_s = 0.0;
+        self.termination = Termination::Running;
+        self.physics_step();
+    }
+
+    /// Advances one step of 0.02 s with one action per car. Errors (nothing is changed then):
+    /// the wrong number of actions, a NaN or infinite channel, or an episode that has ended.
+    pub fn step(&mut self, actions: &[Action]) -> Result<StepOutcome, EnvError> {
+        if self.termination != Termination::Running {
+            return Err(EnvError::EpisodeDone {
+                termination: self.termination,
+            });
+        }
+        if actions.len() != self.cars.len() {
+            return Err(EnvError::WrongActionCount {
+                expected: self.cars.len(),
+                got: actions.len(),
+            });
+        }
+        for (car, a) in actions.iter().enumerate() {
+            for (channel, value) in [("steer", a.steer), ("gas", a.gas), ("brake", a.brake)] {
+                if !value.is_finite() {
+                    return Err(EnvError::NonFiniteAction {
+                        car,
+                        channel,
+                        value,
+                    });
+                }
+            }
+        }
+        for (car, a) in self.cars.iter_mut().zip(actions) {
+            car.apply_action(a);
+        }
+        self.physics_step();
+        self.steps += 1;
+
+        let n = self.cars.len();
+        let mut rewards = Rewards {
+            values: [0.0; MAX_CARS],
+            len: n,
+        };
+        let mut termination = Termination::Running;
+        for i in 0..n {
+            rewards.values[i] = self.ledger.close_step(i);
+            if self.ledger.all_visited(i) {
+                termination = Termination::AllTilesVisited;
+            }
+        }
+        // The −100 replacements, most severe last so it names the termination (§5.2, §8).
+        if self.cfg.grass_terminates {
+            for i in 0..n {
+                if self.sensors[i].on_grass {
+                    rewards.values[i] = CRASH_REWARD;
+                    termination = Termination::Grass;
+                }
+            }
+        }
+        for i in 0..n {
+            let p = self.cars[i].position();
+            // Written so that a NaN position would also count as out (it cannot happen).
+            if !(p.x.abs() <= PLAYFIELD && p.y.abs() <= PLAYFIELD) {
+                rewards.values[i] = CRASH_REWARD;
+                termination = Termination::OutOfBounds;
+            }
+        }
+        if termination == Termination::Running && self.steps >= self.cfg.max_steps {
+            termination = Termination::TimeLimit;
+        }
+        self.termination = termination;
+        Ok(StepOutcome {
+            rewards,
+            done: termination != Termination::Running,
+            termination,
+        })
+    }
+
+    /// One world step for every car: contacts and tile rewards on the pose before integration,
+    /// then integration (§4.5, §4.6), then car–car contacts (§8), then the sensors (§9).
+    fn physics_step(&mut self) {
+        let Env {
+            track,
+            cars,
+            ledger,
+            touched,
+            tile_bounds,
+            scratch,
+            ..
+        } = self;
+        for (i, car) in cars.iter_mut().enumerate() {
+            recolour_under_hull(track, tile_bounds, touched, scratch, car);
+            car.step(|_, corners| {
+                wheel_touches_road(track, tile_bounds, ledger, touched, scratch, i, corners)
+            });
+        }
+        if cars.len() > 1 {
+            multi::resolve_contacts(cars);
+        }
+        self.time_s += DT;
+        for (i, car) in self.cars.iter().enumerate() {
+            self.sensors[i] =
+                Sensors::measure(car, &self.track, &self.finder, &mut self.nearest_hints[i]);
+        }
+    }
+
+    /// The current track.
+    pub fn track(&self) -> &Track {
+        &self.track
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EnvConfig {
+        &self.cfg
+    }
+
+    /// Number of cars.
+    pub fn num_cars(&self) -> usize {
+        self.cars.len()
+    }
+
+    /// Car `i`. Panics when `i >= num_cars()`, like slice indexing; see [`Env::cars`].
+    pub fn car(&self, i: usize) -> &Car {
+        &self.cars[i]
+    }
+
+    /// All cars.
+    pub fn cars(&self) -> &[Car] {
+        &self.cars
+    }
+
+    /// Post-step sensors of car `i` (also valid right after reset). Panics when
+    /// `i >= num_cars()`; see [`Env::all_sensors`].
+    pub fn sensors(&self, i: usize) -> &Sensors {
+        &self.sensors[i]
+    }
+
+    /// Sensors of every car.
+    pub fn all_sensors(&self) -> &[Sensors] {
+        &self.sensors
+    }
+
+    /// Tiles car `i` has visited (gym's `tile_visited_count`; 2 or 3 after reset).
+    pub fn visited_count(&self, i: usize) -> usize {
+        self.ledger.visited_count(i)
+    }
+
+    /// Per tile: touched by any wheel or hull this episode, so drawn in plain ROAD_COLOR (§5.1).
+    pub fn tile_touched(&self) -> &[bool] {
+        &self.touched
+    }
+
+    /// Gym's cumulative reward of car `i`, including the reset step's tiles and excluding the
+    /// −100 replacements (as gym).
+    pub fn total_reward(&self, i: usize) -> f64 {
+        self.ledger.cumulative(i)
+    }
+
+    /// Real steps taken since reset (the reset step is not counted).
+    pub fn steps(&self) -> u32 {
+        self.steps
+    }
+
+    /// Simulated time, s, including the reset step (0.02 right after reset, as gym's `t`).
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// True once the episode has ended.
+    pub fn is_done(&self) -> bool {
+        self.termination != Termination::Running
+    }
+
+    /// Why the episode ended, or `Running`.
+    pub fn termination(&self) -> Termination {
+        self.termination
+    }
+
+    /// Checks a car index, for callers (such as the web facade) that take indices from users.
+    pub fn check_car(&self, car: usize) -> Result<(), EnvError> {
+        if car < self.cars.len() {
+            Ok(())
+        } else {
+            Err(EnvError::NoSuchCar {
+                car,
+                num_cars: self.cars.len(),
+            })
+        }
+    }
+}
+
+/// Does a wheel box touch any tile? Every tile it touches is recoloured, and a first touch by
+/// this car pays the tile reward (§5.1). Tiles this car already visited are only tested until one
+/// is found, because then they cannot change anything.
+fn wheel_touches_road(
+    track: &Track,
+    tile_bounds: &[(DVec2, DVec2)],
+    ledger: &mut TileLedger,
+    touched: &mut [bool],
+    scratch: &mut Vec<usize>,
+    car: usize,
+    corners: &[DVec2; 4],
+) -> bool {
+    let (lo, hi) = geom::bounds(corners);
+    let pad = DVec2::splat(CONTACT_TOLERANCE);
+    let (lo, hi) = (lo - pad, hi + pad);
+    track.tiles_near(lo, hi, scratch);
+    let mut on_road = false;
+    for &t in scratch.iter() {
+        if on_road && ledger.has_visited(car, t) {
+            continue;
+        }
+        let (tlo, thi) = tile_bounds[t];
+        if tlo.x > hi.x || tlo.y > hi.y || thi.x < lo.x || thi.y < lo.y {
+            continue;
+        }
+        if geom::separation(corners, &track.tiles[t]) < CONTACT_TOLERANCE {
+            on_road = true;
+            touched[t] = true;
+            ledger.visit(car, t);
+        }
+    }
+    on_road
+}
+
+/// Hull/tile sensor contacts only recolour tiles (the hull has no tile set, §4.2).
+fn recolour_under_hull(
+    track: &Track,
+    tile_bounds: &[(DVec2, DVec2)],
+    touched: &mut [bool],
+    scratch: &mut Vec<usize>,
+    car: &Car,
+) {
+    let reach = DVec2::splat(CAR_BOUND_RADIUS + CONTACT_TOLERANCE);
+    let p = car.position();
+    track.tiles_near(p - reach, p + reach, scratch);
+    let mut hull = None;
+    for &t in scratch.iter() {
+        if touched[t] {
+            continue;
+        }
+        let (tlo, thi) = tile_bounds[t];
+        let (lo, hi) = (p - reach, p + reach);
+        if tlo.x > hi.x || tlo.y > hi.y || thi.x < lo.x || thi.y < lo.y {
+            continue;
+        }
+        let polygons = hull.get_or_insert_with(|| car.hull_polygons());
+        if polygons
+            .as_slices()
+            .iter()
+            .any(|poly| geom::separation(poly, &track.tiles[t]) < CONTACT_TOLERANCE)
+        {
+            touched[t] = true;
+        }
+    }
+}
+
+/// The golden value of [`rollout_hash`]`(7, 5000)`, asserted natively and in wasm: any change
+/// to the physics, the track or the rewards changes it.
+pub const ROLLOUT_HASH_GOLDEN: u64 = 0;
+
+/// The scripted action of the determinism rollout at step `k`: sinusoidal steering and phases
+/// of gas, coasting and braking, all from the step index (no RNG).
+pub fn scripted_action(k: u64) -> Action {
+    let phase = (k / 60) % 4;
+    Action {
+        steer: 0.9 * libm::sin(k as f64 * 0.013) + 0.3 * libm::sin(k as f64 * 0.071),
+        gas: if phase < 2 { 0.2 + 0.4 * phase as f64 } else { 0.0 },
+        brake: if phase == 3 { 0.2 + 0.1 * (k % 9) as f64 } else { 0.0 },
+    }
+}
+
+/// FNV-1a over the bit patterns of the hull position, angle, speed and step reward of each step
+/// of a scripted single-car rollout of `steps` steps starting on `seed` (a new episode on seed+1,
+/// seed+2, … whenever one ends). Bit-identical across targets, so it pins determinism.
+pub fn rollout_hash(seed: u64, steps: u64) -> u64 {
+    const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+    let mut hash = OFFSET;
+    let mut mix = |v: f64| {
+        for byte in v.to_bits().to_le_bytes() {
+            hash ^= u64::from(byte);
+            hash = hash.wrapping_mul(PRIME);
+        }
+    };
+    let mut episode_seed = seed;
+    let mut env = match Env::new(EnvConfig::default()) {
+        Ok(env) => env,
+        Err(_) => return 0,
+    };
+    env.reset(episode_seed);
+    for k in 0..steps {
+        let outcome = match env.step(&[scripted_action(k)]) {
+            Ok(o) => o,
+            Err(_) => return 0,
+        };
+        let car = env.car(0);
+        mix(car.position().x);
+        mix(car.position().y);
+        mix(car.angle());
+        mix(car.speed());
+        mix(outcome.rewards[0]);
+        if outcome.done {
+            episode_seed = episode_seed.wrapping_add(1);
+            env.reset(episode_seed);
+        }
+    }
+    hash
+}
+
+/// Sensor-only throughput, steps per second: one car, uniformly random actions from a seeded
+/// [`Rng`], resets (new seeds) included, measured for `seconds` after a warm-up. `now` returns a
+/// clock in seconds (the library has no clock: native passes `Instant`, wasm `performance.now`).
+pub fn bench_env_sensor(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
+    let Ok(mut env) = Env::new(EnvConfig::default()) else {
+        return 0.0;
+    };
+    let mut rng = Rng::new(1);
+    let mut seed = 1;
+    let mut run = |steps: u64, env: &mut Env| {
+        for _ in 0..steps {
+            let action = Action {
+                steer: rng.uniform(-1.0, 1.0),
+                gas: rng.uniform(0.0, 1.0),
+                brake: rng.uniform(0.0, 0.3),
+            };
+            let done = env.step(&[action]).map_or(true, |o| o.done);
+            let s = env.sensors(0);
+            core::hint::black_box(s.to_array());
+            if done {
+                seed += 1;
+                env.reset(seed);
+            }
+        }
+    };
+    run(20_000, &mut env);
+    let start = now();
+    let mut steps = 0u64;
+    loop {
+        run(10_000, &mut env);
+        steps += 10_000;
+        let elapsed = now() - start;
+        if elapsed >= seconds || !elapsed.is_finite() {
+            return steps as f64 / elapsed.max(1e-9);
+        }
+    }
+}
