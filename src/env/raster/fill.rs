@@ -105,9 +105,12 @@ struct Edge {
     dx_dy: f64,
 }
 
-/// A 96 × 96 image of palette indices, row 0 at the top.
+/// A 96 × 96 image of palette indices, row 0 at the top, with the scanline scratch of
+/// `fill_convex` (kept here so that a polygon resets only the rows it spans).
 pub(super) struct Canvas {
     px: [u8; STATE_W * STATE_H],
+    x_left: [f64; STATE_H],
+    x_right: [f64; STATE_H],
 }
 
 impl Canvas {
@@ -115,6 +118,8 @@ impl Canvas {
     pub(super) fn new(colour: u8) -> Canvas {
         Canvas {
             px: [colour; STATE_W * STATE_H],
+            x_left: [0.0; STATE_H],
+            x_right: [0.0; STATE_H],
         }
     }
 
@@ -164,18 +169,26 @@ impl Canvas {
             first_centre_at_or_after(y_min, row_end),
             first_centre_at_or_after(y_max, row_end),
         );
-        for r in r0..r1 {
-            let y = r as f64 + 0.5;
-            let (mut x_left, mut x_right) = (f64::INFINITY, f64::NEG_INFINITY);
-            for e in &edges[..n] {
-                if e.y0 <= y && y < e.y1 {
-                    let x = e.x0 + (y - e.y0) * e.dx_dy;
-                    x_left = x_left.min(x);
-                    x_right = x_right.max(x);
-                }
+        if r0 >= r1 {
+            return;
+        }
+        // Edge-major: each edge writes its crossings into the rows it spans, [⌈y0 − ½⌉, ⌈y1 − ½⌉),
+        // which is exactly the rows whose centre y satisfies y0 ≤ y < y1.
+        let (x_left, x_right) = (&mut self.x_left, &mut self.x_right);
+        x_left[r0..r1].fill(f64::INFINITY);
+        x_right[r0..r1].fill(f64::NEG_INFINITY);
+        for e in &edges[..n] {
+            let ra = first_centre_at_or_after(e.y0, row_end);
+            let rb = first_centre_at_or_after(e.y1, row_end);
+            for r in ra..rb {
+                let x = e.x0 + (r as f64 + 0.5 - e.y0) * e.dx_dy;
+                x_left[r] = x_left[r].min(x);
+                x_right[r] = x_right[r].max(x);
             }
-            let c0 = first_centre_at_or_after(x_left, STATE_W);
-            let c1 = first_centre_at_or_after(x_right, STATE_W);
+        }
+        for r in r0..r1 {
+            let c0 = first_centre_at_or_after(x_left[r], STATE_W);
+            let c1 = first_centre_at_or_after(x_right[r], STATE_W);
             if c0 < c1 {
                 self.px[r * STATE_W + c0..r * STATE_W + c1].fill(colour);
             }
@@ -183,22 +196,38 @@ impl Canvas {
     }
 
     /// Writes the RGB image: pixel i becomes `palette[index_i]`. `out` must hold 96·96·3 bytes.
+    /// Four pixels are packed into three little-endian words at a time; byte-wise copying
+    /// was half of the frame time.
     pub(super) fn expand(&self, palette: &[[u8; 3]; 256], out: &mut [u8]) {
-        for (rgb, &i) in out.chunks_exact_mut(3).zip(self.px.iter()) {
-            rgb.copy_from_slice(&palette[i as usize]);
+        let mut packed = [0u32; 256];
+        for (w, [r, g, b]) in packed.iter_mut().zip(palette) {
+            *w = u32::from(*r) | u32::from(*g) << 8 | u32::from(*b) << 16;
+        }
+        for (rgb, idx) in out.chunks_exact_mut(12).zip(self.px.chunks_exact(4)) {
+            let [a, b, c, d] = [0, 1, 2, 3].map(|k| packed[idx[k] as usize]);
+            rgb[0..4].copy_from_slice(&(a | b << 24).to_le_bytes());
+            rgb[4..8].copy_from_slice(&(b >> 8 | c << 16).to_le_bytes());
+            rgb[8..12].copy_from_slice(&(c >> 16 | d << 8).to_le_bytes());
         }
     }
 }
 
-/// Index of the first pixel (row or column) whose centre k + 0.5 is ≥ `v`, clamped into
-/// [0, `end`]. Saturates for infinities; NaN gives 0 (a NaN span is then empty, since the
-/// end it is compared with is 0 or larger only when the start was finite).
+/// Index of the first pixel (row or column) whose centre k + 0.5 is ≥ `v`, i.e. ⌈v − 0.5⌉,
+/// clamped into [0, `end`]. Saturates for infinities; NaN gives 0 (NaN crossings never widen a
+/// span, see `fill_convex`). The ceiling is done by truncation because `f64::ceil` is a
+/// library call on baseline x86-64 and showed up in profiles.
 fn first_centre_at_or_after(v: f64, end: usize) -> usize {
-    let k = (v - 0.5).ceil();
-    if k >= end as f64 {
+    let t = v - 0.5;
+    if t >= end as f64 {
         end
-    } else if k > 0.0 {
-        k as usize
+    } else if t > 0.0 {
+        // 0 < t < end ≤ 96: the truncation is exact and in range.
+        let k = t as usize;
+        if (k as f64) < t {
+            k + 1
+        } else {
+            k
+        }
     } else {
         0
     }
