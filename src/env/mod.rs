@@ -9,6 +9,7 @@ pub mod car;
 pub mod consts;
 pub mod geom;
 pub mod multi;
+pub mod raster;
 pub mod reward;
 pub mod sensors;
 pub mod track;
