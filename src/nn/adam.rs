@@ -1,0 +1,107 @@
+//! Adam (Kingma & Ba) over a flat parameter vector, with the paper's defaults β1 = 0.9,
+//! β2 = 0.999, ε = 1e-8. Flat vectors make one optimiser serve a whole network.
+
+use super::NnError;
+
+/// Adam state for one parameter vector.
+#[derive(Clone, Debug)]
+pub struct Adam {
+    /// Step size.
+    lr: f32,
+    beta1: f32,
+    beta2: f32,
+    eps: f32,
+    /// β1ᵗ and β2ᵗ, kept as running products (no `powf`, so every platform agrees).
+    beta1_t: f32,
+    beta2_t: f32,
+    m: Vec<f32>,
+    v: Vec<f32>,
+}
+
+impl Adam {
+    /// Adam for `len` parameters with learning rate `lr` (finite and > 0).
+    pub fn new(len: usize, lr: f32) -> Result<Self, NnError> {
+        if !(lr.is_finite() && lr > 0.0) {
+            return Err(NnError(format!(
+                "Adam learning rate must be finite and > 0, got {lr}"
+            )));
+        }
+        Ok(Adam {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            beta1_t: 1.0,
+            beta2_t: 1.0,
+            m: vec![0.0; len],
+            v: vec![0.0; len],
+        })
+    }
+
+    /// The learning rate.
+    pub fn lr(&self) -> f32 {
+        self.lr
+    }
+
+    /// One descent step `params -= lr · m̂ / (√v̂ + ε)` for the gradients `grads`.
+    pub fn step(&mut self, params: &mut [f32], grads: &[f32]) -> Result<(), NnError> {
+        if params.len() != self.m.len() || grads.len() != self.m.len() {
+            return Err(NnError(format!(
+                "Adam was built for {} parameters, got {} parameters and {} gradients",
+                self.m.len(),
+                params.len(),
+                grads.len()
+            )));
+        }
+        self.beta1_t *= self.beta1;
+        self.beta2_t *= self.beta2;
+        let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
+        let c1 = 1.0 / (1.0 - self.beta1_t);
+        let c2 = 1.0 / (1.0 - self.beta2_t);
+        let lr = self.lr;
+        for (((p, &g), m), v) in params
+            .iter_mut()
+            .zip(grads)
+            .zip(self.m.iter_mut())
+            .zip(self.v.iter_mut())
+        {
+            *m = b1 * *m + (1.0 - b1) * g;
+            *v = b2 * *v + (1.0 - b2) * g * g;
+            *p -= lr * (*m * c1) / ((*v * c2).sqrt() + eps);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn first_step_moves_each_parameter_by_about_lr_against_its_gradient() {
+        let mut opt = Adam::new(2, 0.1).unwrap();
+        let mut p = [1.0f32, -1.0];
+        opt.step(&mut p, &[3.0, -0.5]).unwrap();
+        assert!((p[0] - 0.9).abs() < 1e-5, "{p:?}");
+        assert!((p[1] + 0.9).abs() < 1e-5, "{p:?}");
+    }
+
+    #[test]
+    fn minimises_a_quadratic() {
+        let mut opt = Adam::new(1, 0.05).unwrap();
+        let mut p = [5.0f32];
+        for _ in 0..2000 {
+            let g = [2.0 * (p[0] - 2.0)];
+            opt.step(&mut p, &g).unwrap();
+        }
+        assert!((p[0] - 2.0).abs() < 1e-2, "{p:?}");
+    }
+
+    #[test]
+    fn bad_learning_rates_and_lengths_are_errors() {
+        assert!(Adam::new(3, f32::NAN).is_err());
+        assert!(Adam::new(3, 0.0).is_err());
+        let mut opt = Adam::new(3, 1e-3).unwrap();
+        assert!(opt.step(&mut [0.0; 2], &[0.0; 2]).is_err());
+    }
+}

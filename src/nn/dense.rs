@@ -1,0 +1,304 @@
+//! A fully connected layer `y = act(x·W + b)` over a batch, its backward pass, the activations
+//! the paper's nets use and the MSE loss of the critic.
+//!
+//! Parameters are not owned by the layer: an [`crate::nn::Mlp`] keeps every layer's parameters
+//! in one flat vector (so Adam, soft target updates and finiteness checks are one loop), and
+//! hands each layer its slice laid out as `W` (`[in×out]`, row-major) followed by `b` (`[out]`).
+
+use super::matmul::{gemm_acc, gemm_tn_acc};
+use super::{check_len, NnError};
+use serde::{Deserialize, Serialize};
+
+/// The non-linearity applied after a layer's affine map.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Activation {
+    /// No non-linearity (the critic's Q output).
+    Identity,
+    /// `max(0, x)` (hidden layers).
+    Relu,
+    /// `tanh(x)` through `libm::tanhf` (the actor's bounded action output).
+    Tanh,
+}
+
+impl Activation {
+    fn apply(self, y: &mut [f32]) {
+        match self {
+            Activation::Identity => {}
+            Activation::Relu => y.iter_mut().for_each(|v| *v = v.max(0.0)),
+            Activation::Tanh => y.iter_mut().for_each(|v| *v = libm::tanhf(*v)),
+        }
+    }
+
+    /// `delta = grad_out · act'(pre)` written from the layer's *output* `y`, which is all the
+    /// three activations need (ReLU: y > 0; tanh: 1 − y²).
+    fn backprop(self, y: &[f32], grad_out: &[f32], delta: &mut [f32]) {
+        let it = delta.iter_mut().zip(y.iter().zip(grad_out));
+        match self {
+            Activation::Identity => it.for_each(|(d, (_, &g))| *d = g),
+            Activation::Relu => it.for_each(|(d, (&y, &g))| *d = if y > 0.0 { g } else { 0.0 }),
+            Activation::Tanh => it.for_each(|(d, (&y, &g))| *d = g * (1.0 - y * y)),
+        }
+    }
+}
+
+/// One dense layer's shape and activation plus the scratch buffers its forward and backward
+/// passes use. Buffers grow to the largest batch seen and are then reused.
+#[derive(Clone, Debug)]
+pub struct Dense {
+    in_dim: usize,
+    out_dim: usize,
+    activation: Activation,
+    /// Copy of the last forward input, `[batch×in]`: the weight gradient needs it.
+    x: Vec<f32>,
+    /// Last forward output after the activation, `[batch×out]`.
+    y: Vec<f32>,
+    /// Gradient with respect to the pre-activation, `[batch×out]`.
+    delta: Vec<f32>,
+    /// Gradient with respect to the input, `[batch×in]`.
+    grad_in: Vec<f32>,
+    /// `Wᵀ` (`[out×in]`), refreshed at each backward pass so `δ·Wᵀ` is a plain product.
+    wt: Vec<f32>,
+}
+
+impl Dense {
+    /// A layer mapping `in_dim` inputs to `out_dim` outputs through `activation`.
+    pub fn new(in_dim: usize, out_dim: usize, activation: Activation) -> Self {
+        Dense {
+            in_dim,
+            out_dim,
+            activation,
+            x: Vec::new(),
+            y: Vec::new(),
+            delta: Vec::new(),
+            grad_in: Vec::new(),
+            wt: vec![0.0; in_dim * out_dim],
+        }
+    }
+
+    /// Number of inputs.
+    pub fn in_dim(&self) -> usize {
+        self.in_dim
+    }
+
+    /// Number of outputs.
+    pub fn out_dim(&self) -> usize {
+        self.out_dim
+    }
+
+    /// The layer's activation.
+    pub fn activation(&self) -> Activation {
+        self.activation
+    }
+
+    /// Number of parameters: `in·out` weights plus `out` biases.
+    pub fn param_len(&self) -> usize {
+        self.in_dim * self.out_dim + self.out_dim
+    }
+
+    fn ensure_batch(&mut self, batch: usize) {
+        let (i, o) = (batch * self.in_dim, batch * self.out_dim);
+        if self.x.len() < i {
+            self.x.resize(i, 0.0);
+            self.grad_in.resize(i, 0.0);
+        }
+        if self.y.len() < o {
+            self.y.resize(o, 0.0);
+            self.delta.resize(o, 0.0);
+        }
+    }
+
+    /// Forward pass of `batch` rows: `x` is `[batch×in]`, `params` is this layer's `W` then
+    /// `b`. Returns the output `[batch×out]`, which stays readable through [`Dense::output`].
+    pub fn forward(&mut self, params: &[f32], x: &[f32], batch: usize) -> Result<&[f32], NnError> {
+        check_len("dense params", params, self.param_len())?;
+        check_len("dense input", x, batch * self.in_dim)?;
+        self.ensure_batch(batch);
+        let (w, b) = params.split_at(self.in_dim * self.out_dim);
+        let (n_in, n_out) = (batch * self.in_dim, batch * self.out_dim);
+        self.x[..n_in].copy_from_slice(x);
+        let y = &mut self.y[..n_out];
+        for row in y.chunks_exact_mut(self.out_dim) {
+            row.copy_from_slice(b);
+        }
+        gemm_acc(batch, self.in_dim, self.out_dim, x, w, y);
+        self.activation.apply(y);
+        Ok(&self.y[..n_out])
+    }
+
+    /// The output of the last forward pass of `batch` rows.
+    pub fn output(&self, batch: usize) -> &[f32] {
+        &self.y[..(batch * self.out_dim).min(self.y.len())]
+    }
+
+    /// Backward pass for the last forward pass of `batch` rows. `grad_out` is `dL/dy`
+    /// (`[batch×out]`). If `grads` is given (this layer's `dW` then `db`), the parameter
+    /// gradients are *added* to it. If `want_grad_in`, `dL/dx` is computed and readable through
+    /// [`Dense::grad_in`]; the first layer of a net skips it.
+    pub fn backward(
+        &mut self,
+        params: &[f32],
+        grads: Option<&mut [f32]>,
+        grad_out: &[f32],
+        batch: usize,
+        want_grad_in: bool,
+    ) -> Result<(), NnError> {
+        check_len("dense params", params, self.param_len())?;
+        check_len("dense output gradient", grad_out, batch * self.out_dim)?;
+        if self.y.len() < batch * self.out_dim {
+            return Err(NnError::new(
+                "dense backward: no forward pass of this batch size was run",
+            ));
+        }
+        let (n_in, n_out) = (batch * self.in_dim, batch * self.out_dim);
+        let (in_dim, out_dim) = (self.in_dim, self.out_dim);
+        let delta = &mut self.delta[..n_out];
+        self.activation.backprop(&self.y[..n_out], grad_out, delta);
+        if let Some(g) = grads {
+            check_len("dense param gradients", g, in_dim * out_dim + out_dim)?;
+            let (dw, db) = g.split_at_mut(in_dim * out_dim);
+            gemm_tn_acc(in_dim, batch, out_dim, &self.x[..n_in], delta, dw);
+            for row in delta.chunks_exact(out_dim) {
+                db.iter_mut().zip(row).for_each(|(d, &v)| *d += v);
+            }
+        }
+        if want_grad_in {
+            let w = &params[..in_dim * out_dim];
+            for (i, wrow) in w.chunks_exact(out_dim).enumerate() {
+                for (j, &v) in wrow.iter().enumerate() {
+                    self.wt[j * in_dim + i] = v;
+                }
+            }
+            let gi = &mut self.grad_in[..n_in];
+            gi.fill(0.0);
+            gemm_acc(batch, out_dim, in_dim, delta, &self.wt, gi);
+        }
+        Ok(())
+    }
+
+    /// `dL/dx` of the last backward pass run with `want_grad_in`.
+    pub fn grad_in(&self, batch: usize) -> &[f32] {
+        &self.grad_in[..(batch * self.in_dim).min(self.grad_in.len())]
+    }
+}
+
+/// Mean squared error `mean((pred − target)²)` and its gradient `2(pred − target)/n`, written
+/// into `grad` (same length as `pred`).
+pub fn mse_loss(pred: &[f32], target: &[f32], grad: &mut [f32]) -> Result<f32, NnError> {
+    check_len("mse target", target, pred.len())?;
+    check_len("mse gradient", grad, pred.len())?;
+    if pred.is_empty() {
+        return Err(NnError::new("mse of an empty batch"));
+    }
+    let n = pred.len() as f32;
+    let mut sum = 0.0;
+    for ((g, &p), &t) in grad.iter_mut().zip(pred).zip(target) {
+        let e = p - t;
+        sum += e * e;
+        *g = 2.0 * e / n;
+    }
+    Ok(sum / n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// L = Σ c ⊙ y for fixed random c, so dL/dy = c; compares analytic gradients of params and
+    /// input with central differences in f64 built from the f32 forward.
+    fn grad_check(act: Activation) {
+        let (bi, bo, batch) = (5, 4, 3);
+        let mut rng = Rng::new(11);
+        let mut layer = Dense::new(bi, bo, act);
+        let mut p: Vec<f32> = (0..layer.param_len())
+            .map(|_| rng.uniform_f32(-1.0, 1.0))
+            .collect();
+        let x: Vec<f32> = (0..batch * bi)
+            .map(|_| rng.uniform_f32(-1.0, 1.0))
+            .collect();
+        let c: Vec<f32> = (0..batch * bo)
+            .map(|_| rng.uniform_f32(-1.0, 1.0))
+            .collect();
+        let loss = |layer: &mut Dense, p: &[f32], x: &[f32]| -> f64 {
+            let y = layer.forward(p, x, batch).unwrap();
+            y.iter().zip(&c).map(|(&a, &b)| a as f64 * b as f64).sum()
+        };
+        loss(&mut layer, &p, &x);
+        let mut g = vec![0.0; layer.param_len()];
+        layer.backward(&p, Some(&mut g), &c, batch, true).unwrap();
+        let gin = layer.grad_in(batch).to_vec();
+        let h = 1e-2f32;
+        for i in 0..p.len() {
+            let orig = p[i];
+            p[i] = orig + h;
+            let lp = loss(&mut layer, &p, &x);
+            p[i] = orig - h;
+            let lm = loss(&mut layer, &p, &x);
+            p[i] = orig;
+            let num = (lp - lm) / (2.0 * h as f64);
+            assert!(
+                (num - g[i] as f64).abs() < 2e-3 + 1e-2 * num.abs(),
+                "{act:?} param {i}: {num} vs {}",
+                g[i]
+            );
+        }
+        let mut x2 = x.clone();
+        for i in 0..x.len() {
+            x2[i] = x[i] + h;
+            let lp = loss(&mut layer, &p, &x2);
+            x2[i] = x[i] - h;
+            let lm = loss(&mut layer, &p, &x2);
+            x2[i] = x[i];
+            let num = (lp - lm) / (2.0 * h as f64);
+            assert!(
+                (num - gin[i] as f64).abs() < 2e-3 + 1e-2 * num.abs(),
+                "{act:?} input {i}: {num} vs {}",
+                gin[i]
+            );
+        }
+    }
+
+    #[test]
+    fn identity_layer_gradients_match_finite_differences() {
+        grad_check(Activation::Identity);
+    }
+
+    #[test]
+    fn relu_layer_gradients_match_finite_differences() {
+        grad_check(Activation::Relu);
+    }
+
+    #[test]
+    fn tanh_layer_gradients_match_finite_differences() {
+        grad_check(Activation::Tanh);
+    }
+
+    #[test]
+    fn mse_gradient_matches_finite_differences() {
+        let pred = [0.5f32, -1.0, 2.0];
+        let target = [0.0f32, 1.0, 2.5];
+        let mut g = [0.0; 3];
+        let l = mse_loss(&pred, &target, &mut g).unwrap();
+        assert!((l - (0.25 + 4.0 + 0.25) / 3.0).abs() < 1e-6);
+        let h = 1e-3;
+        for i in 0..3 {
+            let mut pp = pred;
+            pp[i] += h;
+            let mut pm = pred;
+            pm[i] -= h;
+            let mut tmp = [0.0; 3];
+            let num = (mse_loss(&pp, &target, &mut tmp).unwrap()
+                - mse_loss(&pm, &target, &mut tmp).unwrap())
+                / (2.0 * h);
+            assert!((num - g[i]).abs() < 1e-3, "{i}: {num} vs {}", g[i]);
+        }
+    }
+
+    #[test]
+    fn wrong_input_length_is_an_error_not_a_panic() {
+        let mut layer = Dense::new(3, 2, Activation::Relu);
+        let p = vec![0.0; layer.param_len()];
+        let err = layer.forward(&p, &[1.0; 5], 2).unwrap_err();
+        assert!(err.0.contains("expected 6"), "{err}");
+    }
+}

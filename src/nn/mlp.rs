@@ -1,0 +1,573 @@
+//! A small sequential network of dense layers whose parameters live in one flat vector, with an
+//! optional extra input concatenated onto the input of one later layer — the critic of
+//! Table IV appends the actions after its second layer.
+
+use super::dense::{Activation, Dense};
+use super::{check_len, NnError};
+use serde::{Deserialize, Serialize};
+
+/// An input fed into a later layer: layer `layer` sees `[previous output, extra]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ExtraInput {
+    /// Index of the layer whose input gets the extra values appended (0 = the first layer).
+    pub layer: usize,
+    /// Number of extra values per row (e.g. the action dimension).
+    pub dim: usize,
+}
+
+/// The architecture of an [`Mlp`].
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MlpSpec {
+    /// Number of inputs of the first layer (the state dimension).
+    pub input_dim: usize,
+    /// Output width and activation of each layer, first to last.
+    pub layers: Vec<(usize, Activation)>,
+    /// An optional extra input appended to one layer's input.
+    pub extra: Option<ExtraInput>,
+}
+
+/// Which gradients a backward pass computes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backprop {
+    /// Accumulate the gradients of every parameter (and of the extra input, for free).
+    Params,
+    /// Only `dL/d(extra input)`, stopping at the layer that receives it and leaving parameter
+    /// gradients untouched: all the actor update needs from the critic.
+    ExtraInputOnly,
+}
+
+/// One layer's parameters as stored in agent files.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DenseParams {
+    /// Number of inputs.
+    pub in_dim: usize,
+    /// Number of outputs.
+    pub out_dim: usize,
+    /// Activation after the affine map.
+    pub activation: Activation,
+    /// `[in×out]` row-major.
+    pub weights: Vec<f32>,
+    /// `[out]`.
+    pub bias: Vec<f32>,
+}
+
+/// A network's parameters as stored in agent files, validated on load against the network
+/// they are loaded into.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MlpParams {
+    /// The layers, first to last.
+    pub layers: Vec<DenseParams>,
+}
+
+/// A sequential multi-layer perceptron with flat parameter and gradient vectors.
+#[derive(Clone, Debug)]
+pub struct Mlp {
+    input_dim: usize,
+    extra: Option<ExtraInput>,
+    layers: Vec<Dense>,
+    /// `offsets[l]..offsets[l + 1]` is layer `l`'s slice of `params` / `grads`.
+    offsets: Vec<usize>,
+    params: Vec<f32>,
+    grads: Vec<f32>,
+    /// Input of the layer that receives the extra input: `[batch × (main + extra)]`.
+    cat: Vec<f32>,
+    /// The part of that layer's input gradient that flows back into the previous layer.
+    grad_main: Vec<f32>,
+    /// The part that belongs to the extra input.
+    grad_extra: Vec<f32>,
+}
+
+impl Mlp {
+    /// A network with all parameters zero (initialise with [`crate::nn::init::lillicrap`]).
+    pub fn new(spec: &MlpSpec) -> Result<Self, NnError> {
+        if spec.input_dim == 0 || spec.layers.is_empty() {
+            return Err(NnError::new(
+                "a network needs a non-zero input dimension and at least one layer",
+            ));
+        }
+        if let Some(e) = spec.extra {
+            if e.layer >= spec.layers.len() || e.dim == 0 {
+                return Err(NnError(format!(
+                    "extra input at layer {} of width {} does not fit a {}-layer network",
+                    e.layer,
+                    e.dim,
+                    spec.layers.len()
+                )));
+            }
+        }
+        let mut layers = Vec::with_capacity(spec.layers.len());
+        let mut offsets = vec![0];
+        let mut width = spec.input_dim;
+        for (l, &(out, act)) in spec.layers.iter().enumerate() {
+            if out == 0 {
+                return Err(NnError(format!("layer {l} has zero outputs")));
+            }
+            let extra = match spec.extra {
+                Some(e) if e.layer == l => e.dim,
+                _ => 0,
+            };
+            let layer = Dense::new(width + extra, out, act);
+            offsets.push(offsets[l] + layer.param_len());
+            layers.push(layer);
+            width = out;
+        }
+        let n = offsets[layers.len()];
+        Ok(Mlp {
+            input_dim: spec.input_dim,
+            extra: spec.extra,
+            layers,
+            offsets,
+            params: vec![0.0; n],
+            grads: vec![0.0; n],
+            cat: Vec::new(),
+            grad_main: Vec::new(),
+            grad_extra: Vec::new(),
+        })
+    }
+
+    /// Number of inputs of the first layer.
+    pub fn input_dim(&self) -> usize {
+        self.input_dim
+    }
+
+    /// Width of the extra input (0 if there is none).
+    pub fn extra_dim(&self) -> usize {
+        self.extra.map_or(0, |e| e.dim)
+    }
+
+    /// Width of the output.
+    pub fn output_dim(&self) -> usize {
+        self.layers.last().map_or(0, |l| l.out_dim())
+    }
+
+    /// Total number of parameters (weights and biases of every layer).
+    pub fn param_count(&self) -> usize {
+        self.params.len()
+    }
+
+    /// Number of layers.
+    pub fn layer_count(&self) -> usize {
+        self.layers.len()
+    }
+
+    /// Layer `l` (shape and activation). Panics if `l` is out of range, like slice indexing.
+    pub fn layer(&self, l: usize) -> &Dense {
+        &self.layers[l]
+    }
+
+    /// Layer `l`'s parameters (`W` then `b`), for initialisation.
+    pub fn layer_params_mut(&mut self, l: usize) -> &mut [f32] {
+        &mut self.params[self.offsets[l]..self.offsets[l + 1]]
+    }
+
+    /// All parameters, layer after layer.
+    pub fn params(&self) -> &[f32] {
+        &self.params
+    }
+
+    /// All parameters, mutable (optimiser steps).
+    pub fn params_mut(&mut self) -> &mut [f32] {
+        &mut self.params
+    }
+
+    /// All accumulated gradients, aligned with [`Mlp::params`].
+    pub fn grads(&self) -> &[f32] {
+        &self.grads
+    }
+
+    /// Parameters and gradients together, for an optimiser step.
+    pub fn params_and_grads(&mut self) -> (&mut [f32], &[f32]) {
+        (&mut self.params, &self.grads)
+    }
+
+    /// Sets every accumulated gradient to zero.
+    pub fn zero_grads(&mut self) {
+        self.grads.fill(0.0);
+    }
+
+    /// True if no parameter is NaN or infinite.
+    pub fn all_finite(&self) -> bool {
+        self.params.iter().all(|v| v.is_finite())
+    }
+
+    /// Forward pass of `batch` rows: `x` is `[batch×input]`, `extra` is `[batch×extra]` (empty
+    /// if the net has no extra input). Returns the output `[batch×out]`.
+    pub fn forward(&mut self, x: &[f32], extra: &[f32], batch: usize) -> Result<&[f32], NnError> {
+        check_len("network input", x, batch * self.input_dim)?;
+        check_len("network extra input", extra, batch * self.extra_dim())?;
+        for l in 0..self.layers.len() {
+            let (done, rest) = self.layers.split_at_mut(l);
+            let prev: &[f32] = if l == 0 { x } else { done[l - 1].output(batch) };
+            let p = &self.params[self.offsets[l]..self.offsets[l + 1]];
+            let input = match self.extra {
+                Some(e) if e.layer == l => {
+                    let main = prev.len() / batch.max(1);
+                    let w = main + e.dim;
+                    if self.cat.len() < batch * w {
+                        self.cat.resize(batch * w, 0.0);
+                    }
+                    for ((row, m), a) in self.cat[..batch * w]
+                        .chunks_exact_mut(w)
+                        .zip(prev.chunks_exact(main.max(1)))
+                        .zip(extra.chunks_exact(e.dim))
+                    {
+                        row[..main].copy_from_slice(m);
+                        row[main..].copy_from_slice(a);
+                    }
+                    &self.cat[..batch * w]
+                }
+                _ => prev,
+            };
+            rest[0].forward(p, input, batch)?;
+        }
+        Ok(self.output(batch))
+    }
+
+    /// The output of the last forward pass of `batch` rows.
+    pub fn output(&self, batch: usize) -> &[f32] {
+        self.layers.last().map_or(&[], |l| l.output(batch))
+    }
+
+    /// Backward pass for the last forward pass: `grad_out` is `dL/d(output)` (`[batch×out]`).
+    /// [`Backprop::Params`] adds parameter gradients into [`Mlp::grads`];
+    /// [`Backprop::ExtraInputOnly`] only fills [`Mlp::grad_extra`].
+    pub fn backward(
+        &mut self,
+        grad_out: &[f32],
+        batch: usize,
+        mode: Backprop,
+    ) -> Result<(), NnError> {
+        check_len(
+            "network output gradient",
+            grad_out,
+            batch * self.output_dim(),
+        )?;
+        let last = self.layers.len() - 1;
+        let stop = match (mode, self.extra) {
+            (Backprop::Params, _) => 0,
+            (Backprop::ExtraInputOnly, Some(e)) => e.layer,
+            (Backprop::ExtraInputOnly, None) => {
+                return Err(NnError::new(
+                    "backward to the extra input of a network that has none",
+                ))
+            }
+        };
+        for l in (stop..=last).rev() {
+            let (left, right) = self.layers.split_at_mut(l + 1);
+            let go: &[f32] = if l == last {
+                grad_out
+            } else if self.extra.is_some_and(|e| e.layer == l + 1) {
+                &self.grad_main[..batch * left[l].out_dim()]
+            } else {
+                right[0].grad_in(batch)
+            };
+            let (o0, o1) = (self.offsets[l], self.offsets[l + 1]);
+            let grads = match mode {
+                Backprop::Params => Some(&mut self.grads[o0..o1]),
+                Backprop::ExtraInputOnly => None,
+            };
+            let receives_extra = self.extra.is_some_and(|e| e.layer == l);
+            let want_grad_in = l > 0 || receives_extra;
+            left[l].backward(&self.params[o0..o1], grads, go, batch, want_grad_in)?;
+            if let (true, Some(e)) = (receives_extra, self.extra) {
+                let w = left[l].in_dim();
+                let main = w - e.dim;
+                if self.grad_main.len() < batch * main {
+                    self.grad_main.resize(batch * main, 0.0);
+                }
+                if self.grad_extra.len() < batch * e.dim {
+                    self.grad_extra.resize(batch * e.dim, 0.0);
+                }
+                let gi = left[l].grad_in(batch);
+                for (n, row) in gi.chunks_exact(w).enumerate() {
+                    self.grad_main[n * main..][..main].copy_from_slice(&row[..main]);
+                    self.grad_extra[n * e.dim..][..e.dim].copy_from_slice(&row[main..]);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `dL/d(extra input)` (`[batch×extra]`) from the last backward pass.
+    pub fn grad_extra(&self, batch: usize) -> &[f32] {
+        &self.grad_extra[..(batch * self.extra_dim()).min(self.grad_extra.len())]
+    }
+
+    /// Copies all parameters from `src`, which must have the same architecture.
+    pub fn copy_params_from(&mut self, src: &Mlp) -> Result<(), NnError> {
+        check_len("copied parameters", &src.params, self.params.len())?;
+        self.params.copy_from_slice(&src.params);
+        Ok(())
+    }
+
+    /// Polyak averaging `θ' ← τ θ + (1 − τ) θ'` towards `src` (the target-network update).
+    pub fn soft_update_from(&mut self, src: &Mlp, tau: f32) -> Result<(), NnError> {
+        check_len("soft-update source", &src.params, self.params.len())?;
+        for (t, &s) in self.params.iter_mut().zip(&src.params) {
+            *t = tau * s + (1.0 - tau) * *t;
+        }
+        Ok(())
+    }
+
+    /// The parameters in their serialisable form.
+    pub fn to_params(&self) -> MlpParams {
+        let layers = self
+            .layers
+            .iter()
+            .enumerate()
+            .map(|(l, layer)| {
+                let p = &self.params[self.offsets[l]..self.offsets[l + 1]];
+                let (w, b) = p.split_at(layer.in_dim() * layer.out_dim());
+                DenseParams {
+                    in_dim: layer.in_dim(),
+                    out_dim: layer.out_dim(),
+                    activation: layer.activation(),
+                    weights: w.to_vec(),
+                    bias: b.to_vec(),
+                }
+            })
+            .collect();
+        MlpParams { layers }
+    }
+
+    /// Loads `p` after checking it matches this network layer by layer; `name` (e.g.
+    /// "critic") prefixes error messages. On error the network is left unchanged.
+    pub fn load_params(&mut self, name: &str, p: &MlpParams) -> Result<(), NnError> {
+        if p.layers.len() != self.layers.len() {
+            return Err(NnError(format!(
+                "{name}: expected {} layers, got {}",
+                self.layers.len(),
+                p.layers.len()
+            )));
+        }
+        for (l, (layer, lp)) in self.layers.iter().zip(&p.layers).enumerate() {
+            let (i, o, a) = (layer.in_dim(), layer.out_dim(), layer.activation());
+            if (lp.in_dim, lp.out_dim, lp.activation) != (i, o, a) {
+                return Err(NnError(format!(
+                    "{name} layer {l}: expected shape {i}×{o} with {a:?}, got {}×{} with {:?}",
+                    lp.in_dim, lp.out_dim, lp.activation
+                )));
+            }
+            if lp.weights.len() != i * o || lp.bias.len() != o {
+                return Err(NnError(format!(
+                    "{name} layer {l}: expected {} weights and {o} biases, got {} and {}",
+                    i * o,
+                    lp.weights.len(),
+                    lp.bias.len()
+                )));
+            }
+            if !lp.weights.iter().chain(&lp.bias).all(|v| v.is_finite()) {
+                return Err(NnError(format!(
+                    "{name} layer {l}: contains NaN or infinite values"
+                )));
+            }
+        }
+        for (l, lp) in p.layers.iter().enumerate() {
+            let dst = &mut self.params[self.offsets[l]..self.offsets[l + 1]];
+            let (w, b) = dst.split_at_mut(lp.weights.len());
+            w.copy_from_slice(&lp.weights);
+            b.copy_from_slice(&lp.bias);
+        }
+        Ok(())
+    }
+}
+
+/// Gradient checking shared by the tests of every network built on [`Mlp`].
+#[cfg(test)]
+pub(crate) mod gradcheck {
+    use super::*;
+    use crate::rng::Rng;
+
+    fn loss_and_pattern(
+        net: &mut Mlp,
+        x: &[f32],
+        e: &[f32],
+        c: &[f32],
+        batch: usize,
+    ) -> (f64, Vec<bool>) {
+        let out = net.forward(x, e, batch).unwrap();
+        let l = out.iter().zip(c).map(|(&a, &b)| a as f64 * b as f64).sum();
+        let mut pattern = Vec::new();
+        for layer in &net.layers {
+            if layer.activation() == Activation::Relu {
+                pattern.extend(layer.output(batch).iter().map(|&v| v > 0.0));
+            }
+        }
+        (l, pattern)
+    }
+
+    /// Checks `net`'s parameter gradients (every `stride`-th parameter) and extra-input
+    /// gradients against central differences of L = Σ c ⊙ output. Coordinates whose ±h
+    /// perturbation flips a ReLU are skipped (the loss is not differentiable across the kink);
+    /// at most 5% may be skipped.
+    pub(crate) fn check(net: &mut Mlp, batch: usize, stride: usize, seed: u64) {
+        let mut rng = Rng::new(seed);
+        let x: Vec<f32> = (0..batch * net.input_dim())
+            .map(|_| rng.uniform_f32(-1.0, 1.0))
+            .collect();
+        let mut e: Vec<f32> = (0..batch * net.extra_dim())
+            .map(|_| rng.uniform_f32(-1.0, 1.0))
+            .collect();
+        let c: Vec<f32> = (0..batch * net.output_dim())
+            .map(|_| rng.uniform_f32(-1.0, 1.0))
+            .collect();
+        let (_, base) = loss_and_pattern(net, &x, &e, &c, batch);
+        net.zero_grads();
+        net.backward(&c, batch, Backprop::Params).unwrap();
+        let g = net.grads().to_vec();
+        let ge = net.grad_extra(batch).to_vec();
+        if net.extra_dim() > 0 {
+            // The extra-only pass must agree with the full pass.
+            net.forward(&x, &e, batch).unwrap();
+            net.backward(&c, batch, Backprop::ExtraInputOnly).unwrap();
+            assert_eq!(net.grad_extra(batch), &ge[..]);
+            assert_eq!(
+                net.grads(),
+                &g[..],
+                "extra-only pass touched parameter gradients"
+            );
+        }
+        let h = 1e-2f32;
+        let (mut checked, mut skipped) = (0usize, 0usize);
+        let mut compare =
+            |what: &str, i: usize, lp: (f64, Vec<bool>), lm: (f64, Vec<bool>), analytic: f32| {
+                if lp.1 != base || lm.1 != base {
+                    skipped += 1;
+                    return;
+                }
+                checked += 1;
+                let num = (lp.0 - lm.0) / (2.0 * h as f64);
+                let a = analytic as f64;
+                assert!(
+                    (num - a).abs() < 1e-3 + 2e-2 * num.abs().max(a.abs()),
+                    "{what} {i}: numeric {num} vs analytic {a}"
+                );
+            };
+        for i in (0..net.param_count()).step_by(stride) {
+            let orig = net.params[i];
+            net.params[i] = orig + h;
+            let lp = loss_and_pattern(net, &x, &e, &c, batch);
+            net.params[i] = orig - h;
+            let lm = loss_and_pattern(net, &x, &e, &c, batch);
+            net.params[i] = orig;
+            compare("param", i, lp, lm, g[i]);
+        }
+        for i in 0..e.len() {
+            let orig = e[i];
+            e[i] = orig + h;
+            let lp = loss_and_pattern(net, &x, &e, &c, batch);
+            e[i] = orig - h;
+            let lm = loss_and_pattern(net, &x, &e, &c, batch);
+            e[i] = orig;
+            compare("extra input", i, lp, lm, ge[i]);
+        }
+        assert!(checked > 0);
+        assert!(
+            skipped * 20 <= checked + skipped,
+            "{skipped} of {} coordinates skipped",
+            checked + skipped
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::init::lillicrap;
+    use crate::rng::Rng;
+
+    fn small_spec() -> MlpSpec {
+        MlpSpec {
+            input_dim: 3,
+            layers: vec![
+                (6, Activation::Relu),
+                (5, Activation::Tanh),
+                (2, Activation::Identity),
+            ],
+            extra: Some(ExtraInput { layer: 1, dim: 2 }),
+        }
+    }
+
+    fn random_net(spec: &MlpSpec, seed: u64) -> Mlp {
+        let mut net = Mlp::new(spec).unwrap();
+        let mut rng = Rng::new(seed);
+        for v in net.params_mut() {
+            *v = rng.uniform_f32(-1.0, 1.0);
+        }
+        net
+    }
+
+    #[test]
+    fn mlp_with_extra_input_gradients_match_finite_differences() {
+        let mut net = random_net(&small_spec(), 2);
+        gradcheck::check(&mut net, 4, 1, 3);
+    }
+
+    #[test]
+    fn extra_input_at_the_first_layer_works() {
+        let spec = MlpSpec {
+            input_dim: 2,
+            layers: vec![(4, Activation::Tanh), (1, Activation::Identity)],
+            extra: Some(ExtraInput { layer: 0, dim: 3 }),
+        };
+        let mut net = random_net(&spec, 4);
+        assert_eq!(net.layer(0).in_dim(), 5);
+        gradcheck::check(&mut net, 3, 1, 5);
+    }
+
+    #[test]
+    fn forward_of_one_row_equals_the_same_row_inside_a_batch() {
+        let mut net = random_net(&small_spec(), 6);
+        let x = [0.1, -0.2, 0.3, 0.5, 0.4, -0.9];
+        let e = [0.7, -0.1, 0.2, 0.3];
+        let both = net.forward(&x, &e, 2).unwrap().to_vec();
+        let second = net.forward(&x[3..], &e[2..], 1).unwrap().to_vec();
+        assert_eq!(&both[2..], &second[..]);
+    }
+
+    #[test]
+    fn params_round_trip_and_wrong_shapes_are_named_errors() {
+        let mut net = random_net(&small_spec(), 7);
+        lillicrap(&mut net, &mut Rng::new(8));
+        let p = net.to_params();
+        let json = serde_json::to_string(&p).unwrap();
+        let back: MlpParams = serde_json::from_str(&json).unwrap();
+        let mut other = Mlp::new(&small_spec()).unwrap();
+        other.load_params("critic", &back).unwrap();
+        assert_eq!(other.params(), net.params());
+
+        let mut bad = back.clone();
+        bad.layers[1].in_dim = 4;
+        let err = other.load_params("critic", &bad).unwrap_err();
+        assert!(
+            err.0.contains("critic layer 1") && err.0.contains("expected shape 8×5"),
+            "{err}"
+        );
+        let mut short = back.clone();
+        short.layers[2].weights.pop();
+        let err = other.load_params("critic", &short).unwrap_err();
+        assert!(
+            err.0.contains("critic layer 2") && err.0.contains("expected 10 weights"),
+            "{err}"
+        );
+        let mut nan = back;
+        nan.layers[0].bias[0] = f32::NAN;
+        assert!(other.load_params("critic", &nan).is_err());
+        assert_eq!(
+            other.params(),
+            net.params(),
+            "failed loads must not change the net"
+        );
+    }
+
+    #[test]
+    fn soft_update_moves_by_tau() {
+        let a = random_net(&small_spec(), 9);
+        let mut t = random_net(&small_spec(), 10);
+        let before = t.params().to_vec();
+        t.soft_update_from(&a, 0.25).unwrap();
+        for ((&n, &o), &s) in t.params().iter().zip(&before).zip(a.params()) {
+            assert!((n - (0.25 * s + 0.75 * o)).abs() < 1e-6);
+        }
+    }
+}
