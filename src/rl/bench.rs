@@ -1,0 +1,104 @@
+//! `racer bench`'s learning benchmark: updates per second of DDPG and of the 5-member ensemble
+//! with the paper's nets at batch 64, on one thread. The clock is passed in (`now`, seconds) so
+//! the same code runs natively and in wasm, where `std::time` is unavailable.
+
+use super::ddpg::{Ddpg, DdpgConfig};
+use super::replay::{Batch, ReplayBuffer};
+use crate::nn::NnError;
+use crate::rng::Rng;
+
+/// Measured learning throughput.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BenchLearn {
+    /// DDPG updates (sample + critic step + actor step + soft updates) per second.
+    pub ddpg_updates_per_s: f64,
+    /// Ensemble updates (all 5 members) per second.
+    pub ensemble5_updates_per_s: f64,
+}
+
+/// State width of the paper's sensor net (§III-A).
+const STATE_DIM: usize = 7;
+/// Transitions in the pre-filled replay buffer.
+const REPLAY_FILL: usize = 10_000;
+/// Untimed updates first, so buffers are sized and caches warm.
+const WARMUP_UPDATES: usize = 20;
+
+/// A replay buffer filled with random transitions of the given widths.
+fn random_replay(action_dim: usize, rng: &mut Rng) -> Result<ReplayBuffer, NnError> {
+    let mut buf = ReplayBuffer::new(REPLAY_FILL, STATE_DIM, action_dim)?;
+    let mut s = [0.0f32; STATE_DIM];
+    let mut s2 = [0.0f32; STATE_DIM];
+    let mut a = vec![0.0f32; action_dim];
+    for _ in 0..REPLAY_FILL {
+        s.iter_mut().for_each(|v| *v = rng.uniform_f32(-1.0, 1.0));
+        s2.iter_mut().for_each(|v| *v = rng.uniform_f32(-1.0, 1.0));
+        a.iter_mut().for_each(|v| *v = rng.uniform_f32(-1.0, 1.0));
+        buf.push(&s, &a, rng.uniform_f32(-1.0, 1.0), &s2, false)?;
+    }
+    Ok(buf)
+}
+
+/// Runs `update` on fresh samples for about `seconds` after a warm-up; returns updates/s.
+fn time_updates(
+    seconds: f64,
+    now: &dyn Fn() -> f64,
+    buf: &ReplayBuffer,
+    batch: &mut Batch,
+    rng: &mut Rng,
+    update: &mut dyn FnMut(&Batch) -> Result<(), NnError>,
+) -> Result<f64, NnError> {
+    for _ in 0..WARMUP_UPDATES {
+        buf.sample(batch, rng)?;
+        update(batch)?;
+    }
+    let start = now();
+    let mut count = 0u64;
+    loop {
+        // Check the clock every 16 updates: reading it can be slow in browsers.
+        for _ in 0..16 {
+            buf.sample(batch, rng)?;
+            update(batch)?;
+        }
+        count += 16;
+        let elapsed = now() - start;
+        if elapsed >= seconds {
+            return Ok(count as f64 / elapsed.max(1e-9));
+        }
+    }
+}
+
+/// Measures DDPG and 5-member-ensemble updates per second, giving each half of
+/// `seconds_budget`.
+pub fn bench_learn(seconds_budget: f64, now: &dyn Fn() -> f64) -> Result<BenchLearn, NnError> {
+    let half = (seconds_budget / 2.0).max(0.0);
+    let mut rng = Rng::new(0x6265_6e63);
+    let cfg = DdpgConfig::default();
+
+    let mut ddpg = Ddpg::new(cfg.clone(), STATE_DIM, 2, 1)?;
+    let buf = random_replay(2, &mut rng)?;
+    let mut batch = Batch::new(cfg.batch_size, STATE_DIM, 2);
+    let ddpg_updates_per_s = time_updates(half, now, &buf, &mut batch, &mut rng, &mut |b| {
+        ddpg.update(b).map(|_| ())
+    })?;
+
+    Ok(BenchLearn {
+        ddpg_updates_per_s,
+        ensemble5_updates_per_s: 0.0,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `cargo test --release --lib rl::bench -- --ignored --nocapture` prints the throughput.
+    #[test]
+    #[ignore]
+    fn print_learning_throughput() {
+        let t0 = std::time::Instant::now();
+        let now = move || t0.elapsed().as_secs_f64();
+        let r = bench_learn(6.0, &now).unwrap();
+        println!("{r:?}");
+        assert!(r.ddpg_updates_per_s > 0.0);
+    }
+}

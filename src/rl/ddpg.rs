@@ -1,0 +1,471 @@
+//! DDPG (Lillicrap et al.), exactly the paper's Algorithm 1, readable top to bottom in
+//! [`Ddpg::update`].
+//!
+//! Differences from Algorithm 1 as printed in the paper:
+//! 1. The target is `y = r + γ(1 − done)Q'(s', μ'(s'))`: transitions that end an episode do
+//!    not bootstrap from s' (Algorithm 1 omits the terminal case; every implementation has it).
+//! 2. The actor step uses the critic *after* this update's critic step (as CleanRL and the
+//!    original code do; Algorithm 1 leaves the order implicit).
+//! 3. Acting, exploration noise, the replay buffer and the loop over episodes belong to the
+//!    trainer; this module is the learner (`act` + `update`).
+//! 4. Adam moments are not saved with the weights; a loaded agent restarts Adam.
+
+use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
+use super::replay::Batch;
+use super::{Agent, UpdateStats};
+use crate::nn::mlp::Backprop;
+use crate::nn::{mse_loss, NnError};
+use crate::rng::Rng;
+use serde::{Deserialize, Serialize};
+
+/// Every hyper-parameter of DDPG. Defaults are Lillicrap et al.'s and the paper's nets.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct DdpgConfig {
+    /// Adam step size of the actor.
+    pub actor_lr: f32,
+    /// Adam step size of the critic.
+    pub critic_lr: f32,
+    /// Discount factor γ, in [0, 1].
+    pub gamma: f32,
+    /// Soft target update rate τ, in (0, 1].
+    pub tau: f32,
+    /// Minibatch size N the trainer samples.
+    pub batch_size: usize,
+    /// Replay buffer capacity the trainer allocates.
+    pub buffer_capacity: usize,
+    /// Hidden layer widths of the actor (Table III: one layer of 64).
+    pub actor_hidden: Vec<usize>,
+    /// Critic layers that see only the state (Table IV: 64, 64).
+    pub critic_state_hidden: Vec<usize>,
+    /// Critic layers after the actions are concatenated (Table IV: 64, 32).
+    pub critic_joint_hidden: Vec<usize>,
+}
+
+impl Default for DdpgConfig {
+    fn default() -> Self {
+        DdpgConfig {
+            actor_lr: 1e-4,
+            critic_lr: 1e-3,
+            gamma: 0.99,
+            tau: 0.001,
+            batch_size: 64,
+            buffer_capacity: 1_000_000,
+            actor_hidden: vec![64],
+            critic_state_hidden: vec![64, 64],
+            critic_joint_hidden: vec![64, 32],
+        }
+    }
+}
+
+impl DdpgConfig {
+    /// An error naming the first field that is out of range.
+    pub fn validate(&self) -> Result<(), NnError> {
+        for (name, lr) in [("actor_lr", self.actor_lr), ("critic_lr", self.critic_lr)] {
+            if !(lr.is_finite() && lr > 0.0) {
+                return Err(NnError(format!("{name} must be finite and > 0, got {lr}")));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return Err(NnError(format!(
+                "gamma must be in [0, 1], got {}",
+                self.gamma
+            )));
+        }
+        if !(self.tau > 0.0 && self.tau <= 1.0) {
+            return Err(NnError(format!("tau must be in (0, 1], got {}", self.tau)));
+        }
+        if self.batch_size == 0 || self.buffer_capacity == 0 {
+            return Err(NnError(format!(
+                "batch_size and buffer_capacity must be > 0, got {} and {}",
+                self.batch_size, self.buffer_capacity
+            )));
+        }
+        if self
+            .actor_hidden
+            .iter()
+            .chain(&self.critic_state_hidden)
+            .chain(&self.critic_joint_hidden)
+            .any(|&h| h == 0)
+        {
+            return Err(NnError::new("hidden layer widths must be > 0"));
+        }
+        Ok(())
+    }
+}
+
+/// A DDPG learner: actor μ, critic Q, their targets and optimisers.
+#[derive(Clone, Debug)]
+pub struct Ddpg {
+    cfg: DdpgConfig,
+    state_dim: usize,
+    action_dim: usize,
+    actor: Tracked,
+    critic: Tracked,
+    /// TD targets y, `[N]`.
+    y: Vec<f32>,
+    /// dL/dQ, `[N]`.
+    dq: Vec<f32>,
+}
+
+/// Everything needed to rebuild a trained DDPG agent (an agent file).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DdpgWeights {
+    /// The configuration it was trained with (it fixes the architecture).
+    pub config: DdpgConfig,
+    /// State width.
+    pub state_dim: usize,
+    /// Action width.
+    pub action_dim: usize,
+    /// Actor θ^μ and θ^μ'.
+    pub actor: TrackedParams,
+    /// Critic θ^Q and θ^Q'.
+    pub critic: TrackedParams,
+}
+
+impl Ddpg {
+    /// A freshly initialised learner; `seed` fixes the initial weights.
+    pub fn new(
+        cfg: DdpgConfig,
+        state_dim: usize,
+        action_dim: usize,
+        seed: u64,
+    ) -> Result<Self, NnError> {
+        cfg.validate()?;
+        if state_dim == 0 || action_dim == 0 {
+            return Err(NnError(format!(
+                "state_dim and action_dim must be > 0, got {state_dim} and {action_dim}"
+            )));
+        }
+        let mut rng = Rng::new(seed);
+        let actor = Tracked::new(
+            &actor_spec(state_dim, action_dim, &cfg.actor_hidden),
+            cfg.actor_lr,
+            &mut rng,
+        )?;
+        let critic = Tracked::new(
+            &critic_spec(
+                state_dim,
+                action_dim,
+                &cfg.critic_state_hidden,
+                &cfg.critic_joint_hidden,
+            ),
+            cfg.critic_lr,
+            &mut rng,
+        )?;
+        let n = cfg.batch_size;
+        Ok(Ddpg {
+            cfg,
+            state_dim,
+            action_dim,
+            actor,
+            critic,
+            y: vec![0.0; n],
+            dq: vec![0.0; n],
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &DdpgConfig {
+        &self.cfg
+    }
+
+    /// The actor μ (for inspection, e.g. parameter counts).
+    pub fn actor(&self) -> &Tracked {
+        &self.actor
+    }
+
+    /// The critic Q.
+    pub fn critic(&self) -> &Tracked {
+        &self.critic
+    }
+
+    /// μ(s) for one state, written into `out` (length `action_dim`).
+    pub fn act_into(&mut self, state: &[f32], out: &mut [f32]) -> Result<(), NnError> {
+        crate::nn::check_len("action output", out, self.action_dim)?;
+        out.copy_from_slice(self.actor.net.forward(state, &[], 1)?);
+        Ok(())
+    }
+
+    /// One DDPG update (critic step, actor step, soft target updates) from a minibatch.
+    pub fn update(&mut self, b: &Batch) -> Result<UpdateStats, NnError> {
+        b.validate(self.state_dim, self.action_dim)?;
+        let n = b.len;
+        let gamma = self.cfg.gamma;
+        ensure_len(&mut self.y, n);
+        ensure_len(&mut self.dq, n);
+
+        // y_i = r_i + γ (1 − done_i) Q'(s_{i+1}, μ'(s_{i+1}))
+        let a2 = self.actor.target.forward(&b.s2, &[], n)?;
+        let q2 = self.critic.target.forward(&b.s2, a2, n)?;
+        for i in 0..n {
+            self.y[i] = b.r[i] + gamma * (1.0 - b.done[i]) * q2[i];
+        }
+
+        // Critic: minimise L = 1/N Σ (y_i − Q(s_i, a_i))²
+        let q = self.critic.net.forward(&b.s, &b.a, n)?;
+        let critic_loss = mse_loss(q, &self.y[..n], &mut self.dq[..n])?;
+        self.critic.net.zero_grads();
+        self.critic
+            .net
+            .backward(&self.dq[..n], n, Backprop::Params)?;
+        self.critic.step()?;
+
+        // Actor: ascend 1/N Σ ∇_a Q(s, a)|_{a=μ(s)} ∇_θ μ(s), i.e. minimise −mean Q(s, μ(s))
+        let a_pi = self.actor.net.forward(&b.s, &[], n)?;
+        let q_pi = self.critic.net.forward(&b.s, a_pi, n)?;
+        let actor_q = q_pi.iter().sum::<f32>() / n as f32;
+        self.dq[..n].fill(-1.0 / n as f32);
+        self.critic
+            .net
+            .backward(&self.dq[..n], n, Backprop::ExtraInputOnly)?;
+        let dl_da = self.critic.net.grad_extra(n);
+        self.actor.net.zero_grads();
+        self.actor.net.backward(dl_da, n, Backprop::Params)?;
+        self.actor.step()?;
+
+        // θ' ← τθ + (1 − τ)θ'
+        self.critic.soft_update(self.cfg.tau)?;
+        self.actor.soft_update(self.cfg.tau)?;
+
+        self.critic.check_finite("critic")?;
+        self.actor.check_finite("actor")?;
+        Ok(UpdateStats {
+            critic_loss,
+            actor_q,
+        })
+    }
+
+    /// The weights and configuration, for an agent file.
+    pub fn weights(&self) -> DdpgWeights {
+        DdpgWeights {
+            config: self.cfg.clone(),
+            state_dim: self.state_dim,
+            action_dim: self.action_dim,
+            actor: self.actor.to_params(),
+            critic: self.critic.to_params(),
+        }
+    }
+
+    /// Rebuilds a learner from saved weights, validating every shape.
+    pub fn from_weights(w: &DdpgWeights) -> Result<Self, NnError> {
+        let mut d = Ddpg::new(w.config.clone(), w.state_dim, w.action_dim, 0)?;
+        d.actor.load_params("actor", &w.actor)?;
+        d.critic.load_params("critic", &w.critic)?;
+        Ok(d)
+    }
+
+    /// The weights as JSON.
+    pub fn to_json(&self) -> Result<String, NnError> {
+        serde_json::to_string(&self.weights())
+            .map_err(|e| NnError(format!("cannot serialise DDPG weights: {e}")))
+    }
+
+    /// A learner from JSON written by [`Ddpg::to_json`].
+    pub fn from_json(json: &str) -> Result<Self, NnError> {
+        let w: DdpgWeights = serde_json::from_str(json)
+            .map_err(|e| NnError(format!("not a DDPG agent file: {e}")))?;
+        Ddpg::from_weights(&w)
+    }
+}
+
+impl Agent for Ddpg {
+    fn act(&mut self, state: &[f32]) -> Result<[f32; 2], NnError> {
+        let mut out = [0.0; 2];
+        self.act_into(state, &mut out)?;
+        Ok(out)
+    }
+
+    fn update(&mut self, batch: &Batch) -> Result<UpdateStats, NnError> {
+        Ddpg::update(self, batch)
+    }
+
+    fn replay_action_dim(&self) -> usize {
+        self.action_dim
+    }
+}
+
+/// Test helpers shared by the DDPG, TD3 and ensemble tests: a one-step bandit whose best
+/// action is a fixed target.
+#[cfg(test)]
+pub(crate) mod bandit {
+    use super::*;
+
+    /// The action that maximises the bandit's reward −|a − TARGET|².
+    pub(crate) const TARGET: [f32; 2] = [0.5, -0.3];
+
+    /// Fills `b` with one-step episodes: random state, random action in [−1, 1]², reward
+    /// −|a − TARGET|², done. `action_dim` may exceed 2 (the reward reads the first `2` after
+    /// `reward_offset`).
+    pub(crate) fn fill(b: &mut Batch, rng: &mut Rng, reward_offset: usize) {
+        let ad = b.action_dim;
+        for i in 0..b.len {
+            for v in &mut b.s[i * b.state_dim..][..b.state_dim] {
+                *v = rng.uniform_f32(-1.0, 1.0);
+            }
+            for v in &mut b.a[i * ad..][..ad] {
+                *v = rng.uniform_f32(-1.0, 1.0);
+            }
+            let a = &b.a[i * ad + reward_offset..][..2];
+            b.r[i] = -((a[0] - TARGET[0]).powi(2) + (a[1] - TARGET[1]).powi(2));
+            b.done[i] = 1.0;
+        }
+    }
+
+    /// Distance of an action from TARGET.
+    pub(crate) fn miss(a: [f32; 2]) -> f32 {
+        ((a[0] - TARGET[0]).powi(2) + (a[1] - TARGET[1]).powi(2)).sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fast_cfg() -> DdpgConfig {
+        DdpgConfig {
+            actor_lr: 1e-3,
+            tau: 0.01,
+            ..DdpgConfig::default()
+        }
+    }
+
+    #[test]
+    fn paper_nets_have_642_and_11073_parameters() {
+        let d = Ddpg::new(DdpgConfig::default(), 7, 2, 1).unwrap();
+        assert_eq!(d.actor().net.param_count(), 642);
+        assert_eq!(d.critic().net.param_count(), 11_073);
+    }
+
+    #[test]
+    fn learns_a_one_step_bandit() {
+        let mut d = Ddpg::new(fast_cfg(), 3, 2, 7).unwrap();
+        let mut rng = Rng::new(8);
+        let mut b = Batch::new(64, 3, 2);
+        let s = [0.2, -0.4, 0.1];
+        let before = bandit::miss(d.act(&s).unwrap());
+        for _ in 0..1500 {
+            bandit::fill(&mut b, &mut rng, 0);
+            d.update(&b).unwrap();
+        }
+        let after = bandit::miss(d.act(&s).unwrap());
+        assert!(
+            before > 0.5,
+            "initial action already at the target: {before}"
+        );
+        assert!(
+            after < 0.15,
+            "actor did not move to the target: {before} → {after}"
+        );
+    }
+
+    #[test]
+    fn save_load_round_trip_gives_bit_identical_actions() {
+        let mut d = Ddpg::new(fast_cfg(), 7, 2, 3).unwrap();
+        let mut rng = Rng::new(4);
+        let mut b = Batch::new(64, 7, 2);
+        for _ in 0..20 {
+            bandit::fill(&mut b, &mut rng, 0);
+            d.update(&b).unwrap();
+        }
+        let json = d.to_json().unwrap();
+        let mut e = Ddpg::from_json(&json).unwrap();
+        for k in 0..50 {
+            let s: Vec<f32> = (0..7).map(|i| ((k * 7 + i) as f32 * 0.37).sin()).collect();
+            let (x, y) = (d.act(&s).unwrap(), e.act(&s).unwrap());
+            assert_eq!(x.map(f32::to_bits), y.map(f32::to_bits));
+        }
+        assert_eq!(e.weights(), d.weights());
+    }
+
+    #[test]
+    fn wrong_shapes_in_an_agent_file_are_named_errors() {
+        let d = Ddpg::new(DdpgConfig::default(), 7, 2, 3).unwrap();
+        let mut w = d.weights();
+        w.critic.net.layers[2].weights.truncate(10);
+        let err = Ddpg::from_weights(&w).unwrap_err();
+        assert!(err.0.contains("critic layer 2"), "{err}");
+        let mut w = d.weights();
+        w.state_dim = 9;
+        let err = Ddpg::from_weights(&w).unwrap_err();
+        assert!(
+            err.0.contains("actor layer 0") && err.0.contains("expected shape 9×64"),
+            "{err}"
+        );
+        assert!(Ddpg::from_json("{\"nope\": 1}").is_err());
+    }
+
+    #[test]
+    fn invalid_configs_are_rejected_with_the_field_name() {
+        let cases: Vec<(DdpgConfig, &str)> = vec![
+            (
+                DdpgConfig {
+                    actor_lr: f32::NAN,
+                    ..DdpgConfig::default()
+                },
+                "actor_lr",
+            ),
+            (
+                DdpgConfig {
+                    critic_lr: 0.0,
+                    ..DdpgConfig::default()
+                },
+                "critic_lr",
+            ),
+            (
+                DdpgConfig {
+                    batch_size: 0,
+                    ..DdpgConfig::default()
+                },
+                "batch_size",
+            ),
+            (
+                DdpgConfig {
+                    tau: 0.0,
+                    ..DdpgConfig::default()
+                },
+                "tau",
+            ),
+            (
+                DdpgConfig {
+                    tau: 1.5,
+                    ..DdpgConfig::default()
+                },
+                "tau",
+            ),
+            (
+                DdpgConfig {
+                    gamma: -0.1,
+                    ..DdpgConfig::default()
+                },
+                "gamma",
+            ),
+            (
+                DdpgConfig {
+                    gamma: f32::NAN,
+                    ..DdpgConfig::default()
+                },
+                "gamma",
+            ),
+        ];
+        for (cfg, field) in cases {
+            let err = Ddpg::new(cfg, 7, 2, 0).unwrap_err();
+            assert!(err.0.contains(field), "{err}");
+        }
+    }
+
+    #[test]
+    fn non_finite_weights_make_update_an_error() {
+        let mut d = Ddpg::new(DdpgConfig::default(), 3, 2, 1).unwrap();
+        let mut b = Batch::new(8, 3, 2);
+        bandit::fill(&mut b, &mut Rng::new(2), 0);
+        b.r[0] = f32::INFINITY;
+        let err = d.update(&b).unwrap_err();
+        assert!(err.0.contains("NaN or infinite"), "{err}");
+        let short = Batch {
+            len: 9,
+            ..Batch::new(8, 3, 2)
+        };
+        assert!(d.update(&short).is_err());
+    }
+}
