@@ -1,6 +1,7 @@
 //! Adam (Kingma & Ba) over a flat parameter vector, with the paper's defaults β1 = 0.9,
 //! β2 = 0.999, ε = 1e-8. Flat vectors make one optimiser serve a whole network.
 
+use super::matmul::multiversion;
 use super::NnError;
 
 /// Adam state for one parameter vector.
@@ -55,21 +56,33 @@ impl Adam {
         }
         self.beta1_t *= self.beta1;
         self.beta2_t *= self.beta2;
+        let n = self.m.len();
         let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
         let c1 = 1.0 / (1.0 - self.beta1_t);
         let c2 = 1.0 / (1.0 - self.beta2_t);
-        let lr = self.lr;
-        for (((p, &g), m), v) in params
-            .iter_mut()
-            .zip(grads)
-            .zip(self.m.iter_mut())
-            .zip(self.v.iter_mut())
-        {
-            *m = b1 * *m + (1.0 - b1) * g;
-            *v = b2 * *v + (1.0 - b2) * g * g;
-            *p -= lr * (*m * c1) / ((*v * c2).sqrt() + eps);
-        }
+        adam_kernel(
+            &mut params[..n],
+            &grads[..n],
+            &mut self.m[..n],
+            &mut self.v[..n],
+            [b1, b2, eps, c1, c2, self.lr],
+        );
         Ok(())
+    }
+}
+
+multiversion! {
+    /// The element-wise Adam update; `k` = [β1, β2, ε, 1/(1 − β1ᵗ), 1/(1 − β2ᵗ), lr]. Indexing
+    /// equal-length slices (rather than a four-way zip) lets LLVM vectorise it.
+    fn adam_kernel(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], k: [f32; 6]) {
+        let [b1, b2, eps, c1, c2, lr] = k;
+        let n = p.len().min(g.len()).min(m.len()).min(v.len());
+        let (p, g, m, v) = (&mut p[..n], &g[..n], &mut m[..n], &mut v[..n]);
+        for i in 0..n {
+            m[i] = b1 * m[i] + (1.0 - b1) * g[i];
+            v[i] = b2 * v[i] + (1.0 - b2) * g[i] * g[i];
+            p[i] -= lr * (m[i] * c1) / ((v[i] * c2).sqrt() + eps);
+        }
     }
 }
 

@@ -4,9 +4,9 @@
 //! Every output element is accumulated in the same order (shared index ascending, starting from
 //! the value already in `c`) whatever the tiling or vector width, and no fused multiply-add is
 //! used, so results are bit-identical between the scalar, SSE, AVX2 and wasm builds. On x86_64
-//! the same code is compiled a second time with AVX2 enabled and picked at run time.
+//! the same code is compiled a second time with AVX2 enabled and picked at run time
+//! ([`multiversion`]).
 
-const ROWS: usize = 4;
 const COLS: usize = 16;
 
 /// `c[m×n] += a[m×k] · b[k×n]`, all row-major. Slices must be at least the stated sizes.
@@ -23,15 +23,21 @@ pub fn gemm_tn_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [
 fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
     {
+        if std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU was just checked to support AVX-512F.
+            unsafe { gemm_avx512::<TA>(m, k, n, a, b, c) };
+            return;
+        }
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU was just checked to support AVX2.
             unsafe { gemm_avx2::<TA>(m, k, n, a, b, c) };
             return;
         }
     }
-    gemm_generic::<TA>(m, k, n, a, b, c)
+    gemm_generic::<TA, 4>(m, k, n, a, b, c)
 }
 
+/// With 16 vector registers, 4 rows × 2 ymm of accumulators leave room for operands.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn gemm_avx2<const TA: bool>(
@@ -42,67 +48,164 @@ unsafe fn gemm_avx2<const TA: bool>(
     b: &[f32],
     c: &mut [f32],
 ) {
-    gemm_generic::<TA>(m, k, n, a, b, c)
+    gemm_generic::<TA, 4>(m, k, n, a, b, c)
 }
 
-#[inline(always)]
-fn gemm_generic<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    // Element (i, p) of the left operand.
-    let a_at = |i: usize, p: usize| if TA { a[p * m + i] } else { a[i * k + p] };
-    let mut i0 = 0;
-    while i0 + ROWS <= m {
-        let mut j0 = 0;
-        while j0 + COLS <= n {
-            let mut acc = [[0f32; COLS]; ROWS];
-            for (r, row) in acc.iter_mut().enumerate() {
-                row.copy_from_slice(&c[(i0 + r) * n + j0..][..COLS]);
-            }
-            for p in 0..k {
-                let brow = &b[p * n + j0..][..COLS];
-                let av = [
-                    a_at(i0, p),
-                    a_at(i0 + 1, p),
-                    a_at(i0 + 2, p),
-                    a_at(i0 + 3, p),
-                ];
-                for (row, &ar) in acc.iter_mut().zip(av.iter()) {
-                    for (cq, &bq) in row.iter_mut().zip(brow.iter()) {
-                        *cq += ar * bq;
-                    }
-                }
-            }
-            for (r, row) in acc.iter().enumerate() {
-                c[(i0 + r) * n + j0..][..COLS].copy_from_slice(row);
-            }
-            j0 += COLS;
-        }
-        for i in i0..i0 + ROWS {
-            scalar_cols(i, j0, k, n, &a_at, b, c);
-        }
-        i0 += ROWS;
-    }
-    for i in i0..m {
-        scalar_cols(i, 0, k, n, &a_at, b, c);
-    }
-}
-
-/// The leftover columns `j0..n` of row `i`, in the same accumulation order as the tiles.
-#[inline(always)]
-fn scalar_cols(
-    i: usize,
-    j0: usize,
+/// A 16-column tile row is one zmm; 8 rows keep 8 independent additions in flight.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn gemm_avx512<const TA: bool>(
+    m: usize,
     k: usize,
     n: usize,
-    a_at: &impl Fn(usize, usize) -> f32,
+    a: &[f32],
     b: &[f32],
     c: &mut [f32],
 ) {
-    for j in j0..n {
-        let mut s = c[i * n + j];
-        for p in 0..k {
-            s += a_at(i, p) * b[p * n + j];
+    gemm_generic::<TA, 8>(m, k, n, a, b, c)
+}
+
+/// Defines `fn $name(args)` whose body is compiled twice, plain and with AVX2 (x86_64 only),
+/// the AVX2 copy being picked at run time. AVX2 without FMA only widens vectors; each lane
+/// rounds exactly as the scalar code, so results do not change.
+macro_rules! multiversion {
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $body:block) => {
+        $(#[$m])* $vis fn $name($($arg: $ty),*) {
+            #[inline(always)]
+            fn inner($($arg: $ty),*) $body
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2($($arg: $ty),*) {
+                inner($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU was just checked to support AVX2.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            inner($($arg),*)
         }
-        c[i * n + j] = s;
+    };
+}
+pub(crate) use multiversion;
+
+/// Row blocks of `R` rows by 16-column tiles; leftover columns (fewer than 16, e.g. the 1- and
+/// 2-wide output layers) go through [`narrow`], which vectorises along rows instead.
+#[inline(always)]
+fn gemm_generic<const TA: bool, const R: usize>(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    b: &[f32],
+    c: &mut [f32],
+) {
+    let full = n - n % COLS;
+    let mut i0 = 0;
+    while i0 + R <= m {
+        tiles::<TA, R>(i0, full, m, k, n, a, b, c);
+        i0 += R;
+    }
+    while i0 < m {
+        tiles::<TA, 1>(i0, full, m, k, n, a, b, c);
+        i0 += 1;
+    }
+    let mut j0 = full;
+    while j0 + 2 <= n {
+        narrow::<TA, 2>(j0, m, k, n, a, b, c);
+        j0 += 2;
+    }
+    if j0 < n {
+        narrow::<TA, 1>(j0, m, k, n, a, b, c);
+    }
+}
+
+/// Element (i, p) of the left operand.
+#[inline(always)]
+fn a_at<const TA: bool>(a: &[f32], m: usize, k: usize, i: usize, p: usize) -> f32 {
+    if TA {
+        a[p * m + i]
+    } else {
+        a[i * k + p]
+    }
+}
+
+/// Rows `i0..i0 + R`, columns `0..full` (a multiple of 16) of `c`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn tiles<const TA: bool, const R: usize>(
+    i0: usize,
+    full: usize,
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    b: &[f32],
+    c: &mut [f32],
+) {
+    let mut j0 = 0;
+    while j0 < full {
+        let mut acc = [[0f32; COLS]; R];
+        for (r, row) in acc.iter_mut().enumerate() {
+            row.copy_from_slice(&c[(i0 + r) * n + j0..][..COLS]);
+        }
+        for p in 0..k {
+            let brow = &b[p * n + j0..][..COLS];
+            for (r, row) in acc.iter_mut().enumerate() {
+                let ar = a_at::<TA>(a, m, k, i0 + r, p);
+                for (cq, &bq) in row.iter_mut().zip(brow.iter()) {
+                    *cq += ar * bq;
+                }
+            }
+        }
+        for (r, row) in acc.iter().enumerate() {
+            c[(i0 + r) * n + j0..][..COLS].copy_from_slice(row);
+        }
+        j0 += COLS;
+    }
+}
+
+/// Columns `j0..j0 + W` of `c`, 16 rows at a time held as one vector per column.
+#[inline(always)]
+fn narrow<const TA: bool, const W: usize>(
+    j0: usize,
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    b: &[f32],
+    c: &mut [f32],
+) {
+    const RB: usize = 16;
+    let mut i0 = 0;
+    while i0 < m {
+        let rows = RB.min(m - i0);
+        let mut acc = [[0f32; RB]; W];
+        for (q, col) in acc.iter_mut().enumerate() {
+            for (r, v) in col[..rows].iter_mut().enumerate() {
+                *v = c[(i0 + r) * n + j0 + q];
+            }
+        }
+        for p in 0..k {
+            let bp = &b[p * n + j0..][..W];
+            let mut av = [0f32; RB];
+            for (r, v) in av[..rows].iter_mut().enumerate() {
+                *v = a_at::<TA>(a, m, k, i0 + r, p);
+            }
+            for (col, &bq) in acc.iter_mut().zip(bp.iter()) {
+                for (cv, &ar) in col.iter_mut().zip(av.iter()) {
+                    *cv += ar * bq;
+                }
+            }
+        }
+        for (q, col) in acc.iter().enumerate() {
+            for (r, &v) in col[..rows].iter().enumerate() {
+                c[(i0 + r) * n + j0 + q] = v;
+            }
+        }
+        i0 += RB;
     }
 }
 
@@ -142,7 +245,7 @@ mod tests {
             gemm_acc(m, k, n, &a, &b, &mut got);
             assert_eq!(got, want, "gemm_acc {m}×{k}×{n}");
             let mut generic = c0.clone();
-            gemm_generic::<false>(m, k, n, &a, &b, &mut generic);
+            gemm_generic::<false, 4>(m, k, n, &a, &b, &mut generic);
             assert_eq!(generic, want, "generic {m}×{k}×{n}");
             // aᵀ stored as [k×m]
             let mut at = vec![0.0; m * k];
@@ -154,6 +257,53 @@ mod tests {
             let mut got_t = c0.clone();
             gemm_tn_acc(m, k, n, &at, &b, &mut got_t);
             assert_eq!(got_t, want, "gemm_tn_acc {m}×{k}×{n}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod speed {
+    use super::*;
+
+    fn cpu() -> f64 {
+        std::fs::read_to_string("/proc/thread-self/schedstat")
+            .ok()
+            .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+            .map_or(f64::NAN, |ns| ns * 1e-9)
+    }
+
+    /// `cargo test --release --lib nn::matmul::speed -- --ignored --nocapture`: GMAC/s per shape.
+    #[test]
+    #[ignore]
+    fn print_gemm_throughput() {
+        for &(m, k, n, ta) in &[
+            (64, 64, 64, false),
+            (64, 7, 64, false),
+            (64, 66, 64, false),
+            (64, 64, 66, false),
+            (64, 64, 2, false),
+            (64, 64, 64, true),
+            (7, 64, 64, true),
+            (66, 64, 64, true),
+        ] {
+            let a = vec![0.5f32; m * k];
+            let b = vec![0.25f32; k * n];
+            let mut c = vec![0.0f32; m * n];
+            let reps = 20_000;
+            let t = cpu();
+            for _ in 0..reps {
+                if ta {
+                    gemm_tn_acc(m, k, n, &a, &b, &mut c);
+                } else {
+                    gemm_acc(m, k, n, &a, &b, &mut c);
+                }
+                std::hint::black_box(&mut c);
+            }
+            let dt = cpu() - t;
+            println!(
+                "{m}×{k}×{n} ta={ta}: {:.1} GMAC/s",
+                (m * k * n * reps) as f64 / dt * 1e-9
+            );
         }
     }
 }

@@ -3,6 +3,7 @@
 //! Table IV appends the actions after its second layer.
 
 use super::dense::{Activation, Dense};
+use super::matmul::multiversion;
 use super::{check_len, NnError};
 use serde::{Deserialize, Serialize};
 
@@ -187,7 +188,10 @@ impl Mlp {
 
     /// True if no parameter is NaN or infinite.
     pub fn all_finite(&self) -> bool {
-        self.params.iter().all(|v| v.is_finite())
+        // No early exit inside a chunk, so the check vectorises.
+        self.params
+            .chunks(16)
+            .all(|c| c.iter().fold(true, |ok, v| ok & v.is_finite()))
     }
 
     /// Forward pass of `batch` rows: `x` is `[batch×input]`, `extra` is `[batch×extra]` (empty
@@ -303,9 +307,7 @@ impl Mlp {
     /// Polyak averaging `θ' ← τ θ + (1 − τ) θ'` towards `src` (the target-network update).
     pub fn soft_update_from(&mut self, src: &Mlp, tau: f32) -> Result<(), NnError> {
         check_len("soft-update source", &src.params, self.params.len())?;
-        for (t, &s) in self.params.iter_mut().zip(&src.params) {
-            *t = tau * s + (1.0 - tau) * *t;
-        }
+        polyak(&mut self.params, &src.params, tau);
         Ok(())
     }
 
@@ -369,6 +371,15 @@ impl Mlp {
             b.copy_from_slice(&lp.bias);
         }
         Ok(())
+    }
+}
+
+multiversion! {
+    /// `t ← τ s + (1 − τ) t`, element-wise.
+    fn polyak(t: &mut [f32], s: &[f32], tau: f32) {
+        for (t, &s) in t.iter_mut().zip(s) {
+            *t = tau * s + (1.0 - tau) * *t;
+        }
     }
 }
 

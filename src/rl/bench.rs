@@ -91,14 +91,25 @@ pub fn bench_learn(seconds_budget: f64, now: &dyn Fn() -> f64) -> Result<BenchLe
 mod tests {
     use super::*;
 
-    /// `cargo test --release --lib rl::bench -- --ignored --nocapture` prints the throughput.
+    /// `cargo test --release --lib rl::bench -- --ignored --nocapture` prints the throughput,
+    /// by the wall clock and by this thread's CPU time (Linux), since the build machine is shared.
     #[test]
     #[ignore]
     fn print_learning_throughput() {
         let t0 = std::time::Instant::now();
-        let now = move || t0.elapsed().as_secs_f64();
-        let r = bench_learn(6.0, &now).unwrap();
-        println!("{r:?}");
+        let wall = move || t0.elapsed().as_secs_f64();
+        let r = bench_learn(6.0, &wall).unwrap();
+        println!("wall clock: {r:?}");
+        let cpu = || {
+            std::fs::read_to_string("/proc/thread-self/schedstat")
+                .ok()
+                .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+                .map_or(f64::NAN, |ns| ns * 1e-9)
+        };
+        if cpu().is_finite() {
+            let r = bench_learn(6.0, &cpu).unwrap();
+            println!("thread CPU time: {r:?}");
+        }
         assert!(r.ddpg_updates_per_s > 0.0);
     }
 }

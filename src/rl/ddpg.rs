@@ -198,8 +198,8 @@ impl Ddpg {
         // y_i = r_i + γ (1 − done_i) Q'(s_{i+1}, μ'(s_{i+1}))
         let a2 = self.actor.target.forward(&b.s2, &[], n)?;
         let q2 = self.critic.target.forward(&b.s2, a2, n)?;
-        for i in 0..n {
-            self.y[i] = b.r[i] + gamma * (1.0 - b.done[i]) * q2[i];
+        for (((y, &r), &d), &q) in self.y.iter_mut().zip(&b.r).zip(&b.done).zip(q2) {
+            *y = r + gamma * (1.0 - d) * q;
         }
 
         // Critic: minimise L = 1/N Σ (y_i − Q(s_i, a_i))²

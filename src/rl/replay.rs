@@ -202,7 +202,7 @@ mod tests {
     fn push_n(buf: &mut ReplayBuffer, from: usize, n: usize) {
         for k in from..from + n {
             let v = k as f32;
-            buf.push(&[v, v], &[v], v, &[v + 0.5, v + 0.5], k % 2 == 0)
+            buf.push(&[v, v], &[v], v, &[v + 0.5, v + 0.5], k.is_multiple_of(2))
                 .unwrap();
         }
     }
@@ -224,7 +224,14 @@ mod tests {
             assert_eq!(b.s[row * 2], v);
             assert_eq!(b.a[row], v);
             assert_eq!(b.s2[row * 2 + 1], v + 0.5);
-            assert_eq!(b.done[row], if v as usize % 2 == 0 { 1.0 } else { 0.0 });
+            assert_eq!(
+                b.done[row],
+                if (v as usize).is_multiple_of(2) {
+                    1.0
+                } else {
+                    0.0
+                }
+            );
             seen[v as usize] = true;
         }
         assert!(
