@@ -1,5 +1,6 @@
 //! ensemble-racer: the CarRacing environment, hand-written neural nets, DDPG and the paper's
 //! bootstrapped / multi-stage / ensemble methods, for native and WebAssembly targets.
+pub mod bench;
 pub mod env;
 pub mod nn;
 pub mod rl;

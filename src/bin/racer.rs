@@ -4,11 +4,25 @@
 use std::collections::BTreeMap;
 use std::process::ExitCode;
 
+use std::io::{BufRead, Write};
+
 use ensemble_racer::env::track::Track;
+use ensemble_racer::env::{Action, Env, EnvConfig};
+use ensemble_racer::train::{
+    evaluate, AgentFile, Driver, EpisodeLog, EvalConfig, Method, TrainConfig, Trainer,
+};
 
 const USAGE: &str = "usage: racer <command> [options]
 commands:
-  track   --seed S                       one track's summary as JSON
+  track    --seed S                      one track's summary as JSON
+  rollout  --seed S [--actions FILE]     step one car through CSV actions (steer,gas,brake per line;
+                                         stdin without --actions); one JSON object per step
+  train    --method M --episodes N --seed S --out FILE [--config FILE] [--log FILE.jsonl]
+           [--backbone ddpg|td3] [--ensemble-size K] [--ensemble-weights mean|learned]
+           [--features paper|lookahead] [--speed-cap V] [--stage-switch E] [--track-seed T]
+                                         methods: sensor, bootstrap, multistage, ensemble, cnn
+  eval     --agent FILE [--episodes 100] [--seed S] [--json] [--no-grass-termination]
+  bench    env|learn [--json] [--seconds T]
 ";
 
 /// A user error: printed to stderr, exit code 2.
@@ -113,12 +127,320 @@ fn cmd_track(opts: &Options) -> Result<(), UsageError> {
     Ok(())
 }
 
+/// Parses one CSV action line `steer,gas,brake`; `line_no` is 1-based for the message.
+fn parse_action(line: &str, line_no: usize) -> Result<Action, UsageError> {
+    let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+    if fields.len() != 3 {
+        return Err(UsageError(format!(
+            "actions line {line_no}: expected 3 numbers steer,gas,brake, got {} fields: '{line}'",
+            fields.len()
+        )));
+    }
+    let mut v = [0.0f64; 3];
+    for (slot, (field, name)) in v
+        .iter_mut()
+        .zip(fields.iter().zip(["steer", "gas", "brake"]))
+    {
+        let x: f64 = field.parse().map_err(|_| {
+            UsageError(format!(
+                "actions line {line_no}: {name} '{field}' is not a number"
+            ))
+        })?;
+        if !x.is_finite() {
+            return Err(UsageError(format!(
+                "actions line {line_no}: {name} is {x}; actions must be finite"
+            )));
+        }
+        *slot = x;
+    }
+    Ok(Action {
+        steer: v[0],
+        gas: v[1],
+        brake: v[2],
+    })
+}
+
+fn cmd_rollout(opts: &Options) -> Result<(), UsageError> {
+    opts.only(&["seed", "actions"])?;
+    let seed: u64 = opts.required("seed")?;
+    let reader: Box<dyn BufRead> = match opts.str("actions") {
+        Some(path) => Box::new(std::io::BufReader::new(
+            std::fs::File::open(path).map_err(|e| UsageError(format!("--actions {path}: {e}")))?,
+        )),
+        None => Box::new(std::io::BufReader::new(std::io::stdin())),
+    };
+    let mut env = Env::new(EnvConfig::default())?;
+    env.reset(seed);
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    let mut step = 0u32;
+    for (i, line) in reader.lines().enumerate() {
+        let line = line.map_err(|e| UsageError(format!("reading actions: {e}")))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let action = parse_action(&line, i + 1)?;
+        if env.is_done() {
+            eprintln!(
+                "racer: the episode ended at step {step}; actions from line {} on are ignored",
+                i + 1
+            );
+            break;
+        }
+        let outcome = env
+            .step(&[action])
+            .map_err(|e| UsageError(format!("actions line {}: {e}", i + 1)))?;
+        step += 1;
+        let car = env.car(0);
+        let s = env.sensors(0);
+        let p = car.position();
+        let json = serde_json::json!({
+            "step": step,
+            "x": p.x,
+            "y": p.y,
+            "angle": car.angle(),
+            "speed": car.speed(),
+            "reward": outcome.rewards[0],
+            "visited": env.visited_count(0),
+            "done": outcome.done,
+            "sensors": s.to_array(),
+        });
+        writeln!(out, "{json}")?;
+    }
+    out.flush()?;
+    Ok(())
+}
+
+/// Seconds since the first call, for the library's benchmark and progress clocks.
+fn now_s() -> f64 {
+    use std::sync::OnceLock;
+    use std::time::Instant;
+    static START: OnceLock<Instant> = OnceLock::new();
+    START.get_or_init(Instant::now).elapsed().as_secs_f64()
+}
+
+fn cmd_bench(rest: &[String]) -> Result<(), UsageError> {
+    let (what, rest) = rest
+        .split_first()
+        .ok_or_else(|| UsageError("bench needs 'env' or 'learn'".into()))?;
+    let opts = Options::parse(rest, &["json"])?;
+    opts.only(&["json", "seconds"])?;
+    let seconds: f64 = opts.get("seconds", 3.0)?;
+    if !(seconds.is_finite() && seconds > 0.0) {
+        return Err(UsageError(format!("--seconds must be > 0, got {seconds}")));
+    }
+    let result = match what.as_str() {
+        "env" => ensemble_racer::bench::bench_env(seconds, &now_s),
+        "learn" => ensemble_racer::bench::bench_learn(seconds, &now_s)?,
+        other => {
+            return Err(UsageError(format!(
+                "unknown benchmark '{other}' (env or learn)"
+            )))
+        }
+    };
+    if opts.flag("json") {
+        println!("{result}");
+    } else {
+        for (k, v) in result.as_object().into_iter().flatten() {
+            println!("{k:<28} {v}");
+        }
+    }
+    Ok(())
+}
+
+/// Overrides from the command line on top of a preset or config file.
+fn train_config(opts: &Options) -> Result<TrainConfig, UsageError> {
+    let method: Method = opts.required("method")?;
+    let mut cfg = match opts.str("config") {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| UsageError(format!("--config {path}: {e}")))?;
+            let mut value: serde_json::Value = serde_json::from_str(&text)
+                .map_err(|e| UsageError(format!("--config {path}: not valid JSON: {e}")))?;
+            // Fields the file leaves out come from the method's preset.
+            let preset = serde_json::to_value(TrainConfig::preset(method))?;
+            merge_json(&mut value, &preset);
+            value["method"] = serde_json::to_value(method)?;
+            serde_json::from_value(value)
+                .map_err(|e| UsageError(format!("--config {path}: {e}")))?
+        }
+        None => TrainConfig::preset(method),
+    };
+    let episodes: i64 = opts.required("episodes")?;
+    if episodes <= 0 || episodes > u32::MAX as i64 {
+        return Err(UsageError(format!(
+            "--episodes must be a positive count, got {episodes}"
+        )));
+    }
+    cfg.episodes = episodes as u32;
+    if cfg.method == Method::Multistage && opts.str("stage-switch").is_none() {
+        cfg.stages.stage_switch = Some(cfg.episodes / 2);
+    }
+    cfg.seed = opts.required("seed")?;
+    cfg.track_seed = opts.get("track-seed", cfg.seed.wrapping_add(1))?;
+    cfg.policy.backbone = opts.get("backbone", cfg.policy.backbone)?;
+    cfg.policy.ensemble_size = opts.get("ensemble-size", cfg.policy.ensemble_size)?;
+    cfg.policy.ensemble_weights = opts.get("ensemble-weights", cfg.policy.ensemble_weights)?;
+    cfg.features = opts.get("features", cfg.features)?;
+    if let Some(v) = opts.str("speed-cap") {
+        let cap: f64 = v
+            .parse()
+            .map_err(|e| UsageError(format!("--speed-cap '{v}': {e}")))?;
+        cfg.stages.speed_cap = Some(cap);
+    }
+    if let Some(v) = opts.str("stage-switch") {
+        let sw: u32 = v
+            .parse()
+            .map_err(|e| UsageError(format!("--stage-switch '{v}': {e}")))?;
+        cfg.stages.stage_switch = Some(sw);
+    }
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+/// Fills the fields of `value` that `defaults` has and `value` lacks, recursively.
+fn merge_json(value: &mut serde_json::Value, defaults: &serde_json::Value) {
+    if let (Some(v), Some(d)) = (value.as_object_mut(), defaults.as_object()) {
+        for (k, dv) in d {
+            match v.get_mut(k) {
+                Some(existing) => merge_json(existing, dv),
+                None => {
+                    v.insert(k.clone(), dv.clone());
+                }
+            }
+        }
+    }
+}
+
+/// One progress line on stderr: episode, last score, moving average, ETA.
+fn progress(log: &EpisodeLog, history: &[EpisodeLog], total: u32, elapsed_s: f64) {
+    let tail = &history[history.len().saturating_sub(20)..];
+    let avg_len = tail.iter().map(|l| l.length as f64).sum::<f64>() / tail.len().max(1) as f64;
+    let avg_reward = tail.iter().map(|l| l.stage_reward).sum::<f64>() / tail.len().max(1) as f64;
+    let done = log.episode + 1;
+    let eta = elapsed_s / done as f64 * (total - done) as f64;
+    let width = 24;
+    let filled = (done as usize * width) / total.max(1) as usize;
+    eprint!(
+        "\r[{}{}] ep {done}/{total}  reward {:>9.0}  len {:>4}  avg20 reward {:>9.0} len {:>6.1}  ETA {:>5.0}s ",
+        "#".repeat(filled),
+        ".".repeat(width - filled),
+        log.stage_reward,
+        log.length,
+        avg_reward,
+        avg_len,
+        eta
+    );
+}
+
+fn cmd_train(opts: &Options) -> Result<(), UsageError> {
+    opts.only(&[
+        "method",
+        "episodes",
+        "seed",
+        "out",
+        "config",
+        "log",
+        "backbone",
+        "ensemble-size",
+        "ensemble-weights",
+        "features",
+        "speed-cap",
+        "stage-switch",
+        "track-seed",
+    ])?;
+    let out_path: String = opts.required("out")?;
+    let cfg = train_config(opts)?;
+    let mut log_file = match opts.str("log") {
+        Some(path) => Some(std::io::BufWriter::new(
+            std::fs::File::create(path).map_err(|e| UsageError(format!("--log {path}: {e}")))?,
+        )),
+        None => None,
+    };
+    let total = cfg.episodes;
+    let mut trainer = Trainer::new(cfg)?;
+    let start = now_s();
+    while !trainer.finished() {
+        for log in trainer.run(1000)? {
+            progress(&log, trainer.history(), total, now_s() - start);
+            if let Some(f) = log_file.as_mut() {
+                writeln!(f, "{}", serde_json::to_string(&log)?)?;
+            }
+        }
+    }
+    eprintln!();
+    if let Some(mut f) = log_file {
+        f.flush()?;
+    }
+    let file = trainer.agent_file()?;
+    std::fs::write(&out_path, file.to_json()?)
+        .map_err(|e| UsageError(format!("--out {out_path}: {e}")))?;
+    eprintln!(
+        "trained {} episodes, {} steps, {} updates in {:.1}s → {out_path}",
+        total,
+        trainer.total_steps(),
+        trainer.updates(),
+        now_s() - start
+    );
+    Ok(())
+}
+
+fn cmd_eval(opts: &Options) -> Result<(), UsageError> {
+    opts.only(&["agent", "episodes", "seed", "json", "no-grass-termination"])?;
+    let path: String = opts.required("agent")?;
+    let text =
+        std::fs::read_to_string(&path).map_err(|e| UsageError(format!("--agent {path}: {e}")))?;
+    let (file, policy) = AgentFile::from_json(&text)?;
+    let episodes: i64 = opts.get("episodes", 100)?;
+    if episodes <= 0 || episodes > u32::MAX as i64 {
+        return Err(UsageError(format!(
+            "--episodes must be a positive count, got {episodes}"
+        )));
+    }
+    let cfg = EvalConfig {
+        episodes: episodes as u32,
+        seed_start: opts.get("seed", 0)?,
+        grass_terminates: !opts.flag("no-grass-termination"),
+        ..EvalConfig::default()
+    };
+    let mut driver = Driver::from_file(&file, policy);
+    let report = evaluate(&mut driver, &cfg)?;
+    let summary = serde_json::json!({
+        "avg_reward": report.avg_reward,
+        "avg_length": report.avg_length,
+        "avg_speed": report.avg_speed,
+        "avg_gym_score": report.avg_gym_score,
+        "laps_completed": report.laps_completed,
+        "episodes": report.episodes,
+        "terminations": report.terminations,
+    });
+    if opts.flag("json") {
+        println!("{summary}");
+    } else {
+        println!(
+            "{} on {} unseen tracks: avg reward {:.0}, avg length {:.1} ticks, avg speed {:.1} m/s, gym score {:.1}, laps {:.0}%",
+            file.config.method.name(),
+            report.episodes,
+            report.avg_reward,
+            report.avg_length,
+            report.avg_speed,
+            report.avg_gym_score,
+            report.laps_completed * 100.0
+        );
+    }
+    Ok(())
+}
+
 fn run(args: &[String]) -> Result<(), UsageError> {
     let (command, rest) = args
         .split_first()
         .ok_or_else(|| UsageError("no command given".into()))?;
     match command.as_str() {
         "track" => cmd_track(&Options::parse(rest, &[])?),
+        "rollout" => cmd_rollout(&Options::parse(rest, &[])?),
+        "train" => cmd_train(&Options::parse(rest, &[])?),
+        "eval" => cmd_eval(&Options::parse(rest, &["json", "no-grass-termination"])?),
+        "bench" => cmd_bench(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

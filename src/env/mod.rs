@@ -102,6 +102,8 @@ pub enum EnvError {
         /// Cars in the env.
         num_cars: usize,
     },
+    /// The observation could not be rendered (wrong buffer size, non-finite pose).
+    Render(String),
 }
 
 impl fmt::Display for EnvError {
@@ -133,6 +135,7 @@ impl fmt::Display for EnvError {
             EnvError::NoSuchCar { car, num_cars } => {
                 write!(f, "car {car} does not exist; the env has {num_cars} car(s)")
             }
+            EnvError::Render(m) => write!(f, "observation: {m}"),
         }
     }
 }
@@ -140,7 +143,7 @@ impl fmt::Display for EnvError {
 impl std::error::Error for EnvError {}
 
 /// Why an episode ended (or `Running`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Termination {
     /// Not ended.
     Running,
@@ -525,8 +528,16 @@ pub fn scripted_action(k: u64) -> Action {
     let phase = (k / 60) % 4;
     Action {
         steer: 0.9 * libm::sin(k as f64 * 0.013) + 0.3 * libm::sin(k as f64 * 0.071),
-        gas: if phase < 2 { 0.2 + 0.4 * phase as f64 } else { 0.0 },
-        brake: if phase == 3 { 0.2 + 0.1 * (k % 9) as f64 } else { 0.0 },
+        gas: if phase < 2 {
+            0.2 + 0.4 * phase as f64
+        } else {
+            0.0
+        },
+        brake: if phase == 3 {
+            0.2 + 0.1 * (k % 9) as f64
+        } else {
+            0.0
+        },
     }
 }
 
@@ -603,5 +614,34 @@ pub fn bench_env_sensor(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
         if elapsed >= seconds || !elapsed.is_finite() {
             return steps as f64 / elapsed.max(1e-9);
         }
+    }
+}
+
+impl Env {
+    /// Renders car `car`'s 96×96×3 observation (§6) into `out` (96·96·3 bytes). All cars are
+    /// drawn; tiles any car touched are drawn in plain road grey.
+    pub fn observation(&self, car: usize, out: &mut [u8]) -> Result<(), EnvError> {
+        self.check_car(car)?;
+        let mut cars = [None; MAX_CARS];
+        for (slot, (i, c)) in cars.iter_mut().zip(self.cars.iter().enumerate()) {
+            let rgb = if i == 0 {
+                [204, 0, 0]
+            } else {
+                CAR_COLORS[i % CAR_COLORS.len()].map(|v| (v * 255.0).round() as u8)
+            };
+            *slot = Some(raster::RenderCar {
+                position: c.position(),
+                angle: c.angle(),
+                velocity: c.velocity(),
+                angular_velocity: c.angular_velocity(),
+                steer_angle: c.steer_angle(),
+                wheel_omega: c.wheel_omega(),
+                wheel_phase: c.wheel_phase(),
+                color: rgb,
+            });
+        }
+        let list: Vec<raster::RenderCar> = cars.iter().flatten().copied().collect();
+        raster::render_state(&self.track, &self.touched, &list, car, self.time_s(), out)
+            .map_err(EnvError::Render)
     }
 }

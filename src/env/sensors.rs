@@ -126,7 +126,11 @@ impl Sensors {
     /// in the CCW travel direction) it returns the centre-line heading there relative to the hull
     /// heading, and that centre-line point's position in the car frame. Negative or non-finite
     /// distances count as 0; distances beyond one lap stop at the end of the lap.
-    pub fn lookahead<const K: usize>(&self, track: &Track, distances_m: &[f64; K]) -> [Lookahead; K] {
+    pub fn lookahead<const K: usize>(
+        &self,
+        track: &Track,
+        distances_m: &[f64; K],
+    ) -> [Lookahead; K] {
         let n = track.len();
         let (sin, cos) = (libm::sin(self.hull_angle), libm::cos(self.hull_angle));
         let right = DVec2::new(cos, sin);
@@ -142,7 +146,11 @@ impl Sensors {
                 let seg = b - a;
                 let len = seg.length();
                 if remaining <= len || guard + 1 >= n {
-                    let t = if len > 0.0 { (remaining / len).min(1.0) } else { 0.0 };
+                    let t = if len > 0.0 {
+                        (remaining / len).min(1.0)
+                    } else {
+                        0.0
+                    };
                     break (a + seg * t, seg);
                 }
                 remaining -= len;

@@ -99,7 +99,14 @@ impl Default for Insight {
 
 impl Insight {
     /// Records one tick: the state variables and the agent's (pre-cap) action.
-    pub fn record(&mut self, speed: f64, angle_difference: f64, margin: f64, steer: f64, axis: f64) {
+    pub fn record(
+        &mut self,
+        speed: f64,
+        angle_difference: f64,
+        margin: f64,
+        steer: f64,
+        axis: f64,
+    ) {
         self.speed_vs_gas.add(speed, axis);
         self.angle_vs_steer.add(angle_difference, steer);
         self.margin_vs_steer.add(margin, steer);

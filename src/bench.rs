@@ -1,0 +1,76 @@
+//! The numbers `racer bench` prints, gathered from each module's benchmark function. Time comes
+//! in as a closure (seconds), so the same code runs natively and in wasm (`performance.now()`).
+
+use serde_json::{json, Value};
+
+use crate::env::{Action, Env, EnvConfig};
+use crate::nn::NnError;
+use crate::rng::Rng;
+
+/// Milliseconds per `reset` (track generation with retries, car, reset step), averaged.
+pub fn bench_reset_ms(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
+    let mut env = match Env::new(EnvConfig::default()) {
+        Ok(e) => e,
+        Err(_) => return f64::NAN,
+    };
+    let start = now();
+    let mut n = 0u64;
+    while now() - start < seconds || n == 0 {
+        env.reset(n);
+        n += 1;
+    }
+    (now() - start) * 1000.0 / n as f64
+}
+
+/// Env steps per second with the 96×96 observation rendered after every step (random actions,
+/// resets included).
+pub fn bench_env_pixels(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
+    let mut env = match Env::new(EnvConfig::default()) {
+        Ok(e) => e,
+        Err(_) => return f64::NAN,
+    };
+    let mut rng = Rng::new(11);
+    let mut frame = vec![0u8; 96 * 96 * 3];
+    let mut run = |steps: u64, env: &mut Env, rng: &mut Rng| {
+        for _ in 0..steps {
+            if env.is_done() {
+                env.reset(rng.next_u64() >> 1);
+            }
+            let a = Action {
+                steer: rng.uniform(-1.0, 1.0),
+                gas: rng.uniform(0.0, 1.0),
+                brake: rng.uniform(0.0, 0.2),
+            };
+            let _ = env.step(&[a]);
+            let _ = env.observation(0, &mut frame);
+        }
+    };
+    env.reset(0);
+    run(500, &mut env, &mut rng);
+    let start = now();
+    let mut n = 0u64;
+    while now() - start < seconds {
+        run(200, &mut env, &mut rng);
+        n += 200;
+    }
+    n as f64 / (now() - start)
+}
+
+/// `racer bench env`: sensor-only and pixel steps per second, reset time.
+pub fn bench_env(seconds: f64, now: &dyn Fn() -> f64) -> Value {
+    let third = seconds / 3.0;
+    json!({
+        "env_sensor_steps_per_s": crate::env::bench_env_sensor(third, now).round(),
+        "env_pixel_steps_per_s": bench_env_pixels(third, now).round(),
+        "reset_ms": (bench_reset_ms(third, now) * 1000.0).round() / 1000.0,
+    })
+}
+
+/// `racer bench learn`: updates per second of the paper's nets at batch 64, one thread.
+pub fn bench_learn(seconds: f64, now: &dyn Fn() -> f64) -> Result<Value, NnError> {
+    let l = crate::rl::bench::bench_learn(seconds, now)?;
+    Ok(json!({
+        "ddpg_updates_per_s": l.ddpg_updates_per_s.round(),
+        "ensemble5_updates_per_s": l.ensemble5_updates_per_s.round(),
+    }))
+}

@@ -1,0 +1,361 @@
+//! Agents: the learner behind a method (one DDPG/TD3 pair or an ensemble), and the versioned
+//! JSON agent file shared by the CLI and the browser.
+
+use serde::{Deserialize, Serialize};
+
+use super::features::Normalisation;
+use super::trainer::{EpisodeLog, TrainConfig};
+use super::TrainError;
+use crate::rl::noise::OrnsteinUhlenbeck;
+use crate::rl::{Batch, Ddpg, DdpgConfig, UpdateStats};
+use crate::rng::Rng;
+
+/// The methods of the paper's Table V.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Sensor-net DDPG baseline (§III-A).
+    Sensor,
+    /// Sensor net + crash replay + speed cap (§III-B).
+    Bootstrap,
+    /// Bootstrapping + two reward stages (§III-C).
+    Multistage,
+    /// Bootstrapping + MADDPG-style ensemble (§III-D).
+    Ensemble,
+    /// CNN baseline on pixels (§III-A, Tables I–II).
+    Cnn,
+}
+
+impl Method {
+    /// Every method, in Table V order.
+    pub const ALL: [Method; 5] = [
+        Method::Cnn,
+        Method::Sensor,
+        Method::Bootstrap,
+        Method::Multistage,
+        Method::Ensemble,
+    ];
+
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Sensor => "sensor",
+            Method::Bootstrap => "bootstrap",
+            Method::Multistage => "multistage",
+            Method::Ensemble => "ensemble",
+            Method::Cnn => "cnn",
+        }
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                format!("unknown method '{s}' (expected sensor, bootstrap, multistage, ensemble or cnn)")
+            })
+    }
+}
+
+/// The learning algorithm under every method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backbone {
+    /// DDPG, the paper's choice.
+    Ddpg,
+    /// TD3 (twin critics, target smoothing, delayed actor): the paper's §VII question 1.
+    Td3,
+}
+
+impl std::str::FromStr for Backbone {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "ddpg" => Ok(Backbone::Ddpg),
+            "td3" => Ok(Backbone::Td3),
+            _ => Err(format!("unknown backbone '{s}' (expected ddpg or td3)")),
+        }
+    }
+}
+
+/// How the ensemble combines its members' actions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EnsembleWeights {
+    /// The paper's plain mean.
+    Mean,
+    /// Softmax weights trained to maximise the critics' value (§VII question 2).
+    Learned,
+}
+
+impl std::str::FromStr for EnsembleWeights {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "mean" => Ok(EnsembleWeights::Mean),
+            "learned" => Ok(EnsembleWeights::Learned),
+            _ => Err(format!(
+                "unknown ensemble weights '{s}' (expected mean or learned)"
+            )),
+        }
+    }
+}
+
+/// Largest ensemble.
+pub const MAX_ENSEMBLE: usize = 8;
+
+/// The learner's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PolicyConfig {
+    /// DDPG or TD3.
+    pub backbone: Backbone,
+    /// Members of the ensemble method (1–8; the other methods use one).
+    pub ensemble_size: usize,
+    /// Plain mean or learned weights.
+    pub ensemble_weights: EnsembleWeights,
+    /// Net sizes, learning rates, γ, τ, batch, buffer.
+    pub net: DdpgConfig,
+}
+
+impl Default for PolicyConfig {
+    fn default() -> Self {
+        PolicyConfig {
+            backbone: Backbone::Ddpg,
+            ensemble_size: 5,
+            ensemble_weights: EnsembleWeights::Mean,
+            net: DdpgConfig::default(),
+        }
+    }
+}
+
+impl PolicyConfig {
+    /// Rejects an ensemble size outside 1–8 and bad net settings.
+    pub fn validate(&self, _method: Method) -> Result<(), String> {
+        if !(1..=MAX_ENSEMBLE).contains(&self.ensemble_size) {
+            return Err(format!(
+                "ensemble size must be 1 to {MAX_ENSEMBLE}, got {}",
+                self.ensemble_size
+            ));
+        }
+        self.net.validate().map_err(|e| e.to_string())
+    }
+}
+
+/// The learner behind an agent.
+#[derive(Clone, Debug)]
+pub enum Policy {
+    /// One DDPG actor–critic pair.
+    Ddpg(Ddpg),
+}
+
+/// The learner's weights, as stored in agent files.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum PolicyWeights {
+    /// One DDPG pair.
+    Ddpg(crate::rl::ddpg::DdpgWeights),
+}
+
+impl Policy {
+    /// A freshly initialised learner for `method` over `state_dim` features.
+    pub fn new(
+        cfg: &PolicyConfig,
+        _method: Method,
+        state_dim: usize,
+        seed: u64,
+    ) -> Result<Policy, TrainError> {
+        Ok(Policy::Ddpg(Ddpg::new(
+            cfg.net.clone(),
+            state_dim,
+            2,
+            seed,
+        )?))
+    }
+
+    /// Actors whose noise processes the trainer keeps.
+    pub fn members(&self) -> usize {
+        match self {
+            Policy::Ddpg(_) => 1,
+        }
+    }
+
+    /// Width of the action rows in the replay buffer.
+    pub fn replay_action_dim(&self) -> usize {
+        match self {
+            Policy::Ddpg(_) => 2,
+        }
+    }
+
+    /// The deterministic action (evaluation, watching).
+    pub fn act(&mut self, state: &[f32]) -> Result<[f32; 2], TrainError> {
+        let mut out = [0.0f32; 2];
+        match self {
+            Policy::Ddpg(d) => d.act_into(state, &mut out)?,
+        }
+        Ok(out)
+    }
+
+    /// The exploring action the car executes; `replay_row` receives what the replay buffer
+    /// stores for it (the action itself, or every member's action for the ensemble).
+    pub fn act_explore(
+        &mut self,
+        state: &[f32],
+        noise: &mut [OrnsteinUhlenbeck],
+        rng: &mut Rng,
+        replay_row: &mut [f32],
+    ) -> Result<[f32; 2], TrainError> {
+        let mut a = self.act(state)?;
+        let mut n = [0.0f32; 2];
+        if let Some(process) = noise.first_mut() {
+            process.sample(rng, &mut n);
+        }
+        for (ai, ni) in a.iter_mut().zip(n) {
+            *ai = (*ai + ni).clamp(-1.0, 1.0);
+        }
+        replay_row[..2].copy_from_slice(&a);
+        Ok(a)
+    }
+
+    /// One gradient update.
+    pub fn update(&mut self, batch: &Batch) -> Result<UpdateStats, TrainError> {
+        Ok(match self {
+            Policy::Ddpg(d) => d.update(batch)?,
+        })
+    }
+
+    /// The weights for an agent file.
+    pub fn weights(&self) -> Result<PolicyWeights, TrainError> {
+        Ok(match self {
+            Policy::Ddpg(d) => PolicyWeights::Ddpg(d.weights()),
+        })
+    }
+
+    /// Rebuilds a learner from stored weights, checking every shape.
+    pub fn from_weights(w: &PolicyWeights) -> Result<Policy, TrainError> {
+        Ok(match w {
+            PolicyWeights::Ddpg(d) => Policy::Ddpg(Ddpg::from_weights(d)?),
+        })
+    }
+}
+
+/// What the file says about the run that produced it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrainingSummary {
+    /// Episodes trained.
+    pub episodes: u32,
+    /// Env steps taken.
+    pub steps: u64,
+    /// Gradient updates made.
+    pub updates: u64,
+    /// Mean stage reward of the last (up to) 20 episodes.
+    pub last20_stage_reward: f64,
+    /// Mean episode length of the last (up to) 20 episodes.
+    pub last20_length: f64,
+    /// Mean gym score of the last (up to) 20 episodes.
+    pub last20_gym_score: f64,
+    /// Evaluation metrics, when the file was evaluated after training.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evaluation: Option<super::eval::EvalReport>,
+}
+
+impl TrainingSummary {
+    /// Summarises a run's history.
+    pub fn from_history(history: &[EpisodeLog], steps: u64, updates: u64) -> TrainingSummary {
+        let tail = &history[history.len().saturating_sub(20)..];
+        let mean = |f: &dyn Fn(&EpisodeLog) -> f64| {
+            if tail.is_empty() {
+                0.0
+            } else {
+                tail.iter().map(f).sum::<f64>() / tail.len() as f64
+            }
+        };
+        TrainingSummary {
+            episodes: history.len() as u32,
+            steps,
+            updates,
+            last20_stage_reward: mean(&|l| l.stage_reward),
+            last20_length: mean(&|l| l.length as f64),
+            last20_gym_score: mean(&|l| l.gym_score),
+            evaluation: None,
+        }
+    }
+}
+
+/// Identifies our agent files.
+pub const AGENT_FORMAT: &str = "ensemble-racer-agent";
+/// The agent file version this build reads and writes.
+pub const AGENT_VERSION: u32 = 1;
+
+/// A saved agent: everything needed to drive exactly as it did after training.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct AgentFile {
+    /// Always [`AGENT_FORMAT`].
+    pub format: String,
+    /// Always [`AGENT_VERSION`] for files this build writes.
+    pub version: u32,
+    /// The training configuration (method, features, stages, …).
+    pub config: TrainConfig,
+    /// Feature normalisation the nets were trained with.
+    pub normalisation: Normalisation,
+    /// The learner's weights.
+    pub weights: PolicyWeights,
+    /// How it was trained.
+    pub summary: TrainingSummary,
+}
+
+impl AgentFile {
+    /// Wraps a trained learner.
+    pub fn new(
+        config: TrainConfig,
+        normalisation: Normalisation,
+        weights: PolicyWeights,
+        summary: TrainingSummary,
+    ) -> AgentFile {
+        AgentFile {
+            format: AGENT_FORMAT.into(),
+            version: AGENT_VERSION,
+            config,
+            normalisation,
+            weights,
+            summary,
+        }
+    }
+
+    /// Serialises to JSON.
+    pub fn to_json(&self) -> Result<String, TrainError> {
+        serde_json::to_string(self).map_err(|e| TrainError::AgentFile(e.to_string()))
+    }
+
+    /// Parses and checks a file: format, version, configuration, normalisation and every
+    /// weight shape. Any mismatch is an error naming what is wrong.
+    pub fn from_json(json: &str) -> Result<(AgentFile, Policy), TrainError> {
+        let value: serde_json::Value = serde_json::from_str(json)
+            .map_err(|e| TrainError::AgentFile(format!("not valid JSON: {e}")))?;
+        let format = value.get("format").and_then(|f| f.as_str());
+        if format != Some(AGENT_FORMAT) {
+            return Err(TrainError::AgentFile(format!(
+                "not an ensemble-racer agent (format is {:?}, expected \"{AGENT_FORMAT}\")",
+                format.unwrap_or("missing")
+            )));
+        }
+        match value.get("version").and_then(|v| v.as_u64()) {
+            Some(v) if v == AGENT_VERSION as u64 => {}
+            other => return Err(TrainError::AgentFile(format!(
+                "agent file version {} is not supported (this build reads version {AGENT_VERSION})",
+                other.map_or("missing".to_string(), |v| v.to_string())
+            ))),
+        }
+        let file: AgentFile = serde_json::from_value(value)
+            .map_err(|e| TrainError::AgentFile(format!("malformed agent file: {e}")))?;
+        file.config.validate()?;
+        file.normalisation
+            .validate(file.config.features)
+            .map_err(TrainError::AgentFile)?;
+        let policy = Policy::from_weights(&file.weights)?;
+        Ok((file, policy))
+    }
+}

@@ -1,0 +1,293 @@
+//! Evaluation with the paper's Table V metrics on tracks never used in training: average reward
+//! (the sum of f1 over an episode), average episode length (ticks until crash or limit) and
+//! average speed, beside the unshaped gym score, the share of laps completed and the
+//! termination causes; plus the Fig. 4 state→action bins. No exploration noise.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use super::agent::{AgentFile, Policy};
+use super::features::{to_env_action, FeatureSet, Normalisation};
+use super::insight::Insight;
+use super::trainer::observe;
+use super::TrainError;
+use crate::env::reward::{f1, F1Weights};
+use crate::env::{Action, Env, EnvConfig, Termination};
+
+/// A trained policy with everything that shapes its actions: features, normalisation, speed cap.
+#[derive(Clone, Debug)]
+pub struct Driver {
+    /// The learner.
+    pub policy: Policy,
+    /// What it sees.
+    pub features: FeatureSet,
+    /// How those features are scaled.
+    pub normalisation: Normalisation,
+    /// The speed cap it drives with (its last training stage's), m/s.
+    pub speed_cap: Option<f64>,
+    /// The evaluation reward's weights (always f1, as the paper evaluates).
+    pub f1: F1Weights,
+    raw: Vec<f32>,
+    state: Vec<f32>,
+}
+
+impl Driver {
+    /// A driver from its parts.
+    pub fn new(
+        policy: Policy,
+        features: FeatureSet,
+        normalisation: Normalisation,
+        speed_cap: Option<f64>,
+        f1: F1Weights,
+    ) -> Driver {
+        let dim = features.dim();
+        Driver {
+            policy,
+            features,
+            normalisation,
+            speed_cap,
+            f1,
+            raw: vec![0.0; dim],
+            state: vec![0.0; dim],
+        }
+    }
+
+    /// The driver an agent file describes.
+    pub fn from_file(file: &AgentFile, policy: Policy) -> Driver {
+        Driver::new(
+            policy,
+            file.config.features,
+            file.normalisation.clone(),
+            file.config.stages.final_speed_cap(),
+            file.config.stages.f1.clone(),
+        )
+    }
+
+    /// The deterministic action for car `car` of `env`, and the raw actor output.
+    pub fn act(&mut self, env: &Env, car: usize) -> Result<(Action, [f32; 2]), TrainError> {
+        observe(env, car, self.features, &mut self.raw);
+        self.normalisation.apply(&self.raw, &mut self.state);
+        let out = self.policy.act(&self.state)?;
+        let speed = env.sensors(car).speed;
+        Ok((to_env_action(out, speed, self.speed_cap), out))
+    }
+}
+
+/// Where and how long to evaluate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct EvalConfig {
+    /// Episodes (one track each).
+    pub episodes: u32,
+    /// Track seed of the first episode; episode i uses `seed_start + i` (must stay below 2^63,
+    /// where training tracks live).
+    pub seed_start: u64,
+    /// End an episode on grass with −100, as in training (the paper's setting).
+    pub grass_terminates: bool,
+    /// Tick limit.
+    pub max_steps: u32,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        EvalConfig {
+            episodes: 100,
+            seed_start: 0,
+            grass_terminates: true,
+            max_steps: crate::env::consts::MAX_EPISODE_STEPS,
+        }
+    }
+}
+
+impl EvalConfig {
+    /// Rejects zero episodes and seeds that reach the training range.
+    pub fn validate(&self) -> Result<(), TrainError> {
+        if self.episodes == 0 {
+            return Err(TrainError::Config(
+                "evaluation episodes must be at least 1".into(),
+            ));
+        }
+        if self
+            .seed_start
+            .checked_add(self.episodes as u64)
+            .is_none_or(|end| end > 1 << 63)
+        {
+            return Err(TrainError::Config(format!(
+                "evaluation seeds {}.. reach 2^63, where training tracks live",
+                self.seed_start
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// One evaluated episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EvalEpisode {
+    /// Track seed.
+    pub seed: u64,
+    /// Sum of f1.
+    pub reward: f64,
+    /// Ticks.
+    pub length: u32,
+    /// Mean speed, m/s.
+    pub mean_speed: f64,
+    /// Sum of the environment's step rewards.
+    pub gym_score: f64,
+    /// Every tile visited.
+    pub lap_completed: bool,
+    /// Why it ended.
+    pub termination: Termination,
+}
+
+/// The Table V metrics and their companions.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EvalReport {
+    /// Mean over episodes of the f1 sum (the paper's "average reward").
+    pub avg_reward: f64,
+    /// Mean episode length, ticks.
+    pub avg_length: f64,
+    /// Mean of the episodes' mean speeds, m/s.
+    pub avg_speed: f64,
+    /// Mean unshaped gym score.
+    pub avg_gym_score: f64,
+    /// Share of episodes in which every tile was visited, 0–1.
+    pub laps_completed: f64,
+    /// Episodes evaluated.
+    pub episodes: u32,
+    /// How many episodes ended each way.
+    pub terminations: BTreeMap<String, u32>,
+    /// The Fig. 4 state→action bins over every tick.
+    pub insight: Insight,
+    /// Per-episode results.
+    pub per_episode: Vec<EvalEpisode>,
+}
+
+impl EvalReport {
+    fn from_episodes(per_episode: Vec<EvalEpisode>, insight: Insight) -> EvalReport {
+        let n = per_episode.len().max(1) as f64;
+        let mean = |f: &dyn Fn(&EvalEpisode) -> f64| per_episode.iter().map(f).sum::<f64>() / n;
+        let mut terminations = BTreeMap::new();
+        for e in &per_episode {
+            *terminations
+                .entry(format!("{:?}", e.termination))
+                .or_insert(0) += 1;
+        }
+        EvalReport {
+            avg_reward: mean(&|e| e.reward),
+            avg_length: mean(&|e| e.length as f64),
+            avg_speed: mean(&|e| e.mean_speed),
+            avg_gym_score: mean(&|e| e.gym_score),
+            laps_completed: mean(&|e| e.lap_completed as u8 as f64),
+            episodes: per_episode.len() as u32,
+            terminations,
+            insight,
+            per_episode,
+        }
+    }
+}
+
+/// An evaluation in progress, advanced in chunks so a browser worker can report progress.
+pub struct Evaluator {
+    cfg: EvalConfig,
+    env: Env,
+    episode: u32,
+    in_episode: bool,
+    sums: (f64, f64, f64),
+    insight: Insight,
+    done: Vec<EvalEpisode>,
+}
+
+impl Evaluator {
+    /// Prepares `cfg.episodes` episodes.
+    pub fn new(cfg: EvalConfig) -> Result<Evaluator, TrainError> {
+        cfg.validate()?;
+        let env = Env::new(EnvConfig {
+            num_cars: 1,
+            grass_terminates: cfg.grass_terminates,
+            max_steps: cfg.max_steps,
+        })?;
+        Ok(Evaluator {
+            cfg,
+            env,
+            episode: 0,
+            in_episode: false,
+            sums: (0.0, 0.0, 0.0),
+            insight: Insight::default(),
+            done: Vec::new(),
+        })
+    }
+
+    /// Share of episodes finished, 0–1.
+    pub fn progress(&self) -> f64 {
+        self.episode as f64 / self.cfg.episodes as f64
+    }
+
+    /// True when every episode has run.
+    pub fn finished(&self) -> bool {
+        self.episode >= self.cfg.episodes
+    }
+
+    /// The environment, for drawing the episode being evaluated.
+    pub fn env(&self) -> &Env {
+        &self.env
+    }
+
+    /// Runs up to `ticks` env steps with `driver`.
+    pub fn run(&mut self, driver: &mut Driver, ticks: u32) -> Result<(), TrainError> {
+        for _ in 0..ticks {
+            if self.finished() {
+                break;
+            }
+            if !self.in_episode {
+                self.env.reset(self.cfg.seed_start + self.episode as u64);
+                self.sums = (0.0, 0.0, 0.0);
+                self.in_episode = true;
+            }
+            let (action, out) = driver.act(&self.env, 0)?;
+            let s = self.env.sensors(0);
+            self.insight.record(
+                s.speed,
+                s.angle_difference,
+                s.distance_to_right - s.distance_to_left,
+                out[0] as f64,
+                out[1] as f64,
+            );
+            let outcome = self.env.step(&[action])?;
+            let s = self.env.sensors(0);
+            self.sums.0 += f1(s, &driver.f1).total;
+            self.sums.1 += outcome.rewards[0];
+            self.sums.2 += s.speed;
+            if outcome.done {
+                let length = self.env.steps();
+                self.done.push(EvalEpisode {
+                    seed: self.cfg.seed_start + self.episode as u64,
+                    reward: self.sums.0,
+                    length,
+                    mean_speed: self.sums.2 / length.max(1) as f64,
+                    gym_score: self.sums.1,
+                    lap_completed: self.env.visited_count(0) == self.env.track().len(),
+                    termination: outcome.termination,
+                });
+                self.episode += 1;
+                self.in_episode = false;
+            }
+        }
+        Ok(())
+    }
+
+    /// The report over the episodes finished so far.
+    pub fn report(&self) -> EvalReport {
+        EvalReport::from_episodes(self.done.clone(), self.insight.clone())
+    }
+}
+
+/// Evaluates `driver` on `cfg.episodes` unseen tracks in one call.
+pub fn evaluate(driver: &mut Driver, cfg: &EvalConfig) -> Result<EvalReport, TrainError> {
+    let mut ev = Evaluator::new(cfg.clone())?;
+    while !ev.finished() {
+        ev.run(driver, 10_000)?;
+    }
+    Ok(ev.report())
+}

@@ -1,0 +1,190 @@
+//! What the nets see and what their outputs do: the normalised state features (the paper's 7
+//! sensors, optionally with lookahead sensors that are *not* in the paper) and the mapping from
+//! the actor's two outputs to the environment's [steer, gas, brake].
+
+use serde::{Deserialize, Serialize};
+
+use crate::env::consts::{TRACK_WIDTH, VELOCITY_HEADING_MIN_SPEED};
+use crate::env::Action;
+
+/// Which sensors feed the nets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FeatureSet {
+    /// The paper's 7 sensors (§III-A).
+    Paper,
+    /// The 7 sensors plus, for each distance in [`LOOKAHEAD_DISTANCES_M`], the centre line's
+    /// heading change and lateral offset there. Not in the paper: the 7 sensors cannot see a
+    /// bend coming, these can.
+    Lookahead,
+}
+
+impl std::str::FromStr for FeatureSet {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "paper" => Ok(FeatureSet::Paper),
+            "lookahead" => Ok(FeatureSet::Lookahead),
+            _ => Err(format!(
+                "unknown feature set '{s}' (expected paper or lookahead)"
+            )),
+        }
+    }
+}
+
+/// Distances ahead along the centre line for the lookahead sensors, m.
+pub const LOOKAHEAD_DISTANCES_M: [f64; 4] = [10.0, 20.0, 40.0, 70.0];
+
+impl FeatureSet {
+    /// Width of the state vector.
+    pub fn dim(self) -> usize {
+        match self {
+            FeatureSet::Paper => 7,
+            FeatureSet::Lookahead => 7 + 2 * LOOKAHEAD_DISTANCES_M.len(),
+        }
+    }
+}
+
+/// Fixed per-feature affine normalisation `(x − offset) · scale`, stored in agent files so a
+/// loaded agent sees exactly what it was trained on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Normalisation {
+    /// Subtracted first.
+    pub offset: Vec<f32>,
+    /// Then multiplied.
+    pub scale: Vec<f32>,
+}
+
+impl Normalisation {
+    /// The fixed scales, from the spec's units, that bring each feature to roughly [−1, 1]:
+    /// headings /π (car_angle is wrapped to (−π, π] first), angle_difference /(π/4)
+    /// (a quarter turn off the road direction is already a crash), flags as 0/1, distances
+    /// to the edges centred on the half-width and divided by it (so ±1 at the edges), speed
+    /// /50 m/s (half the 100 m/s cap); lookahead heading changes /(π/2) and offsets /30 m.
+    pub fn for_features(set: FeatureSet) -> Normalisation {
+        let pi = core::f32::consts::PI;
+        let w = TRACK_WIDTH as f32;
+        let mut offset = vec![0.0, 0.0, 0.0, 0.0, w, w, 0.0];
+        let mut scale = vec![1.0 / pi, 4.0 / pi, 1.0, 1.0, 1.0 / w, 1.0 / w, 1.0 / 50.0];
+        if set == FeatureSet::Lookahead {
+            for _ in LOOKAHEAD_DISTANCES_M {
+                offset.extend([0.0, 0.0]);
+                scale.extend([2.0 / pi, 1.0 / 30.0]);
+            }
+        }
+        Normalisation { offset, scale }
+    }
+
+    /// Width of the vectors it normalises.
+    pub fn dim(&self) -> usize {
+        self.scale.len()
+    }
+
+    /// Checks that it fits `set` and holds only finite numbers (for loaded files).
+    pub fn validate(&self, set: FeatureSet) -> Result<(), String> {
+        if self.offset.len() != set.dim() || self.scale.len() != set.dim() {
+            return Err(format!(
+                "normalisation has {} offsets and {} scales, the {:?} feature set needs {}",
+                self.offset.len(),
+                self.scale.len(),
+                set,
+                set.dim()
+            ));
+        }
+        if self
+            .offset
+            .iter()
+            .chain(&self.scale)
+            .any(|v| !v.is_finite())
+        {
+            return Err("normalisation holds a non-finite number".into());
+        }
+        Ok(())
+    }
+
+    /// Normalises `raw` into `out` (same length).
+    pub fn apply(&self, raw: &[f32], out: &mut [f32]) {
+        for (((o, x), off), s) in out.iter_mut().zip(raw).zip(&self.offset).zip(&self.scale) {
+            *o = (x - off) * s;
+        }
+    }
+}
+
+/// Wraps an angle into (−π, π].
+pub fn wrap_pi(a: f64) -> f64 {
+    let two_pi = 2.0 * core::f64::consts::PI;
+    let mut w = a - two_pi * libm::floor(a / two_pi);
+    if w > core::f64::consts::PI {
+        w -= two_pi;
+    }
+    w
+}
+
+/// Maps the actor's two outputs in [−1, 1] onto the environment's action. Output 0 is steer
+/// (+1 = right, as gym's action). Output 1 is one gas/brake axis: positive is gas, negative is
+/// brake, so the net cannot press both at once. `speed_cap` (the paper's bootstrapping speed
+/// limit, §III-B): while the car is faster than the cap, the gas part is cut to 0.
+pub fn to_env_action(out: [f32; 2], speed_m_per_s: f64, speed_cap: Option<f64>) -> Action {
+    let steer = (out[0] as f64).clamp(-1.0, 1.0);
+    let axis = (out[1] as f64).clamp(-1.0, 1.0);
+    let (mut gas, brake) = if axis >= 0.0 {
+        (axis, 0.0)
+    } else {
+        (0.0, -axis)
+    };
+    if let Some(cap) = speed_cap {
+        if speed_m_per_s > cap {
+            gas = 0.0;
+        }
+    }
+    Action { steer, gas, brake }
+}
+
+/// Lowest speed at which the heading sensor follows the velocity (re-exported for the UI).
+pub const HEADING_FOLLOWS_VELOCITY_ABOVE: f64 = VELOCITY_HEADING_MIN_SPEED;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axis_is_gas_or_brake_never_both() {
+        let a = to_env_action([0.3, 0.5], 10.0, None);
+        assert_eq!((a.gas, a.brake), (0.5, 0.0));
+        let b = to_env_action([0.3, -0.25], 10.0, None);
+        assert_eq!((b.gas, b.brake), (0.0, 0.25));
+        assert_eq!(b.steer, 0.3f32 as f64);
+    }
+
+    #[test]
+    fn speed_cap_cuts_gas_only_above_the_cap() {
+        assert_eq!(to_env_action([0.0, 1.0], 61.0, Some(60.0)).gas, 0.0);
+        assert_eq!(to_env_action([0.0, 1.0], 59.0, Some(60.0)).gas, 1.0);
+        // Braking is untouched by the cap.
+        assert_eq!(to_env_action([0.0, -1.0], 61.0, Some(60.0)).brake, 1.0);
+    }
+
+    #[test]
+    fn normalisation_centres_the_edges_and_validates() {
+        let n = Normalisation::for_features(FeatureSet::Paper);
+        let mut out = [0.0; 7];
+        let w = TRACK_WIDTH as f32;
+        n.apply(&[0.0, 0.0, 0.0, 0.0, w, w, 100.0], &mut out);
+        assert_eq!(out[4], 0.0);
+        assert_eq!(out[6], 2.0);
+        assert!(n.validate(FeatureSet::Paper).is_ok());
+        assert!(n.validate(FeatureSet::Lookahead).is_err());
+        let mut bad = n.clone();
+        bad.scale[0] = f32::NAN;
+        assert!(bad.validate(FeatureSet::Paper).is_err());
+    }
+
+    #[test]
+    fn wrap_pi_lands_in_the_half_open_interval() {
+        let pi = core::f64::consts::PI;
+        assert!((wrap_pi(3.0 * pi) - pi).abs() < 1e-12);
+        assert!((wrap_pi(-pi) - pi).abs() < 1e-12);
+        assert!((wrap_pi(0.5) - 0.5).abs() < 1e-12);
+        assert!((wrap_pi(2.0 * pi - 0.1) + 0.1).abs() < 1e-12);
+    }
+}

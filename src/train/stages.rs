@@ -1,0 +1,142 @@
+//! The paper's multi-stage training (§III-C): which shaped reward and which speed cap apply in
+//! which episode. Stage 1 trains on f1 (speed, heading, margin, grass) with cap 60; stage 2 on
+//! f2 (steering only) with cap 40. A single-stage method is stage 1 for ever.
+
+use serde::{Deserialize, Serialize};
+
+use crate::env::reward::{F1Weights, F2Weights};
+
+/// The reward schedule and speed caps of a training run; every number can change at run time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct StageConfig {
+    /// Weights of f1, the stage-1 reward and the evaluation reward.
+    pub f1: F1Weights,
+    /// Weights of f2, the stage-2 reward.
+    pub f2: F2Weights,
+    /// First episode (0-based) of stage 2; `None` = a single stage.
+    pub stage_switch: Option<u32>,
+    /// Speed cap of stage 1 in m/s (the paper's bootstrapping speed limit, 60); `None` = off.
+    pub speed_cap: Option<f64>,
+    /// Speed cap of stage 2 in m/s (the paper's 40); `None` = off.
+    pub stage2_speed_cap: Option<f64>,
+}
+
+impl Default for StageConfig {
+    fn default() -> Self {
+        StageConfig {
+            f1: F1Weights::default(),
+            f2: F2Weights::default(),
+            stage_switch: None,
+            speed_cap: None,
+            stage2_speed_cap: None,
+        }
+    }
+}
+
+/// Which shaped reward a stage pays.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StageReward {
+    /// The paper's f1.
+    F1,
+    /// The paper's f2.
+    F2,
+}
+
+/// What applies during one episode.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Stage {
+    /// 1 or 2.
+    pub number: u8,
+    /// The reward paid.
+    pub reward: StageReward,
+    /// The speed cap, m/s.
+    pub speed_cap: Option<f64>,
+}
+
+impl StageConfig {
+    /// The stage in force during `episode` (0-based).
+    pub fn stage(&self, episode: u32) -> Stage {
+        match self.stage_switch {
+            Some(switch) if episode >= switch => Stage {
+                number: 2,
+                reward: StageReward::F2,
+                speed_cap: self.stage2_speed_cap,
+            },
+            _ => Stage {
+                number: 1,
+                reward: StageReward::F1,
+                speed_cap: self.speed_cap,
+            },
+        }
+    }
+
+    /// The speed cap a trained agent drives with: the one of the last stage it trained in.
+    pub fn final_speed_cap(&self) -> Option<f64> {
+        if self.stage_switch.is_some() {
+            self.stage2_speed_cap
+        } else {
+            self.speed_cap
+        }
+    }
+
+    /// Rejects NaN weights, caps ≤ 0 and a stage switch at or beyond the episode count.
+    pub fn validate(&self, episodes: u32) -> Result<(), String> {
+        self.f1.validate().map_err(|e| e.to_string())?;
+        self.f2.validate().map_err(|e| e.to_string())?;
+        for (name, cap) in [
+            ("speed cap", self.speed_cap),
+            ("stage-2 speed cap", self.stage2_speed_cap),
+        ] {
+            if let Some(c) = cap {
+                if !(c.is_finite() && c > 0.0) {
+                    return Err(format!("{name} must be a positive number of m/s, got {c}"));
+                }
+            }
+        }
+        if let Some(s) = self.stage_switch {
+            if s == 0 || s >= episodes {
+                return Err(format!(
+                    "stage switch {s} must be between 1 and the episode count − 1 ({})",
+                    episodes.saturating_sub(1)
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stage_two_starts_at_the_switch_with_its_own_cap() {
+        let cfg = StageConfig {
+            stage_switch: Some(100),
+            speed_cap: Some(60.0),
+            stage2_speed_cap: Some(40.0),
+            ..StageConfig::default()
+        };
+        assert_eq!(cfg.stage(99).number, 1);
+        assert_eq!(cfg.stage(99).speed_cap, Some(60.0));
+        assert_eq!(cfg.stage(100).reward, StageReward::F2);
+        assert_eq!(cfg.stage(100).speed_cap, Some(40.0));
+        assert_eq!(cfg.final_speed_cap(), Some(40.0));
+    }
+
+    #[test]
+    fn bad_schedules_are_refused() {
+        let mut cfg = StageConfig {
+            stage_switch: Some(500),
+            ..StageConfig::default()
+        };
+        assert!(cfg.validate(400).is_err());
+        cfg.stage_switch = Some(200);
+        assert!(cfg.validate(400).is_ok());
+        cfg.speed_cap = Some(0.0);
+        assert!(cfg.validate(400).unwrap_err().contains("speed cap"));
+        cfg.speed_cap = Some(f64::NAN);
+        assert!(cfg.validate(400).is_err());
+    }
+}

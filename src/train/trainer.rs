@@ -1,0 +1,467 @@
+//! The episode loop (paper Algorithm 1 around a learner): act with exploration noise, step the
+//! environment, pay the stage reward, store the transition, replay crashes, update. Chunked
+//! (`run(steps)`, `run_for(seconds)`) so a browser worker can interleave training with messages.
+
+use serde::{Deserialize, Serialize};
+
+use super::agent::{AgentFile, Method, Policy, PolicyConfig, TrainingSummary};
+use super::bootstrap::CrashReplay;
+use super::features::{to_env_action, FeatureSet, Normalisation};
+use super::stages::{StageConfig, StageReward};
+use super::TrainError;
+use crate::env::reward::{f1, f2};
+use crate::env::{Env, EnvConfig, Termination};
+use crate::rl::noise::{OrnsteinUhlenbeck, OuConfig};
+use crate::rl::{Batch, ReplayBuffer};
+use crate::rng::Rng;
+
+/// Everything that defines a training run. One-line doc per field; `racer train --config FILE`
+/// reads this as JSON (missing fields take the method's preset).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct TrainConfig {
+    /// The paper's method this run reproduces.
+    pub method: Method,
+    /// Learner: backbone, ensemble size and weighting, net hyper-parameters.
+    pub policy: PolicyConfig,
+    /// Which sensors feed the nets.
+    pub features: FeatureSet,
+    /// Episodes to train.
+    pub episodes: u32,
+    /// Seed of nets, noise and replay sampling.
+    pub seed: u64,
+    /// Seed of the training tracks, separate from `seed` (training tracks never collide with the
+    /// evaluation tracks, see [`train_track_seed`]).
+    pub track_seed: u64,
+    /// Shaped rewards, stage switch and speed caps.
+    pub stages: StageConfig,
+    /// Crash bootstrapping.
+    pub crash_replay: CrashReplay,
+    /// Exploration noise.
+    pub noise: OuConfig,
+    /// Env steps before the first update (acting with the initial policy and noise meanwhile).
+    pub warmup_steps: u32,
+    /// Updates per env step after the warm-up.
+    pub updates_per_step: u32,
+    /// Multiplies the stage reward before it reaches the critic (f1 pays hundreds per tick;
+    /// 0.01 keeps Q values near 1–100, where Adam's default step sizes work).
+    pub reward_scale: f32,
+    /// Paper §IV: the episode ends with −100 as soon as the car is on grass.
+    pub grass_terminates: bool,
+    /// Tick limit of an episode (gym's TimeLimit).
+    pub max_steps: u32,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig::preset(Method::Sensor)
+    }
+}
+
+/// Seeds of training tracks have the top bit set; evaluation seeds given on the command line
+/// must be below 2^63, so the two sets never meet.
+pub fn train_track_seed(track_seed: u64, episode: u32) -> u64 {
+    let mut rng = Rng::derive(track_seed, episode as u64 + 1);
+    rng.next_u64() | (1 << 63)
+}
+
+impl TrainConfig {
+    /// The paper's settings for `method` (§III, Table V).
+    pub fn preset(method: Method) -> TrainConfig {
+        let mut cfg = TrainConfig {
+            method,
+            policy: PolicyConfig::default(),
+            features: FeatureSet::Paper,
+            episodes: 400,
+            seed: 0,
+            track_seed: 1,
+            stages: StageConfig::default(),
+            crash_replay: CrashReplay::default(),
+            noise: OuConfig::default(),
+            warmup_steps: 1000,
+            updates_per_step: 1,
+            reward_scale: 0.01,
+            grass_terminates: true,
+            max_steps: crate::env::consts::MAX_EPISODE_STEPS,
+        };
+        match method {
+            Method::Sensor | Method::Cnn => {}
+            Method::Bootstrap => {
+                cfg.crash_replay = CrashReplay::paper();
+                cfg.stages.speed_cap = Some(60.0);
+            }
+            Method::Multistage => {
+                cfg.crash_replay = CrashReplay::paper();
+                cfg.stages.speed_cap = Some(60.0);
+                cfg.stages.stage2_speed_cap = Some(40.0);
+                cfg.stages.stage_switch = Some(cfg.episodes / 2);
+            }
+            Method::Ensemble => {
+                cfg.crash_replay = CrashReplay::paper();
+                cfg.stages.speed_cap = Some(40.0);
+                cfg.policy.ensemble_size = 5;
+            }
+        }
+        cfg
+    }
+
+    /// Rejects what cannot train: zero episodes, bad rewards or caps, bad net settings.
+    pub fn validate(&self) -> Result<(), TrainError> {
+        if self.episodes == 0 {
+            return Err(TrainError::Config("episodes must be at least 1".into()));
+        }
+        if self.max_steps == 0 {
+            return Err(TrainError::Config("max_steps must be at least 1".into()));
+        }
+        if !(self.reward_scale.is_finite() && self.reward_scale > 0.0) {
+            return Err(TrainError::Config(format!(
+                "reward_scale must be a positive number, got {}",
+                self.reward_scale
+            )));
+        }
+        if !(self.noise.sigma.is_finite() && self.noise.sigma >= 0.0)
+            || !(self.noise.theta.is_finite() && self.noise.theta >= 0.0)
+            || !(self.noise.sigma_decay_per_episode.is_finite()
+                && (0.0..=1.0).contains(&self.noise.sigma_decay_per_episode))
+        {
+            return Err(TrainError::Config(
+                "noise: sigma and theta must be ≥ 0 and sigma_decay_per_episode in [0, 1]".into(),
+            ));
+        }
+        self.stages
+            .validate(self.episodes)
+            .map_err(TrainError::Config)?;
+        self.policy
+            .validate(self.method)
+            .map_err(TrainError::Config)
+    }
+}
+
+/// One finished training episode, as the learning curves plot it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeLog {
+    /// 0-based episode index.
+    pub episode: u32,
+    /// Stage 1 or 2.
+    pub stage: u8,
+    /// Sum of the stage's shaped reward (f1 or f2) over the episode.
+    pub stage_reward: f64,
+    /// Sum of each f1 term over the episode: speed, heading, margin, grass (signed, as paid).
+    pub f1_terms: [f64; 4],
+    /// The unshaped gym score: the sum of the environment's own step rewards.
+    pub gym_score: f64,
+    /// Ticks until crash or limit.
+    pub length: u32,
+    /// Mean speed over the episode, m/s.
+    pub mean_speed: f64,
+    /// Share of the track's tiles visited.
+    pub tiles_fraction: f64,
+    /// Why it ended.
+    pub termination: Termination,
+    /// Speed cap in force, m/s.
+    pub speed_cap: Option<f64>,
+    /// Exploration σ in force.
+    pub noise_sigma: f64,
+}
+
+/// Per-episode running sums.
+#[derive(Clone, Debug, Default)]
+struct EpisodeSums {
+    stage_reward: f64,
+    f1_terms: [f64; 4],
+    gym_score: f64,
+    speed: f64,
+    length: u32,
+}
+
+/// A training run in progress.
+pub struct Trainer {
+    cfg: TrainConfig,
+    env: Env,
+    policy: Policy,
+    replay: ReplayBuffer,
+    batch: Batch,
+    noise: Vec<OrnsteinUhlenbeck>,
+    rng: Rng,
+    norm: Normalisation,
+    episode: u32,
+    total_steps: u64,
+    updates: u64,
+    in_episode: bool,
+    raw: Vec<f32>,
+    state: Vec<f32>,
+    next_state: Vec<f32>,
+    replay_action: Vec<f32>,
+    sums: EpisodeSums,
+    history: Vec<EpisodeLog>,
+}
+
+impl Trainer {
+    /// A fresh run: nets initialised from `cfg.seed`, empty replay.
+    pub fn new(cfg: TrainConfig) -> Result<Trainer, TrainError> {
+        cfg.validate()?;
+        let policy = Policy::new(&cfg.policy, cfg.method, cfg.features.dim(), cfg.seed)?;
+        Trainer::with_policy(cfg, policy)
+    }
+
+    /// A run that continues from an existing policy (e.g. a loaded agent).
+    pub fn with_policy(cfg: TrainConfig, policy: Policy) -> Result<Trainer, TrainError> {
+        cfg.validate()?;
+        let env = Env::new(EnvConfig {
+            num_cars: 1,
+            grass_terminates: cfg.grass_terminates,
+            max_steps: cfg.max_steps,
+        })?;
+        let dim = cfg.features.dim();
+        let adim = policy.replay_action_dim();
+        let batch_size = cfg.policy.net.batch_size;
+        let replay = ReplayBuffer::new(cfg.policy.net.buffer_capacity, dim, adim)?;
+        let noise = (0..policy.members())
+            .map(|_| OrnsteinUhlenbeck::new(cfg.noise.clone(), 2))
+            .collect();
+        Ok(Trainer {
+            rng: Rng::derive(cfg.seed, 0x7EA1),
+            norm: Normalisation::for_features(cfg.features),
+            env,
+            policy,
+            replay,
+            batch: Batch::new(batch_size, dim, adim),
+            noise,
+            episode: 0,
+            total_steps: 0,
+            updates: 0,
+            in_episode: false,
+            raw: vec![0.0; dim],
+            state: vec![0.0; dim],
+            next_state: vec![0.0; dim],
+            replay_action: vec![0.0; adim],
+            sums: EpisodeSums::default(),
+            history: Vec::new(),
+            cfg,
+        })
+    }
+
+    /// The configuration (including run-time edits).
+    pub fn config(&self) -> &TrainConfig {
+        &self.cfg
+    }
+
+    /// The environment as it is now, for drawing.
+    pub fn env(&self) -> &Env {
+        &self.env
+    }
+
+    /// Episodes finished so far.
+    pub fn episodes_done(&self) -> u32 {
+        self.episode
+    }
+
+    /// Env steps taken so far.
+    pub fn total_steps(&self) -> u64 {
+        self.total_steps
+    }
+
+    /// Gradient updates made so far.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// True once every configured episode has run.
+    pub fn finished(&self) -> bool {
+        self.episode >= self.cfg.episodes
+    }
+
+    /// Every finished episode's log.
+    pub fn history(&self) -> &[EpisodeLog] {
+        &self.history
+    }
+
+    /// The learner.
+    pub fn policy(&self) -> &Policy {
+        &self.policy
+    }
+
+    /// Replaces the shaped rewards, stage switch and caps; takes effect on the next tick.
+    pub fn set_stages(&mut self, stages: StageConfig) -> Result<(), TrainError> {
+        stages
+            .validate(self.cfg.episodes)
+            .map_err(TrainError::Config)?;
+        self.cfg.stages = stages;
+        Ok(())
+    }
+
+    /// Runs up to `max_steps` env steps (stopping early when training is finished) and returns
+    /// the episodes that ended meanwhile.
+    pub fn run(&mut self, max_steps: u32) -> Result<Vec<EpisodeLog>, TrainError> {
+        let mut done = Vec::new();
+        for _ in 0..max_steps {
+            if self.finished() {
+                break;
+            }
+            if let Some(log) = self.tick()? {
+                done.push(log);
+            }
+        }
+        Ok(done)
+    }
+
+    /// Runs until `seconds` have passed on the caller's clock (`now` in seconds; passed in so
+    /// that wasm, which has no std::time, can use `performance.now()`).
+    pub fn run_for(
+        &mut self,
+        seconds: f64,
+        now: &dyn Fn() -> f64,
+    ) -> Result<Vec<EpisodeLog>, TrainError> {
+        let start = now();
+        let mut done = Vec::new();
+        while !self.finished() && now() - start < seconds {
+            done.extend(self.run(64)?);
+        }
+        Ok(done)
+    }
+
+    fn begin_episode(&mut self) {
+        self.env
+            .reset(train_track_seed(self.cfg.track_seed, self.episode));
+        for n in &mut self.noise {
+            n.reset();
+        }
+        self.sums = EpisodeSums::default();
+        observe(&self.env, 0, self.cfg.features, &mut self.raw);
+        self.norm.apply(&self.raw, &mut self.state);
+        self.in_episode = true;
+    }
+
+    /// One env step, its transition, and the updates that follow it.
+    fn tick(&mut self) -> Result<Option<EpisodeLog>, TrainError> {
+        if !self.in_episode {
+            self.begin_episode();
+        }
+        let stage = self.cfg.stages.stage(self.episode);
+        let out = self.policy.act_explore(
+            &self.state,
+            &mut self.noise,
+            &mut self.rng,
+            &mut self.replay_action,
+        )?;
+        let speed = self.env.sensors(0).speed;
+        let action = to_env_action(out, speed, stage.speed_cap);
+        let outcome = self.env.step(&[action])?;
+        let sensors = self.env.sensors(0);
+        let f1 = f1(sensors, &self.cfg.stages.f1);
+        let stage_reward = match stage.reward {
+            StageReward::F1 => f1.total,
+            StageReward::F2 => f2(sensors, &self.cfg.stages.f2).total,
+        };
+        let s = &mut self.sums;
+        s.stage_reward += stage_reward;
+        for (acc, t) in s
+            .f1_terms
+            .iter_mut()
+            .zip([f1.speed, f1.angle, f1.margin, f1.grass])
+        {
+            *acc += t;
+        }
+        s.gym_score += outcome.rewards[0];
+        s.speed += sensors.speed;
+        s.length += 1;
+        self.total_steps += 1;
+
+        observe(&self.env, 0, self.cfg.features, &mut self.raw);
+        self.norm.apply(&self.raw, &mut self.next_state);
+        let crashed = matches!(
+            outcome.termination,
+            Termination::Grass | Termination::OutOfBounds
+        );
+        // A time-limit cut is not a terminal state: the critic still bootstraps from s'.
+        let terminal = crashed || outcome.termination == Termination::AllTilesVisited;
+        self.replay.push(
+            &self.state,
+            &self.replay_action,
+            stage_reward as f32 * self.cfg.reward_scale,
+            &self.next_state,
+            terminal,
+        )?;
+        if crashed {
+            self.cfg
+                .crash_replay
+                .apply(&mut self.replay, self.sums.length as usize);
+        }
+        self.learn()?;
+        std::mem::swap(&mut self.state, &mut self.next_state);
+
+        if !outcome.done {
+            return Ok(None);
+        }
+        let log = self.end_episode(stage.number, stage.speed_cap, outcome.termination);
+        Ok(Some(log))
+    }
+
+    fn learn(&mut self) -> Result<(), TrainError> {
+        if self.total_steps < self.cfg.warmup_steps as u64 || self.replay.len() < self.batch.len {
+            return Ok(());
+        }
+        for _ in 0..self.cfg.updates_per_step {
+            self.replay.sample(&mut self.batch, &mut self.rng)?;
+            self.policy
+                .update(&self.batch)
+                .map_err(|e| TrainError::Diverged {
+                    episode: self.episode,
+                    message: e.to_string(),
+                })?;
+            self.updates += 1;
+        }
+        Ok(())
+    }
+
+    fn end_episode(&mut self, stage: u8, speed_cap: Option<f64>, why: Termination) -> EpisodeLog {
+        let s = &self.sums;
+        let n = self.env.track().len().max(1);
+        let log = EpisodeLog {
+            episode: self.episode,
+            stage,
+            stage_reward: s.stage_reward,
+            f1_terms: s.f1_terms,
+            gym_score: s.gym_score,
+            length: s.length,
+            mean_speed: s.speed / s.length.max(1) as f64,
+            tiles_fraction: self.env.visited_count(0) as f64 / n as f64,
+            termination: why,
+            speed_cap,
+            noise_sigma: self.noise.first().map_or(0.0, |n| n.sigma()),
+        };
+        for n in &mut self.noise {
+            n.end_episode();
+        }
+        self.history.push(log.clone());
+        self.episode += 1;
+        self.in_episode = false;
+        log
+    }
+
+    /// The agent as a file: config, weights, normalisation and a summary of the run so far.
+    pub fn agent_file(&self) -> Result<AgentFile, TrainError> {
+        Ok(AgentFile::new(
+            self.cfg.clone(),
+            self.norm.clone(),
+            self.policy.weights()?,
+            TrainingSummary::from_history(&self.history, self.total_steps, self.updates),
+        ))
+    }
+}
+
+/// Raw (unnormalised) features of car `car` into `out`.
+pub fn observe(env: &Env, car: usize, features: FeatureSet, out: &mut [f32]) {
+    let s = env.sensors(car);
+    out[..7].copy_from_slice(&s.to_array());
+    // The paper's car_angle is a global heading in [0, 2π); wrapped to (−π, π] it is continuous
+    // around north, which f1 also assumes.
+    out[0] = super::features::wrap_pi(s.car_angle) as f32;
+    if features == FeatureSet::Lookahead {
+        let ahead = s.lookahead(env.track(), &super::features::LOOKAHEAD_DISTANCES_M);
+        for (pair, l) in out[7..].chunks_exact_mut(2).zip(ahead) {
+            pair[0] = l.heading_change as f32;
+            pair[1] = l.lateral_m as f32;
+        }
+    }
+}
