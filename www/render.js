@@ -107,19 +107,26 @@ function rgb([r, g, b]) {
 }
 
 /**
- * Draws one car at pose { x, y, angle, id } (metres, radians, hull frame forward = +y) with the
- * wheels and hull of `shape` (the facade's carShape()).
+ * Draws one car at pose { x, y, angle, steer, id } (metres, radians, hull frame forward = +y)
+ * with the wheels and hull of `shape` (the facade's carShape()); the front wheels turn by steer.
  */
-export function drawCar(ctx, shape, pose) {
+function drawCar(ctx, shape, pose) {
   ctx.save();
   ctx.translate(pose.x, pose.y);
   ctx.rotate(pose.angle);
   ctx.scale(CAR_OVERVIEW_ZOOM, CAR_OVERVIEW_ZOOM);
   ctx.fillStyle = WHEEL;
-  for (const wheel of shape.wheels) {
-    polygonPath(ctx, wheel);
+  shape.wheels.forEach((wheel, i) => {
+    const front = i < 2;
+    const cx = wheel.reduce((sum, p) => sum + p[0], 0) / wheel.length;
+    const cy = wheel.reduce((sum, p) => sum + p[1], 0) / wheel.length;
+    ctx.save();
+    ctx.translate(cx, cy);
+    if (front) ctx.rotate(pose.steer ?? 0);
+    polygonPath(ctx, wheel.map(([x, y]) => [x - cx, y - cy]));
     ctx.fill();
-  }
+    ctx.restore();
+  });
   ctx.fillStyle = rgb(shape.colors[(pose.id ?? 0) % shape.colors.length]);
   for (const polygon of shape.hull) {
     polygonPath(ctx, polygon);
@@ -128,14 +135,27 @@ export function drawCar(ctx, shape, pose) {
   ctx.restore();
 }
 
-/** Draws the whole scene: grass, road, kerbs, then each car pose in `cars` with `shape`. */
-export function drawScene(canvas, view, geometry, shape, cars) {
-  const ctx = canvas.getContext("2d");
-  ctx.setTransform(1, 0, 0, 1, 0, 0);
-  ctx.clearRect(0, 0, canvas.width, canvas.height);
-  toWorld(ctx, canvas, view);
+/**
+ * Draws grass, road and kerbs once into an offscreen canvas the size of `canvas`, so a frame
+ * only has to copy it and add the cars.
+ */
+export function trackLayer(canvas, view, geometry) {
+  const layer = document.createElement("canvas");
+  layer.width = canvas.width;
+  layer.height = canvas.height;
+  const ctx = layer.getContext("2d");
+  toWorld(ctx, layer, view);
   drawGrass(ctx, geometry.playfieldM);
   drawRoad(ctx, geometry);
+  return layer;
+}
+
+/** Draws one frame: the track layer, then each car pose in `cars` with `shape`. */
+export function drawFrame(canvas, view, layer, shape, cars) {
+  const ctx = canvas.getContext("2d");
+  ctx.setTransform(1, 0, 0, 1, 0, 0);
+  ctx.drawImage(layer, 0, 0);
+  toWorld(ctx, canvas, view);
   for (const pose of cars) drawCar(ctx, shape, pose);
   ctx.setTransform(1, 0, 0, 1, 0, 0);
 }

@@ -9,9 +9,11 @@
 use wasm_bindgen::prelude::*;
 
 mod car;
+mod env;
 mod track;
 
 pub use car::car_shape;
+pub use env::{WasmEnv, ACTION_LEN, CAR_STATE_FIELDS, CAR_STATE_LEN};
 pub use track::{track_geometry, TrackGeometry, FLOATS_PER_QUAD};
 
 /// Installs the panic hook once, when the module is instantiated.

@@ -71,3 +71,33 @@ test("a bad seed is reported on the page, not thrown", async () => {
   assert.deepEqual(browser.errors, []);
   await page.close();
 });
+
+test("arrow keys drive the car: gas moves it forward, left turns it", async () => {
+  const page = await browser.newPage();
+  await page.goto(`${server.url}#seed=7`);
+  await page.waitForSelector("#telemetry[data-steps='0']");
+  const read = async () => page.$eval("#telemetry", (el) => ({
+    x: Number(el.dataset.x), y: Number(el.dataset.y), angle: Number(el.dataset.angle),
+    speed: Number(el.dataset.speed), steps: Number(el.dataset.steps),
+  }));
+  const start = await read();
+  await page.keyboard.down("ArrowUp");
+  await page.waitForFunction(() => Number(document.getElementById("telemetry").dataset.steps) >= 50);
+  await page.keyboard.up("ArrowUp");
+  const straight = await read();
+  const moved = Math.hypot(straight.x - start.x, straight.y - start.y);
+  assert.ok(moved > 2, `1 s of full gas moved the car only ${moved.toFixed(2)} m`);
+  assert.ok(straight.speed > 2, `speed after 1 s of gas: ${straight.speed}`);
+  assert.ok(Math.abs(straight.angle - start.angle) < 0.05, "gas alone must not turn the car");
+
+  await page.keyboard.down("ArrowLeft");
+  await page.waitForFunction((s) =>
+    Number(document.getElementById("telemetry").dataset.steps) >= s + 50, straight.steps);
+  await page.keyboard.up("ArrowLeft");
+  const turned = await read();
+  assert.ok(turned.angle - straight.angle > 0.05,
+    `steering left must turn the car counter-clockwise: ${straight.angle} → ${turned.angle}`);
+  await screenshot(page, "driving-seed-7");
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
