@@ -77,6 +77,22 @@ pub fn strictly_inside_convex(p: DVec2, poly: &[DVec2]) -> bool {
     sign != 0.0
 }
 
+/// True when `p` lies inside the convex polygon `poly` or on its boundary. Winding may be either
+/// way; a degenerate polygon (all corners on one line) contains nothing.
+pub fn inside_or_on_convex(p: DVec2, poly: &[DVec2]) -> bool {
+    let n = poly.len();
+    let (mut pos, mut neg, mut area) = (false, false, 0.0);
+    for i in 0..n {
+        let a = poly[i];
+        let b = poly[(i + 1) % n];
+        let c = (b - a).perp_dot(p - a);
+        pos |= c > 0.0;
+        neg |= c < 0.0;
+        area += a.perp_dot(b);
+    }
+    area != 0.0 && !(pos && neg)
+}
+
 /// Axis-aligned bounds (min, max) of a point set.
 pub fn bounds(points: &[DVec2]) -> (DVec2, DVec2) {
     points.iter().fold(
@@ -130,5 +146,16 @@ mod tests {
         let mut rev = sq;
         rev.reverse();
         assert!(strictly_inside_convex(DVec2::splat(0.5), &rev));
+        assert!(inside_or_on_convex(DVec2::new(1.0, 0.5), &sq));
+        assert!(inside_or_on_convex(DVec2::new(1.0, 0.5), &rev));
+        assert!(inside_or_on_convex(DVec2::splat(0.5), &rev));
+        assert!(!inside_or_on_convex(DVec2::new(1.5, 0.5), &sq));
+        let flat = [
+            DVec2::ZERO,
+            DVec2::X,
+            DVec2::new(2.0, 0.0),
+            DVec2::new(3.0, 0.0),
+        ];
+        assert!(!inside_or_on_convex(DVec2::new(1.0, 0.0), &flat));
     }
 }

@@ -181,8 +181,12 @@ impl Track {
         });
     }
 
-    /// True when `p` is strictly inside any tile or kerb quad — the multi-car env's road test,
-    /// where kerbs count as road (§8, §9 `is_driving_on_grass`).
+    /// True when `p` is inside (or on the edge of) any tile or kerb quad — the multi-car env's
+    /// road test, where kerbs count as road (§8, §9 `is_driving_on_grass`). Deviation from
+    /// [MCR]'s shapely `within`, which calls a point on an edge outside: every car starts exactly
+    /// on the edge shared by tiles 0 and 1, so with the paper's grass termination a car that
+    /// brakes or only steers in its first step would "crash" without moving. Counting edges as
+    /// road changes nothing else (a measure-zero set).
     pub fn on_road_or_kerb(&self, p: DVec2) -> bool {
         let mut inside = false;
         self.grid.visit(p, p, |entry| {
@@ -193,7 +197,7 @@ impl Track {
                 Entry::Tile(i) => &self.tiles[i as usize],
                 Entry::Kerb(k) => &self.kerbs[k as usize].quad,
             };
-            inside = geom::strictly_inside_convex(p, quad);
+            inside = geom::inside_or_on_convex(p, quad);
         });
         inside
     }
@@ -582,10 +586,10 @@ mod tests {
         let mut near = Vec::new();
         for _ in 0..2000 {
             let p = DVec2::new(rng.uniform(-300.0, 300.0), rng.uniform(-300.0, 300.0));
-            let brute = t.tiles.iter().any(|q| geom::strictly_inside_convex(p, q))
+            let brute = t.tiles.iter().any(|q| geom::inside_or_on_convex(p, q))
                 || t.kerbs
                     .iter()
-                    .any(|k| geom::strictly_inside_convex(p, &k.quad));
+                    .any(|k| geom::inside_or_on_convex(p, &k.quad));
             assert_eq!(t.on_road_or_kerb(p), brute, "{p}");
             let lo = p - DVec2::splat(1.0);
             let hi = p + DVec2::splat(1.0);
@@ -604,7 +608,8 @@ mod tests {
         for seed in 0..50 {
             let t = Track::generate(seed);
             let (p, _) = t.start();
-            assert!(t.on_road_or_kerb(p + DVec2::new(0.01, 0.01)) || t.on_road_or_kerb(p));
+            // Exactly on the edge between tiles 0 and 1: road, not grass.
+            assert!(t.on_road_or_kerb(p), "seed {seed}");
             assert!(p.length() < TRACK_RAD * 1.6);
         }
     }

@@ -344,10 +344,12 @@ impl AgentFile {
         }
         match value.get("version").and_then(|v| v.as_u64()) {
             Some(v) if v == AGENT_VERSION as u64 => {}
-            other => return Err(TrainError::AgentFile(format!(
+            other => {
+                return Err(TrainError::AgentFile(format!(
                 "agent file version {} is not supported (this build reads version {AGENT_VERSION})",
                 other.map_or("missing".to_string(), |v| v.to_string())
-            ))),
+            )))
+            }
         }
         let file: AgentFile = serde_json::from_value(value)
             .map_err(|e| TrainError::AgentFile(format!("malformed agent file: {e}")))?;
