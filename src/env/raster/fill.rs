@@ -151,7 +151,8 @@ impl Canvas {
                 (q, p)
             };
             // Horizontal edges (and NaN ones, for which `<` is false) meet no scanline.
-            if !(a.y < b.y) || !a.x.is_finite() || !b.x.is_finite() {
+            let crosses_rows = a.y < b.y && a.x.is_finite() && b.x.is_finite();
+            if !crosses_rows {
                 continue;
             }
             edges[n] = Edge {

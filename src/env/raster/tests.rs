@@ -343,3 +343,31 @@ fn bench_and_save_frames() {
         std::fs::write(format!("/tmp/raster_{name}.ppm"), ppm).unwrap();
     }
 }
+
+/// FNV-1a of the bytes, to pin a frame across targets.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// The same frame natively and in wasm. The hash was also produced by a wasm32 build run in
+/// node (a throwaway cdylib calling `render_state`); the crate's own wasm test build waits on
+/// proptest's getrandom, which needs its `wasm_js` feature.
+#[cfg_attr(not(target_arch = "wasm32"), test)]
+#[cfg_attr(target_arch = "wasm32", wasm_bindgen_test::wasm_bindgen_test)]
+fn a_pinned_frame_has_the_same_bytes_on_every_target() {
+    let track = Track::generate(8);
+    let (pos, beta) = track.start();
+    let mut car = parked(pos + DVec2::new(0.3, -0.7), beta + 0.2);
+    car.velocity = DVec2::new(3.0, 7.0);
+    car.angular_velocity = -0.4;
+    car.steer_angle = -0.25;
+    car.wheel_omega = [40.0, 41.0, 45.0, 46.0];
+    car.wheel_phase = [0.3, 2.0, 4.0, 5.5];
+    let mut touched = vec![false; track.len()];
+    touched[..5].fill(true);
+    let mut out = vec![0u8; FRAME_LEN];
+    render_state(&track, &touched, &[car], 0, 0.5, &mut out).unwrap();
+    assert_eq!(fnv1a(&out), 9_075_877_403_996_799_272);
+}
