@@ -124,8 +124,8 @@ impl Palette {
 ///
 /// Errors: `out` not 96·96·3 bytes, `ego` out of range, a non-finite ego pose, velocity or
 /// time (the camera is then undefined; `out` is filled black), or more than 244 distinct hull
-/// colours (`out` untouched). A non-finite other car is
-/// skipped, and a non-finite bar value leaves that bar out. Never panics.
+/// colours (`out` untouched). A non-finite other car is skipped, and a non-finite bar value
+/// leaves that bar out. Never panics.
 pub fn render_state(
     track: &Track,
     touched: &[bool],
