@@ -72,7 +72,9 @@ pub fn tick_labels(ticks: &[f64]) -> Vec<String> {
         .iter()
         .map(|&t| {
             let t = zero_if_tiny(t);
-            if biggest >= 1e7 || (step < 1e-4 && biggest > 0.0) {
+            if t == 0.0 {
+                "0".to_string()
+            } else if biggest >= 1e7 || step < 1e-4 {
                 format!("{t:.1e}")
             } else if biggest >= 1e4 && step >= 1e3 {
                 format!("{:.*}k", decimals(step / 1e3), t / 1e3)
@@ -143,14 +145,11 @@ mod tests {
 
     #[test]
     fn labels_are_short_and_consistent() {
-        assert_eq!(tick_labels(&[-0.5, 0.0, 0.5]), ["-0.5", "0.0", "0.5"]);
-        assert_eq!(
-            tick_labels(&[0.0, 20_000.0, 40_000.0]),
-            ["0k", "20k", "40k"]
-        );
+        assert_eq!(tick_labels(&[-0.5, 0.0, 0.5]), ["-0.5", "0", "0.5"]);
+        assert_eq!(tick_labels(&[0.0, 20_000.0, 40_000.0]), ["0", "20k", "40k"]);
         assert_eq!(tick_labels(&[0.0, 2_500.0, 5_000.0]), ["0", "2500", "5000"]);
         assert_eq!(tick_labels(&[0.1 * 3.0, 0.4]), ["0.3", "0.4"]);
         assert_eq!(tick_labels(&[-1e-17, 1.0]), ["0", "1"]);
-        assert_eq!(tick_labels(&[0.0, 2e7]), ["0.0e0", "2.0e7"]);
+        assert_eq!(tick_labels(&[0.0, 2e7]), ["0", "2.0e7"]);
     }
 }

@@ -10,8 +10,8 @@ use super::font::{glyph_rows, ADVANCE, CAP_HEIGHT, LINE_HEIGHT};
 pub type Rgb = [u8; 3];
 
 /// Largest width or height a canvas takes, in pixels; larger requests are clamped, so a bad size
-/// cannot exhaust memory.
-pub const MAX_SIDE: u32 = 16_384;
+/// cannot ask for more than about 200 MB.
+pub const MAX_SIDE: u32 = 8_192;
 
 /// An RGB image in memory, row-major from the top-left, 3 bytes per pixel.
 #[derive(Clone, Debug, PartialEq, Eq)]

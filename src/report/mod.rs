@@ -9,6 +9,7 @@ mod axis;
 mod canvas;
 mod chart;
 mod font;
+mod plot;
 
 pub use axis::{nice_ticks, tick_labels};
 pub use canvas::{hstack, line_height, text_height, text_width, Canvas, Rgb, MAX_SIDE};

@@ -14,8 +14,16 @@ fn noise(state: &mut u64) -> f64 {
     (*state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
 }
 
+/// Pixels within a small distance of `color` (anti-aliased edges of thin lines are blends).
 fn count(canvas: &Canvas, color: Rgb) -> usize {
-    canvas.pixels().chunks(3).filter(|p| *p == color).count()
+    let near = |p: &[u8]| p.iter().zip(color).all(|(a, b)| a.abs_diff(b) <= 40);
+    canvas.pixels().chunks(3).filter(|p| near(p)).count()
+}
+
+fn is(canvas: &Canvas, x: u32, y: u32, color: Rgb) -> bool {
+    canvas
+        .pixel(x, y)
+        .is_some_and(|p| p.iter().zip(color).all(|(a, b)| a.abs_diff(b) <= 40))
 }
 
 fn save_sample(name: &str, canvas: &Canvas) {
@@ -134,6 +142,21 @@ fn bin_chart_sample_renders() {
 }
 
 #[test]
+fn font_specimen_renders() {
+    let lines = [
+        " !\"#$%&'()*+,-./0123456789:;<=>?@",
+        "ABCDEFGHIJKLMNOPQRSTUVWXYZ[\\]^_`",
+        "abcdefghijklmnopqrstuvwxyz{|}~ ·±−×°σ",
+    ];
+    let mut canvas = Canvas::new(700, 110, WHITE);
+    for (i, line) in lines.iter().enumerate() {
+        canvas.text(10, 10 + 32 * i as i64, line, 3, [0, 0, 0]);
+        assert!(text_width(line, 3) < 690);
+    }
+    save_sample("report_font.png", &canvas);
+}
+
+#[test]
 fn series_colour_is_drawn_and_background_is_elsewhere() {
     let mut chart = LineChart::new("", "", "");
     chart
@@ -144,7 +167,7 @@ fn series_colour_is_drawn_and_background_is_elsewhere() {
     assert!(count(&canvas, CRIMSON) > 200);
     // Every row holding the colour is one line's worth, in the middle of the plot.
     let rows: Vec<u32> = (0..200)
-        .filter(|&y| (0..300).any(|x| canvas.pixel(x, y) == Some(CRIMSON)))
+        .filter(|&y| (0..300).any(|x| is(&canvas, x, y, CRIMSON)))
         .collect();
     assert!(rows.len() <= 3, "{rows:?}");
     for (x, y) in [(0, 0), (299, 0), (299, 199), (150, 20), (150, 150)] {
