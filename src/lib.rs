@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod env;
 pub mod nn;
+pub mod report;
 pub mod rl;
 pub mod rng;
 pub mod train;
