@@ -408,10 +408,10 @@ pub(crate) mod gradcheck {
     }
 
     /// Checks `net`'s parameter gradients (every `stride`-th parameter) and extra-input
-    /// gradients against central differences of L = Σ c ⊙ output. Coordinates whose ±h
+    /// gradients against central differences (step `h`) of L = Σ c ⊙ output. Coordinates whose ±h
     /// perturbation flips a ReLU are skipped (the loss is not differentiable across the kink);
     /// at most 5% may be skipped.
-    pub(crate) fn check(net: &mut Mlp, batch: usize, stride: usize, seed: u64) {
+    pub(crate) fn check(net: &mut Mlp, batch: usize, stride: usize, seed: u64, h: f32) {
         let mut rng = Rng::new(seed);
         let x: Vec<f32> = (0..batch * net.input_dim())
             .map(|_| rng.uniform_f32(-1.0, 1.0))
@@ -438,7 +438,6 @@ pub(crate) mod gradcheck {
                 "extra-only pass touched parameter gradients"
             );
         }
-        let h = 1e-2f32;
         let (mut checked, mut skipped) = (0usize, 0usize);
         let mut compare =
             |what: &str, i: usize, lp: (f64, Vec<bool>), lm: (f64, Vec<bool>), analytic: f32| {
@@ -511,7 +510,7 @@ mod tests {
     #[test]
     fn mlp_with_extra_input_gradients_match_finite_differences() {
         let mut net = random_net(&small_spec(), 2);
-        gradcheck::check(&mut net, 4, 1, 3);
+        gradcheck::check(&mut net, 4, 1, 3, 1e-2);
     }
 
     #[test]
@@ -523,7 +522,7 @@ mod tests {
         };
         let mut net = random_net(&spec, 4);
         assert_eq!(net.layer(0).in_dim(), 5);
-        gradcheck::check(&mut net, 3, 1, 5);
+        gradcheck::check(&mut net, 3, 1, 5, 1e-2);
     }
 
     #[test]

@@ -1,1 +1,830 @@
-//! (in progress)
+//! The paper's ensemble (§III-D): K actor–critic members share the state; the action taken is
+//! the mean of the members' actions; each critic sees the state and *all* K members' actions,
+//! as in MADDPG (Lowe et al. 2017). Readable top to bottom in [`Ensemble::update`].
+//!
+//! Differences from MADDPG:
+//! 1. One agent, not K: all members see the same state, share one reward, and the environment
+//!    receives one action, the mean of the members' (noisy) actions. In MADDPG each actor
+//!    drives its own agent in a multi-agent game.
+//! 2. Each critic Q_k sees the state once and the K actions concatenated after its state layers
+//!    (Table IV with 2K action inputs: the concatenating layer has 64 + 2K inputs).
+//! 3. Critic k's target uses every member's *actual* target actor at s' — all are available,
+//!    so MADDPG's approximate inference of other agents' policies is not needed.
+//! 4. The replay buffer stores all K members' noisy actions (what the critics learn from) and
+//!    the executed aggregate, which learning does not read (kept for analysis and Fig. 4 bins).
+//!    Action row layout: `[a_1 (2), …, a_K (2), a_executed (2)]`, width `2K + 2`.
+//! 5. Actor k is improved through its own critic with its own action replaced by μ_k(s) and
+//!    the other members' actions taken from the replay batch, exactly as MADDPG. This relies
+//!    on replayed actions being near the members' current policies (true once exploration
+//!    noise is small); with far-off replayed partners each actor learns a best response to
+//!    them instead (the ensemble bandit test shows both). Alternatives
+//!    not taken: the others' *current* actions μ_j(s) (a joint on-policy gradient that couples
+//!    the members more tightly), or one shared critic evaluating the mean action.
+//! 6. Members are updated one after another within one update, each seeing the same batch.
+//! 7. Optional TD3 members (paper §VII item 1): twin critics per member (each seeing all
+//!    actions), smoothing noise on every target actor's action, delayed actor updates.
+//! 8. Optional learned ensemble weights (paper §VII item 2): the action is Σ_j softmax(z)_j
+//!    μ_j(s); the K logits z are trained by Adam to maximise the mean over members of
+//!    Q_k(s, ā, …, ā), with the weighted action ā placed in every member's action slot (the
+//!    critics' value of the ensemble agreeing on ā). Off by default (the paper uses the mean).
+//! 9. The paper does not give K; 5 by default, 1–8 allowed.
+
+use super::ddpg::DdpgConfig;
+use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
+use super::replay::Batch;
+use super::td3::{smooth_target_actions, Td3Params};
+use super::{Agent, UpdateStats};
+use crate::nn::mlp::Backprop;
+use crate::nn::{check_len, mse_loss, Adam, NnError};
+use crate::rng::Rng;
+use serde::{Deserialize, Serialize};
+
+/// Width of one member's action (steer, gas/brake).
+pub const ACTION_DIM: usize = 2;
+/// Largest ensemble allowed.
+pub const MAX_MEMBERS: usize = 8;
+
+/// The single-agent algorithm each member runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Backbone {
+    /// One critic per member, actor updated every step (the paper).
+    Ddpg,
+    /// Twin critics, target smoothing, delayed actor updates.
+    Td3,
+}
+
+/// Every hyper-parameter of the ensemble.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct EnsembleConfig {
+    /// Number of members K, 1–8.
+    pub members: usize,
+    /// The algorithm every member runs.
+    pub backbone: Backbone,
+    /// Learning rates, γ, τ, batch, buffer and net sizes, shared by all members.
+    pub ddpg: DdpgConfig,
+    /// TD3 extras, used when `backbone` is `Td3`.
+    pub td3: Td3Params,
+    /// Learn softmax weights over members instead of taking the plain mean.
+    pub learned_weights: bool,
+    /// Adam step size of the weight logits.
+    pub weights_lr: f32,
+}
+
+impl Default for EnsembleConfig {
+    fn default() -> Self {
+        EnsembleConfig {
+            members: 5,
+            backbone: Backbone::Ddpg,
+            ddpg: DdpgConfig::default(),
+            td3: Td3Params::default(),
+            learned_weights: false,
+            weights_lr: 1e-3,
+        }
+    }
+}
+
+impl EnsembleConfig {
+    /// An error naming the first field that is out of range.
+    pub fn validate(&self) -> Result<(), NnError> {
+        if !(1..=MAX_MEMBERS).contains(&self.members) {
+            return Err(NnError(format!(
+                "members must be 1–{MAX_MEMBERS}, got {}",
+                self.members
+            )));
+        }
+        self.ddpg.validate()?;
+        if self.backbone == Backbone::Td3 {
+            self.td3.validate()?;
+        }
+        if !(self.weights_lr.is_finite() && self.weights_lr > 0.0) {
+            return Err(NnError(format!(
+                "weights_lr must be finite and > 0, got {}",
+                self.weights_lr
+            )));
+        }
+        Ok(())
+    }
+
+    fn policy_delay(&self) -> u64 {
+        match self.backbone {
+            Backbone::Ddpg => 1,
+            Backbone::Td3 => self.td3.policy_delay as u64,
+        }
+    }
+}
+
+/// One member: an actor and its critic (two for TD3), with targets and optimisers.
+#[derive(Clone, Debug)]
+struct Member {
+    actor: Tracked,
+    critics: Vec<Tracked>,
+}
+
+/// A saved member.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MemberParams {
+    /// Actor and its target.
+    pub actor: TrackedParams,
+    /// Critic(s) and their targets.
+    pub critics: Vec<TrackedParams>,
+}
+
+/// Everything needed to rebuild a trained ensemble (an agent file).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EnsembleWeights {
+    /// The configuration it was trained with.
+    pub config: EnsembleConfig,
+    /// State width.
+    pub state_dim: usize,
+    /// The members in order.
+    pub members: Vec<MemberParams>,
+    /// Ensemble weight logits (all zero = plain mean).
+    pub logits: Vec<f32>,
+}
+
+/// The K-member ensemble learner.
+#[derive(Clone, Debug)]
+pub struct Ensemble {
+    cfg: EnsembleConfig,
+    state_dim: usize,
+    members: Vec<Member>,
+    /// Softmax logits of the ensemble weights (used only with `learned_weights`).
+    logits: Vec<f32>,
+    logit_opt: Adam,
+    /// Draws TD3 smoothing noise.
+    rng: Rng,
+    updates: u64,
+    last_actor_q: f32,
+    /// Scratch, `[N×2K]`: the replay's member actions; the same with member k's replaced by
+    /// μ_k(s); the target actions at s'.
+    joint: Vec<f32>,
+    joint_pi: Vec<f32>,
+    joint2: Vec<f32>,
+    /// Scratch, `[N]`: targets, dL/dQ, min over twin target critics.
+    y: Vec<f32>,
+    dq: Vec<f32>,
+    qmin: Vec<f32>,
+    /// Scratch, `[N×2]`: dL/da_k; ā and dL/dā for the weight step.
+    da: Vec<f32>,
+    abar: Vec<f32>,
+    /// Scratch for acting, `[K×2]`, and for the logit gradient, `[K]`.
+    act_buf: Vec<f32>,
+    grad_z: Vec<f32>,
+}
+
+/// Copies `src` (`[n×w]`) into columns `col..col + w` of `dst` (`[n×dst_w]`).
+fn put_cols(dst: &mut [f32], dst_w: usize, col: usize, src: &[f32], w: usize) {
+    for (d, s) in dst.chunks_exact_mut(dst_w).zip(src.chunks_exact(w)) {
+        d[col..col + w].copy_from_slice(s);
+    }
+}
+
+/// Copies columns `col..col + w` of `src` (`[n×src_w]`) into `dst` (`[n×w]`).
+fn get_cols(dst: &mut [f32], w: usize, src: &[f32], src_w: usize, col: usize) {
+    for (d, s) in dst.chunks_exact_mut(w).zip(src.chunks_exact(src_w)) {
+        d.copy_from_slice(&s[col..col + w]);
+    }
+}
+
+/// softmax(z) written into `out`, through `libm::expf` for cross-platform identity.
+fn softmax(z: &[f32], out: &mut [f32]) {
+    let max = z.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+    let mut sum = 0.0;
+    for (o, &v) in out.iter_mut().zip(z) {
+        *o = libm::expf(v - max);
+        sum += *o;
+    }
+    out.iter_mut().for_each(|o| *o /= sum);
+}
+
+impl Ensemble {
+    /// A freshly initialised ensemble for `state_dim` inputs; `seed` fixes all members' weights
+    /// (each member draws from its own stream, so members differ).
+    pub fn new(cfg: EnsembleConfig, state_dim: usize, seed: u64) -> Result<Self, NnError> {
+        cfg.validate()?;
+        if state_dim == 0 {
+            return Err(NnError::new("state_dim must be > 0"));
+        }
+        let k = cfg.members;
+        let d = &cfg.ddpg;
+        let aspec = actor_spec(state_dim, ACTION_DIM, &d.actor_hidden);
+        let cspec = critic_spec(
+            state_dim,
+            ACTION_DIM * k,
+            &d.critic_state_hidden,
+            &d.critic_joint_hidden,
+        );
+        let n_critics = match cfg.backbone {
+            Backbone::Ddpg => 1,
+            Backbone::Td3 => 2,
+        };
+        let mut members = Vec::with_capacity(k);
+        for j in 0..k {
+            let mut rng = Rng::derive(seed, j as u64 + 1);
+            let actor = Tracked::new(&aspec, d.actor_lr, &mut rng)?;
+            let critics = (0..n_critics)
+                .map(|_| Tracked::new(&cspec, d.critic_lr, &mut rng))
+                .collect::<Result<Vec<_>, _>>()?;
+            members.push(Member { actor, critics });
+        }
+        Ok(Ensemble {
+            logit_opt: Adam::new(k, cfg.weights_lr)?,
+            rng: Rng::derive(seed, 0),
+            cfg,
+            state_dim,
+            members,
+            logits: vec![0.0; k],
+            updates: 0,
+            last_actor_q: 0.0,
+            joint: Vec::new(),
+            joint_pi: Vec::new(),
+            joint2: Vec::new(),
+            y: Vec::new(),
+            dq: Vec::new(),
+            qmin: Vec::new(),
+            da: Vec::new(),
+            abar: Vec::new(),
+            act_buf: vec![0.0; k * ACTION_DIM],
+            grad_z: vec![0.0; k],
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EnsembleConfig {
+        &self.cfg
+    }
+
+    /// Number of members K.
+    pub fn members(&self) -> usize {
+        self.members.len()
+    }
+
+    /// Width of the replay buffer's action rows: `2K` member actions then the executed 2.
+    pub fn replay_action_dim(&self) -> usize {
+        ACTION_DIM * self.members.len() + ACTION_DIM
+    }
+
+    /// Member `k`'s critic(s) (for inspection, e.g. shapes).
+    pub fn critic_nets(&self, k: usize) -> Option<impl Iterator<Item = &crate::nn::Mlp>> {
+        self.members
+            .get(k)
+            .map(|m| m.critics.iter().map(|c| &c.net))
+    }
+
+    /// Member `k`'s actor network.
+    pub fn actor_net(&self, k: usize) -> Option<&crate::nn::Mlp> {
+        self.members.get(k).map(|m| &m.actor.net)
+    }
+
+    /// The aggregation weights: softmax of the logits, or 1/K each for the plain mean.
+    pub fn member_weights(&self) -> Vec<f32> {
+        let mut w = vec![0.0; self.members.len()];
+        self.weights_into(&mut w);
+        w
+    }
+
+    fn weights_into(&self, w: &mut [f32]) {
+        if self.cfg.learned_weights {
+            softmax(&self.logits, w);
+        } else {
+            w.fill(1.0 / self.members.len() as f32);
+        }
+    }
+
+    /// Every member's deterministic action μ_k(s) for one state, into `out` (`[K×2]`), so the
+    /// trainer can add noise per member before [`Ensemble::combine`].
+    pub fn member_actions(&mut self, state: &[f32], out: &mut [f32]) -> Result<(), NnError> {
+        check_len(
+            "member actions output",
+            out,
+            self.members.len() * ACTION_DIM,
+        )?;
+        for (m, o) in self
+            .members
+            .iter_mut()
+            .zip(out.chunks_exact_mut(ACTION_DIM))
+        {
+            o.copy_from_slice(m.actor.net.forward(state, &[], 1)?);
+        }
+        Ok(())
+    }
+
+    /// The executed action for the given member actions (`[K×2]`): their mean, or their
+    /// learned weighted mean.
+    pub fn combine(&self, member_actions: &[f32]) -> Result<[f32; 2], NnError> {
+        let k = self.members.len();
+        check_len("member actions", member_actions, k * ACTION_DIM)?;
+        let mut w = [0.0f32; MAX_MEMBERS];
+        self.weights_into(&mut w[..k]);
+        let mut out = [0.0f32; 2];
+        for (a, &wj) in member_actions.chunks_exact(ACTION_DIM).zip(&w[..k]) {
+            out[0] += wj * a[0];
+            out[1] += wj * a[1];
+        }
+        Ok(out)
+    }
+
+    /// Writes a replay action row (`[a_1, …, a_K, executed]`) into `out`.
+    pub fn replay_action(
+        &self,
+        member_actions: &[f32],
+        executed: [f32; 2],
+        out: &mut [f32],
+    ) -> Result<(), NnError> {
+        let k2 = self.members.len() * ACTION_DIM;
+        check_len("member actions", member_actions, k2)?;
+        check_len("replay action row", out, k2 + ACTION_DIM)?;
+        out[..k2].copy_from_slice(member_actions);
+        out[k2..].copy_from_slice(&executed);
+        Ok(())
+    }
+
+    /// One ensemble update: for every member, its critic step(s), then (every policy delay)
+    /// its actor step and soft target updates; then, if enabled, one step of the weights.
+    pub fn update(&mut self, b: &Batch) -> Result<UpdateStats, NnError> {
+        let k_members = self.members.len();
+        let aw = ACTION_DIM * k_members; // critic action inputs
+        b.validate(self.state_dim, aw + ACTION_DIM)?;
+        let n = b.len;
+        let (gamma, tau) = (self.cfg.ddpg.gamma, self.cfg.ddpg.tau);
+        for v in [&mut self.joint, &mut self.joint_pi, &mut self.joint2] {
+            ensure_len(v, n * aw);
+        }
+        for v in [&mut self.y, &mut self.dq, &mut self.qmin] {
+            ensure_len(v, n);
+        }
+        ensure_len(&mut self.da, n * ACTION_DIM);
+        let joint = &mut self.joint[..n * aw];
+        let joint_pi = &mut self.joint_pi[..n * aw];
+        let joint2 = &mut self.joint2[..n * aw];
+        let (y, dq, qmin) = (&mut self.y[..n], &mut self.dq[..n], &mut self.qmin[..n]);
+        let da = &mut self.da[..n * ACTION_DIM];
+
+        // The members' replayed actions a_1..a_K (the executed action is not used).
+        get_cols(joint, aw, &b.a, aw + ACTION_DIM, 0);
+
+        // Every target actor's action at s': a'_j = μ'_j(s') (TD3: smoothed).
+        for (j, m) in self.members.iter_mut().enumerate() {
+            let a2 = m.actor.target.forward(&b.s2, &[], n)?;
+            put_cols(joint2, aw, j * ACTION_DIM, a2, ACTION_DIM);
+        }
+        if self.cfg.backbone == Backbone::Td3 {
+            smooth_target_actions(joint2, &self.cfg.td3, &mut self.rng);
+        }
+
+        self.updates += 1;
+        let actor_step = self.updates.is_multiple_of(self.cfg.policy_delay());
+        let (mut critic_loss, mut actor_q) = (0.0, 0.0);
+        for (k, m) in self.members.iter_mut().enumerate() {
+            // y_k = r + γ (1 − done) min_c Q'_{k,c}(s', a'_1..a'_K)
+            qmin.fill(f32::INFINITY);
+            for c in m.critics.iter_mut() {
+                let q2 = c.target.forward(&b.s2, joint2, n)?;
+                qmin.iter_mut().zip(q2).for_each(|(a, &b)| *a = a.min(b));
+            }
+            for (((y, &r), &d), &q) in y.iter_mut().zip(&b.r).zip(&b.done).zip(qmin.iter()) {
+                *y = r + gamma * (1.0 - d) * q;
+            }
+
+            // Critic(s) k: minimise mean (y_k − Q_k(s, a_1..a_K))²
+            let loss_share = 1.0 / (m.critics.len() * k_members) as f32;
+            for c in m.critics.iter_mut() {
+                let q = c.net.forward(&b.s, joint, n)?;
+                critic_loss += mse_loss(q, y, dq)? * loss_share;
+                c.net.zero_grads();
+                c.net.backward(dq, n, Backprop::Params)?;
+                c.step()?;
+            }
+
+            if actor_step {
+                // Actor k: ascend Q_k(s, a_1..μ_k(s)..a_K), the others' actions from replay.
+                let a_pi = m.actor.net.forward(&b.s, &[], n)?;
+                joint_pi.copy_from_slice(joint);
+                put_cols(joint_pi, aw, k * ACTION_DIM, a_pi, ACTION_DIM);
+                let c0 = &mut m.critics[0];
+                let q_pi = c0.net.forward(&b.s, joint_pi, n)?;
+                actor_q += q_pi.iter().sum::<f32>() / (n * k_members) as f32;
+                dq.fill(-1.0 / n as f32);
+                c0.net.backward(dq, n, Backprop::ExtraInputOnly)?;
+                get_cols(da, ACTION_DIM, c0.net.grad_extra(n), aw, k * ACTION_DIM);
+                m.actor.net.zero_grads();
+                m.actor.net.backward(da, n, Backprop::Params)?;
+                m.actor.step()?;
+
+                // θ' ← τθ + (1 − τ)θ'
+                for c in m.critics.iter_mut() {
+                    c.soft_update(tau)?;
+                }
+                m.actor.soft_update(tau)?;
+            }
+        }
+        if actor_step {
+            self.last_actor_q = actor_q;
+            if self.cfg.learned_weights {
+                self.weight_gradient(&b.s, n)?;
+                self.logit_opt.step(&mut self.logits, &self.grad_z)?;
+            }
+        }
+
+        for (k, m) in self.members.iter().enumerate() {
+            m.actor.check_finite(&format!("member {k} actor"))?;
+            for c in &m.critics {
+                c.check_finite(&format!("member {k} critic"))?;
+            }
+        }
+        if !self.logits.iter().all(|v| v.is_finite()) {
+            return Err(NnError::new(
+                "ensemble weight logits became NaN or infinite",
+            ));
+        }
+        Ok(UpdateStats {
+            critic_loss,
+            actor_q: self.last_actor_q,
+        })
+    }
+
+    /// Fills `grad_z` with dL/dz for L = −mean_k mean_i Q_k(s_i, ā_i, …, ā_i), where
+    /// ā = Σ_j softmax(z)_j μ_j(s), and returns −L (the objective being maximised).
+    fn weight_gradient(&mut self, s: &[f32], n: usize) -> Result<f32, NnError> {
+        let k_members = self.members.len();
+        let aw = ACTION_DIM * k_members;
+        let mut w = [0.0f32; MAX_MEMBERS];
+        self.weights_into(&mut w[..k_members]);
+        ensure_len(&mut self.joint2, n * aw);
+        ensure_len(&mut self.joint_pi, n * aw);
+        ensure_len(&mut self.abar, n * ACTION_DIM);
+        ensure_len(&mut self.da, n * ACTION_DIM);
+        ensure_len(&mut self.dq, n);
+        let mu = &mut self.joint2[..n * aw];
+        let tiled = &mut self.joint_pi[..n * aw];
+        let abar = &mut self.abar[..n * ACTION_DIM];
+        let g_abar = &mut self.da[..n * ACTION_DIM];
+        let dq = &mut self.dq[..n];
+
+        // μ_j(s) for every member and the weighted action ā.
+        abar.fill(0.0);
+        for (j, m) in self.members.iter_mut().enumerate() {
+            let a = m.actor.net.forward(s, &[], n)?;
+            put_cols(mu, aw, j * ACTION_DIM, a, ACTION_DIM);
+            abar.iter_mut().zip(a).for_each(|(b, &v)| *b += w[j] * v);
+        }
+        for (row, a) in tiled
+            .chunks_exact_mut(aw)
+            .zip(abar.chunks_exact(ACTION_DIM))
+        {
+            for slot in row.chunks_exact_mut(ACTION_DIM) {
+                slot.copy_from_slice(a);
+            }
+        }
+
+        // dL/dā, summed over every critic and every action slot ā occupies.
+        g_abar.fill(0.0);
+        dq.fill(-1.0 / (n * k_members) as f32);
+        let mut objective = 0.0;
+        for m in self.members.iter_mut() {
+            let c0 = &mut m.critics[0];
+            let q = c0.net.forward(s, tiled, n)?;
+            objective += q.iter().sum::<f32>() / (n * k_members) as f32;
+            c0.net.backward(dq, n, Backprop::ExtraInputOnly)?;
+            for (g, row) in g_abar
+                .chunks_exact_mut(ACTION_DIM)
+                .zip(c0.net.grad_extra(n).chunks_exact(aw))
+            {
+                for slot in row.chunks_exact(ACTION_DIM) {
+                    g[0] += slot[0];
+                    g[1] += slot[1];
+                }
+            }
+        }
+
+        // dā/dz_j = w_j (μ_j − ā)  (softmax Jacobian)
+        for (j, gz) in self.grad_z.iter_mut().enumerate() {
+            let mut sum = 0.0;
+            for ((g, a), murow) in g_abar
+                .chunks_exact(ACTION_DIM)
+                .zip(abar.chunks_exact(ACTION_DIM))
+                .zip(mu.chunks_exact(aw))
+            {
+                let mj = &murow[j * ACTION_DIM..][..ACTION_DIM];
+                sum += g[0] * (mj[0] - a[0]) + g[1] * (mj[1] - a[1]);
+            }
+            *gz = w[j] * sum;
+        }
+        Ok(objective)
+    }
+
+    /// The weights and configuration, for an agent file.
+    pub fn weights(&self) -> EnsembleWeights {
+        EnsembleWeights {
+            config: self.cfg.clone(),
+            state_dim: self.state_dim,
+            members: self
+                .members
+                .iter()
+                .map(|m| MemberParams {
+                    actor: m.actor.to_params(),
+                    critics: m.critics.iter().map(Tracked::to_params).collect(),
+                })
+                .collect(),
+            logits: self.logits.clone(),
+        }
+    }
+
+    /// Rebuilds an ensemble from saved weights, validating every shape.
+    pub fn from_weights(w: &EnsembleWeights) -> Result<Self, NnError> {
+        let mut e = Ensemble::new(w.config.clone(), w.state_dim, 0)?;
+        if w.members.len() != e.members.len() || w.logits.len() != e.members.len() {
+            return Err(NnError(format!(
+                "ensemble file: config says {} members, file has {} members and {} logits",
+                e.members.len(),
+                w.members.len(),
+                w.logits.len()
+            )));
+        }
+        for (k, (m, p)) in e.members.iter_mut().zip(&w.members).enumerate() {
+            m.actor
+                .load_params(&format!("member {k} actor"), &p.actor)?;
+            if p.critics.len() != m.critics.len() {
+                return Err(NnError(format!(
+                    "member {k}: expected {} critics, got {}",
+                    m.critics.len(),
+                    p.critics.len()
+                )));
+            }
+            for (c, (net, cp)) in m.critics.iter_mut().zip(&p.critics).enumerate() {
+                net.load_params(&format!("member {k} critic {c}"), cp)?;
+            }
+        }
+        if !w.logits.iter().all(|v| v.is_finite()) {
+            return Err(NnError::new(
+                "ensemble file: weight logits contain NaN or infinity",
+            ));
+        }
+        e.logits.copy_from_slice(&w.logits);
+        Ok(e)
+    }
+
+    /// The weights as JSON.
+    pub fn to_json(&self) -> Result<String, NnError> {
+        serde_json::to_string(&self.weights())
+            .map_err(|e| NnError(format!("cannot serialise ensemble weights: {e}")))
+    }
+
+    /// An ensemble from JSON written by [`Ensemble::to_json`].
+    pub fn from_json(json: &str) -> Result<Self, NnError> {
+        let w: EnsembleWeights = serde_json::from_str(json)
+            .map_err(|e| NnError(format!("not an ensemble agent file: {e}")))?;
+        Ensemble::from_weights(&w)
+    }
+}
+
+impl Agent for Ensemble {
+    /// The aggregated deterministic action (mean or learned weighted mean of μ_k(s)).
+    fn act(&mut self, state: &[f32]) -> Result<[f32; 2], NnError> {
+        let mut buf = std::mem::take(&mut self.act_buf);
+        let r = self
+            .member_actions(state, &mut buf)
+            .and_then(|_| self.combine(&buf));
+        self.act_buf = buf;
+        r
+    }
+
+    fn update(&mut self, batch: &Batch) -> Result<UpdateStats, NnError> {
+        Ensemble::update(self, batch)
+    }
+
+    fn replay_action_dim(&self) -> usize {
+        Ensemble::replay_action_dim(self)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::mlp::gradcheck;
+    use crate::rl::ddpg::bandit;
+
+    fn cfg(k: usize, backbone: Backbone) -> EnsembleConfig {
+        EnsembleConfig {
+            members: k,
+            backbone,
+            ddpg: DdpgConfig {
+                actor_lr: 1e-3,
+                tau: 0.01,
+                ..DdpgConfig::default()
+            },
+            ..EnsembleConfig::default()
+        }
+    }
+
+    /// Bandit batches for an ensemble: random member actions, executed = their mean, reward
+    /// −|executed − TARGET|².
+    fn fill(b: &mut Batch, rng: &mut Rng, k: usize) {
+        bandit::fill(b, rng, 0);
+        set_executed_and_reward(b, k);
+    }
+
+    /// Bandit batches as the trainer makes them: member actions are the members' current
+    /// actions plus exploration noise, so replayed "other members' actions" are close to
+    /// their policies (MADDPG's assumption; with uniformly random others each actor would
+    /// instead aim at the best response to random partners).
+    fn fill_on_policy(b: &mut Batch, rng: &mut Rng, e: &mut Ensemble) {
+        bandit::fill(b, rng, 0);
+        let (k, w, sd) = (e.members(), b.action_dim, b.state_dim);
+        let mut m = vec![0.0; 2 * k];
+        for i in 0..b.len {
+            e.member_actions(&b.s[i * sd..][..sd], &mut m).unwrap();
+            for (dst, &a) in b.a[i * w..][..2 * k].iter_mut().zip(&m) {
+                *dst = (a + 0.3 * rng.normal() as f32).clamp(-1.0, 1.0);
+            }
+        }
+        set_executed_and_reward(b, k);
+    }
+
+    fn set_executed_and_reward(b: &mut Batch, k: usize) {
+        let w = b.action_dim;
+        for i in 0..b.len {
+            let row = &mut b.a[i * w..][..w];
+            let (mut m0, mut m1) = (0.0, 0.0);
+            for a in row[..2 * k].chunks_exact(2) {
+                m0 += a[0] / k as f32;
+                m1 += a[1] / k as f32;
+            }
+            row[2 * k] = m0;
+            row[2 * k + 1] = m1;
+            b.r[i] = -((m0 - bandit::TARGET[0]).powi(2) + (m1 - bandit::TARGET[1]).powi(2));
+        }
+    }
+
+    #[test]
+    fn five_member_critics_see_the_state_and_all_ten_actions() {
+        let e = Ensemble::new(EnsembleConfig::default(), 7, 1).unwrap();
+        assert_eq!(e.members(), 5);
+        assert_eq!(e.replay_action_dim(), 12);
+        for k in 0..5 {
+            let critics: Vec<_> = e.critic_nets(k).unwrap().collect();
+            assert_eq!(critics.len(), 1);
+            let c = critics[0];
+            assert_eq!(c.extra_dim(), 10);
+            assert_eq!(c.layer(2).in_dim(), 64 + 10);
+            assert_eq!(c.param_count(), 512 + 4160 + (74 * 64 + 64) + 2080 + 33);
+            assert_eq!(e.actor_net(k).unwrap().param_count(), 642);
+        }
+        let td3 = Ensemble::new(cfg(5, Backbone::Td3), 7, 1).unwrap();
+        assert_eq!(td3.critic_nets(0).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn ensemble_critic_gradients_match_finite_differences() {
+        let e = Ensemble::new(EnsembleConfig::default(), 7, 2).unwrap();
+        let mut c = e.critic_nets(0).unwrap().next().unwrap().clone();
+        let last = c.layer_count() - 1;
+        c.layer_params_mut(last)
+            .iter_mut()
+            .for_each(|v| *v *= 300.0);
+        gradcheck::check(&mut c, 3, 11, 5, 3e-3);
+    }
+
+    #[test]
+    fn action_is_the_mean_of_member_actions() {
+        let mut e = Ensemble::new(cfg(3, Backbone::Ddpg), 4, 3).unwrap();
+        let s = [0.3, -0.1, 0.8, 0.0];
+        let mut m = [0.0; 6];
+        e.member_actions(&s, &mut m).unwrap();
+        let a = e.act(&s).unwrap();
+        let w = 1.0f32 / 3.0;
+        assert_eq!(a[0], 0.0 + w * m[0] + w * m[2] + w * m[4]);
+        assert_ne!(m[0], m[2], "members should start from different weights");
+        assert!(e.combine(&m[..4]).is_err());
+    }
+
+    fn learns_bandit(backbone: Backbone, learned_weights: bool) {
+        let k = 3;
+        let mut e = Ensemble::new(
+            EnsembleConfig {
+                learned_weights,
+                ..cfg(k, backbone)
+            },
+            3,
+            7,
+        )
+        .unwrap();
+        let mut rng = Rng::new(8);
+        let mut b = Batch::new(64, 3, e.replay_action_dim());
+        let s = [0.2, -0.4, 0.1];
+        let before = bandit::miss(e.act(&s).unwrap());
+        for _ in 0..1500 {
+            fill_on_policy(&mut b, &mut rng, &mut e);
+            e.update(&b).unwrap();
+        }
+        let after = bandit::miss(e.act(&s).unwrap());
+        assert!(
+            after < 0.15 && after < before,
+            "{backbone:?}: mean action did not reach the target: {before} → {after}"
+        );
+        let w = e.member_weights();
+        assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+        if learned_weights {
+            assert!(
+                w.iter().any(|&v| (v - 1.0 / 3.0).abs() > 1e-4),
+                "weights never moved: {w:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn ddpg_ensemble_learns_a_one_step_bandit() {
+        learns_bandit(Backbone::Ddpg, false);
+    }
+
+    #[test]
+    fn td3_ensemble_with_learned_weights_learns_a_one_step_bandit() {
+        learns_bandit(Backbone::Td3, true);
+    }
+
+    #[test]
+    fn weight_gradient_matches_finite_differences() {
+        let mut e = Ensemble::new(
+            EnsembleConfig {
+                learned_weights: true,
+                ..cfg(3, Backbone::Ddpg)
+            },
+            3,
+            4,
+        )
+        .unwrap();
+        // Give the critics a non-trivial slope in the actions.
+        for m in e.members.iter_mut() {
+            let last = m.critics[0].net.layer_count() - 1;
+            m.critics[0]
+                .net
+                .layer_params_mut(last)
+                .iter_mut()
+                .for_each(|v| *v *= 300.0);
+        }
+        e.logits.copy_from_slice(&[0.3, -0.2, 0.5]);
+        let mut rng = Rng::new(6);
+        let n = 8;
+        let s: Vec<f32> = (0..n * 3).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
+        e.weight_gradient(&s, n).unwrap();
+        let g = e.grad_z.clone();
+        let h = 1e-2;
+        for (j, &gj) in g.iter().enumerate() {
+            let z = e.logits[j];
+            e.logits[j] = z + h;
+            let jp = e.weight_gradient(&s, n).unwrap() as f64;
+            e.logits[j] = z - h;
+            let jm = e.weight_gradient(&s, n).unwrap() as f64;
+            e.logits[j] = z;
+            // grad_z is of the loss −objective.
+            let num = -(jp - jm) / (2.0 * h as f64);
+            assert!(
+                (num - gj as f64).abs() < 1e-4 + 2e-2 * num.abs(),
+                "logit {j}: {num} vs {gj}"
+            );
+        }
+        assert!(g.iter().any(|v| v.abs() > 1e-5), "degenerate test: {g:?}");
+    }
+
+    #[test]
+    fn save_load_round_trip_gives_bit_identical_actions() {
+        let mut e = Ensemble::new(
+            EnsembleConfig {
+                learned_weights: true,
+                ..cfg(2, Backbone::Td3)
+            },
+            7,
+            3,
+        )
+        .unwrap();
+        let mut b = Batch::new(16, 7, e.replay_action_dim());
+        let mut rng = Rng::new(2);
+        for _ in 0..4 {
+            fill(&mut b, &mut rng, 2);
+            e.update(&b).unwrap();
+        }
+        let mut f = Ensemble::from_json(&e.to_json().unwrap()).unwrap();
+        let s = [0.1, 0.2, -0.3, 0.4, 0.5, -0.6, 0.7];
+        assert_eq!(
+            e.act(&s).unwrap().map(f32::to_bits),
+            f.act(&s).unwrap().map(f32::to_bits)
+        );
+        assert_eq!(e.weights(), f.weights());
+        let mut w = e.weights();
+        w.members.pop();
+        assert!(Ensemble::from_weights(&w)
+            .unwrap_err()
+            .0
+            .contains("2 members"));
+    }
+
+    #[test]
+    fn member_counts_outside_one_to_eight_are_rejected() {
+        for k in [0, 9] {
+            let err = Ensemble::new(cfg(k, Backbone::Ddpg), 7, 0).unwrap_err();
+            assert!(err.0.contains("members"), "{err}");
+        }
+        assert!(Ensemble::new(cfg(8, Backbone::Ddpg), 7, 0).is_ok());
+    }
+}

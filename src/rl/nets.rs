@@ -147,7 +147,7 @@ mod tests {
         for v in t.net.params_mut() {
             *v *= 4.0;
         }
-        gradcheck::check(&mut t.net, 5, 1, 2);
+        gradcheck::check(&mut t.net, 5, 1, 2, 1e-2);
     }
 
     #[test]
@@ -163,6 +163,6 @@ mod tests {
         for v in t.net.layer_params_mut(last) {
             *v *= 300.0;
         }
-        gradcheck::check(&mut t.net, 4, 7, 4);
+        gradcheck::check(&mut t.net, 4, 7, 4, 1e-2);
     }
 }

@@ -211,7 +211,10 @@ impl Td3 {
         self.updates += 1;
 
         // Delayed actor step through Q_1, then all targets.
-        if self.updates.is_multiple_of(self.cfg.td3.policy_delay as u64) {
+        if self
+            .updates
+            .is_multiple_of(self.cfg.td3.policy_delay as u64)
+        {
             let c1 = &mut self.critics[0];
             let a_pi = self.actor.net.forward(&b.s, &[], n)?;
             let q_pi = c1.net.forward(&b.s, a_pi, n)?;
