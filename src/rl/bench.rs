@@ -3,6 +3,7 @@
 //! the same code runs natively and in wasm, where `std::time` is unavailable.
 
 use super::ddpg::{Ddpg, DdpgConfig};
+use super::ensemble::{Ensemble, EnsembleConfig};
 use super::replay::{Batch, ReplayBuffer};
 use crate::nn::NnError;
 use crate::rng::Rng;
@@ -81,9 +82,17 @@ pub fn bench_learn(seconds_budget: f64, now: &dyn Fn() -> f64) -> Result<BenchLe
         ddpg.update(b).map(|_| ())
     })?;
 
+    let mut ensemble = Ensemble::new(EnsembleConfig::default(), STATE_DIM, 2)?;
+    let width = ensemble.replay_action_dim();
+    let buf = random_replay(width, &mut rng)?;
+    let mut batch = Batch::new(cfg.batch_size, STATE_DIM, width);
+    let ensemble5_updates_per_s = time_updates(half, now, &buf, &mut batch, &mut rng, &mut |b| {
+        ensemble.update(b).map(|_| ())
+    })?;
+
     Ok(BenchLearn {
         ddpg_updates_per_s,
-        ensemble5_updates_per_s: 0.0,
+        ensemble5_updates_per_s,
     })
 }
 
@@ -110,6 +119,6 @@ mod tests {
             let r = bench_learn(6.0, &cpu).unwrap();
             println!("thread CPU time: {r:?}");
         }
-        assert!(r.ddpg_updates_per_s > 0.0);
+        assert!(r.ddpg_updates_per_s > 0.0 && r.ensemble5_updates_per_s > 0.0);
     }
 }
