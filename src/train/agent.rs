@@ -6,7 +6,9 @@ use serde::{Deserialize, Serialize};
 use super::features::Normalisation;
 use super::trainer::{EpisodeLog, TrainConfig};
 use super::TrainError;
+use crate::rl::ensemble::{Backbone as EnsembleBackbone, Ensemble, EnsembleConfig};
 use crate::rl::noise::OrnsteinUhlenbeck;
+use crate::rl::td3::{Td3, Td3Config};
 use crate::rl::{Batch, Ddpg, DdpgConfig, UpdateStats};
 use crate::rng::Rng;
 
@@ -150,6 +152,10 @@ impl PolicyConfig {
 pub enum Policy {
     /// One DDPG actor–critic pair.
     Ddpg(Ddpg),
+    /// One TD3 actor with twin critics.
+    Td3(Td3),
+    /// K members with centralised critics (either backbone).
+    Ensemble(Ensemble),
 }
 
 /// The learner's weights, as stored in agent files.
@@ -158,49 +164,129 @@ pub enum Policy {
 pub enum PolicyWeights {
     /// One DDPG pair.
     Ddpg(crate::rl::ddpg::DdpgWeights),
+    /// One TD3 learner.
+    Td3(crate::rl::td3::Td3Weights),
+    /// An ensemble.
+    Ensemble(crate::rl::ensemble::EnsembleWeights),
+}
+
+impl PolicyWeights {
+    /// Width of the state the stored nets take.
+    pub fn state_dim(&self) -> usize {
+        match self {
+            PolicyWeights::Ddpg(w) => w.state_dim,
+            PolicyWeights::Td3(w) => w.state_dim,
+            PolicyWeights::Ensemble(w) => w.state_dim,
+        }
+    }
+
+    /// Checks that these weights are what `method` with `cfg` trains.
+    pub fn check_fits(&self, method: Method, cfg: &PolicyConfig) -> Result<(), String> {
+        let kind = match self {
+            PolicyWeights::Ddpg(_) => "a single DDPG learner",
+            PolicyWeights::Td3(_) => "a single TD3 learner",
+            PolicyWeights::Ensemble(_) => "an ensemble",
+        };
+        let fits = match (self, method, cfg.backbone) {
+            (PolicyWeights::Ensemble(_), Method::Ensemble, _) => true,
+            (PolicyWeights::Ddpg(_), m, Backbone::Ddpg) => m != Method::Ensemble,
+            (PolicyWeights::Td3(_), m, Backbone::Td3) => m != Method::Ensemble,
+            _ => false,
+        };
+        if fits {
+            Ok(())
+        } else {
+            Err(format!(
+                "the weights are {kind}, but the configuration says method {} with backbone {:?}",
+                method.name(),
+                cfg.backbone
+            ))
+        }
+    }
 }
 
 impl Policy {
-    /// A freshly initialised learner for `method` over `state_dim` features.
+    /// A freshly initialised learner for `method` over `state_dim` features: the ensemble
+    /// method gets `ensemble_size` members, every other method one learner of the backbone.
     pub fn new(
         cfg: &PolicyConfig,
-        _method: Method,
+        method: Method,
         state_dim: usize,
         seed: u64,
     ) -> Result<Policy, TrainError> {
-        Ok(Policy::Ddpg(Ddpg::new(
-            cfg.net.clone(),
-            state_dim,
-            2,
-            seed,
-        )?))
+        Ok(match (method, cfg.backbone) {
+            (Method::Ensemble, backbone) => Policy::Ensemble(Ensemble::new(
+                EnsembleConfig {
+                    members: cfg.ensemble_size,
+                    backbone: match backbone {
+                        Backbone::Ddpg => EnsembleBackbone::Ddpg,
+                        Backbone::Td3 => EnsembleBackbone::Td3,
+                    },
+                    ddpg: cfg.net.clone(),
+                    learned_weights: cfg.ensemble_weights == EnsembleWeights::Learned,
+                    ..EnsembleConfig::default()
+                },
+                state_dim,
+                seed,
+            )?),
+            (_, Backbone::Ddpg) => Policy::Ddpg(Ddpg::new(cfg.net.clone(), state_dim, 2, seed)?),
+            (_, Backbone::Td3) => Policy::Td3(Td3::new(
+                Td3Config {
+                    ddpg: cfg.net.clone(),
+                    ..Td3Config::default()
+                },
+                state_dim,
+                2,
+                seed,
+            )?),
+        })
     }
 
     /// Actors whose noise processes the trainer keeps.
     pub fn members(&self) -> usize {
         match self {
-            Policy::Ddpg(_) => 1,
+            Policy::Ddpg(_) | Policy::Td3(_) => 1,
+            Policy::Ensemble(e) => e.members(),
         }
     }
 
     /// Width of the action rows in the replay buffer.
     pub fn replay_action_dim(&self) -> usize {
         match self {
-            Policy::Ddpg(_) => 2,
+            Policy::Ddpg(_) | Policy::Td3(_) => 2,
+            Policy::Ensemble(e) => e.replay_action_dim(),
         }
+    }
+
+    /// Each member's deterministic action into `out` (2 per member).
+    pub fn member_actions(&mut self, state: &[f32], out: &mut [f32]) -> Result<(), TrainError> {
+        match self {
+            Policy::Ddpg(d) => d.act_into(state, &mut out[..2])?,
+            Policy::Td3(t) => t.act_into(state, &mut out[..2])?,
+            Policy::Ensemble(e) => e.member_actions(state, out)?,
+        }
+        Ok(())
+    }
+
+    /// The executed action for the given member actions (identity for a single learner).
+    pub fn combine(&self, member_actions: &[f32]) -> Result<[f32; 2], TrainError> {
+        Ok(match self {
+            Policy::Ensemble(e) => e.combine(member_actions)?,
+            _ => [member_actions[0], member_actions[1]],
+        })
     }
 
     /// The deterministic action (evaluation, watching).
     pub fn act(&mut self, state: &[f32]) -> Result<[f32; 2], TrainError> {
-        let mut out = [0.0f32; 2];
-        match self {
-            Policy::Ddpg(d) => d.act_into(state, &mut out)?,
-        }
-        Ok(out)
+        let mut members = [0.0f32; 2 * MAX_ENSEMBLE];
+        let k = self.members();
+        self.member_actions(state, &mut members[..2 * k])?;
+        self.combine(&members[..2 * k])
     }
 
-    /// The exploring action the car executes; `replay_row` receives what the replay buffer
-    /// stores for it (the action itself, or every member's action for the ensemble).
+    /// The exploring action the car executes: every member's action plus its own noise, then
+    /// combined. `replay_row` receives what the replay buffer stores for it (the action itself,
+    /// or every member's noisy action and the executed mean for the ensemble).
     pub fn act_explore(
         &mut self,
         state: &[f32],
@@ -208,29 +294,48 @@ impl Policy {
         rng: &mut Rng,
         replay_row: &mut [f32],
     ) -> Result<[f32; 2], TrainError> {
-        let mut a = self.act(state)?;
-        let mut n = [0.0f32; 2];
-        if let Some(process) = noise.first_mut() {
+        let mut members = [0.0f32; 2 * MAX_ENSEMBLE];
+        let k = self.members();
+        let members = &mut members[..2 * k];
+        self.member_actions(state, members)?;
+        for (a, process) in members.chunks_exact_mut(2).zip(noise.iter_mut()) {
+            let mut n = [0.0f32; 2];
             process.sample(rng, &mut n);
+            for (ai, ni) in a.iter_mut().zip(n) {
+                *ai = (*ai + ni).clamp(-1.0, 1.0);
+            }
         }
-        for (ai, ni) in a.iter_mut().zip(n) {
-            *ai = (*ai + ni).clamp(-1.0, 1.0);
+        let executed = self.combine(members)?;
+        match self {
+            Policy::Ensemble(e) => e.replay_action(members, executed, replay_row)?,
+            _ => replay_row[..2].copy_from_slice(&executed),
         }
-        replay_row[..2].copy_from_slice(&a);
-        Ok(a)
+        Ok(executed)
     }
 
     /// One gradient update.
     pub fn update(&mut self, batch: &Batch) -> Result<UpdateStats, TrainError> {
         Ok(match self {
             Policy::Ddpg(d) => d.update(batch)?,
+            Policy::Td3(t) => t.update(batch)?,
+            Policy::Ensemble(e) => e.update(batch)?,
         })
+    }
+
+    /// Per-member weights of the combined action (1 for a single learner).
+    pub fn member_weights(&self) -> Vec<f32> {
+        match self {
+            Policy::Ensemble(e) => e.member_weights(),
+            _ => vec![1.0],
+        }
     }
 
     /// The weights for an agent file.
     pub fn weights(&self) -> Result<PolicyWeights, TrainError> {
         Ok(match self {
             Policy::Ddpg(d) => PolicyWeights::Ddpg(d.weights()),
+            Policy::Td3(t) => PolicyWeights::Td3(t.weights()),
+            Policy::Ensemble(e) => PolicyWeights::Ensemble(e.weights()),
         })
     }
 
@@ -238,6 +343,8 @@ impl Policy {
     pub fn from_weights(w: &PolicyWeights) -> Result<Policy, TrainError> {
         Ok(match w {
             PolicyWeights::Ddpg(d) => Policy::Ddpg(Ddpg::from_weights(d)?),
+            PolicyWeights::Td3(t) => Policy::Td3(Td3::from_weights(t)?),
+            PolicyWeights::Ensemble(e) => Policy::Ensemble(Ensemble::from_weights(e)?),
         })
     }
 }
@@ -357,6 +464,17 @@ impl AgentFile {
         file.normalisation
             .validate(file.config.features)
             .map_err(TrainError::AgentFile)?;
+        file.weights
+            .check_fits(file.config.method, &file.config.policy)
+            .map_err(TrainError::AgentFile)?;
+        if file.weights.state_dim() != file.config.features.dim() {
+            return Err(TrainError::AgentFile(format!(
+                "the nets take {} state inputs but the {:?} feature set has {}",
+                file.weights.state_dim(),
+                file.config.features,
+                file.config.features.dim()
+            )));
+        }
         let policy = Policy::from_weights(&file.weights)?;
         Ok((file, policy))
     }
