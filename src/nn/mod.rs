@@ -1,1 +1,3 @@
 //! (placeholder, filled by its issue)
+pub mod cnn;
+pub mod conv;

@@ -1,0 +1,1 @@
+//! The paper's CNN actor and critic (Tables I and II).

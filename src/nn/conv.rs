@@ -1,0 +1,669 @@
+//! A 2-D convolution layer for the paper's CNN baseline (Tables I and II): f32, NHWC
+//! (batch, height, width, channels) row-major slices, valid padding, a square `k×k` kernel with
+//! a stride, no bias (the tables count none: 5·5·3·16 = 1200) and an optional ReLU.
+//!
+//! Like [`crate::nn::cnn`]'s dense layers, the layer does not own its weights: the network keeps
+//! every parameter in one flat vector and hands each layer its slice, laid out as Keras stores a
+//! `Conv2D` kernel, `[k][k][in_c][out_c]` row-major. The layer owns only scratch buffers, grown
+//! to the largest batch seen and then reused, so training does not allocate.
+//!
+//! The pass is im2col followed by a matrix product: each output position's receptive field is
+//! copied into one row of a `[positions × k·k·in_c]` matrix, and multiplied by the kernel seen
+//! as a `[k·k·in_c × out_c]` matrix. Every output element is accumulated in one fixed order and
+//! no fused multiply-add is used, so native (scalar, SSE, AVX2) and wasm builds are
+//! bit-identical.
+
+/// The error type of the nets: a message saying what was wrong and what was expected.
+///
+/// Temporary: identical to `nn::NnError` of the nn branch; replaced by `use super::NnError` at
+/// merge.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NnError(pub String);
+
+impl std::fmt::Display for NnError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for NnError {}
+
+/// Returns an error naming `what` unless `len` is exactly `expected`.
+pub(crate) fn check_count(what: &str, len: usize, expected: usize) -> Result<(), NnError> {
+    if len == expected {
+        Ok(())
+    } else {
+        Err(NnError(format!(
+            "{what}: expected {expected} values, got {len}"
+        )))
+    }
+}
+
+/// The geometry of one convolution: input height, width and channels, output channels, kernel
+/// size and stride. Only valid geometries can be built (see [`ConvShape::new`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ConvShape {
+    in_h: usize,
+    in_w: usize,
+    in_c: usize,
+    out_c: usize,
+    kernel: usize,
+    stride: usize,
+}
+
+impl ConvShape {
+    /// A `kernel×kernel` convolution with `stride` from `in_h×in_w×in_c` to `out_c` channels,
+    /// or `None` if a size is zero or the kernel does not fit in the input. A `const fn`, so the
+    /// networks' fixed geometries are checked at compile time.
+    pub const fn new(
+        in_h: usize,
+        in_w: usize,
+        in_c: usize,
+        out_c: usize,
+        kernel: usize,
+        stride: usize,
+    ) -> Option<Self> {
+        if in_h == 0 || in_w == 0 || in_c == 0 || out_c == 0 || kernel == 0 || stride == 0 {
+            return None;
+        }
+        if kernel > in_h || kernel > in_w {
+            return None;
+        }
+        Some(ConvShape {
+            in_h,
+            in_w,
+            in_c,
+            out_c,
+            kernel,
+            stride,
+        })
+    }
+
+    /// Input `(height, width, channels)` of one sample.
+    pub const fn input_dims(&self) -> (usize, usize, usize) {
+        (self.in_h, self.in_w, self.in_c)
+    }
+
+    /// Output `(height, width, channels)` of one sample; valid padding, so
+    /// `⌊(in − k) / stride⌋ + 1` positions along each axis.
+    pub const fn output_dims(&self) -> (usize, usize, usize) {
+        (
+            (self.in_h - self.kernel) / self.stride + 1,
+            (self.in_w - self.kernel) / self.stride + 1,
+            self.out_c,
+        )
+    }
+
+    /// Kernel side length.
+    pub const fn kernel(&self) -> usize {
+        self.kernel
+    }
+
+    /// Stride along both axes.
+    pub const fn stride(&self) -> usize {
+        self.stride
+    }
+
+    /// Values per input sample, `in_h·in_w·in_c`.
+    pub const fn input_len(&self) -> usize {
+        self.in_h * self.in_w * self.in_c
+    }
+
+    /// Values per output sample, `out_h·out_w·out_c`.
+    pub const fn output_len(&self) -> usize {
+        let (h, w, c) = self.output_dims();
+        h * w * c
+    }
+
+    /// Values in one receptive field, `k·k·in_c`: the fan-in of every output unit.
+    pub const fn patch_len(&self) -> usize {
+        self.kernel * self.kernel * self.in_c
+    }
+
+    /// Number of weights, `k·k·in_c·out_c` (there is no bias).
+    pub const fn param_len(&self) -> usize {
+        self.patch_len() * self.out_c
+    }
+
+    /// Output positions per sample, `out_h·out_w`.
+    const fn positions(&self) -> usize {
+        let (h, w, _) = self.output_dims();
+        h * w
+    }
+}
+
+/// One convolution layer: its geometry, whether a ReLU follows, and the scratch buffers of its
+/// forward and backward passes.
+#[derive(Clone, Debug)]
+pub struct Conv2d {
+    shape: ConvShape,
+    relu: bool,
+    /// Batch of the last forward pass: backward must see the same one.
+    batch: usize,
+    /// im2col of the last input, `[batch·positions × patch]`; the weight gradient needs it.
+    cols: Vec<f32>,
+    /// Last output (after the ReLU, if any), `[batch·positions × out_c]`, i.e. NHWC.
+    out: Vec<f32>,
+    /// Gradient with respect to the pre-activation, same layout as `out`.
+    delta: Vec<f32>,
+    /// Gradient with respect to `cols`.
+    dcols: Vec<f32>,
+    /// The kernel transposed to `[out_c × patch]`, so `δ·Wᵀ` is a plain product.
+    wt: Vec<f32>,
+    /// Gradient with respect to the input, NHWC.
+    grad_in: Vec<f32>,
+}
+
+impl Conv2d {
+    /// A layer with geometry `shape`, followed by a ReLU if `relu`.
+    pub fn new(shape: ConvShape, relu: bool) -> Self {
+        Conv2d {
+            shape,
+            relu,
+            batch: 0,
+            cols: Vec::new(),
+            out: Vec::new(),
+            delta: Vec::new(),
+            dcols: Vec::new(),
+            wt: vec![0.0; shape.param_len()],
+            grad_in: Vec::new(),
+        }
+    }
+
+    /// The layer's geometry.
+    pub fn shape(&self) -> ConvShape {
+        self.shape
+    }
+
+    /// Whether a ReLU follows the convolution.
+    pub fn relu(&self) -> bool {
+        self.relu
+    }
+
+    /// Number of weights this layer expects in its parameter slice.
+    pub fn param_len(&self) -> usize {
+        self.shape.param_len()
+    }
+
+    /// Forward pass of `batch` NHWC samples `input` (`[batch·in_h·in_w·in_c]`) with `weights`
+    /// (`[k][k][in_c][out_c]`). Returns the NHWC output, readable later through
+    /// [`Conv2d::output`].
+    pub fn forward(
+        &mut self,
+        weights: &[f32],
+        input: &[f32],
+        batch: usize,
+    ) -> Result<&[f32], NnError> {
+        self.forward_with(weights, input, batch, |v| v)
+    }
+
+    /// Forward pass straight from `u8` pixels, each mapped to `v / 255` in [0, 1] while the
+    /// im2col matrix is filled, so no f32 copy of the images is ever stored.
+    pub fn forward_pixels(
+        &mut self,
+        weights: &[f32],
+        pixels: &[u8],
+        batch: usize,
+    ) -> Result<&[f32], NnError> {
+        self.forward_with(weights, pixels, batch, |v| f32::from(v) / 255.0)
+    }
+
+    fn forward_with<T: Copy>(
+        &mut self,
+        weights: &[f32],
+        input: &[T],
+        batch: usize,
+        to_f32: impl Fn(T) -> f32,
+    ) -> Result<&[f32], NnError> {
+        let s = self.shape;
+        check_count("conv weights", weights.len(), s.param_len())?;
+        check_count("conv input", input.len(), batch * s.input_len())?;
+        let rows = batch * s.positions();
+        grow(&mut self.cols, rows * s.patch_len());
+        grow(&mut self.out, rows * s.out_c);
+        let cols = &mut self.cols[..rows * s.patch_len()];
+        im2col(&s, input, cols, to_f32);
+        let out = &mut self.out[..rows * s.out_c];
+        out.fill(0.0);
+        gemm_acc(rows, s.patch_len(), s.out_c, cols, weights, out);
+        if self.relu {
+            out.iter_mut().for_each(|v| *v = v.max(0.0));
+        }
+        self.batch = batch;
+        Ok(out)
+    }
+
+    /// The output of the last forward pass of `batch` samples.
+    pub fn output(&self, batch: usize) -> &[f32] {
+        &self.out[..(batch * self.shape.output_len()).min(self.out.len())]
+    }
+
+    /// Backward pass for the last forward pass, which must have had `batch` samples.
+    /// `grad_out` is `dL/d(output)` (NHWC). If `grads` is given, `dL/dW` is *added* to it. If
+    /// `want_grad_in`, `dL/d(input)` is computed and readable through [`Conv2d::grad_in`]; a
+    /// net's first layer, which sees pixels, skips it.
+    pub fn backward(
+        &mut self,
+        weights: &[f32],
+        grads: Option<&mut [f32]>,
+        grad_out: &[f32],
+        batch: usize,
+        want_grad_in: bool,
+    ) -> Result<(), NnError> {
+        let s = self.shape;
+        check_count("conv weights", weights.len(), s.param_len())?;
+        check_count(
+            "conv output gradient",
+            grad_out.len(),
+            batch * s.output_len(),
+        )?;
+        if batch != self.batch {
+            return Err(NnError(format!(
+                "conv backward: batch {batch} but the last forward pass had batch {}",
+                self.batch
+            )));
+        }
+        let rows = batch * s.positions();
+        let (patch, out_c) = (s.patch_len(), s.out_c);
+        grow(&mut self.delta, rows * out_c);
+        let delta = &mut self.delta[..rows * out_c];
+        if self.relu {
+            let y = &self.out[..rows * out_c];
+            for (d, (&y, &g)) in delta.iter_mut().zip(y.iter().zip(grad_out)) {
+                *d = if y > 0.0 { g } else { 0.0 };
+            }
+        } else {
+            delta.copy_from_slice(grad_out);
+        }
+        let cols = &self.cols[..rows * patch];
+        if let Some(g) = grads {
+            check_count("conv weight gradients", g.len(), s.param_len())?;
+            weight_grad_acc(rows, patch, out_c, cols, delta, g);
+        }
+        if want_grad_in {
+            for (i, wrow) in weights.chunks_exact(out_c).enumerate() {
+                for (o, &v) in wrow.iter().enumerate() {
+                    self.wt[o * patch + i] = v;
+                }
+            }
+            grow(&mut self.dcols, rows * patch);
+            let dcols = &mut self.dcols[..rows * patch];
+            dcols.fill(0.0);
+            gemm_acc(rows, out_c, patch, delta, &self.wt, dcols);
+            grow(&mut self.grad_in, batch * s.input_len());
+            let gi = &mut self.grad_in[..batch * s.input_len()];
+            gi.fill(0.0);
+            col2im(&s, dcols, gi);
+        }
+        Ok(())
+    }
+
+    /// `dL/d(input)` of the last backward pass run with `want_grad_in`.
+    pub fn grad_in(&self, batch: usize) -> &[f32] {
+        &self.grad_in[..(batch * self.shape.input_len()).min(self.grad_in.len())]
+    }
+}
+
+/// Grows `v` to at least `len` values; never shrinks, so a smaller batch reuses the memory.
+fn grow(v: &mut Vec<f32>, len: usize) {
+    if v.len() < len {
+        v.resize(len, 0.0);
+    }
+}
+
+/// Copies each output position's receptive field into one row of `cols`. In NHWC the `k·in_c`
+/// values of one kernel row are contiguous in the input, so each is one slice copy.
+fn im2col<T: Copy>(s: &ConvShape, input: &[T], cols: &mut [f32], to_f32: impl Fn(T) -> f32) {
+    let (oh, ow, _) = s.output_dims();
+    let seg = s.kernel * s.in_c;
+    let mut rows = cols.chunks_exact_mut(s.patch_len());
+    for sample in input.chunks_exact(s.input_len()) {
+        for oy in 0..oh {
+            for ox in 0..ow {
+                let Some(row) = rows.next() else { return };
+                for (ky, dst) in row.chunks_exact_mut(seg).enumerate() {
+                    let start = ((oy * s.stride + ky) * s.in_w + ox * s.stride) * s.in_c;
+                    for (d, &v) in dst.iter_mut().zip(&sample[start..start + seg]) {
+                        *d = to_f32(v);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The inverse scatter of [`im2col`]: adds each row of `dcols` back onto the input positions it
+/// was copied from (overlapping fields, stride < k, sum their contributions).
+fn col2im(s: &ConvShape, dcols: &[f32], grad_in: &mut [f32]) {
+    let (oh, ow, _) = s.output_dims();
+    let seg = s.kernel * s.in_c;
+    let mut rows = dcols.chunks_exact(s.patch_len());
+    for sample in grad_in.chunks_exact_mut(s.input_len()) {
+        for oy in 0..oh {
+            for ox in 0..ow {
+                let Some(row) = rows.next() else { return };
+                for (ky, src) in row.chunks_exact(seg).enumerate() {
+                    let start = ((oy * s.stride + ky) * s.in_w + ox * s.stride) * s.in_c;
+                    for (d, &v) in sample[start..start + seg].iter_mut().zip(src) {
+                        *d += v;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Rows and columns of the output tile kept in registers by [`gemm_acc`].
+const TILE_ROWS: usize = 4;
+const TILE_COLS: usize = 16;
+
+/// `c[m×n] += a[m×k] · b[k×n]`, all row-major.
+fn gemm_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU was just checked to support AVX2.
+            unsafe { gemm_acc_avx2(m, k, n, a, b, c) };
+            return;
+        }
+    }
+    gemm_acc_generic(m, k, n, a, b, c)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gemm_acc_avx2(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    gemm_acc_generic(m, k, n, a, b, c)
+}
+
+/// A `TILE_ROWS × TILE_COLS` block of `c` stays in registers while the shared index walks
+/// ascending; the column loop is over contiguous memory and independent per element, so LLVM
+/// vectorises it without reassociating any sum. Leftover rows and columns take the same order.
+#[inline(always)]
+fn gemm_acc_generic(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    let mut i0 = 0;
+    while i0 + TILE_ROWS <= m {
+        let a4 = &a[i0 * k..(i0 + TILE_ROWS) * k];
+        let mut j0 = 0;
+        while j0 + TILE_COLS <= n {
+            let mut acc = [[0f32; TILE_COLS]; TILE_ROWS];
+            for (r, row) in acc.iter_mut().enumerate() {
+                row.copy_from_slice(&c[(i0 + r) * n + j0..][..TILE_COLS]);
+            }
+            for p in 0..k {
+                let brow = &b[p * n + j0..][..TILE_COLS];
+                for (r, row) in acc.iter_mut().enumerate() {
+                    let av = a4[r * k + p];
+                    for (cq, &bq) in row.iter_mut().zip(brow) {
+                        *cq += av * bq;
+                    }
+                }
+            }
+            for (r, row) in acc.iter().enumerate() {
+                c[(i0 + r) * n + j0..][..TILE_COLS].copy_from_slice(row);
+            }
+            j0 += TILE_COLS;
+        }
+        for i in i0..i0 + TILE_ROWS {
+            gemm_row_tail(i, j0, k, n, a, b, c);
+        }
+        i0 += TILE_ROWS;
+    }
+    for i in i0..m {
+        gemm_row_tail(i, 0, k, n, a, b, c);
+    }
+}
+
+/// Columns `j0..n` of row `i` of [`gemm_acc_generic`], in the same accumulation order.
+#[inline(always)]
+fn gemm_row_tail(i: usize, j0: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    let arow = &a[i * k..(i + 1) * k];
+    let crow = &mut c[i * n + j0..(i + 1) * n];
+    for (p, &av) in arow.iter().enumerate() {
+        for (cq, &bq) in crow.iter_mut().zip(&b[p * n + j0..(p + 1) * n]) {
+            *cq += av * bq;
+        }
+    }
+}
+
+/// `dw[k×n] += colsᵀ · delta` with `cols` `[m×k]` and `delta` `[m×n]`: the kernel gradient.
+fn weight_grad_acc(m: usize, k: usize, n: usize, cols: &[f32], delta: &[f32], dw: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU was just checked to support AVX2.
+            unsafe { weight_grad_acc_avx2(m, k, n, cols, delta, dw) };
+            return;
+        }
+    }
+    weight_grad_acc_generic(m, k, n, cols, delta, dw)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn weight_grad_acc_avx2(
+    m: usize,
+    k: usize,
+    n: usize,
+    cols: &[f32],
+    delta: &[f32],
+    dw: &mut [f32],
+) {
+    weight_grad_acc_generic(m, k, n, cols, delta, dw)
+}
+
+/// Walks the (many) im2col rows once, four at a time, adding their outer products into `dw`,
+/// which is small enough to stay in cache. (A register-tiled `colsᵀ·delta` would instead stream
+/// the whole im2col matrix once per tile of `dw`.) Each `dw` element receives the rows in
+/// ascending order, grouped by four, on every platform.
+#[inline(always)]
+fn weight_grad_acc_generic(
+    m: usize,
+    k: usize,
+    n: usize,
+    cols: &[f32],
+    delta: &[f32],
+    dw: &mut [f32],
+) {
+    let dw = &mut dw[..k * n];
+    let mut i0 = 0;
+    while i0 + 4 <= m {
+        let c4 = &cols[i0 * k..(i0 + 4) * k];
+        let d4 = &delta[i0 * n..(i0 + 4) * n];
+        let (d0, rest) = d4.split_at(n);
+        let (d1, rest) = rest.split_at(n);
+        let (d2, d3) = rest.split_at(n);
+        for (p, row) in dw.chunks_exact_mut(n).enumerate() {
+            let (a0, a1, a2, a3) = (c4[p], c4[k + p], c4[2 * k + p], c4[3 * k + p]);
+            for j in 0..n {
+                row[j] += a0 * d0[j] + a1 * d1[j] + a2 * d2[j] + a3 * d3[j];
+            }
+        }
+        i0 += 4;
+    }
+    for i in i0..m {
+        let (ci, di) = (&cols[i * k..(i + 1) * k], &delta[i * n..(i + 1) * n]);
+        for (row, &a) in dw.chunks_exact_mut(n).zip(ci) {
+            for (w, &d) in row.iter_mut().zip(di) {
+                *w += a * d;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    fn random(n: usize, rng: &mut Rng) -> Vec<f32> {
+        (0..n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect()
+    }
+
+    /// A plain seven-loop convolution to compare the im2col path against.
+    fn naive(s: &ConvShape, w: &[f32], x: &[f32], batch: usize) -> Vec<f32> {
+        let (oh, ow, oc) = s.output_dims();
+        let (_, iw, ic) = s.input_dims();
+        let mut y = vec![0.0; batch * s.output_len()];
+        for b in 0..batch {
+            for oy in 0..oh {
+                for ox in 0..ow {
+                    for o in 0..oc {
+                        let mut sum = 0.0f64;
+                        for ky in 0..s.kernel() {
+                            for kx in 0..s.kernel() {
+                                for c in 0..ic {
+                                    let (iy, ix) = (oy * s.stride() + ky, ox * s.stride() + kx);
+                                    let xv = x[b * s.input_len() + (iy * iw + ix) * ic + c];
+                                    let wv = w[((ky * s.kernel() + kx) * ic + c) * oc + o];
+                                    sum += f64::from(xv) * f64::from(wv);
+                                }
+                            }
+                        }
+                        y[b * s.output_len() + (oy * ow + ox) * oc + o] = sum as f32;
+                    }
+                }
+            }
+        }
+        y
+    }
+
+    #[test]
+    fn shapes_match_the_paper_and_invalid_geometries_are_refused() {
+        let s = ConvShape::new(84, 96, 3, 16, 5, 4).unwrap();
+        assert_eq!(s.output_dims(), (20, 23, 16));
+        assert_eq!(s.param_len(), 1200);
+        assert!(ConvShape::new(4, 96, 3, 16, 5, 4).is_none());
+        assert!(ConvShape::new(84, 96, 3, 16, 5, 0).is_none());
+        assert!(ConvShape::new(84, 96, 0, 16, 5, 4).is_none());
+    }
+
+    #[test]
+    fn forward_matches_a_naive_convolution_across_strides_and_tile_edges() {
+        let mut rng = Rng::new(11);
+        // out_c 19 and 5 positions exercise both the tiled and the leftover paths.
+        for &(h, w, c, o, k, st) in &[
+            (9, 11, 3, 19, 3, 1),
+            (13, 10, 2, 32, 5, 4),
+            (7, 7, 4, 16, 3, 3),
+        ] {
+            let s = ConvShape::new(h, w, c, o, k, st).unwrap();
+            let wts = random(s.param_len(), &mut rng);
+            let x = random(3 * s.input_len(), &mut rng);
+            let mut conv = Conv2d::new(s, false);
+            let y = conv.forward(&wts, &x, 3).unwrap().to_vec();
+            let want = naive(&s, &wts, &x, 3);
+            for (a, b) in y.iter().zip(&want) {
+                assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "{a} vs {b}");
+            }
+        }
+    }
+
+    /// Central differences of `L = Σ r ⊙ y` against the analytic input and weight gradients,
+    /// for every input and weight. With a ReLU the step is smaller so that it rarely crosses a
+    /// kink.
+    fn grad_check(s: ConvShape, relu: bool, seed: u64) {
+        let mut rng = Rng::new(seed);
+        let batch = 2;
+        let mut w = random(s.param_len(), &mut rng);
+        let mut x = random(batch * s.input_len(), &mut rng);
+        let r = random(batch * s.output_len(), &mut rng);
+        let mut conv = Conv2d::new(s, relu);
+        let loss = |conv: &mut Conv2d, w: &[f32], x: &[f32]| -> f64 {
+            let y = conv.forward(w, x, batch).unwrap();
+            y.iter()
+                .zip(&r)
+                .map(|(&a, &b)| f64::from(a) * f64::from(b))
+                .sum()
+        };
+        loss(&mut conv, &w, &x);
+        let mut gw = vec![0.0; s.param_len()];
+        conv.backward(&w, Some(&mut gw), &r, batch, true).unwrap();
+        let gx = conv.grad_in(batch).to_vec();
+        let eps = if relu { 1e-3f32 } else { 1e-2 };
+        let close = |num: f64, ana: f32, what: &str, i: usize| {
+            let ana = f64::from(ana);
+            let tol = 2e-3 * num.abs().max(ana.abs()) + 2e-4;
+            assert!(
+                (num - ana).abs() <= tol,
+                "{what}[{i}]: numeric {num} analytic {ana}"
+            );
+        };
+        for i in 0..w.len() {
+            let w0 = w[i];
+            w[i] = w0 + eps;
+            let lp = loss(&mut conv, &w, &x);
+            w[i] = w0 - eps;
+            let lm = loss(&mut conv, &w, &x);
+            w[i] = w0;
+            close((lp - lm) / (2.0 * f64::from(eps)), gw[i], "dW", i);
+        }
+        for i in 0..x.len() {
+            let x0 = x[i];
+            x[i] = x0 + eps;
+            let lp = loss(&mut conv, &w, &x);
+            x[i] = x0 - eps;
+            let lm = loss(&mut conv, &w, &x);
+            x[i] = x0;
+            close((lp - lm) / (2.0 * f64::from(eps)), gx[i], "dx", i);
+        }
+    }
+
+    #[test]
+    fn gradients_match_finite_differences_stride_1() {
+        grad_check(ConvShape::new(6, 7, 2, 5, 3, 1).unwrap(), false, 1);
+    }
+
+    #[test]
+    fn gradients_match_finite_differences_stride_2_overlapping() {
+        grad_check(ConvShape::new(9, 8, 3, 4, 3, 2).unwrap(), false, 2);
+    }
+
+    #[test]
+    fn gradients_match_finite_differences_stride_3_and_4() {
+        grad_check(ConvShape::new(9, 10, 2, 17, 3, 3).unwrap(), false, 3);
+        grad_check(ConvShape::new(13, 14, 3, 4, 5, 4).unwrap(), false, 4);
+    }
+
+    #[test]
+    fn gradients_match_finite_differences_with_relu() {
+        grad_check(ConvShape::new(9, 10, 3, 6, 3, 2).unwrap(), true, 5);
+    }
+
+    #[test]
+    fn weight_gradients_accumulate_and_pixels_are_scaled() {
+        let s = ConvShape::new(6, 6, 3, 4, 3, 3).unwrap();
+        let mut rng = Rng::new(9);
+        let w = random(s.param_len(), &mut rng);
+        let px: Vec<u8> = (0..s.input_len()).map(|i| (i * 37 % 256) as u8).collect();
+        let xf: Vec<f32> = px.iter().map(|&v| f32::from(v) / 255.0).collect();
+        let mut conv = Conv2d::new(s, false);
+        let yf = conv.forward(&w, &xf, 1).unwrap().to_vec();
+        let yp = conv.forward_pixels(&w, &px, 1).unwrap().to_vec();
+        assert_eq!(yf, yp);
+        let g = random(s.output_len(), &mut rng);
+        let mut once = vec![0.0; s.param_len()];
+        conv.backward(&w, Some(&mut once), &g, 1, false).unwrap();
+        let mut twice = once.clone();
+        conv.backward(&w, Some(&mut twice), &g, 1, false).unwrap();
+        for (a, b) in once.iter().zip(&twice) {
+            assert!((2.0 * a - b).abs() <= 1e-6 * (1.0 + b.abs()));
+        }
+    }
+
+    #[test]
+    fn wrong_lengths_are_errors_not_panics() {
+        let s = ConvShape::new(6, 6, 3, 4, 3, 3).unwrap();
+        let mut conv = Conv2d::new(s, true);
+        let w = vec![0.0; s.param_len()];
+        assert!(conv.forward(&w[1..], &vec![0.0; s.input_len()], 1).is_err());
+        assert!(conv.forward(&w, &vec![0.0; s.input_len() + 1], 1).is_err());
+        conv.forward(&w, &vec![0.0; 2 * s.input_len()], 2).unwrap();
+        let g = vec![0.0; s.output_len()];
+        let err = conv.backward(&w, None, &g, 1, true).unwrap_err();
+        assert!(err.0.contains("batch"), "{err}");
+        let mut short = vec![0.0; 3];
+        let g2 = vec![0.0; 2 * s.output_len()];
+        assert!(conv.backward(&w, Some(&mut short), &g2, 2, false).is_err());
+    }
+}
