@@ -1,1 +1,1089 @@
-//! The paper's CNN actor and critic (Tables I and II).
+//! The paper's CNN baseline actor and critic (§III-A, Tables I and II), with exactly the tables'
+//! layer shapes and parameter counts (23,410 and 103,873).
+//!
+//! Inputs, where the paper is silent:
+//! - Frames are the 84×96×3 crop of the 96×96 observation (the tables' input height is 84:
+//!   gym's bottom 12-row dashboard is cut off), passed as `u8` and mapped to [0, 1] inside the
+//!   first convolution, so replay buffers store bytes, never f32 images.
+//! - The actor sees only the current frame.
+//! - The critic's 6 input channels are two consecutive frames, previous then current, stacked
+//!   per pixel (channels 0–2 previous, 3–5 current). Its 4 action inputs are the previous action
+//!   and the action being evaluated (steer, gas/brake each), in that order, so `∂Q/∂a` for the
+//!   actor update is columns 2–3 of [`CnnCritic::action_grad`].
+//!
+//! Every convolution and hidden dense layer is followed by a ReLU; the actor ends in tanh, the
+//! critic is linear. Initialisation follows DDPG (Lillicrap et al.): hidden layers (including the
+//! convolutions, whose fan-in is `k·k·in_c`) draw from U(±1/√fan_in), the final layer from
+//! U(±3·10⁻³).
+//!
+//! All parameters of a network live in one flat vector with a gradient vector of the same
+//! layout, layer after layer (a conv kernel `[k][k][in][out]`, a dense kernel `[in][out]` then
+//! its bias), so an Adam step, a soft target update or a finiteness check is one loop.
+
+use super::conv::{check_count, Conv2d, ConvShape, NnError};
+use crate::rng::Rng;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use temp_dense::{Activation, Dense};
+
+/// Height of a frame fed to the nets (the 96-row observation without its 12-row dashboard).
+pub const FRAME_H: usize = 84;
+/// Width of a frame.
+pub const FRAME_W: usize = 96;
+/// Colour channels of one frame (RGB).
+pub const FRAME_C: usize = 3;
+/// Bytes in one frame, `FRAME_H·FRAME_W·FRAME_C`.
+pub const FRAME_LEN: usize = FRAME_H * FRAME_W * FRAME_C;
+/// Width of one action: steer and gas/brake.
+pub const ACTION_DIM: usize = 2;
+/// Width of the critic's action input: the previous action, then the evaluated one.
+pub const CRITIC_ACTION_INPUTS: usize = 2 * ACTION_DIM;
+
+/// Half-width of the uniform range of the final layer's weights and biases.
+const FINAL_LAYER_RANGE: f32 = 3e-3;
+
+/// A conv geometry known to be valid; used only in `const` items, so an invalid one is a
+/// compile-time error rather than a run-time panic.
+const fn conv(
+    in_h: usize,
+    in_w: usize,
+    in_c: usize,
+    out_c: usize,
+    k: usize,
+    s: usize,
+) -> ConvShape {
+    match ConvShape::new(in_h, in_w, in_c, out_c, k, s) {
+        Some(shape) => shape,
+        None => panic!("invalid convolution geometry"),
+    }
+}
+
+/// The fixed architecture of one of the two nets.
+struct Arch {
+    /// Name used in error messages and agent files.
+    name: &'static str,
+    convs: [ConvShape; 3],
+    /// Width of the vector concatenated to the flattened features (the critic's actions).
+    extra: usize,
+    /// Width and activation of each dense layer, first to last.
+    dense: &'static [(usize, Activation)],
+}
+
+/// Table I.
+const ACTOR_ARCH: Arch = Arch {
+    name: "CnnActor",
+    convs: [
+        conv(FRAME_H, FRAME_W, FRAME_C, 16, 5, 4),
+        conv(20, 23, 16, 32, 3, 3),
+        conv(6, 7, 32, 32, 3, 3),
+    ],
+    extra: 0,
+    dense: &[(64, Activation::Relu), (ACTION_DIM, Activation::Tanh)],
+};
+
+/// Table II.
+const CRITIC_ARCH: Arch = Arch {
+    name: "CnnCritic",
+    convs: [
+        conv(FRAME_H, FRAME_W, 2 * FRAME_C, 32, 5, 4),
+        conv(20, 23, 32, 64, 3, 3),
+        conv(6, 7, 64, 64, 3, 3),
+    ],
+    extra: CRITIC_ACTION_INPUTS,
+    dense: &[
+        (128, Activation::Relu),
+        (64, Activation::Relu),
+        (32, Activation::Relu),
+        (1, Activation::Identity),
+    ],
+};
+
+/// One parametrised layer as the paper's tables list it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LayerInfo {
+    /// Layer name, also used in agent files (`conv1`…, `dense1`…).
+    pub name: String,
+    /// Output shape of one sample (`[h, w, c]` for a convolution, `[units]` for a dense layer).
+    pub output_shape: Vec<usize>,
+    /// Number of parameters (weights and biases).
+    pub param_count: usize,
+}
+
+/// The weights of one layer as stored in agent files.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct LayerWeights {
+    name: String,
+    /// `[k, k, in, out]` for a convolution, `[in, out]` for a dense layer.
+    kernel_shape: Vec<usize>,
+    kernel: Vec<f32>,
+    /// Empty for a convolution (they have no bias).
+    bias: Vec<f32>,
+}
+
+/// A network's weights as stored in agent files, validated against the architecture on load.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct NetWeights {
+    net: String,
+    layers: Vec<LayerWeights>,
+}
+
+/// Which gradients a backward pass computes.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Backprop {
+    /// Every parameter gradient, plus the gradient of the extra input.
+    Full,
+    /// Only the gradient of the extra input, through the dense head, touching no parameter
+    /// gradient: all the actor update needs from the critic.
+    ExtraOnly,
+}
+
+/// The shared body of both nets: three convolutions, flatten, concatenation of an optional
+/// extra vector, then dense layers, over flat parameter and gradient vectors.
+#[derive(Clone, Debug)]
+struct CnnNet {
+    name: &'static str,
+    convs: Vec<Conv2d>,
+    dense: Vec<Dense>,
+    extra: usize,
+    /// `offsets[l]..offsets[l + 1]` is layer `l`'s slice (convolutions first, then dense).
+    offsets: Vec<usize>,
+    params: Vec<f32>,
+    grads: Vec<f32>,
+    /// Flattened features with the extra input appended, `[batch × (features + extra)]`.
+    head_in: Vec<f32>,
+    /// Gradient of the loss with respect to the flattened features.
+    grad_features: Vec<f32>,
+    /// Gradient of the loss with respect to the extra input.
+    grad_extra: Vec<f32>,
+    /// Batch of the last forward pass.
+    batch: usize,
+}
+
+impl CnnNet {
+    fn new(arch: &Arch, rng: &mut Rng) -> Self {
+        let convs: Vec<Conv2d> = arch.convs.iter().map(|&s| Conv2d::new(s, true)).collect();
+        let mut in_dim = arch.convs[2].output_len() + arch.extra;
+        let mut dense = Vec::with_capacity(arch.dense.len());
+        for &(out, act) in arch.dense {
+            dense.push(Dense::new(in_dim, out, act));
+            in_dim = out;
+        }
+        let mut offsets = vec![0];
+        let lens = convs.iter().map(Conv2d::param_len);
+        for len in lens.chain(dense.iter().map(Dense::param_len)) {
+            offsets.push(offsets[offsets.len() - 1] + len);
+        }
+        let total = offsets[offsets.len() - 1];
+        let mut net = CnnNet {
+            name: arch.name,
+            convs,
+            dense,
+            extra: arch.extra,
+            offsets,
+            params: vec![0.0; total],
+            grads: vec![0.0; total],
+            head_in: Vec::new(),
+            grad_features: Vec::new(),
+            grad_extra: Vec::new(),
+            batch: 0,
+        };
+        let fan_ins: Vec<usize> = (net.convs.iter().map(|c| c.shape().patch_len()))
+            .chain(net.dense.iter().map(Dense::in_dim))
+            .collect();
+        let last = fan_ins.len() - 1;
+        for (l, &fan_in) in fan_ins.iter().enumerate() {
+            let limit = if l == last {
+                FINAL_LAYER_RANGE
+            } else {
+                1.0 / (fan_in as f32).sqrt()
+            };
+            for p in &mut net.params[net.offsets[l]..net.offsets[l + 1]] {
+                *p = rng.uniform_f32(-limit, limit);
+            }
+        }
+        net
+    }
+
+    fn features(&self) -> usize {
+        self.convs[2].shape().output_len()
+    }
+
+    fn input_len(&self) -> usize {
+        self.convs[0].shape().input_len()
+    }
+
+    fn layers(&self) -> Vec<LayerInfo> {
+        let convs = self.convs.iter().enumerate().map(|(i, c)| {
+            let (h, w, ch) = c.shape().output_dims();
+            (format!("conv{}", i + 1), vec![h, w, ch], c.param_len())
+        });
+        let dense = (self.dense.iter().enumerate())
+            .map(|(i, d)| (format!("dense{}", i + 1), vec![d.out_dim()], d.param_len()));
+        convs
+            .chain(dense)
+            .map(|(name, output_shape, param_count)| LayerInfo {
+                name,
+                output_shape,
+                param_count,
+            })
+            .collect()
+    }
+
+    /// Forward pass of `batch` stacked NHWC frames `pixels` with the extra input `extra`.
+    fn forward(&mut self, pixels: &[u8], extra: &[f32], batch: usize) -> Result<&[f32], NnError> {
+        let name = self.name;
+        check_count(
+            &format!("{name} frames"),
+            pixels.len(),
+            batch * self.input_len(),
+        )?;
+        check_count(&format!("{name} actions"), extra.len(), batch * self.extra)?;
+        let (f, e) = (self.features(), self.extra);
+        let CnnNet {
+            convs,
+            dense,
+            offsets,
+            params,
+            head_in,
+            ..
+        } = self;
+        let slice = |l: usize| &params[offsets[l]..offsets[l + 1]];
+        convs[0].forward_pixels(slice(0), pixels, batch)?;
+        for l in 1..convs.len() {
+            let (done, rest) = convs.split_at_mut(l);
+            rest[0].forward(slice(l), done[l - 1].output(batch), batch)?;
+        }
+        let features = convs[convs.len() - 1].output(batch);
+        head_in.resize(batch * (f + e), 0.0);
+        for (b, row) in head_in.chunks_exact_mut(f + e).enumerate() {
+            row[..f].copy_from_slice(&features[b * f..(b + 1) * f]);
+            row[f..].copy_from_slice(&extra[b * e..(b + 1) * e]);
+        }
+        let nc = convs.len();
+        dense[0].forward(slice(nc), head_in, batch)?;
+        for l in 1..dense.len() {
+            let (done, rest) = dense.split_at_mut(l);
+            rest[0].forward(slice(nc + l), done[l - 1].output(batch), batch)?;
+        }
+        self.batch = batch;
+        Ok(self.dense[self.dense.len() - 1].output(batch))
+    }
+
+    /// Backward pass for the last forward pass; returns `dL/d(extra)`.
+    fn backward(&mut self, grad_out: &[f32], mode: Backprop) -> Result<&[f32], NnError> {
+        let (batch, name) = (self.batch, self.name);
+        let out_dim = self.dense[self.dense.len() - 1].out_dim();
+        check_count(
+            &format!("{name} output gradient"),
+            grad_out.len(),
+            batch * out_dim,
+        )?;
+        let (f, e, nc) = (self.features(), self.extra, self.convs.len());
+        let CnnNet {
+            convs,
+            dense,
+            offsets,
+            params,
+            grads,
+            grad_features,
+            grad_extra,
+            ..
+        } = self;
+        // Each layer's parameter and gradient slices, split so that all can be borrowed at once.
+        let mut grad_slices = Vec::with_capacity(offsets.len() - 1);
+        let mut rest = &mut grads[..];
+        for w in offsets.windows(2) {
+            let (head, tail) = rest.split_at_mut(w[1] - w[0]);
+            grad_slices.push(Some(head));
+            rest = tail;
+        }
+        let mut grad_of = |l: usize| match mode {
+            Backprop::Full => grad_slices[l].take(),
+            Backprop::ExtraOnly => None,
+        };
+        let slice = |l: usize| &params[offsets[l]..offsets[l + 1]];
+        for l in (0..dense.len()).rev() {
+            let (now, later) = dense.split_at_mut(l + 1);
+            let g_out = later.first().map_or(grad_out, |d| d.grad_in(batch));
+            now[l].backward(slice(nc + l), grad_of(nc + l), g_out, batch, true)?;
+        }
+        let g_head = dense[0].grad_in(batch);
+        grad_features.resize(batch * f, 0.0);
+        grad_extra.resize(batch * e, 0.0);
+        for (b, row) in g_head.chunks_exact(f + e).enumerate() {
+            grad_features[b * f..(b + 1) * f].copy_from_slice(&row[..f]);
+            grad_extra[b * e..(b + 1) * e].copy_from_slice(&row[f..]);
+        }
+        if mode == Backprop::Full {
+            for l in (0..nc).rev() {
+                let (now, later) = convs.split_at_mut(l + 1);
+                let g_out = later
+                    .first()
+                    .map_or(&grad_features[..], |c| c.grad_in(batch));
+                now[l].backward(slice(l), grad_of(l), g_out, batch, l > 0)?;
+            }
+        }
+        Ok(&self.grad_extra[..batch * e])
+    }
+
+    fn soft_update_from(&mut self, other: &CnnNet, tau: f32) {
+        for (p, &q) in self.params.iter_mut().zip(&other.params) {
+            *p = tau * q + (1.0 - tau) * *p;
+        }
+    }
+
+    fn to_weights(&self) -> NetWeights {
+        let mut layers = Vec::new();
+        for (l, info) in self.layers().into_iter().enumerate() {
+            let p = &self.params[self.offsets[l]..self.offsets[l + 1]];
+            let kernel_shape = self.kernel_shape(l);
+            let (kernel, bias) = p.split_at(kernel_shape.iter().product());
+            layers.push(LayerWeights {
+                name: info.name,
+                kernel_shape,
+                kernel: kernel.to_vec(),
+                bias: bias.to_vec(),
+            });
+        }
+        NetWeights {
+            net: self.name.to_string(),
+            layers,
+        }
+    }
+
+    fn kernel_shape(&self, l: usize) -> Vec<usize> {
+        match self.convs.get(l) {
+            Some(c) => {
+                let (_, _, in_c) = c.shape().input_dims();
+                let (_, _, out_c) = c.shape().output_dims();
+                vec![c.shape().kernel(), c.shape().kernel(), in_c, out_c]
+            }
+            None => {
+                let d = &self.dense[l - self.convs.len()];
+                vec![d.in_dim(), d.out_dim()]
+            }
+        }
+    }
+
+    /// Copies `w` into the parameters after checking every layer's name and shapes; on error
+    /// the parameters are unchanged.
+    fn load_weights(&mut self, w: &NetWeights) -> Result<(), NnError> {
+        let name = self.name;
+        if w.net != name {
+            return Err(NnError(format!("expected {name} weights, got {:?}", w.net)));
+        }
+        let infos = self.layers();
+        if w.layers.len() != infos.len() {
+            return Err(NnError(format!(
+                "{name}: expected {} layers, got {}",
+                infos.len(),
+                w.layers.len()
+            )));
+        }
+        for (l, (lw, info)) in w.layers.iter().zip(&infos).enumerate() {
+            let what = format!("{name} layer {}", info.name);
+            if lw.name != info.name {
+                return Err(NnError(format!("{what}: found layer named {:?}", lw.name)));
+            }
+            let shape = self.kernel_shape(l);
+            if lw.kernel_shape != shape {
+                return Err(NnError(format!(
+                    "{what}: kernel shape {:?} but the network expects {shape:?}",
+                    lw.kernel_shape
+                )));
+            }
+            let k_len: usize = shape.iter().product();
+            check_count(&format!("{what} kernel"), lw.kernel.len(), k_len)?;
+            check_count(
+                &format!("{what} bias"),
+                lw.bias.len(),
+                info.param_count - k_len,
+            )?;
+        }
+        for (l, lw) in w.layers.iter().enumerate() {
+            let p = &mut self.params[self.offsets[l]..self.offsets[l + 1]];
+            let (kernel, bias) = p.split_at_mut(lw.kernel.len());
+            kernel.copy_from_slice(&lw.kernel);
+            bias.copy_from_slice(&lw.bias);
+        }
+        Ok(())
+    }
+}
+
+/// Number of samples in `len` values of `per_sample` each, or an error naming `what`.
+fn batch_of(what: &str, len: usize, per_sample: usize) -> Result<usize, NnError> {
+    if len % per_sample == 0 {
+        Ok(len / per_sample)
+    } else {
+        Err(NnError(format!(
+            "{what}: {len} values is not a whole number of samples of {per_sample}"
+        )))
+    }
+}
+
+/// The methods both nets share, delegated to their [`CnnNet`].
+macro_rules! shared_net_methods {
+    () => {
+        /// Total number of parameters (weights and biases of every layer).
+        pub fn param_count(&self) -> usize {
+            self.net.params.len()
+        }
+
+        /// The parametrised layers with their output shapes and parameter counts, as in the
+        /// paper's table.
+        pub fn layers(&self) -> Vec<LayerInfo> {
+            self.net.layers()
+        }
+
+        /// All parameters, layer after layer.
+        pub fn params(&self) -> &[f32] {
+            &self.net.params
+        }
+
+        /// All parameters, mutable (initialisation experiments, tests).
+        pub fn params_mut(&mut self) -> &mut [f32] {
+            &mut self.net.params
+        }
+
+        /// The accumulated gradients, aligned with [`Self::params`].
+        pub fn grads(&self) -> &[f32] {
+            &self.net.grads
+        }
+
+        /// Parameters and gradients together, for an optimiser step (`Adam::step`).
+        pub fn params_and_grads(&mut self) -> (&mut [f32], &[f32]) {
+            (&mut self.net.params, &self.net.grads)
+        }
+
+        /// Sets every accumulated gradient to zero (before each update's backward pass).
+        pub fn zero_grad(&mut self) {
+            self.net.grads.fill(0.0);
+        }
+
+        /// Soft target update `θ ← τ·θ_other + (1 − τ)·θ` (DDPG's target tracking, τ ≪ 1).
+        pub fn soft_update_from(&mut self, other: &Self, tau: f32) {
+            self.net.soft_update_from(&other.net, tau);
+        }
+    };
+}
+
+/// The CNN actor of Table I: one 84×96×3 frame → (steer, gas/brake) in [−1, 1]².
+#[derive(Clone, Debug)]
+pub struct CnnActor {
+    net: CnnNet,
+}
+
+impl CnnActor {
+    /// A freshly initialised actor; the whole initialisation is fixed by `rng`'s state.
+    pub fn new(rng: &mut Rng) -> Self {
+        CnnActor {
+            net: CnnNet::new(&ACTOR_ARCH, rng),
+        }
+    }
+
+    /// Actions for a batch of frames (`[batch × FRAME_LEN]` bytes, NHWC): `[batch × 2]`.
+    pub fn forward(&mut self, frames: &[u8]) -> Result<&[f32], NnError> {
+        let batch = batch_of("CnnActor frames", frames.len(), FRAME_LEN)?;
+        self.net.forward(frames, &[], batch)
+    }
+
+    /// Backward pass for the last forward pass: `grad_actions` is `dL/d(action)`
+    /// (`[batch × 2]`); the parameter gradients are added to [`CnnActor::grads`].
+    pub fn backward(&mut self, grad_actions: &[f32]) -> Result<(), NnError> {
+        self.net.backward(grad_actions, Backprop::Full).map(|_| ())
+    }
+
+    shared_net_methods!();
+}
+
+/// The CNN critic of Table II: (previous frame, current frame, previous action, action) → Q.
+#[derive(Clone, Debug)]
+pub struct CnnCritic {
+    net: CnnNet,
+    /// The two frames interleaved per pixel into the 6-channel input.
+    stacked: Vec<u8>,
+}
+
+impl CnnCritic {
+    /// A freshly initialised critic; the whole initialisation is fixed by `rng`'s state.
+    pub fn new(rng: &mut Rng) -> Self {
+        CnnCritic {
+            net: CnnNet::new(&CRITIC_ARCH, rng),
+            stacked: Vec::new(),
+        }
+    }
+
+    /// Q values `[batch × 1]` for `prev_frames` and `frames` (each `[batch × FRAME_LEN]` bytes)
+    /// and `actions` (`[batch × 4]`: previous action, then the evaluated action).
+    pub fn forward(
+        &mut self,
+        prev_frames: &[u8],
+        frames: &[u8],
+        actions: &[f32],
+    ) -> Result<&[f32], NnError> {
+        let batch = batch_of("CnnCritic actions", actions.len(), CRITIC_ACTION_INPUTS)?;
+        check_count(
+            "CnnCritic previous frames",
+            prev_frames.len(),
+            batch * FRAME_LEN,
+        )?;
+        check_count("CnnCritic frames", frames.len(), batch * FRAME_LEN)?;
+        self.stacked.resize(2 * batch * FRAME_LEN, 0);
+        let pixels = prev_frames
+            .chunks_exact(FRAME_C)
+            .zip(frames.chunks_exact(FRAME_C));
+        for (dst, (p, c)) in self.stacked.chunks_exact_mut(2 * FRAME_C).zip(pixels) {
+            dst[..FRAME_C].copy_from_slice(p);
+            dst[FRAME_C..].copy_from_slice(c);
+        }
+        self.net.forward(&self.stacked, actions, batch)
+    }
+
+    /// Backward pass for the last forward pass: `grad_q` is `dL/dQ` (`[batch × 1]`). Adds every
+    /// parameter gradient to [`CnnCritic::grads`] and returns `dL/d(actions)` (`[batch × 4]`).
+    pub fn backward(&mut self, grad_q: &[f32]) -> Result<&[f32], NnError> {
+        self.net.backward(grad_q, Backprop::Full)
+    }
+
+    /// `dL/d(actions)` (`[batch × 4]`) for the last forward pass, through the dense head only and
+    /// leaving the parameter gradients untouched: the actor update's `∂Q/∂a` (columns 2–3).
+    pub fn action_grad(&mut self, grad_q: &[f32]) -> Result<&[f32], NnError> {
+        self.net.backward(grad_q, Backprop::ExtraOnly)
+    }
+
+    shared_net_methods!();
+}
+
+impl Serialize for CnnActor {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.net.to_weights().serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for CnnActor {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let w = NetWeights::deserialize(d)?;
+        let mut actor = CnnActor::new(&mut Rng::new(0));
+        actor
+            .net
+            .load_weights(&w)
+            .map_err(serde::de::Error::custom)?;
+        Ok(actor)
+    }
+}
+
+impl Serialize for CnnCritic {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.net.to_weights().serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for CnnCritic {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let w = NetWeights::deserialize(d)?;
+        let mut critic = CnnCritic::new(&mut Rng::new(0));
+        critic
+            .net
+            .load_weights(&w)
+            .map_err(serde::de::Error::custom)?;
+        Ok(critic)
+    }
+}
+
+/// Measures how many "DDPG updates worth" of CNN passes per second run at batch 64, for
+/// `seconds` of wall time read through `now` (seconds, any origin: the library has no clock so
+/// it builds for wasm). One update is: target actor and target critic forward on s′; critic
+/// forward and full backward on (s, a); actor forward, critic forward and `∂Q/∂a` on (s, μ(s)),
+/// actor backward. Optimiser steps are not included. Returns NaN only if a pass reports a shape
+/// error, which would be a bug in this module.
+pub fn bench_cnn_update_pass(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
+    bench_update_passes(seconds, now).unwrap_or(f64::NAN)
+}
+
+fn bench_update_passes(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnError> {
+    const BATCH: usize = 64;
+    let mut rng = Rng::new(1);
+    let mut actor = CnnActor::new(&mut rng);
+    let mut critic = CnnCritic::new(&mut rng);
+    let mut target_actor = actor.clone();
+    let mut target_critic = critic.clone();
+    // Frames t−1, t and t+1 of each transition.
+    let frames: Vec<u8> = (0..3 * BATCH * FRAME_LEN)
+        .map(|_| (rng.next_u64() >> 56) as u8)
+        .collect();
+    let (prev, rest) = frames.split_at(BATCH * FRAME_LEN);
+    let (cur, next) = rest.split_at(BATCH * FRAME_LEN);
+    let actions: Vec<f32> = (0..BATCH * CRITIC_ACTION_INPUTS)
+        .map(|_| rng.uniform_f32(-1.0, 1.0))
+        .collect();
+    let mut next_actions = actions.clone();
+    let mut grad = vec![0.0; BATCH * ACTION_DIM];
+    let grad_q = vec![1.0 / BATCH as f32; BATCH];
+    let start = now();
+    let mut updates = 0u64;
+    loop {
+        // Target: Q'(s', [a, μ'(s')]).
+        let mu_next = target_actor.forward(next)?;
+        for (row, mu) in next_actions
+            .chunks_exact_mut(4)
+            .zip(mu_next.chunks_exact(2))
+        {
+            row[2..].copy_from_slice(mu);
+        }
+        target_critic.forward(cur, next, &next_actions)?;
+        // Critic regression step.
+        critic.zero_grad();
+        critic.forward(prev, cur, &actions)?;
+        critic.backward(&grad_q)?;
+        // Actor step through ∂Q/∂a.
+        actor.zero_grad();
+        let mu = actor.forward(cur)?;
+        for (row, m) in next_actions.chunks_exact_mut(4).zip(mu.chunks_exact(2)) {
+            row[2..].copy_from_slice(m);
+        }
+        critic.forward(prev, cur, &next_actions)?;
+        let dq = critic.action_grad(&grad_q)?;
+        for (g, d) in grad.chunks_exact_mut(2).zip(dq.chunks_exact(4)) {
+            g[0] = -d[2];
+            g[1] = -d[3];
+        }
+        actor.backward(&grad)?;
+        updates += 1;
+        let elapsed = now() - start;
+        if elapsed >= seconds {
+            return Ok(updates as f64 / elapsed);
+        }
+    }
+}
+
+/// Temporary: replaced by nn::dense at merge. A minimal dense layer with the same interface as
+/// the nn branch's `nn::dense::Dense` (parameters passed in as `W` `[in×out]` then `b`).
+mod temp_dense {
+    use super::super::conv::{check_count, NnError};
+
+    /// The non-linearity after a dense layer.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum Activation {
+        Identity,
+        Relu,
+        Tanh,
+    }
+
+    /// A dense layer's shape and activation, plus its forward/backward scratch.
+    #[derive(Clone, Debug)]
+    pub struct Dense {
+        in_dim: usize,
+        out_dim: usize,
+        activation: Activation,
+        x: Vec<f32>,
+        y: Vec<f32>,
+        delta: Vec<f32>,
+        grad_in: Vec<f32>,
+    }
+
+    impl Dense {
+        pub fn new(in_dim: usize, out_dim: usize, activation: Activation) -> Self {
+            Dense {
+                in_dim,
+                out_dim,
+                activation,
+                x: Vec::new(),
+                y: Vec::new(),
+                delta: Vec::new(),
+                grad_in: Vec::new(),
+            }
+        }
+
+        pub fn in_dim(&self) -> usize {
+            self.in_dim
+        }
+
+        pub fn out_dim(&self) -> usize {
+            self.out_dim
+        }
+
+        pub fn param_len(&self) -> usize {
+            self.in_dim * self.out_dim + self.out_dim
+        }
+
+        pub fn forward(
+            &mut self,
+            params: &[f32],
+            x: &[f32],
+            batch: usize,
+        ) -> Result<&[f32], NnError> {
+            check_count("dense params", params.len(), self.param_len())?;
+            check_count("dense input", x.len(), batch * self.in_dim)?;
+            let (w, b) = params.split_at(self.in_dim * self.out_dim);
+            self.x.clear();
+            self.x.extend_from_slice(x);
+            self.y.resize(batch * self.out_dim, 0.0);
+            for (yr, xr) in self
+                .y
+                .chunks_exact_mut(self.out_dim)
+                .zip(x.chunks_exact(self.in_dim))
+            {
+                yr.copy_from_slice(b);
+                for (&xv, wr) in xr.iter().zip(w.chunks_exact(self.out_dim)) {
+                    yr.iter_mut().zip(wr).for_each(|(y, &w)| *y += xv * w);
+                }
+            }
+            match self.activation {
+                Activation::Identity => {}
+                Activation::Relu => self.y.iter_mut().for_each(|v| *v = v.max(0.0)),
+                Activation::Tanh => self.y.iter_mut().for_each(|v| *v = libm::tanhf(*v)),
+            }
+            Ok(&self.y)
+        }
+
+        pub fn output(&self, batch: usize) -> &[f32] {
+            &self.y[..(batch * self.out_dim).min(self.y.len())]
+        }
+
+        pub fn backward(
+            &mut self,
+            params: &[f32],
+            grads: Option<&mut [f32]>,
+            grad_out: &[f32],
+            batch: usize,
+            want_grad_in: bool,
+        ) -> Result<(), NnError> {
+            check_count("dense params", params.len(), self.param_len())?;
+            check_count(
+                "dense output gradient",
+                grad_out.len(),
+                batch * self.out_dim,
+            )?;
+            check_count("dense saved output", self.y.len(), batch * self.out_dim)?;
+            let (n_in, n_out) = (self.in_dim, self.out_dim);
+            self.delta.resize(batch * n_out, 0.0);
+            for (d, (&y, &g)) in self.delta.iter_mut().zip(self.y.iter().zip(grad_out)) {
+                *d = match self.activation {
+                    Activation::Identity => g,
+                    Activation::Relu if y > 0.0 => g,
+                    Activation::Relu => 0.0,
+                    Activation::Tanh => g * (1.0 - y * y),
+                };
+            }
+            if let Some(g) = grads {
+                check_count("dense param gradients", g.len(), self.param_len())?;
+                let (dw, db) = g.split_at_mut(n_in * n_out);
+                for (xr, dr) in self
+                    .x
+                    .chunks_exact(n_in)
+                    .zip(self.delta.chunks_exact(n_out))
+                {
+                    for (&xv, gr) in xr.iter().zip(dw.chunks_exact_mut(n_out)) {
+                        gr.iter_mut().zip(dr).for_each(|(g, &d)| *g += xv * d);
+                    }
+                    db.iter_mut().zip(dr).for_each(|(g, &d)| *g += d);
+                }
+            }
+            if want_grad_in {
+                let w = &params[..n_in * n_out];
+                self.grad_in.resize(batch * n_in, 0.0);
+                for (gr, dr) in
+                    (self.grad_in.chunks_exact_mut(n_in)).zip(self.delta.chunks_exact(n_out))
+                {
+                    for (gi, wr) in gr.iter_mut().zip(w.chunks_exact(n_out)) {
+                        *gi = wr.iter().zip(dr).map(|(&w, &d)| w * d).sum();
+                    }
+                }
+            }
+            Ok(())
+        }
+
+        pub fn grad_in(&self, batch: usize) -> &[f32] {
+            &self.grad_in[..(batch * self.in_dim).min(self.grad_in.len())]
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frames(batch: usize, rng: &mut Rng) -> Vec<u8> {
+        (0..batch * FRAME_LEN)
+            .map(|_| (rng.next_u64() >> 56) as u8)
+            .collect()
+    }
+
+    fn random(n: usize, rng: &mut Rng) -> Vec<f32> {
+        (0..n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect()
+    }
+
+    fn table(rows: &[(&str, &[usize], usize)]) -> Vec<LayerInfo> {
+        rows.iter()
+            .map(|&(name, shape, count)| LayerInfo {
+                name: name.to_string(),
+                output_shape: shape.to_vec(),
+                param_count: count,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn actor_matches_table_1() {
+        let actor = CnnActor::new(&mut Rng::new(1));
+        assert_eq!(actor.param_count(), 23_410);
+        let want = table(&[
+            ("conv1", &[20, 23, 16], 1200),
+            ("conv2", &[6, 7, 32], 4608),
+            ("conv3", &[2, 2, 32], 9216),
+            ("dense1", &[64], 8256),
+            ("dense2", &[2], 130),
+        ]);
+        assert_eq!(actor.layers(), want);
+    }
+
+    #[test]
+    fn critic_matches_table_2() {
+        let critic = CnnCritic::new(&mut Rng::new(1));
+        assert_eq!(critic.param_count(), 103_873);
+        let want = table(&[
+            ("conv1", &[20, 23, 32], 4800),
+            ("conv2", &[6, 7, 64], 18432),
+            ("conv3", &[2, 2, 64], 36864),
+            ("dense1", &[128], 33408),
+            ("dense2", &[64], 8256),
+            ("dense3", &[32], 2080),
+            ("dense4", &[1], 33),
+        ]);
+        assert_eq!(critic.layers(), want);
+    }
+
+    #[test]
+    fn outputs_have_the_batch_shape_and_init_is_small_and_seeded() {
+        let mut rng = Rng::new(2);
+        let mut actor = CnnActor::new(&mut rng);
+        let mut critic = CnnCritic::new(&mut rng);
+        let (prev, cur) = (frames(3, &mut rng), frames(3, &mut rng));
+        let a = actor.forward(&cur).unwrap().to_vec();
+        assert_eq!(a.len(), 3 * ACTION_DIM);
+        assert!(a.iter().all(|v| v.abs() < 0.1), "{a:?}");
+        let q = critic.forward(&prev, &cur, &random(12, &mut rng)).unwrap();
+        assert_eq!(q.len(), 3);
+        let again = CnnActor::new(&mut Rng::new(2));
+        assert_eq!(again.params(), actor.params());
+        let last = &actor.params()[23_410 - 130..];
+        assert!(last.iter().all(|v| v.abs() <= FINAL_LAYER_RANGE));
+        let first = &actor.params()[..1200];
+        let lim = 1.0 / 75f32.sqrt();
+        assert!(first.iter().all(|v| v.abs() <= lim) && first.iter().any(|v| v.abs() > lim / 2.0));
+    }
+
+    #[test]
+    fn wrong_lengths_are_errors() {
+        let mut rng = Rng::new(3);
+        let mut actor = CnnActor::new(&mut rng);
+        let mut critic = CnnCritic::new(&mut rng);
+        let f = frames(2, &mut rng);
+        assert!(actor.forward(&f[1..]).is_err());
+        actor.forward(&f).unwrap();
+        assert!(actor.backward(&[0.0; 3]).is_err());
+        let err = critic.forward(&f, &f[..FRAME_LEN], &[0.0; 8]).unwrap_err();
+        assert!(err.0.contains("CnnCritic frames"), "{err}");
+        assert!(critic.forward(&f, &f, &[0.0; 7]).is_err());
+        critic.forward(&f, &f, &[0.0; 8]).unwrap();
+        assert!(critic.backward(&[0.0; 3]).is_err());
+        assert!(critic.action_grad(&[0.0; 2]).is_ok());
+    }
+
+    /// Compares central differences of `loss` with `grads` at the indices `idx` of a tensor
+    /// set through `set`. A step that carries a ReLU pre-activation across zero biases the
+    /// difference quotient, and a conv weight moves many of them, so each index passes if either
+    /// of two step sizes agrees (a wrong gradient fails at both). Errors are judged relative to
+    /// the largest gradient in `scale`, the tensor's layer, so tiny gradients are not judged on
+    /// rounding noise.
+    fn check_grads(
+        set: &mut dyn FnMut(usize, f32),
+        loss: &mut dyn FnMut() -> f64,
+        idx: &[usize],
+        base: &[f32],
+        grads: &[f32],
+        scale: &[f32],
+    ) {
+        let floor = 1e-2 * scale.iter().fold(0f64, |m, &g| m.max(f64::from(g.abs())));
+        for &i in idx {
+            let ana = f64::from(grads[i]);
+            let mut nums = Vec::new();
+            for eps in [1e-3f32, 2e-4] {
+                set(i, base[i] + eps);
+                let lp = loss();
+                set(i, base[i] - eps);
+                let lm = loss();
+                set(i, base[i]);
+                nums.push((lp - lm) / (2.0 * f64::from(eps)));
+            }
+            let ok = |num: f64| (num - ana).abs() <= 3e-2 * num.abs().max(ana.abs()) + floor;
+            assert!(
+                nums.iter().any(|&n| ok(n)),
+                "index {i}: numeric {nums:?} analytic {ana}"
+            );
+        }
+    }
+
+    /// Checks `per_layer` randomly drawn parameters of every layer.
+    fn check_params(
+        layers: &[LayerInfo],
+        per_layer: usize,
+        rng: &mut Rng,
+        set: &mut dyn FnMut(usize, f32),
+        loss: &mut dyn FnMut() -> f64,
+        base: &[f32],
+        grads: &[f32],
+    ) {
+        let mut start = 0;
+        for l in layers {
+            let idx: Vec<usize> = (0..per_layer)
+                .map(|_| start + rng.below(l.param_count))
+                .collect();
+            let scale = &grads[start..start + l.param_count];
+            check_grads(set, loss, &idx, base, grads, scale);
+            start += l.param_count;
+        }
+    }
+
+    /// Scales the final layer up so that gradients reaching the convolutions are not tiny
+    /// relative to f32 rounding; the check is about the algebra, not the initial scale.
+    fn enlarge_final_layer(params: &mut [f32], final_len: usize) {
+        let n = params.len();
+        params[n - final_len..].iter_mut().for_each(|v| *v *= 100.0);
+    }
+
+    #[test]
+    fn actor_gradients_match_finite_differences() {
+        let mut rng = Rng::new(4);
+        let actor = std::cell::RefCell::new(CnnActor::new(&mut rng));
+        enlarge_final_layer(actor.borrow_mut().params_mut(), 130);
+        let f = frames(2, &mut rng);
+        let r = random(4, &mut rng);
+        let out = actor.borrow_mut().forward(&f).unwrap().to_vec();
+        assert_eq!(out.len(), 4);
+        actor.borrow_mut().zero_grad();
+        actor.borrow_mut().backward(&r).unwrap();
+        let (base, grads) = {
+            let a = actor.borrow();
+            (a.params().to_vec(), a.grads().to_vec())
+        };
+        let layers = actor.borrow().layers();
+        let mut set = |i: usize, v: f32| actor.borrow_mut().params_mut()[i] = v;
+        let mut loss = || -> f64 {
+            let mut a = actor.borrow_mut();
+            let y = a.forward(&f).unwrap();
+            y.iter()
+                .zip(&r)
+                .map(|(&y, &r)| f64::from(y) * f64::from(r))
+                .sum()
+        };
+        check_params(&layers, 6, &mut rng, &mut set, &mut loss, &base, &grads);
+    }
+
+    #[test]
+    fn critic_gradients_match_finite_differences() {
+        let mut rng = Rng::new(5);
+        let critic = std::cell::RefCell::new(CnnCritic::new(&mut rng));
+        enlarge_final_layer(critic.borrow_mut().params_mut(), 33);
+        let (prev, cur) = (frames(2, &mut rng), frames(2, &mut rng));
+        let actions = std::cell::RefCell::new(random(8, &mut rng));
+        let r = random(2, &mut rng);
+        let act = actions.borrow().clone();
+        critic.borrow_mut().forward(&prev, &cur, &act).unwrap();
+        let head_only = critic.borrow_mut().action_grad(&r).unwrap().to_vec();
+        assert!(critic.borrow().grads().iter().all(|&g| g == 0.0));
+        critic.borrow_mut().zero_grad();
+        let da = critic.borrow_mut().backward(&r).unwrap().to_vec();
+        assert_eq!(da, head_only);
+        let (base, grads) = {
+            let c = critic.borrow();
+            (c.params().to_vec(), c.grads().to_vec())
+        };
+        let layers = critic.borrow().layers();
+        let mut loss = || -> f64 {
+            let mut c = critic.borrow_mut();
+            let q = c.forward(&prev, &cur, &actions.borrow()).unwrap();
+            q.iter()
+                .zip(&r)
+                .map(|(&q, &r)| f64::from(q) * f64::from(r))
+                .sum()
+        };
+        let mut set = |i: usize, v: f32| critic.borrow_mut().params_mut()[i] = v;
+        check_params(&layers, 5, &mut rng, &mut set, &mut loss, &base, &grads);
+        let mut set_action = |i: usize, v: f32| actions.borrow_mut()[i] = v;
+        let all: Vec<usize> = (0..act.len()).collect();
+        check_grads(&mut set_action, &mut loss, &all, &act, &da, &da);
+    }
+
+    #[test]
+    fn soft_update_interpolates() {
+        let mut a = CnnActor::new(&mut Rng::new(6));
+        let b = CnnActor::new(&mut Rng::new(7));
+        let a0 = a.params().to_vec();
+        a.soft_update_from(&b, 0.25);
+        for ((&x, &x0), &y) in a.params().iter().zip(&a0).zip(b.params()) {
+            assert!((x - (0.25 * y + 0.75 * x0)).abs() <= 1e-7);
+        }
+        a.soft_update_from(&b, 1.0);
+        assert_eq!(a.params(), b.params());
+    }
+
+    #[test]
+    fn weights_round_trip_through_json() {
+        let mut rng = Rng::new(8);
+        let mut critic = CnnCritic::new(&mut rng);
+        let json = serde_json::to_string(&critic).unwrap();
+        let mut back: CnnCritic = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.params(), critic.params());
+        let (p, c) = (frames(1, &mut rng), frames(1, &mut rng));
+        let q1 = critic
+            .forward(&p, &c, &[0.1, 0.2, 0.3, 0.4])
+            .unwrap()
+            .to_vec();
+        assert_eq!(back.forward(&p, &c, &[0.1, 0.2, 0.3, 0.4]).unwrap(), q1);
+        let actor = CnnActor::new(&mut rng);
+        let json = serde_json::to_string(&actor).unwrap();
+        let back: CnnActor = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.params(), actor.params());
+    }
+
+    #[test]
+    fn wrong_weights_are_refused_with_the_layer_named() {
+        let actor = CnnActor::new(&mut Rng::new(9));
+        let good = serde_json::to_value(&actor).unwrap();
+        let mut bad = good.clone();
+        bad["layers"][1]["kernel_shape"] = serde_json::json!([3, 3, 16, 31]);
+        let err = serde_json::from_value::<CnnActor>(bad)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("layer conv2") && err.contains("kernel shape"),
+            "{err}"
+        );
+        let mut bad = good.clone();
+        bad["layers"][3]["bias"] = serde_json::json!([0.0]);
+        let err = serde_json::from_value::<CnnActor>(bad)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("layer dense1 bias"), "{err}");
+        let mut bad = good.clone();
+        bad["layers"][4]["kernel"] = serde_json::json!([1.0, 2.0]);
+        let err = serde_json::from_value::<CnnActor>(bad)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("layer dense2 kernel"), "{err}");
+        let err = serde_json::from_value::<CnnCritic>(good)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("expected CnnCritic"), "{err}");
+    }
+
+    /// `cargo test --release --lib bench_cnn -- --ignored --nocapture`
+    #[test]
+    #[ignore]
+    fn bench_cnn_prints_update_rate() {
+        let t0 = std::time::Instant::now();
+        let now = move || t0.elapsed().as_secs_f64();
+        let rate = bench_cnn_update_pass(5.0, &now);
+        println!("CNN DDPG update passes at batch 64: {rate:.2} per second");
+    }
+}
