@@ -140,19 +140,27 @@ pub struct Conv2d {
     relu: bool,
     /// Batch of the last forward pass: backward must see the same one.
     batch: usize,
-    /// im2col of the last input, `[batch·positions × patch]`; the weight gradient needs it.
+    /// Copy of the last input, kept for the weight gradient. Storing the input rather than its
+    /// im2col matrix needs several times less memory (6× for the 5×5/4 layers) and keeps the
+    /// working set in cache; im2col is redone chunk by chunk in the backward pass.
+    saved: SavedInput,
+    /// im2col of one chunk of output positions, `[chunk_rows × patch]`.
     cols: Vec<f32>,
     /// Last output (after the ReLU, if any), `[batch·positions × out_c]`, i.e. NHWC.
     out: Vec<f32>,
     /// Gradient with respect to the pre-activation, same layout as `out`.
     delta: Vec<f32>,
-    /// Gradient with respect to `cols`.
+    /// Gradient with respect to one chunk of `cols`.
     dcols: Vec<f32>,
     /// The kernel transposed to `[out_c × patch]`, so `δ·Wᵀ` is a plain product.
     wt: Vec<f32>,
     /// Gradient with respect to the input, NHWC.
     grad_in: Vec<f32>,
 }
+
+/// Values of one im2col chunk (128 KiB): large enough that the matrix products run at full
+/// speed, small enough to stay in L2 between im2col and the product that consumes it.
+const CHUNK_VALUES: usize = 32 * 1024;
 
 impl Conv2d {
     /// A layer with geometry `shape`, followed by a ReLU if `relu`.
@@ -161,10 +169,11 @@ impl Conv2d {
             shape,
             relu,
             batch: 0,
-            cols: Vec::new(),
+            saved: SavedInput::default(),
+            cols: vec![0.0; chunk_rows(&shape) * shape.patch_len()],
             out: Vec::new(),
             delta: Vec::new(),
-            dcols: Vec::new(),
+            dcols: vec![0.0; chunk_rows(&shape) * shape.patch_len()],
             wt: vec![0.0; shape.param_len()],
             grad_in: Vec::new(),
         }
@@ -194,38 +203,44 @@ impl Conv2d {
         input: &[f32],
         batch: usize,
     ) -> Result<&[f32], NnError> {
-        self.forward_with(weights, input, batch, |v| v)
+        check_count("conv input", input.len(), batch * self.shape.input_len())?;
+        self.saved.values.clear();
+        self.saved.values.extend_from_slice(input);
+        self.saved.from_pixels = false;
+        self.forward_saved(weights, batch)
     }
 
-    /// Forward pass straight from `u8` pixels, each mapped to `v / 255` in [0, 1] while the
-    /// im2col matrix is filled, so no f32 copy of the images is ever stored.
+    /// Forward pass straight from `u8` pixels, each mapped to `v · (1/255)` in [0, 1] while
+    /// the im2col matrix is filled, so no f32 copy of the images is ever stored.
     pub fn forward_pixels(
         &mut self,
         weights: &[f32],
         pixels: &[u8],
         batch: usize,
     ) -> Result<&[f32], NnError> {
-        self.forward_with(weights, pixels, batch, |v| f32::from(v) / 255.0)
+        check_count("conv input", pixels.len(), batch * self.shape.input_len())?;
+        self.saved.pixels.clear();
+        self.saved.pixels.extend_from_slice(pixels);
+        self.saved.from_pixels = true;
+        self.forward_saved(weights, batch)
     }
 
-    fn forward_with<T: Copy>(
-        &mut self,
-        weights: &[f32],
-        input: &[T],
-        batch: usize,
-        to_f32: impl Fn(T) -> f32,
-    ) -> Result<&[f32], NnError> {
+    fn forward_saved(&mut self, weights: &[f32], batch: usize) -> Result<&[f32], NnError> {
         let s = self.shape;
         check_count("conv weights", weights.len(), s.param_len())?;
-        check_count("conv input", input.len(), batch * s.input_len())?;
-        let rows = batch * s.positions();
-        grow(&mut self.cols, rows * s.patch_len());
-        grow(&mut self.out, rows * s.out_c);
-        let cols = &mut self.cols[..rows * s.patch_len()];
-        im2col(&s, input, cols, to_f32);
-        let out = &mut self.out[..rows * s.out_c];
+        let (rows, patch, out_c) = (batch * s.positions(), s.patch_len(), s.out_c);
+        grow(&mut self.out, rows * out_c);
+        let out = &mut self.out[..rows * out_c];
         out.fill(0.0);
-        gemm_acc(rows, s.patch_len(), s.out_c, cols, weights, out);
+        let saved = self.saved.view();
+        let step = chunk_rows(&s);
+        for start in (0..rows).step_by(step) {
+            let end = (start + step).min(rows);
+            let cols = &mut self.cols[..(end - start) * patch];
+            saved.im2col(&s, start, end, cols);
+            let out_rows = &mut out[start * out_c..end * out_c];
+            gemm_acc(end - start, patch, out_c, cols, weights, out_rows);
+        }
         if self.relu {
             out.iter_mut().for_each(|v| *v = v.max(0.0));
         }
@@ -275,10 +290,8 @@ impl Conv2d {
         } else {
             delta.copy_from_slice(grad_out);
         }
-        let cols = &self.cols[..rows * patch];
-        if let Some(g) = grads {
+        if let Some(g) = &grads {
             check_count("conv weight gradients", g.len(), s.param_len())?;
-            weight_grad_acc(rows, patch, out_c, cols, delta, g);
         }
         if want_grad_in {
             for (i, wrow) in weights.chunks_exact(out_c).enumerate() {
@@ -286,14 +299,26 @@ impl Conv2d {
                     self.wt[o * patch + i] = v;
                 }
             }
-            grow(&mut self.dcols, rows * patch);
-            let dcols = &mut self.dcols[..rows * patch];
-            dcols.fill(0.0);
-            gemm_acc(rows, out_c, patch, delta, &self.wt, dcols);
             grow(&mut self.grad_in, batch * s.input_len());
-            let gi = &mut self.grad_in[..batch * s.input_len()];
-            gi.fill(0.0);
-            col2im(&s, dcols, gi);
+            self.grad_in[..batch * s.input_len()].fill(0.0);
+        }
+        let mut grads = grads;
+        let saved = self.saved.view();
+        let step = chunk_rows(&s);
+        for start in (0..rows).step_by(step) {
+            let end = (start + step).min(rows);
+            let delta = &self.delta[start * out_c..end * out_c];
+            if let Some(g) = grads.as_deref_mut() {
+                let cols = &mut self.cols[..(end - start) * patch];
+                saved.im2col(&s, start, end, cols);
+                weight_grad_acc(end - start, patch, out_c, cols, delta, g);
+            }
+            if want_grad_in {
+                let dcols = &mut self.dcols[..(end - start) * patch];
+                dcols.fill(0.0);
+                gemm_acc(end - start, out_c, patch, delta, &self.wt, dcols);
+                col2im(&s, dcols, start, end, &mut self.grad_in);
+            }
         }
         Ok(())
     }
@@ -311,43 +336,86 @@ fn grow(v: &mut Vec<f32>, len: usize) {
     }
 }
 
-/// Copies each output position's receptive field into one row of `cols`. In NHWC the `k·in_c`
-/// values of one kernel row are contiguous in the input, so each is one slice copy.
-fn im2col<T: Copy>(s: &ConvShape, input: &[T], cols: &mut [f32], to_f32: impl Fn(T) -> f32) {
+/// A layer's last input: pixels (bytes) for a net's first layer, values otherwise.
+#[derive(Clone, Debug, Default)]
+struct SavedInput {
+    pixels: Vec<u8>,
+    values: Vec<f32>,
+    from_pixels: bool,
+}
+
+impl SavedInput {
+    fn view(&self) -> Saved<'_> {
+        if self.from_pixels {
+            Saved::Pixels(&self.pixels)
+        } else {
+            Saved::Values(&self.values)
+        }
+    }
+}
+
+/// A borrowed [`SavedInput`], whichever type it came as.
+#[derive(Clone, Copy)]
+enum Saved<'a> {
+    Pixels(&'a [u8]),
+    Values(&'a [f32]),
+}
+
+impl Saved<'_> {
+    /// im2col of output rows `start..end` into `cols`; pixels become `v · (1/255)`.
+    fn im2col(self, s: &ConvShape, start: usize, end: usize, cols: &mut [f32]) {
+        match self {
+            Saved::Pixels(p) => im2col(s, p, start, end, cols, |v| f32::from(v) * (1.0 / 255.0)),
+            Saved::Values(v) => im2col(s, v, start, end, cols, |v| v),
+        }
+    }
+}
+
+/// Output rows per im2col chunk: about [`CHUNK_VALUES`] values, a multiple of the matrix
+/// product's row tile.
+fn chunk_rows(s: &ConvShape) -> usize {
+    (CHUNK_VALUES / s.patch_len() / TILE_ROWS * TILE_ROWS).max(TILE_ROWS)
+}
+
+/// The first input value (sample, row, column, channel 0) of kernel row `ky` of output row `r`
+/// (output rows run over samples, then output y, then output x).
+fn field_start(s: &ConvShape, r: usize, ky: usize) -> usize {
     let (oh, ow, _) = s.output_dims();
+    let (b, pos) = (r / (oh * ow), r % (oh * ow));
+    let (oy, ox) = (pos / ow, pos % ow);
+    b * s.input_len() + ((oy * s.stride + ky) * s.in_w + ox * s.stride) * s.in_c
+}
+
+/// Copies the receptive fields of output rows `start..end` into the rows of `cols`. In NHWC the
+/// `k·in_c` values of one kernel row are contiguous in the input, so each is one slice copy.
+fn im2col<T: Copy>(
+    s: &ConvShape,
+    input: &[T],
+    start: usize,
+    end: usize,
+    cols: &mut [f32],
+    to_f32: impl Fn(T) -> f32,
+) {
     let seg = s.kernel * s.in_c;
-    let mut rows = cols.chunks_exact_mut(s.patch_len());
-    for sample in input.chunks_exact(s.input_len()) {
-        for oy in 0..oh {
-            for ox in 0..ow {
-                let Some(row) = rows.next() else { return };
-                for (ky, dst) in row.chunks_exact_mut(seg).enumerate() {
-                    let start = ((oy * s.stride + ky) * s.in_w + ox * s.stride) * s.in_c;
-                    for (d, &v) in dst.iter_mut().zip(&sample[start..start + seg]) {
-                        *d = to_f32(v);
-                    }
-                }
+    for (r, row) in (start..end).zip(cols.chunks_exact_mut(s.patch_len())) {
+        for (ky, dst) in row.chunks_exact_mut(seg).enumerate() {
+            let from = field_start(s, r, ky);
+            for (d, &v) in dst.iter_mut().zip(&input[from..from + seg]) {
+                *d = to_f32(v);
             }
         }
     }
 }
 
-/// The inverse scatter of [`im2col`]: adds each row of `dcols` back onto the input positions it
-/// was copied from (overlapping fields, stride < k, sum their contributions).
-fn col2im(s: &ConvShape, dcols: &[f32], grad_in: &mut [f32]) {
-    let (oh, ow, _) = s.output_dims();
+/// The inverse scatter of [`im2col`]: adds the rows of `dcols` (output rows `start..end`) back
+/// onto the input values they were copied from; overlapping fields (stride < k) sum.
+fn col2im(s: &ConvShape, dcols: &[f32], start: usize, end: usize, grad_in: &mut [f32]) {
     let seg = s.kernel * s.in_c;
-    let mut rows = dcols.chunks_exact(s.patch_len());
-    for sample in grad_in.chunks_exact_mut(s.input_len()) {
-        for oy in 0..oh {
-            for ox in 0..ow {
-                let Some(row) = rows.next() else { return };
-                for (ky, src) in row.chunks_exact(seg).enumerate() {
-                    let start = ((oy * s.stride + ky) * s.in_w + ox * s.stride) * s.in_c;
-                    for (d, &v) in sample[start..start + seg].iter_mut().zip(src) {
-                        *d += v;
-                    }
-                }
+    for (r, row) in (start..end).zip(dcols.chunks_exact(s.patch_len())) {
+        for (ky, src) in row.chunks_exact(seg).enumerate() {
+            let to = field_start(s, r, ky);
+            for (d, &v) in grad_in[to..to + seg].iter_mut().zip(src) {
+                *d += v;
             }
         }
     }
@@ -384,18 +452,24 @@ fn gemm_acc_generic(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut 
     let mut i0 = 0;
     while i0 + TILE_ROWS <= m {
         let a4 = &a[i0 * k..(i0 + TILE_ROWS) * k];
+        let (a01, a23) = a4.split_at(2 * k);
+        let (a0, a1) = a01.split_at(k);
+        let (a2, a3) = a23.split_at(k);
         let mut j0 = 0;
         while j0 + TILE_COLS <= n {
             let mut acc = [[0f32; TILE_COLS]; TILE_ROWS];
             for (r, row) in acc.iter_mut().enumerate() {
                 row.copy_from_slice(&c[(i0 + r) * n + j0..][..TILE_COLS]);
             }
-            for p in 0..k {
-                let brow = &b[p * n + j0..][..TILE_COLS];
-                for (r, row) in acc.iter_mut().enumerate() {
-                    let av = a4[r * k + p];
+            let a_cols = a0.iter().zip(a1).zip(a2.iter().zip(a3));
+            for (brow, ((&x0, &x1), (&x2, &x3))) in b.chunks_exact(n).zip(a_cols) {
+                // A fixed-size view lets LLVM drop the bounds checks and keep `acc` in registers.
+                let Ok(brow) = <&[f32; TILE_COLS]>::try_from(&brow[j0..j0 + TILE_COLS]) else {
+                    continue;
+                };
+                for (row, x) in acc.iter_mut().zip([x0, x1, x2, x3]) {
                     for (cq, &bq) in row.iter_mut().zip(brow) {
-                        *cq += av * bq;
+                        *cq += x * bq;
                     }
                 }
             }
@@ -560,9 +634,10 @@ mod tests {
     }
 
     /// Central differences of `L = Σ r ⊙ y` against the analytic input and weight gradients,
-    /// for every input and weight. With a ReLU the step is smaller so that it rarely crosses a
-    /// kink.
-    fn grad_check(s: ConvShape, relu: bool, seed: u64) {
+    /// for every `step`-th input and weight. Without a ReLU the loss is linear in each value, so
+    /// a large step is exact and keeps f32 rounding out of the quotient; with one the step is
+    /// small so that it rarely crosses a kink.
+    fn grad_check(s: ConvShape, relu: bool, seed: u64, step: usize) {
         let mut rng = Rng::new(seed);
         let batch = 2;
         let mut w = random(s.param_len(), &mut rng);
@@ -580,7 +655,7 @@ mod tests {
         let mut gw = vec![0.0; s.param_len()];
         conv.backward(&w, Some(&mut gw), &r, batch, true).unwrap();
         let gx = conv.grad_in(batch).to_vec();
-        let eps = if relu { 1e-3f32 } else { 1e-2 };
+        let eps = if relu { 1e-3f32 } else { 0.5 };
         let close = |num: f64, ana: f32, what: &str, i: usize| {
             let ana = f64::from(ana);
             let tol = 2e-3 * num.abs().max(ana.abs()) + 2e-4;
@@ -589,7 +664,7 @@ mod tests {
                 "{what}[{i}]: numeric {num} analytic {ana}"
             );
         };
-        for i in 0..w.len() {
+        for i in (0..w.len()).step_by(step) {
             let w0 = w[i];
             w[i] = w0 + eps;
             let lp = loss(&mut conv, &w, &x);
@@ -598,7 +673,7 @@ mod tests {
             w[i] = w0;
             close((lp - lm) / (2.0 * f64::from(eps)), gw[i], "dW", i);
         }
-        for i in 0..x.len() {
+        for i in (0..x.len()).step_by(step) {
             let x0 = x[i];
             x[i] = x0 + eps;
             let lp = loss(&mut conv, &w, &x);
@@ -611,23 +686,31 @@ mod tests {
 
     #[test]
     fn gradients_match_finite_differences_stride_1() {
-        grad_check(ConvShape::new(6, 7, 2, 5, 3, 1).unwrap(), false, 1);
+        grad_check(ConvShape::new(6, 7, 2, 5, 3, 1).unwrap(), false, 1, 1);
     }
 
     #[test]
     fn gradients_match_finite_differences_stride_2_overlapping() {
-        grad_check(ConvShape::new(9, 8, 3, 4, 3, 2).unwrap(), false, 2);
+        grad_check(ConvShape::new(9, 8, 3, 4, 3, 2).unwrap(), false, 2, 1);
     }
 
     #[test]
     fn gradients_match_finite_differences_stride_3_and_4() {
-        grad_check(ConvShape::new(9, 10, 2, 17, 3, 3).unwrap(), false, 3);
-        grad_check(ConvShape::new(13, 14, 3, 4, 5, 4).unwrap(), false, 4);
+        grad_check(ConvShape::new(9, 10, 2, 17, 3, 3).unwrap(), false, 3, 1);
+        grad_check(ConvShape::new(13, 14, 3, 4, 5, 4).unwrap(), false, 4, 1);
+    }
+
+    #[test]
+    fn gradients_match_finite_differences_across_im2col_chunks() {
+        let s = ConvShape::new(9, 9, 64, 3, 5, 1).unwrap();
+        // 2 samples × 25 positions = 50 rows in chunks of 20: two full chunks and a partial one.
+        assert_eq!(chunk_rows(&s), 20);
+        grad_check(s, false, 6, 37);
     }
 
     #[test]
     fn gradients_match_finite_differences_with_relu() {
-        grad_check(ConvShape::new(9, 10, 3, 6, 3, 2).unwrap(), true, 5);
+        grad_check(ConvShape::new(9, 10, 3, 6, 3, 2).unwrap(), true, 5, 1);
     }
 
     #[test]
@@ -636,7 +719,7 @@ mod tests {
         let mut rng = Rng::new(9);
         let w = random(s.param_len(), &mut rng);
         let px: Vec<u8> = (0..s.input_len()).map(|i| (i * 37 % 256) as u8).collect();
-        let xf: Vec<f32> = px.iter().map(|&v| f32::from(v) / 255.0).collect();
+        let xf: Vec<f32> = px.iter().map(|&v| f32::from(v) * (1.0 / 255.0)).collect();
         let mut conv = Conv2d::new(s, false);
         let yf = conv.forward(&w, &xf, 1).unwrap().to_vec();
         let yp = conv.forward_pixels(&w, &px, 1).unwrap().to_vec();
