@@ -411,7 +411,7 @@ impl CnnNet {
 
 /// Number of samples in `len` values of `per_sample` each, or an error naming `what`.
 fn batch_of(what: &str, len: usize, per_sample: usize) -> Result<usize, NnError> {
-    if len % per_sample == 0 {
+    if len.is_multiple_of(per_sample) {
         Ok(len / per_sample)
     } else {
         Err(NnError(format!(
