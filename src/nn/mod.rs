@@ -7,6 +7,8 @@
 //! bit-identical results.
 
 pub mod adam;
+pub mod cnn;
+pub mod conv;
 pub mod dense;
 pub mod init;
 pub mod matmul;
