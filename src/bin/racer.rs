@@ -23,6 +23,8 @@ commands:
                                          methods: sensor, bootstrap, multistage, ensemble, cnn
   eval     --agent FILE [--episodes 100] [--seed S] [--json] [--no-grass-termination]
   bench    env|learn [--json] [--seconds T]
+  table5   [--seeds 3] [--episodes 400] [--eval-episodes 100] [--methods a,b,..] [--out docs]
+           [--threads 2]                 trains and evaluates every method, writes docs/results.md
 ";
 
 /// A user error: printed to stderr, exit code 2.
@@ -431,6 +433,101 @@ fn cmd_eval(opts: &Options) -> Result<(), UsageError> {
     Ok(())
 }
 
+fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
+    use ensemble_racer::report::table5::{train_and_evaluate, variants, write_results};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    opts.only(&[
+        "seeds",
+        "episodes",
+        "eval-episodes",
+        "methods",
+        "out",
+        "threads",
+    ])?;
+    let seeds: u64 = opts.get("seeds", 3)?;
+    let episodes: u32 = opts.get("episodes", 400)?;
+    let eval_episodes: u32 = opts.get("eval-episodes", 100)?;
+    let threads: usize = opts.get("threads", 2)?;
+    if seeds == 0 || episodes == 0 || eval_episodes == 0 || threads == 0 {
+        return Err(UsageError(
+            "--seeds, --episodes, --eval-episodes and --threads must be positive".into(),
+        ));
+    }
+    let out_dir = std::path::PathBuf::from(opts.str("out").unwrap_or("docs"));
+    let mut all = variants(episodes);
+    if let Some(list) = opts.str("methods") {
+        let wanted: Vec<&str> = list.split(',').map(str::trim).collect();
+        if let Some(bad) = wanted.iter().find(|w| !all.iter().any(|v| v.key == **w)) {
+            return Err(UsageError(format!(
+                "--methods: unknown '{bad}' (known: {})",
+                all.iter()
+                    .map(|v| v.key.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+        all.retain(|v| wanted.contains(&v.key.as_str()));
+    }
+    let eval = EvalConfig {
+        episodes: eval_episodes,
+        ..EvalConfig::default()
+    };
+    let jobs: Vec<(usize, u64)> = (0..all.len())
+        .flat_map(|v| (0..seeds).map(move |s| (v, s)))
+        .collect();
+    let next = AtomicUsize::new(0);
+    let results = Mutex::new(Vec::new());
+    let start = now_s();
+    std::thread::scope(|scope| {
+        for _ in 0..threads.min(jobs.len()) {
+            scope.spawn(|| loop {
+                let j = next.fetch_add(1, Ordering::SeqCst);
+                let Some(&(v, seed)) = jobs.get(j) else { break };
+                let variant = &all[v];
+                let run = train_and_evaluate(variant, seed, &eval, &now_s);
+                if let Ok(r) = &run {
+                    eprintln!(
+                        "[{:>6.0}s] {} seed {seed}: length {:.1}, reward {:.0}, speed {:.1}, gym {:.1} (trained in {:.0}s)",
+                        now_s() - start,
+                        variant.key,
+                        r.eval.avg_length,
+                        r.eval.avg_reward,
+                        r.eval.avg_speed,
+                        r.eval.avg_gym_score,
+                        r.train_s
+                    );
+                }
+                if let Ok(mut guard) = results.lock() {
+                    guard.push((v, seed, run));
+                }
+            });
+        }
+    });
+    let mut results = results
+        .into_inner()
+        .map_err(|_| UsageError("a worker thread panicked".into()))?;
+    results.sort_by_key(|(v, s, _)| (*v, *s));
+    let mut grouped = Vec::new();
+    for (i, variant) in all.iter().enumerate() {
+        let mut runs = Vec::new();
+        for (v, seed, run) in results.iter().filter(|(v, _, _)| *v == i) {
+            match run {
+                Ok(r) => runs.push(r.clone()),
+                Err(e) => eprintln!("racer: {} seed {seed} failed: {e}", all[*v].key),
+            }
+        }
+        if !runs.is_empty() {
+            grouped.push((variant.clone(), runs));
+        }
+    }
+    let command = format!("racer table5 {}", args.join(" "));
+    write_results(&out_dir, &grouped, command.trim(), now_s() - start, &eval)
+        .map_err(UsageError)?;
+    eprintln!("wrote {}", out_dir.join("results.md").display());
+    Ok(())
+}
+
 fn run(args: &[String]) -> Result<(), UsageError> {
     let (command, rest) = args
         .split_first()
@@ -441,6 +538,7 @@ fn run(args: &[String]) -> Result<(), UsageError> {
         "train" => cmd_train(&Options::parse(rest, &[])?),
         "eval" => cmd_eval(&Options::parse(rest, &["json", "no-grass-termination"])?),
         "bench" => cmd_bench(rest),
+        "table5" => cmd_table5(&Options::parse(rest, &[])?, rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

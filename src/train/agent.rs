@@ -147,8 +147,10 @@ impl PolicyConfig {
     }
 }
 
-/// The learner behind an agent.
+/// The learner behind an agent. (Variants differ in size; there is one per agent, so boxing
+/// would buy nothing.)
 #[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)]
 pub enum Policy {
     /// One DDPG actor–critic pair.
     Ddpg(Ddpg),

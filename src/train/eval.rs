@@ -60,7 +60,7 @@ impl Driver {
             file.config.features,
             file.normalisation.clone(),
             file.config.stages.final_speed_cap(),
-            file.config.stages.f1.clone(),
+            file.config.stages.f1,
         )
     }
 

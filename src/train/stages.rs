@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::env::reward::{F1Weights, F2Weights};
 
 /// The reward schedule and speed caps of a training run; every number can change at run time.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct StageConfig {
     /// Weights of f1, the stage-1 reward and the evaluation reward.
@@ -22,17 +22,6 @@ pub struct StageConfig {
     pub stage2_speed_cap: Option<f64>,
 }
 
-impl Default for StageConfig {
-    fn default() -> Self {
-        StageConfig {
-            f1: F1Weights::default(),
-            f2: F2Weights::default(),
-            stage_switch: None,
-            speed_cap: None,
-            stage2_speed_cap: None,
-        }
-    }
-}
 
 /// Which shaped reward a stage pays.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -119,10 +119,11 @@ impl TrainConfig {
                 self.reward_scale
             )));
         }
-        if !(self.noise.sigma.is_finite() && self.noise.sigma >= 0.0)
-            || !(self.noise.theta.is_finite() && self.noise.theta >= 0.0)
-            || !(self.noise.sigma_decay_per_episode.is_finite()
-                && (0.0..=1.0).contains(&self.noise.sigma_decay_per_episode))
+        let n = &self.noise;
+        let non_negative = |x: f64| x.is_finite() && x >= 0.0;
+        if !(non_negative(n.sigma)
+            && non_negative(n.theta)
+            && (0.0..=1.0).contains(&n.sigma_decay_per_episode))
         {
             return Err(TrainError::Config(
                 "noise: sigma and theta must be ≥ 0 and sigma_decay_per_episode in [0, 1]".into(),

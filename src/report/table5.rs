@@ -1,0 +1,403 @@
+//! `racer table5`: trains every method of the paper's Table V (and our extensions) over several
+//! training seeds, evaluates each agent on the same unseen tracks, and writes docs/results.md
+//! with the paper's numbers beside ours, the learning curves (Fig. 8–10) and the state→action
+//! panels (Fig. 4–7) as PNG images.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::{hstack, BinChart, Canvas, LineChart, Series, PALETTE};
+use crate::train::agent::{Backbone, EnsembleWeights, Method};
+use crate::train::features::FeatureSet;
+use crate::train::insight::{Binned, Insight};
+use crate::train::{
+    evaluate, Driver, EpisodeLog, EvalConfig, EvalReport, TrainConfig, TrainError, Trainer,
+};
+
+/// One row of the table: a method and its settings.
+#[derive(Clone, Debug)]
+pub struct Variant {
+    /// Short file-safe name (`sensor`, `ensemble-td3-lookahead`, …).
+    pub key: String,
+    /// The row label.
+    pub label: String,
+    /// The paper's row (reward, length, speed), if it has one.
+    pub paper: Option<(f64, f64, f64)>,
+    /// Training configuration (seed fields are overwritten per run).
+    pub config: TrainConfig,
+}
+
+/// The paper's five rows plus the §VII extensions.
+pub fn variants(episodes: u32) -> Vec<Variant> {
+    let with = |m: Method| {
+        let mut c = TrainConfig::preset(m);
+        c.episodes = episodes;
+        if m == Method::Multistage {
+            c.stages.stage_switch = Some(episodes / 2);
+        }
+        c
+    };
+    let mut td3 = with(Method::Ensemble);
+    td3.policy.backbone = Backbone::Td3;
+    let mut learned = with(Method::Ensemble);
+    learned.policy.ensemble_weights = EnsembleWeights::Learned;
+    let mut td3_look = td3.clone();
+    td3_look.features = FeatureSet::Lookahead;
+    let row =
+        |key: &str, label: &str, paper: Option<(f64, f64, f64)>, config: TrainConfig| Variant {
+            key: key.into(),
+            label: label.into(),
+            paper,
+            config,
+        };
+    vec![
+        row(
+            "cnn",
+            "CNN baseline",
+            Some((23313.0, 104.0, 25.6)),
+            with(Method::Cnn),
+        ),
+        row(
+            "sensor",
+            "Sensor net baseline",
+            Some((40593.0, 201.0, 35.0)),
+            with(Method::Sensor),
+        ),
+        row(
+            "bootstrap",
+            "Bootstrapping",
+            Some((42536.0, 220.0, 36.0)),
+            with(Method::Bootstrap),
+        ),
+        row(
+            "multistage",
+            "Multistage training + bootstrapping",
+            Some((50277.0, 306.0, 28.0)),
+            with(Method::Multistage),
+        ),
+        row(
+            "ensemble",
+            "Ensemble + bootstrapping",
+            Some((77162.0, 331.0, 28.0)),
+            with(Method::Ensemble),
+        ),
+        row(
+            "ensemble-td3",
+            "Ensemble + bootstrapping, TD3 backbone (ours)",
+            None,
+            td3,
+        ),
+        row(
+            "ensemble-learned",
+            "Ensemble + bootstrapping, learned weights (ours)",
+            None,
+            learned,
+        ),
+        row(
+            "ensemble-td3-lookahead",
+            "Ensemble + TD3 + lookahead sensors (ours, not in the paper)",
+            None,
+            td3_look,
+        ),
+    ]
+}
+
+/// One trained and evaluated agent.
+#[derive(Clone, Debug)]
+pub struct Run {
+    /// Training seed.
+    pub seed: u64,
+    /// Every training episode.
+    pub history: Vec<EpisodeLog>,
+    /// Evaluation on the unseen tracks.
+    pub eval: EvalReport,
+    /// Wall time of training, s.
+    pub train_s: f64,
+}
+
+/// Trains `variant` with `seed` and evaluates it.
+pub fn train_and_evaluate(
+    variant: &Variant,
+    seed: u64,
+    eval: &EvalConfig,
+    now: &dyn Fn() -> f64,
+) -> Result<Run, TrainError> {
+    let mut cfg = variant.config.clone();
+    cfg.seed = seed;
+    cfg.track_seed = 1000 + seed;
+    let start = now();
+    let mut trainer = Trainer::new(cfg.clone())?;
+    while !trainer.finished() {
+        trainer.run(10_000)?;
+    }
+    let train_s = now() - start;
+    let file = trainer.agent_file()?;
+    let mut driver = Driver::from_file(&file, trainer.policy().clone());
+    let report = evaluate(&mut driver, eval)?;
+    Ok(Run {
+        seed,
+        history: trainer.history().to_vec(),
+        eval: report,
+        train_s,
+    })
+}
+
+fn mean_std(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len().max(1) as f64;
+    let m = xs.iter().sum::<f64>() / n;
+    let v = xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n;
+    (m, v.sqrt())
+}
+
+fn cell(xs: &[f64], digits: usize) -> String {
+    let (m, s) = mean_std(xs);
+    format!("{m:.digits$} ± {s:.digits$}")
+}
+
+/// A mean curve and its ±std band.
+type Curve = (Vec<(f64, f64)>, Vec<(f64, f64, f64)>);
+
+/// Mean and ±std band of a per-episode quantity over runs, smoothed over `window` episodes.
+fn curve(
+    runs: &[Run],
+    window: usize,
+    f: &dyn Fn(&EpisodeLog) -> f64,
+) -> Curve {
+    let len = runs.iter().map(|r| r.history.len()).min().unwrap_or(0);
+    let smoothed: Vec<Vec<f64>> = runs
+        .iter()
+        .map(|r| super::moving_average(&r.history[..len].iter().map(f).collect::<Vec<_>>(), window))
+        .collect();
+    let mut mean = Vec::with_capacity(len);
+    let mut band = Vec::with_capacity(len);
+    for i in 0..len {
+        let col: Vec<f64> = smoothed.iter().map(|s| s[i]).collect();
+        let (m, s) = mean_std(&col);
+        mean.push((i as f64, m));
+        band.push((i as f64, m - s, m + s));
+    }
+    (mean, band)
+}
+
+fn merged_insight(runs: &[Run]) -> Insight {
+    let mut all = Insight::default();
+    for r in runs {
+        all.merge(&r.eval.insight);
+    }
+    all
+}
+
+fn bin_series(b: &Binned, name: &str, color: [u8; 3]) -> Series {
+    let points = b
+        .means()
+        .iter()
+        .enumerate()
+        .map(|(i, m)| (b.centre(i), m.unwrap_or(f64::NAN)))
+        .collect();
+    Series::new(name, points, color)
+}
+
+/// The three Fig. 4 panels of one variant.
+pub fn insight_panels(insight: &Insight, title: &str) -> Canvas {
+    let panel = |b: &Binned, t: &str, x: &str, y: &str, c: [u8; 3]| {
+        let mut chart = BinChart::new(format!("{title}: {t}"), x, y);
+        chart.series.push(bin_series(b, y, c));
+        chart.render(440, 360)
+    };
+    hstack(&[
+        panel(
+            &insight.speed_vs_gas,
+            "speed vs gas/brake",
+            "speed (m/s)",
+            "gas(+)/brake(-)",
+            PALETTE[0],
+        ),
+        panel(
+            &insight.angle_vs_steer,
+            "angle vs steer",
+            "angle difference (rad)",
+            "steer",
+            PALETTE[1],
+        ),
+        panel(
+            &insight.margin_vs_steer,
+            "margin vs steer",
+            "right - left (m)",
+            "steer",
+            PALETTE[2],
+        ),
+    ])
+}
+
+/// Writes docs/results.md and its images under `out_dir` (e.g. `docs`).
+pub fn write_results(
+    out_dir: &Path,
+    results: &[(Variant, Vec<Run>)],
+    command: &str,
+    wall_s: f64,
+    eval: &EvalConfig,
+) -> Result<(), String> {
+    let img = out_dir.join("img");
+    std::fs::create_dir_all(&img).map_err(|e| format!("{}: {e}", img.display()))?;
+    let mut md = String::new();
+    let _ = writeln!(md, "# Results: Table V reproduced\n");
+    let _ = writeln!(
+        md,
+        "Generated by `{command}` in {:.0} s wall time ({:.1} min) on this project's 2-core machine. \
+         Every number below comes from that run; rerun the command to reproduce it \
+         (same seeds ⇒ same numbers).\n",
+        wall_s,
+        wall_s / 60.0
+    );
+    let _ =
+        writeln!(
+        md,
+        "Each method is trained once per training seed ({} episodes unless noted), then evaluated \
+         without exploration noise on the same {} unseen tracks (seeds {}..{}; training tracks \
+         never overlap them), with the paper's grass termination{}. \"Reward\" is the sum of the \
+         paper's f1 over an episode (the paper's metric; note that the literal f1 pays \
+         5·speed every tick, so it mostly measures distance driven), \"length\" the ticks until \
+         crash or the 1000-tick limit, \"gym score\" the unshaped CarRacing return. Cells are \
+         mean ± std over training seeds.\n",
+        results.first().map_or(0, |(v, _)| v.config.episodes),
+        eval.episodes,
+        eval.seed_start,
+        eval.seed_start + eval.episodes as u64,
+        if eval.grass_terminates { "" } else { " switched off" }
+    );
+    let _ = writeln!(
+        md,
+        "| Method | Paper reward | Paper length | Paper speed | Our reward | Our length | Our speed (m/s) | Gym score | Laps completed | Seeds | Train time / seed |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for (v, runs) in results {
+        let get =
+            |f: &dyn Fn(&EvalReport) -> f64| runs.iter().map(|r| f(&r.eval)).collect::<Vec<_>>();
+        let (p_r, p_l, p_s) = v
+            .paper
+            .map_or(("—".into(), "—".into(), "—".into()), |(r, l, s)| {
+                (format!("{r:.0}"), format!("{l:.0}"), format!("{s}"))
+            });
+        let _ = writeln!(
+            md,
+            "| {} | {p_r} | {p_l} | {p_s} | {} | {} | {} | {} | {} | {} | {:.0} s |",
+            v.label,
+            cell(&get(&|e| e.avg_reward), 0),
+            cell(&get(&|e| e.avg_length), 1),
+            cell(&get(&|e| e.avg_speed), 1),
+            cell(&get(&|e| e.avg_gym_score), 1),
+            cell(&get(&|e| e.laps_completed * 100.0), 0) + " %",
+            runs.len(),
+            mean_std(&runs.iter().map(|r| r.train_s).collect::<Vec<_>>()).0,
+        );
+    }
+    let _ = writeln!(md);
+    // Does the paper's ordering (by episode length) hold?
+    let paper_rows: Vec<(&Variant, f64)> = results
+        .iter()
+        .filter(|(v, _)| v.paper.is_some())
+        .map(|(v, runs)| {
+            (
+                v,
+                mean_std(&runs.iter().map(|r| r.eval.avg_length).collect::<Vec<_>>()).0,
+            )
+        })
+        .collect();
+    let mut by_paper = paper_rows.clone();
+    by_paper.sort_by(|a, b| {
+        a.0.paper
+            .map(|p| p.1)
+            .partial_cmp(&b.0.paper.map(|p| p.1))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let mut by_ours = paper_rows.clone();
+    by_ours.sort_by(|a, b| a.1.partial_cmp(&b.1).unwrap_or(std::cmp::Ordering::Equal));
+    let names = |rows: &[(&Variant, f64)]| {
+        rows.iter()
+            .map(|(v, _)| v.key.clone())
+            .collect::<Vec<_>>()
+            .join(" < ")
+    };
+    let _ = writeln!(md, "## Does the paper's ordering hold?\n");
+    let _ = writeln!(md, "- Paper, by episode length: {}", names(&by_paper));
+    let _ = writeln!(md, "- Ours, by episode length: {}", names(&by_ours));
+    let _ = writeln!(
+        md,
+        "- {}\n",
+        if names(&by_paper) == names(&by_ours) {
+            "The ordering holds in our runs."
+        } else {
+            "The ordering does **not** hold in our runs (see the table for the numbers)."
+        }
+    );
+    for (v, runs) in results {
+        if let Some((_, l, _)) = v.paper {
+            let ours = mean_std(&runs.iter().map(|r| r.eval.avg_length).collect::<Vec<_>>()).0;
+            let _ = writeln!(
+                md,
+                "- {}: length {ours:.1} vs the paper's {l:.0} — {}",
+                v.label,
+                if ours > l {
+                    "beats the paper's row"
+                } else {
+                    "**misses** the paper's row"
+                }
+            );
+        }
+    }
+    let _ = writeln!(md, "\n## Learning curves (Fig. 8–10)\n");
+    let _ = writeln!(
+        md,
+        "Training-episode stage reward and episode length, 20-episode moving average, mean ± std over seeds. \
+         Multistage switches to f2 half-way, so its reward curve changes scale there.\n"
+    );
+    let mut reward_chart = LineChart::new(
+        "Training reward per episode (stage reward)",
+        "episode",
+        "stage reward",
+    );
+    let mut length_chart = LineChart::new("Training episode length", "episode", "ticks");
+    for (i, (v, runs)) in results.iter().enumerate() {
+        let c = PALETTE[i % PALETTE.len()];
+        let (m, b) = curve(runs, 20, &|l| l.stage_reward);
+        reward_chart
+            .series
+            .push(Series::new(v.key.clone(), m, c).with_band(b));
+        let (m, b) = curve(runs, 20, &|l| l.length as f64);
+        length_chart
+            .series
+            .push(Series::new(v.key.clone(), m, c).with_band(b));
+    }
+    reward_chart
+        .render(1000, 520)
+        .save_png(&img.join("learning_reward.png"))?;
+    length_chart
+        .render(1000, 520)
+        .save_png(&img.join("learning_length.png"))?;
+    let _ = writeln!(md, "![training reward](img/learning_reward.png)\n");
+    let _ = writeln!(md, "![training episode length](img/learning_length.png)\n");
+    let _ = writeln!(md, "## State → action (Fig. 4–7)\n");
+    let _ = writeln!(
+        md,
+        "Mean action per state bin over every evaluation tick of every seed: speed → gas/brake axis \
+         (+1 full gas, −1 full brake, before the speed cap cuts gas), angle difference → steer \
+         (+1 = right), margin = distance_to_right − distance_to_left → steer.\n"
+    );
+    for (v, runs) in results {
+        let name = format!("insight_{}.png", v.key);
+        insight_panels(&merged_insight(runs), &v.key).save_png(&img.join(&name))?;
+        let _ = writeln!(md, "### {}\n\n![{}](img/{name})\n", v.label, v.key);
+    }
+    let _ = writeln!(md, "## Termination causes (all seeds)\n");
+    for (v, runs) in results {
+        let mut t = std::collections::BTreeMap::new();
+        for r in runs {
+            for (k, n) in &r.eval.terminations {
+                *t.entry(k.clone()).or_insert(0) += n;
+            }
+        }
+        let _ = writeln!(md, "- {}: {:?}", v.label, t);
+    }
+    let path = out_dir.join("results.md");
+    std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))
+}

@@ -1,0 +1,150 @@
+//! Integration tests of the learning core: configuration checks, the chunked trainer, agent files
+//! and evaluation.
+
+use ensemble_racer::train::agent::Method;
+use ensemble_racer::train::{
+    evaluate, AgentFile, Driver, EvalConfig, TrainConfig, TrainError, Trainer,
+};
+
+fn small(method: Method) -> TrainConfig {
+    let mut cfg = TrainConfig::preset(method);
+    cfg.episodes = 6;
+    cfg.warmup_steps = 50;
+    cfg.policy.net.buffer_capacity = 5_000;
+    cfg.policy.ensemble_size = 2;
+    if method == Method::Multistage {
+        cfg.stages.stage_switch = Some(3);
+    }
+    cfg
+}
+
+#[test]
+fn bad_configs_are_refused_with_a_reason() {
+    let mut cfg = small(Method::Sensor);
+    cfg.episodes = 0;
+    assert!(Trainer::new(cfg).unwrap_err().to_string().contains("episodes"));
+    let mut cfg = small(Method::Sensor);
+    cfg.policy.net.actor_lr = f32::NAN;
+    assert!(Trainer::new(cfg).unwrap_err().to_string().contains("actor_lr"));
+    let mut cfg = small(Method::Sensor);
+    cfg.policy.net.batch_size = 0;
+    assert!(Trainer::new(cfg).unwrap_err().to_string().contains("batch_size"));
+    let mut cfg = small(Method::Ensemble);
+    cfg.policy.ensemble_size = 9;
+    assert!(Trainer::new(cfg).unwrap_err().to_string().contains("ensemble size"));
+    let mut cfg = small(Method::Multistage);
+    cfg.stages.stage_switch = Some(10);
+    assert!(Trainer::new(cfg).unwrap_err().to_string().contains("stage switch"));
+    let mut cfg = small(Method::Bootstrap);
+    cfg.stages.speed_cap = Some(-1.0);
+    assert!(Trainer::new(cfg).unwrap_err().to_string().contains("speed cap"));
+    let mut cfg = small(Method::Sensor);
+    cfg.stages.f1.speed = f64::NAN;
+    assert!(Trainer::new(cfg).is_err());
+}
+
+#[test]
+fn chunks_add_up_to_the_configured_episodes_and_are_deterministic() {
+    for method in [Method::Sensor, Method::Multistage, Method::Ensemble] {
+        let mut a = Trainer::new(small(method)).unwrap();
+        let mut logs = Vec::new();
+        while !a.finished() {
+            logs.extend(a.run(97).unwrap());
+        }
+        assert_eq!(logs.len(), 6, "{method:?}");
+        assert_eq!(a.episodes_done(), 6);
+        assert!(logs.iter().all(|l| l.length >= 1 && l.mean_speed.is_finite()));
+        if method == Method::Multistage {
+            assert_eq!(logs[2].stage, 1);
+            assert_eq!(logs[3].stage, 2);
+        }
+        // The same config gives the same run, however it is chunked.
+        let mut b = Trainer::new(small(method)).unwrap();
+        while !b.finished() {
+            b.run(1000).unwrap();
+        }
+        assert_eq!(a.history(), b.history(), "{method:?}");
+        assert!(a.updates() > 0);
+    }
+}
+
+#[test]
+fn agent_files_round_trip_exactly_and_reject_damage() {
+    let mut t = Trainer::new(small(Method::Bootstrap)).unwrap();
+    t.run(400).unwrap();
+    let json = t.agent_file().unwrap().to_json().unwrap();
+    let (file, policy) = AgentFile::from_json(&json).unwrap();
+    let (_, mut again) = AgentFile::from_json(&file.to_json().unwrap()).unwrap();
+    let mut original = t.policy().clone();
+    let mut loaded = policy;
+    for k in 0..20 {
+        let s: Vec<f32> = (0..7).map(|i| ((i * 7 + k) as f32 * 0.37).sin()).collect();
+        let a = original.act(&s).unwrap();
+        assert_eq!(a, loaded.act(&s).unwrap());
+        assert_eq!(a, again.act(&s).unwrap());
+    }
+    // Truncated.
+    let err = AgentFile::from_json(&json[..json.len() / 2]).unwrap_err();
+    assert!(matches!(err, TrainError::AgentFile(_)), "{err}");
+    // Another file format.
+    let err = AgentFile::from_json(r#"{"hello": 1}"#).unwrap_err();
+    assert!(err.to_string().contains("not an ensemble-racer agent"), "{err}");
+    // Another version.
+    let err = AgentFile::from_json(&json.replacen("\"version\":1", "\"version\":99", 1)).unwrap_err();
+    assert!(err.to_string().contains("version 99"), "{err}");
+    // A method whose learner does not match the weights.
+    let err = AgentFile::from_json(&json.replacen("\"method\":\"bootstrap\"", "\"method\":\"ensemble\"", 1))
+        .unwrap_err();
+    assert!(err.to_string().contains("ensemble"), "{err}");
+    // A wrong-shape weight matrix: drop one number from the first long weight list.
+    let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    fn first_long_array(v: &mut serde_json::Value) -> Option<&mut Vec<serde_json::Value>> {
+        match v {
+            serde_json::Value::Array(a) if a.len() > 100 => Some(a),
+            serde_json::Value::Array(a) => a.iter_mut().find_map(first_long_array),
+            serde_json::Value::Object(o) => o.values_mut().find_map(first_long_array),
+            _ => None,
+        }
+    }
+    first_long_array(&mut v["weights"]).unwrap().pop();
+    assert!(AgentFile::from_json(&v.to_string()).is_err());
+}
+
+#[test]
+fn divergence_stops_with_the_episode_named() {
+    let mut cfg = small(Method::Sensor);
+    cfg.reward_scale = 1e30;
+    cfg.policy.net.critic_lr = 1e10;
+    cfg.episodes = 50;
+    let mut t = Trainer::new(cfg).unwrap();
+    let err = loop {
+        match t.run(500) {
+            Err(e) => break e,
+            Ok(_) if t.finished() => panic!("expected divergence"),
+            Ok(_) => {}
+        }
+    };
+    assert!(err.to_string().contains("diverged in episode"), "{err}");
+}
+
+#[test]
+fn evaluation_reports_the_table_v_metrics() {
+    let mut t = Trainer::new(small(Method::Sensor)).unwrap();
+    while !t.finished() {
+        t.run(1000).unwrap();
+    }
+    let file = t.agent_file().unwrap();
+    let mut driver = Driver::from_file(&file, t.policy().clone());
+    let cfg = EvalConfig {
+        episodes: 3,
+        ..EvalConfig::default()
+    };
+    let r = evaluate(&mut driver, &cfg).unwrap();
+    assert_eq!(r.episodes, 3);
+    assert_eq!(r.per_episode.len(), 3);
+    let mean_len = r.per_episode.iter().map(|e| e.length as f64).sum::<f64>() / 3.0;
+    assert!((r.avg_length - mean_len).abs() < 1e-9);
+    assert!(r.insight.speed_vs_gas.total() as f64 >= mean_len * 3.0 - 1e-9);
+    assert!(EvalConfig { episodes: 0, ..cfg.clone() }.validate().is_err());
+    assert!(EvalConfig { seed_start: u64::MAX, ..cfg }.validate().is_err());
+}
