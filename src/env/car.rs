@@ -40,6 +40,25 @@ struct Wheel {
     on_road: bool,
 }
 
+/// Where a wheel box is: its centre and the sin/cos of the wheel body's angle (its half-extents
+/// are WHEEL_W × WHEEL_R).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WheelPose {
+    /// Wheel centre, world, m.
+    pub centre: DVec2,
+    /// sin of the wheel body's angle.
+    pub sin: f64,
+    /// cos of the wheel body's angle.
+    pub cos: f64,
+}
+
+impl WheelPose {
+    /// The box's world corners.
+    pub fn corners(&self) -> [DVec2; 4] {
+        geom::oriented_box(self.centre, self.sin, self.cos, WHEEL_W, WHEEL_R)
+    }
+}
+
 /// One car: the rigid-body state of §4.6 and the wheel state of §4.1.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Car {
@@ -126,15 +145,16 @@ impl Car {
 
     /// One physics step of `DT` (§4.6 steps 2–7).
     ///
-    /// `touches_road(wheel, corners)` is asked, for each wheel in index order, whether that wheel's
+    /// `touches_road(wheel, pose)` is asked, for each wheel in index order, whether that wheel's
     /// box (at the pose this step starts from) touches any tile; the env also pays tile rewards
     /// there. The answer only affects friction from the *next* step on, which reproduces Box2D's
     /// contact timing (§4.5, §10 item 3).
-    pub fn step(&mut self, mut touches_road: impl FnMut(usize, &[DVec2; 4]) -> bool) {
+    pub fn step(&mut self, mut touches_road: impl FnMut(usize, &WheelPose) -> bool) {
         // §4.4.1 / §4.6 step 2: steering motor; Box2D enables the joint limit only when the angle
         // is already at or past ±0.4 at the start of the step.
         let error = self.wheels[FRONT_LEFT].steer - self.steer_angle;
-        let mut steer_rate = sign(error) * (STEER_MOTOR_GAIN * error.abs()).min(STEER_MOTOR_MAX_RATE);
+        let mut steer_rate =
+            sign(error) * (STEER_MOTOR_GAIN * error.abs()).min(STEER_MOTOR_MAX_RATE);
         let limit_active = self.steer_angle.abs() >= STEER_LIMIT;
         if (self.steer_angle >= STEER_LIMIT && steer_rate > 0.0)
             || (self.steer_angle <= -STEER_LIMIT && steer_rate < 0.0)
@@ -170,8 +190,12 @@ impl Car {
             } else {
                 (self.sin, self.cos)
             };
-            let corners = geom::oriented_box(self.com + arms[i], s, c, WHEEL_W, WHEEL_R);
-            w.on_road = touches_road(i, &corners);
+            let pose = WheelPose {
+                centre: self.com + arms[i],
+                sin: s,
+                cos: c,
+            };
+            w.on_road = touches_road(i, &pose);
         }
 
         // §4.6 step 5: velocities, then Box2D's per-step translation and rotation caps.
@@ -421,7 +445,15 @@ mod tests {
     #[test]
     fn the_first_full_gas_step_is_traction_limited() {
         let mut car = settled(true);
-        drive(&mut car, Action { gas: 1.0, ..Action::default() }, 1, true);
+        drive(
+            &mut car,
+            Action {
+                gas: 1.0,
+                ..Action::default()
+            },
+            1,
+            true,
+        );
         // 2 rear wheels × 400 N / 7.3019 kg × 0.02 s (§4.5).
         assert!((car.speed() - 2.0 * 400.0 / CAR_MASS * DT).abs() < 1e-12);
         assert!((car.speed() - 2.19).abs() < 0.005);
@@ -431,13 +463,22 @@ mod tests {
     fn gas_ramps_up_by_a_tenth_and_drops_at_once() {
         let mut car = Car::new(DVec2::ZERO, 0.0);
         for k in 1..=12 {
-            car.apply_action(&Action { gas: 5.0, ..Action::default() });
+            car.apply_action(&Action {
+                gas: 5.0,
+                ..Action::default()
+            });
             assert!((car.gas() - (0.1 * k as f64).min(1.0)).abs() < 1e-12);
         }
-        car.apply_action(&Action { gas: 0.3, ..Action::default() });
+        car.apply_action(&Action {
+            gas: 0.3,
+            ..Action::default()
+        });
         // gym adds the (negative) difference, so 1.0 + (0.3 − 1.0) is not exactly 0.3.
         assert!((car.gas() - 0.3).abs() < 1e-15);
-        car.apply_action(&Action { gas: -2.0, ..Action::default() });
+        car.apply_action(&Action {
+            gas: -2.0,
+            ..Action::default()
+        });
         assert_eq!(car.gas(), 0.0);
     }
 
@@ -446,7 +487,10 @@ mod tests {
         let mut car = settled(true);
         let mut angles = Vec::new();
         for _ in 0..12 {
-            car.apply_action(&Action { steer: -1.0, ..Action::default() });
+            car.apply_action(&Action {
+                steer: -1.0,
+                ..Action::default()
+            });
             car.step(|_, _| true);
             angles.push(car.steer_angle());
         }
@@ -464,14 +508,23 @@ mod tests {
         let n = outline.len();
         for i in 0..n {
             let (a, b, c) = (outline[i], outline[(i + 1) % n], outline[(i + 2) % n]);
-            assert!((b - a).perp_dot(c - b) < 0.0, "not convex (clockwise) at {i}");
+            assert!(
+                (b - a).perp_dot(c - b) < 0.0,
+                "not convex (clockwise) at {i}"
+            );
         }
         let mut parts: Vec<DVec2> = [&HULL_POLY1[..], &HULL_POLY2, &HULL_POLY3, &HULL_POLY4]
             .iter()
             .flat_map(|p| p.iter().map(|q| DVec2::new(q[0], q[1]) * SIZE))
             .collect();
         for i in 0..4 {
-            parts.extend(geom::oriented_box(wheel_local(i), 0.0, 1.0, WHEEL_W, WHEEL_R));
+            parts.extend(geom::oriented_box(
+                wheel_local(i),
+                0.0,
+                1.0,
+                WHEEL_W,
+                WHEEL_R,
+            ));
         }
         for p in parts {
             for i in 0..n {

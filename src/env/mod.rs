@@ -7,6 +7,7 @@
 //! computed after every physics step.
 pub mod car;
 pub mod consts;
+pub mod contact;
 pub mod geom;
 pub mod multi;
 pub mod reward;
@@ -16,10 +17,9 @@ pub mod track;
 use core::fmt;
 use core::ops::Deref;
 
-use glam::DVec2;
-
-use self::car::{Car, CAR_BOUND_RADIUS};
+use self::car::Car;
 use self::consts::*;
+use self::contact::TileShapes;
 use self::reward::TileLedger;
 use self::sensors::{NearestPointFinder, Sensors};
 use self::track::Track;
@@ -191,13 +191,11 @@ pub struct Env {
     ledger: TileLedger,
     /// Tiles any wheel or hull has touched (they are drawn in plain ROAD_COLOR, §5.1).
     touched: Vec<bool>,
-    /// Axis-aligned bounds of each tile, for a cheap reject before the exact overlap test.
-    tile_bounds: Vec<(DVec2, DVec2)>,
+    /// The tiles prepared for contact tests.
+    shapes: TileShapes,
     finder: NearestPointFinder,
     /// Per car: the nearest-point search's memory.
     nearest_hints: Vec<usize>,
-    /// Reused candidate list of the tile lookups (no allocation per step).
-    scratch: Vec<usize>,
     steps: u32,
     time_s: f64,
     termination: Termination,
@@ -220,14 +218,14 @@ impl Env {
         let track = Track::generate(0);
         let mut env = Env {
             finder: NearestPointFinder::new(&track),
+            shapes: TileShapes::new(&track),
             ledger: TileLedger::new(track.len(), cfg.num_cars),
             track,
             cars: Vec::new(),
             sensors: Vec::new(),
             touched: Vec::new(),
-            tile_bounds: Vec::new(),
+
             nearest_hints: Vec::new(),
-            scratch: Vec::with_capacity(32),
             steps: 0,
             time_s: 0.0,
             termination: Termination::Running,
@@ -241,12 +239,11 @@ impl Env {
     /// gym's reset step (one physics step with no action; it visits the tiles under the wheels,
     /// usually 2, and that reward surfaces in the first real step, §5.2).
     pub fn reset(&mut self, seed: u64) {
-        if self.track.seed != seed || self.track.is_empty() {
+        // Generation is deterministic, so a reset on the same seed can keep the track.
+        if self.track.seed != seed {
             self.track = Track::generate(seed);
             self.finder = NearestPointFinder::new(&self.track);
-            self.tile_bounds = self.track.tiles.iter().map(|t| geom::bounds(t)).collect();
-        } else if self.tile_bounds.is_empty() {
-            self.tile_bounds = self.track.tiles.iter().map(|t| geom::bounds(t)).collect();
+            self.shapes = TileShapes::new(&self.track);
         }
         let n = self.cfg.num_cars;
         let mut rng = Rng::derive(seed, GRID_STREAM);
@@ -343,15 +340,13 @@ impl Env {
             cars,
             ledger,
             touched,
-            tile_bounds,
-            scratch,
+            shapes,
             ..
         } = self;
         for (i, car) in cars.iter_mut().enumerate() {
-            recolour_under_hull(track, tile_bounds, touched, scratch, car);
-            car.step(|_, corners| {
-                wheel_touches_road(track, tile_bounds, ledger, touched, scratch, i, corners)
-            });
+            shapes.gather(track, car);
+            shapes.recolour_under_hull(track, car, touched);
+            car.step(|_, pose| shapes.wheel_touches_road(track, pose, i, ledger, touched));
         }
         if cars.len() > 1 {
             multi::resolve_contacts(cars);
@@ -448,84 +443,22 @@ impl Env {
     }
 }
 
-/// Does a wheel box touch any tile? Every tile it touches is recoloured, and a first touch by
-/// this car pays the tile reward (§5.1). Tiles this car already visited are only tested until one
-/// is found, because then they cannot change anything.
-fn wheel_touches_road(
-    track: &Track,
-    tile_bounds: &[(DVec2, DVec2)],
-    ledger: &mut TileLedger,
-    touched: &mut [bool],
-    scratch: &mut Vec<usize>,
-    car: usize,
-    corners: &[DVec2; 4],
-) -> bool {
-    let (lo, hi) = geom::bounds(corners);
-    let pad = DVec2::splat(CONTACT_TOLERANCE);
-    let (lo, hi) = (lo - pad, hi + pad);
-    track.tiles_near(lo, hi, scratch);
-    let mut on_road = false;
-    for &t in scratch.iter() {
-        if on_road && ledger.has_visited(car, t) {
-            continue;
-        }
-        let (tlo, thi) = tile_bounds[t];
-        if tlo.x > hi.x || tlo.y > hi.y || thi.x < lo.x || thi.y < lo.y {
-            continue;
-        }
-        if geom::separation(corners, &track.tiles[t]) < CONTACT_TOLERANCE {
-            on_road = true;
-            touched[t] = true;
-            ledger.visit(car, t);
-        }
-    }
-    on_road
-}
-
-/// Hull/tile sensor contacts only recolour tiles (the hull has no tile set, §4.2).
-fn recolour_under_hull(
-    track: &Track,
-    tile_bounds: &[(DVec2, DVec2)],
-    touched: &mut [bool],
-    scratch: &mut Vec<usize>,
-    car: &Car,
-) {
-    let reach = DVec2::splat(CAR_BOUND_RADIUS + CONTACT_TOLERANCE);
-    let p = car.position();
-    track.tiles_near(p - reach, p + reach, scratch);
-    let mut hull = None;
-    for &t in scratch.iter() {
-        if touched[t] {
-            continue;
-        }
-        let (tlo, thi) = tile_bounds[t];
-        let (lo, hi) = (p - reach, p + reach);
-        if tlo.x > hi.x || tlo.y > hi.y || thi.x < lo.x || thi.y < lo.y {
-            continue;
-        }
-        let polygons = hull.get_or_insert_with(|| car.hull_polygons());
-        if polygons
-            .as_slices()
-            .iter()
-            .any(|poly| geom::separation(poly, &track.tiles[t]) < CONTACT_TOLERANCE)
-        {
-            touched[t] = true;
-        }
-    }
-}
-
 /// The golden value of [`rollout_hash`]`(7, 5000)`, asserted natively and in wasm: any change
 /// to the physics, the track or the rewards changes it.
-pub const ROLLOUT_HASH_GOLDEN: u64 = 0;
+pub const ROLLOUT_HASH_GOLDEN: u64 = 0x2015_d03e_dcc0_ff64;
 
 /// The scripted action of the determinism rollout at step `k`: sinusoidal steering and phases
 /// of gas, coasting and braking, all from the step index (no RNG).
 pub fn scripted_action(k: u64) -> Action {
-    let phase = (k / 60) % 4;
+    let phase = (k / 50) % 4;
     Action {
-        steer: 0.9 * libm::sin(k as f64 * 0.013) + 0.3 * libm::sin(k as f64 * 0.071),
-        gas: if phase < 2 { 0.2 + 0.4 * phase as f64 } else { 0.0 },
-        brake: if phase == 3 { 0.2 + 0.1 * (k % 9) as f64 } else { 0.0 },
+        steer: 0.3 * libm::sin(k as f64 * 0.017) + 0.15 * libm::sin(k as f64 * 0.093),
+        gas: [0.3, 0.6, 0.1, 0.0][phase as usize],
+        brake: if phase == 3 {
+            0.3 + 0.1 * (k % 7) as f64
+        } else {
+            0.0
+        },
     }
 }
 

@@ -109,10 +109,11 @@ fn penetration(a: &[DVec2], b: &[DVec2]) -> Option<Contact> {
 }
 
 fn project(poly: &[DVec2], axis: DVec2) -> (f64, f64) {
-    poly.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-        let d = p.dot(axis);
-        (lo.min(d), hi.max(d))
-    })
+    poly.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            let d = p.dot(axis);
+            (lo.min(d), hi.max(d))
+        })
 }
 
 fn centroid(poly: &[DVec2]) -> DVec2 {
@@ -167,9 +168,8 @@ fn resolve_pair(a: &mut Car, b: &mut Car, c: &Contact) {
     if vn >= 0.0 {
         return;
     }
-    let inv_mass = |n: DVec2| {
-        2.0 / CAR_MASS + (ra.perp_dot(n).powi(2) + rb.perp_dot(n).powi(2)) / CAR_INERTIA
-    };
+    let inv_mass =
+        |n: DVec2| 2.0 / CAR_MASS + (ra.perp_dot(n).powi(2) + rb.perp_dot(n).powi(2)) / CAR_INERTIA;
     let jn = -vn / inv_mass(c.normal);
     let tangent = c.normal.perp();
     let vt = relative.dot(tangent);
@@ -239,7 +239,9 @@ mod tests {
                 car.step(|_, _| true);
             }
             resolve_contacts(&mut cars);
-            assert!(cars.iter().all(|c| c.position().is_finite() && c.speed().is_finite()));
+            assert!(cars
+                .iter()
+                .all(|c| c.position().is_finite() && c.speed().is_finite()));
             // Never deeply inside each other.
             let (a, b) = (cars[0].collision_outline(), cars[1].collision_outline());
             assert!(penetration(&a, &b).is_none_or(|c| c.depth < 0.5));

@@ -11,6 +11,14 @@ use super::track::Track;
 
 const TAU: f64 = 2.0 * PI;
 
+/// How close to a tile, m, the hull origin must be to count as on the road although it is not
+/// strictly inside any road polygon. The spec's test is shapely's strict `within` (§9), and in
+/// f64 the start pose sits exactly on the edge that tiles 0 and 1 share, so a car that has not
+/// moved yet would read as "on grass" (with `grass_terminates`, a dead episode). In [MCR] the
+/// position is Box2D's float32, ~1e-5 m off that edge, so it reads as road; this tolerance keeps
+/// that behaviour and differs from the strict test only within 1 µm of a tile.
+pub const EDGE_TOLERANCE_M: f64 = 1e-6;
+
 /// `x` wrapped into [0, 2π).
 #[inline]
 pub fn wrap_two_pi(x: f64) -> f64 {
@@ -42,7 +50,8 @@ pub struct Sensors {
     pub car_angle: f64,
     /// s2, ψ − track[nearest].beta wrapped into (−π, π]; positive = pointing left of the road.
     pub angle_difference: f64,
-    /// s3, the hull origin is not strictly inside any tile or kerb quad (kerbs count as road).
+    /// s3, the hull origin is not strictly inside any tile or kerb quad (kerbs count as road),
+    /// nor within [`EDGE_TOLERANCE_M`] of a tile.
     pub on_grass: bool,
     /// s4, |angle_difference| > π/2.
     pub driving_backward: bool,
@@ -93,7 +102,8 @@ impl Sensors {
         Sensors {
             car_angle,
             angle_difference,
-            on_grass: !track.on_road_or_kerb(position),
+            on_grass: !(track.on_road_or_kerb(position)
+                || track.near_tile(position, EDGE_TOLERANCE_M)),
             driving_backward: angle_difference.abs() > PI / 2.0,
             distance_to_left: TRACK_WIDTH + e,
             distance_to_right: TRACK_WIDTH - e,
@@ -126,7 +136,11 @@ impl Sensors {
     /// in the CCW travel direction) it returns the centre-line heading there relative to the hull
     /// heading, and that centre-line point's position in the car frame. Negative or non-finite
     /// distances count as 0; distances beyond one lap stop at the end of the lap.
-    pub fn lookahead<const K: usize>(&self, track: &Track, distances_m: &[f64; K]) -> [Lookahead; K] {
+    pub fn lookahead<const K: usize>(
+        &self,
+        track: &Track,
+        distances_m: &[f64; K],
+    ) -> [Lookahead; K] {
         let n = track.len();
         let (sin, cos) = (libm::sin(self.hull_angle), libm::cos(self.hull_angle));
         let right = DVec2::new(cos, sin);
@@ -142,7 +156,11 @@ impl Sensors {
                 let seg = b - a;
                 let len = seg.length();
                 if remaining <= len || guard + 1 >= n {
-                    let t = if len > 0.0 { (remaining / len).min(1.0) } else { 0.0 };
+                    let t = if len > 0.0 {
+                        (remaining / len).min(1.0)
+                    } else {
+                        0.0
+                    };
                     break (a + seg * t, seg);
                 }
                 remaining -= len;
