@@ -198,6 +198,26 @@ impl Track {
         inside
     }
 
+    /// True when `p` is within `tol` m of a tile quad: inside it, on its boundary or just outside.
+    /// The grass sensor adds this to the strict test so that a point on the edge two tiles
+    /// share counts as road (see `sensors::EDGE_TOLERANCE_M`).
+    pub fn near_tile(&self, p: DVec2, tol: f64) -> bool {
+        let mut near = false;
+        let probe = [p];
+        self.grid.visit(p, p, |entry| {
+            if let (false, Entry::Tile(i)) = (near, entry) {
+                let quad = &self.tiles[i as usize];
+                let (lo, hi) = geom::bounds(quad);
+                let inside_bounds = p.x >= lo.x - tol
+                    && p.y >= lo.y - tol
+                    && p.x <= hi.x + tol
+                    && p.y <= hi.y + tol;
+                near = inside_bounds && geom::separation(&probe, quad) < tol;
+            }
+        });
+        near
+    }
+
     /// Index of the first nearest centre-line point to `p` (brute force, first minimum, as the
     /// spec's sensors define it, §9).
     pub fn nearest_point(&self, p: DVec2) -> usize {
@@ -473,8 +493,10 @@ impl Grid {
 /// The cell holding `p`, clamped into the grid (far-away points map to edge cells, which hold
 /// no polygons, so lookups there find nothing).
 fn cell_of(origin: DVec2, p: DVec2, cols: usize, rows: usize) -> (usize, usize) {
-    let c = ((p.x - origin.x) / GRID_CELL).floor();
-    let r = ((p.y - origin.y) / GRID_CELL).floor();
+    // No floor(): negatives clamp to 0 anyway and `as` truncates the rest the same way, and
+    // floor() is a libm call on baseline x86-64 (it showed up in the env's profile).
+    let c = (p.x - origin.x) / GRID_CELL;
+    let r = (p.y - origin.y) / GRID_CELL;
     let clamp = |v: f64, n: usize| -> usize {
         if v.is_nan() || v < 0.0 {
             0
@@ -587,6 +609,8 @@ mod tests {
                     .iter()
                     .any(|k| geom::strictly_inside_convex(p, &k.quad));
             assert_eq!(t.on_road_or_kerb(p), brute, "{p}");
+            let close = t.tiles.iter().any(|q| geom::separation(&[p], q) < 1e-6);
+            assert_eq!(t.near_tile(p, 1e-6), close, "{p}");
             let lo = p - DVec2::splat(1.0);
             let hi = p + DVec2::splat(1.0);
             t.tiles_near(lo, hi, &mut near);
@@ -597,6 +621,16 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn shared_tile_edges_are_near_a_tile() {
+        let t = Track::generate(4);
+        for i in 0..t.len() {
+            let p = t.points[i].pos();
+            assert!(t.near_tile(p, 1e-6), "point {i}");
+        }
+        assert!(!t.near_tile(DVec2::new(1000.0, 0.0), 1e-6));
     }
 
     #[test]
