@@ -112,7 +112,7 @@ impl Car {
     /// hull at track[0] with angle track[0].beta, §4.1). Its wheels touch no tile until the first
     /// physics step updates the contacts, exactly like a freshly created Box2D body.
     pub fn new(position: DVec2, angle: f64) -> Car {
-        let (sin, cos) = (libm::sin(angle), libm::cos(angle));
+        let (sin, cos) = libm::sincos(angle);
         Car {
             com: position + rotate(com_local(), sin, cos),
             velocity: DVec2::ZERO,
@@ -164,7 +164,7 @@ impl Car {
 
         // Front wheel bodies are turned by the joint angle at step start.
         let front_angle = self.angle + self.steer_angle;
-        let (sin_front, cos_front) = (libm::sin(front_angle), libm::cos(front_angle));
+        let (sin_front, cos_front) = libm::sincos(front_angle);
 
         // §4.6 step 3: tyre forces from the stored wheel velocities and stored contacts.
         let mut force = DVec2::ZERO;
@@ -231,8 +231,7 @@ impl Car {
 
     fn set_angle(&mut self, angle: f64) {
         self.angle = angle;
-        self.sin = libm::sin(angle);
-        self.cos = libm::cos(angle);
+        (self.sin, self.cos) = libm::sincos(angle);
     }
 
     /// Moves the whole car by `delta` (contact resolution between cars, §8).

@@ -34,17 +34,41 @@ impl TileShape {
     }
 }
 
-/// The tiles of one track prepared for contact tests.
+/// How far, m, a car may move before its candidate tiles are gathered again. The list covers the
+/// car's reach plus this margin, so while the car stays within it every tile that can touch the
+/// car is still on the list (exact, not a heuristic).
+const GATHER_MARGIN_M: f64 = 2.0;
+
+/// Per car: the gathered candidate tiles and a memory of each wheel's last tile.
+#[derive(Clone, Debug)]
+struct CarContacts {
+    /// Where the candidates were gathered (NaN: never).
+    centre: DVec2,
+    candidates: Vec<usize>,
+    /// Per wheel, the tile it touched last (usize::MAX: none); tested first.
+    last_tile: [usize; 4],
+}
+
+impl Default for CarContacts {
+    fn default() -> Self {
+        CarContacts {
+            centre: DVec2::NAN,
+            candidates: Vec::with_capacity(32),
+            last_tile: [usize::MAX; 4],
+        }
+    }
+}
+
+/// The tiles of one track prepared for contact tests, plus each car's candidate list.
 #[derive(Clone, Debug, Default)]
 pub struct TileShapes {
     shapes: Vec<TileShape>,
-    /// Reused candidate list (no allocation per step).
-    candidates: Vec<usize>,
+    cars: Vec<CarContacts>,
 }
 
 impl TileShapes {
-    /// Prepares the tiles of `track`.
-    pub fn new(track: &Track) -> TileShapes {
+    /// Prepares the tiles of `track` for `num_cars` cars.
+    pub fn new(track: &Track, num_cars: usize) -> TileShapes {
         let shapes = track
             .tiles
             .iter()
@@ -77,7 +101,7 @@ impl TileShapes {
             .collect();
         TileShapes {
             shapes,
-            candidates: Vec::with_capacity(32),
+            cars: vec![CarContacts::default(); num_cars],
         }
     }
 
@@ -114,22 +138,30 @@ impl TileShapes {
         sep
     }
 
-    /// Collects the tiles that may touch any part of `car` at its current pose; call before the
-    /// car's step, whose wheel and hull tests then use this list.
-    pub fn gather(&mut self, track: &Track, car: &Car) {
-        let reach = DVec2::splat(CAR_BOUND_RADIUS + CONTACT_TOLERANCE);
+    /// Makes sure car `index`'s candidate list covers every tile that may touch `car` at its
+    /// current pose; call before the car's step, whose wheel and hull tests use the list.
+    pub fn gather(&mut self, track: &Track, index: usize, car: &Car) {
+        let c = &mut self.cars[index];
         let p = car.position();
-        track.tiles_near(p - reach, p + reach, &mut self.candidates);
+        let moved = (p - c.centre).abs();
+        // NaN (never gathered) fails the comparison too.
+        if moved.x <= GATHER_MARGIN_M && moved.y <= GATHER_MARGIN_M {
+            return;
+        }
+        let reach = DVec2::splat(CAR_BOUND_RADIUS + CONTACT_TOLERANCE + GATHER_MARGIN_M);
+        track.tiles_near(p - reach, p + reach, &mut c.candidates);
+        c.centre = p;
     }
 
-    /// Does the wheel box at `pose` touch any gathered tile? Each touched tile is recoloured, and a
-    /// first touch by `car` pays its tile reward (§5.1). Tiles this car has already visited can
-    /// change nothing once one touch is known, so they are skipped then.
+    /// Does wheel `wheel` of car `car` (box at `pose`) touch any tile? Each touched tile is
+    /// recoloured, and a first touch by this car pays its tile reward (§5.1). Once one touch is
+    /// known, tiles the car has already visited can change nothing and are skipped.
     pub fn wheel_touches_road(
-        &self,
+        &mut self,
         track: &Track,
         pose: &WheelPose,
         car: usize,
+        wheel: usize,
         ledger: &mut TileLedger,
         touched: &mut [bool],
     ) -> bool {
@@ -139,33 +171,46 @@ impl TileShapes {
             pose.sin.abs() * half.x + pose.cos.abs() * half.y,
         ) + DVec2::splat(CONTACT_TOLERANCE);
         let (lo, hi) = (pose.centre - extent, pose.centre + extent);
-        let mut on_road = false;
-        for &t in &self.candidates {
+        let touches = |t: usize| {
+            let s = &self.shapes[t];
+            !(s.lo.x > hi.x || s.lo.y > hi.y || s.hi.x < lo.x || s.hi.y < lo.y)
+                && self.box_separation(track, t, pose, half) < CONTACT_TOLERANCE
+        };
+        let contacts = &self.cars[car];
+        let last = contacts.last_tile[wheel];
+        // The last tile usually still touches; it was visited then, so nothing else to do for it.
+        let mut on_road = last < self.shapes.len() && touches(last);
+        let mut newest = if on_road { last } else { usize::MAX };
+        for &t in &contacts.candidates {
             if on_road && ledger.has_visited(car, t) {
                 continue;
             }
-            let s = &self.shapes[t];
-            if s.lo.x > hi.x || s.lo.y > hi.y || s.hi.x < lo.x || s.hi.y < lo.y {
-                continue;
-            }
-            if self.box_separation(track, t, pose, half) < CONTACT_TOLERANCE {
+            if touches(t) {
                 on_road = true;
+                newest = t;
                 touched[t] = true;
                 ledger.visit(car, t);
             }
         }
+        self.cars[car].last_tile[wheel] = newest;
         on_road
     }
 
-    /// Marks the gathered tiles that the hull polygons touch (hull/tile contacts only recolour,
+    /// Marks the tiles that car `index`'s hull polygons touch (hull/tile contacts only recolour,
     /// the hull has no tile set, §4.2).
-    pub fn recolour_under_hull(&self, track: &Track, car: &Car, touched: &mut [bool]) {
+    pub fn recolour_under_hull(
+        &self,
+        track: &Track,
+        index: usize,
+        car: &Car,
+        touched: &mut [bool],
+    ) {
         let mut hull = None;
         let outline = car.collision_outline();
         let (lo, hi) = geom::bounds(&outline);
         let pad = DVec2::splat(CONTACT_TOLERANCE);
         let (lo, hi) = (lo - pad, hi + pad);
-        for &t in &self.candidates {
+        for &t in &self.cars[index].candidates {
             let s = &self.shapes[t];
             if touched[t] || s.lo.x > hi.x || s.lo.y > hi.y || s.hi.x < lo.x || s.hi.y < lo.y {
                 continue;
@@ -184,6 +229,27 @@ impl TileShapes {
             }
         }
     }
+
+    /// The grass sensor (§9) for car `index` with hull origin `p`, using its candidate tiles for
+    /// the common on-road case; same answer as [`sensors::on_grass`](super::sensors::on_grass).
+    pub fn on_grass(&self, track: &Track, index: usize, p: DVec2) -> bool {
+        let c = &self.cars[index];
+        let covered = (p - c.centre).abs().max_element() <= CAR_BOUND_RADIUS + GATHER_MARGIN_M;
+        if covered {
+            for &t in &c.candidates {
+                let s = &self.shapes[t];
+                if p.x > s.lo.x
+                    && p.y > s.lo.y
+                    && p.x < s.hi.x
+                    && p.y < s.hi.y
+                    && geom::strictly_inside_convex(p, &track.tiles[t])
+                {
+                    return false;
+                }
+            }
+        }
+        super::sensors::on_grass(track, p)
+    }
 }
 
 #[cfg(test)]
@@ -194,7 +260,7 @@ mod tests {
     #[test]
     fn the_fast_box_test_agrees_with_geom_separation() {
         let track = Track::generate(2);
-        let shapes = TileShapes::new(&track);
+        let shapes = TileShapes::new(&track, 1);
         let mut rng = Rng::new(5);
         let half = DVec2::new(WHEEL_W, WHEEL_R);
         for _ in 0..20_000 {

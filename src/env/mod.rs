@@ -218,7 +218,7 @@ impl Env {
         let track = Track::generate(0);
         let mut env = Env {
             finder: NearestPointFinder::new(&track),
-            shapes: TileShapes::new(&track),
+            shapes: TileShapes::new(&track, cfg.num_cars),
             ledger: TileLedger::new(track.len(), cfg.num_cars),
             track,
             cars: Vec::new(),
@@ -243,8 +243,9 @@ impl Env {
         if self.track.seed != seed {
             self.track = Track::generate(seed);
             self.finder = NearestPointFinder::new(&self.track);
-            self.shapes = TileShapes::new(&self.track);
         }
+        // Fresh contact caches: no candidates gathered, no wheel memories.
+        self.shapes = TileShapes::new(&self.track, self.cfg.num_cars);
         let n = self.cfg.num_cars;
         let mut rng = Rng::derive(seed, GRID_STREAM);
         self.cars = multi::start_grid(&self.track, n, &mut rng)
@@ -344,17 +345,25 @@ impl Env {
             ..
         } = self;
         for (i, car) in cars.iter_mut().enumerate() {
-            shapes.gather(track, car);
-            shapes.recolour_under_hull(track, car, touched);
-            car.step(|_, pose| shapes.wheel_touches_road(track, pose, i, ledger, touched));
+            shapes.gather(track, i, car);
+            shapes.recolour_under_hull(track, i, car, touched);
+            car.step(|wheel, pose| {
+                shapes.wheel_touches_road(track, pose, i, wheel, ledger, touched)
+            });
         }
         if cars.len() > 1 {
             multi::resolve_contacts(cars);
         }
         self.time_s += DT;
         for (i, car) in self.cars.iter().enumerate() {
-            self.sensors[i] =
-                Sensors::measure(car, &self.track, &self.finder, &mut self.nearest_hints[i]);
+            let on_grass = self.shapes.on_grass(&self.track, i, car.position());
+            self.sensors[i] = Sensors::measure_with_grass(
+                car,
+                &self.track,
+                &self.finder,
+                &mut self.nearest_hints[i],
+                on_grass,
+            );
         }
     }
 

@@ -22,6 +22,14 @@ pub const EDGE_TOLERANCE_M: f64 = 1e-6;
 /// `x` wrapped into [0, 2π).
 #[inline]
 pub fn wrap_two_pi(x: f64) -> f64 {
+    // The common cases without fmod; both are exactly what rem_euclid returns for them.
+    if (0.0..TAU).contains(&x) {
+        return x;
+    }
+    if (-TAU..0.0).contains(&x) {
+        let r = x + TAU;
+        return if r >= TAU { 0.0 } else { r };
+    }
     let r = x.rem_euclid(TAU);
     // rem_euclid can round up to exactly 2π for tiny negative x.
     if r >= TAU {
@@ -40,6 +48,12 @@ pub fn wrap_pi(x: f64) -> f64 {
     } else {
         r
     }
+}
+
+/// The grass sensor s3 for a hull origin at `p`: not strictly inside any tile or kerb quad
+/// (kerbs count as road, §9) and not within [`EDGE_TOLERANCE_M`] of a tile.
+pub fn on_grass(track: &Track, p: DVec2) -> bool {
+    !(track.on_road_or_kerb(p) || track.near_tile(p, EDGE_TOLERANCE_M))
 }
 
 /// The post-step sensor reading of one car.
@@ -86,6 +100,18 @@ impl Sensors {
         finder: &NearestPointFinder,
         hint: &mut usize,
     ) -> Sensors {
+        let on_grass = on_grass(track, car.position());
+        Sensors::measure_with_grass(car, track, finder, hint, on_grass)
+    }
+
+    /// [`Sensors::measure`] with s3 already known (the env computes it from its contact cache).
+    pub fn measure_with_grass(
+        car: &Car,
+        track: &Track,
+        finder: &NearestPointFinder,
+        hint: &mut usize,
+        on_grass: bool,
+    ) -> Sensors {
         let position = car.position();
         let velocity = car.velocity();
         let speed = velocity.length();
@@ -102,8 +128,7 @@ impl Sensors {
         Sensors {
             car_angle,
             angle_difference,
-            on_grass: !(track.on_road_or_kerb(position)
-                || track.near_tile(position, EDGE_TOLERANCE_M)),
+            on_grass,
             driving_backward: angle_difference.abs() > PI / 2.0,
             distance_to_left: TRACK_WIDTH + e,
             distance_to_right: TRACK_WIDTH - e,
