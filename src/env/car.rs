@@ -40,6 +40,25 @@ struct Wheel {
     on_road: bool,
 }
 
+/// Where a wheel box is: its centre and the sin/cos of the wheel body's angle (its half-extents
+/// are WHEEL_W × WHEEL_R).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WheelPose {
+    /// Wheel centre, world, m.
+    pub centre: DVec2,
+    /// sin of the wheel body's angle.
+    pub sin: f64,
+    /// cos of the wheel body's angle.
+    pub cos: f64,
+}
+
+impl WheelPose {
+    /// The box's world corners.
+    pub fn corners(&self) -> [DVec2; 4] {
+        geom::oriented_box(self.centre, self.sin, self.cos, WHEEL_W, WHEEL_R)
+    }
+}
+
 /// One car: the rigid-body state of §4.6 and the wheel state of §4.1.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Car {
@@ -93,7 +112,7 @@ impl Car {
     /// hull at track[0] with angle track[0].beta, §4.1). Its wheels touch no tile until the first
     /// physics step updates the contacts, exactly like a freshly created Box2D body.
     pub fn new(position: DVec2, angle: f64) -> Car {
-        let (sin, cos) = (libm::sin(angle), libm::cos(angle));
+        let (sin, cos) = libm::sincos(angle);
         Car {
             com: position + rotate(com_local(), sin, cos),
             velocity: DVec2::ZERO,
@@ -126,11 +145,11 @@ impl Car {
 
     /// One physics step of `DT` (§4.6 steps 2–7).
     ///
-    /// `touches_road(wheel, corners)` is asked, for each wheel in index order, whether that wheel's
+    /// `touches_road(wheel, pose)` is asked, for each wheel in index order, whether that wheel's
     /// box (at the pose this step starts from) touches any tile; the env also pays tile rewards
     /// there. The answer only affects friction from the *next* step on, which reproduces Box2D's
     /// contact timing (§4.5, §10 item 3).
-    pub fn step(&mut self, mut touches_road: impl FnMut(usize, &[DVec2; 4]) -> bool) {
+    pub fn step(&mut self, mut touches_road: impl FnMut(usize, &WheelPose) -> bool) {
         // §4.4.1 / §4.6 step 2: steering motor; Box2D enables the joint limit only when the angle
         // is already at or past ±0.4 at the start of the step.
         let error = self.wheels[FRONT_LEFT].steer - self.steer_angle;
@@ -145,7 +164,7 @@ impl Car {
 
         // Front wheel bodies are turned by the joint angle at step start.
         let front_angle = self.angle + self.steer_angle;
-        let (sin_front, cos_front) = (libm::sin(front_angle), libm::cos(front_angle));
+        let (sin_front, cos_front) = libm::sincos(front_angle);
 
         // §4.6 step 3: tyre forces from the stored wheel velocities and stored contacts.
         let mut force = DVec2::ZERO;
@@ -171,8 +190,12 @@ impl Car {
             } else {
                 (self.sin, self.cos)
             };
-            let corners = geom::oriented_box(self.com + arms[i], s, c, WHEEL_W, WHEEL_R);
-            w.on_road = touches_road(i, &corners);
+            let pose = WheelPose {
+                centre: self.com + arms[i],
+                sin: s,
+                cos: c,
+            };
+            w.on_road = touches_road(i, &pose);
         }
 
         // §4.6 step 5: velocities, then Box2D's per-step translation and rotation caps.
@@ -208,8 +231,7 @@ impl Car {
 
     fn set_angle(&mut self, angle: f64) {
         self.angle = angle;
-        self.sin = libm::sin(angle);
-        self.cos = libm::cos(angle);
+        (self.sin, self.cos) = libm::sincos(angle);
     }
 
     /// Moves the whole car by `delta` (contact resolution between cars, §8).

@@ -11,9 +11,25 @@ use super::track::Track;
 
 const TAU: f64 = 2.0 * PI;
 
+/// How close to a tile, m, the hull origin must be to count as on the road although it is not
+/// strictly inside any road polygon. The spec's test is shapely's strict `within` (§9), and in
+/// f64 the start pose sits exactly on the edge that tiles 0 and 1 share, so a car that has not
+/// moved yet would read as "on grass" (with `grass_terminates`, a dead episode). In [MCR] the
+/// position is Box2D's float32, ~1e-5 m off that edge, so it reads as road; this tolerance keeps
+/// that behaviour and differs from the strict test only within 1 µm of a tile.
+pub const EDGE_TOLERANCE_M: f64 = 1e-6;
+
 /// `x` wrapped into [0, 2π).
 #[inline]
 pub fn wrap_two_pi(x: f64) -> f64 {
+    // The common cases without fmod; both are exactly what rem_euclid returns for them.
+    if (0.0..TAU).contains(&x) {
+        return x;
+    }
+    if (-TAU..0.0).contains(&x) {
+        let r = x + TAU;
+        return if r >= TAU { 0.0 } else { r };
+    }
     let r = x.rem_euclid(TAU);
     // rem_euclid can round up to exactly 2π for tiny negative x.
     if r >= TAU {
@@ -34,6 +50,12 @@ pub fn wrap_pi(x: f64) -> f64 {
     }
 }
 
+/// The grass sensor s3 for a hull origin at `p`: not strictly inside any tile or kerb quad
+/// (kerbs count as road, §9) and not within [`EDGE_TOLERANCE_M`] of a tile.
+pub fn on_grass(track: &Track, p: DVec2) -> bool {
+    !(track.on_road_or_kerb(p) || track.near_tile(p, EDGE_TOLERANCE_M))
+}
+
 /// The post-step sensor reading of one car.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Sensors {
@@ -42,7 +64,8 @@ pub struct Sensors {
     pub car_angle: f64,
     /// s2, ψ − track[nearest].beta wrapped into (−π, π]; positive = pointing left of the road.
     pub angle_difference: f64,
-    /// s3, the hull origin is not strictly inside any tile or kerb quad (kerbs count as road).
+    /// s3, the hull origin is not strictly inside any tile or kerb quad (kerbs count as road),
+    /// nor within [`EDGE_TOLERANCE_M`] of a tile.
     pub on_grass: bool,
     /// s4, |angle_difference| > π/2.
     pub driving_backward: bool,
@@ -77,6 +100,18 @@ impl Sensors {
         finder: &NearestPointFinder,
         hint: &mut usize,
     ) -> Sensors {
+        let on_grass = on_grass(track, car.position());
+        Sensors::measure_with_grass(car, track, finder, hint, on_grass)
+    }
+
+    /// [`Sensors::measure`] with s3 already known (the env computes it from its contact cache).
+    pub fn measure_with_grass(
+        car: &Car,
+        track: &Track,
+        finder: &NearestPointFinder,
+        hint: &mut usize,
+        on_grass: bool,
+    ) -> Sensors {
         let position = car.position();
         let velocity = car.velocity();
         let speed = velocity.length();
@@ -93,7 +128,7 @@ impl Sensors {
         Sensors {
             car_angle,
             angle_difference,
-            on_grass: !track.on_road_or_kerb(position),
+            on_grass,
             driving_backward: angle_difference.abs() > PI / 2.0,
             distance_to_left: TRACK_WIDTH + e,
             distance_to_right: TRACK_WIDTH - e,

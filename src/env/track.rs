@@ -181,12 +181,9 @@ impl Track {
         });
     }
 
-    /// True when `p` is inside (or on the edge of) any tile or kerb quad — the multi-car env's
-    /// road test, where kerbs count as road (§8, §9 `is_driving_on_grass`). Deviation from
-    /// [MCR]'s shapely `within`, which calls a point on an edge outside: every car starts exactly
-    /// on the edge shared by tiles 0 and 1, so with the paper's grass termination a car that
-    /// brakes or only steers in its first step would "crash" without moving. Counting edges as
-    /// road changes nothing else (a measure-zero set).
+    /// True when `p` is strictly inside any tile or kerb quad — the multi-car env's road test,
+    /// where kerbs count as road (§8, §9 `is_driving_on_grass`). The sensor adds a 1 µm edge
+    /// tolerance on top (`sensors::EDGE_TOLERANCE_M`).
     pub fn on_road_or_kerb(&self, p: DVec2) -> bool {
         let mut inside = false;
         self.grid.visit(p, p, |entry| {
@@ -197,9 +194,29 @@ impl Track {
                 Entry::Tile(i) => &self.tiles[i as usize],
                 Entry::Kerb(k) => &self.kerbs[k as usize].quad,
             };
-            inside = geom::inside_or_on_convex(p, quad);
+            inside = geom::strictly_inside_convex(p, quad);
         });
         inside
+    }
+
+    /// True when `p` is within `tol` m of a tile quad: inside it, on its boundary or just outside.
+    /// The grass sensor adds this to the strict test so that a point on the edge two tiles
+    /// share counts as road (see `sensors::EDGE_TOLERANCE_M`).
+    pub fn near_tile(&self, p: DVec2, tol: f64) -> bool {
+        let mut near = false;
+        let probe = [p];
+        self.grid.visit(p, p, |entry| {
+            if let (false, Entry::Tile(i)) = (near, entry) {
+                let quad = &self.tiles[i as usize];
+                let (lo, hi) = geom::bounds(quad);
+                let inside_bounds = p.x >= lo.x - tol
+                    && p.y >= lo.y - tol
+                    && p.x <= hi.x + tol
+                    && p.y <= hi.y + tol;
+                near = inside_bounds && geom::separation(&probe, quad) < tol;
+            }
+        });
+        near
     }
 
     /// Index of the first nearest centre-line point to `p` (brute force, first minimum, as the
@@ -477,8 +494,10 @@ impl Grid {
 /// The cell holding `p`, clamped into the grid (far-away points map to edge cells, which hold
 /// no polygons, so lookups there find nothing).
 fn cell_of(origin: DVec2, p: DVec2, cols: usize, rows: usize) -> (usize, usize) {
-    let c = ((p.x - origin.x) / GRID_CELL).floor();
-    let r = ((p.y - origin.y) / GRID_CELL).floor();
+    // No floor(): negatives clamp to 0 anyway and `as` truncates the rest the same way, and
+    // floor() is a libm call on baseline x86-64 (it showed up in the env's profile).
+    let c = (p.x - origin.x) / GRID_CELL;
+    let r = (p.y - origin.y) / GRID_CELL;
     let clamp = |v: f64, n: usize| -> usize {
         if v.is_nan() || v < 0.0 {
             0
@@ -586,11 +605,13 @@ mod tests {
         let mut near = Vec::new();
         for _ in 0..2000 {
             let p = DVec2::new(rng.uniform(-300.0, 300.0), rng.uniform(-300.0, 300.0));
-            let brute = t.tiles.iter().any(|q| geom::inside_or_on_convex(p, q))
+            let brute = t.tiles.iter().any(|q| geom::strictly_inside_convex(p, q))
                 || t.kerbs
                     .iter()
-                    .any(|k| geom::inside_or_on_convex(p, &k.quad));
+                    .any(|k| geom::strictly_inside_convex(p, &k.quad));
             assert_eq!(t.on_road_or_kerb(p), brute, "{p}");
+            let close = t.tiles.iter().any(|q| geom::separation(&[p], q) < 1e-6);
+            assert_eq!(t.near_tile(p, 1e-6), close, "{p}");
             let lo = p - DVec2::splat(1.0);
             let hi = p + DVec2::splat(1.0);
             t.tiles_near(lo, hi, &mut near);
@@ -604,12 +625,23 @@ mod tests {
     }
 
     #[test]
+    fn shared_tile_edges_are_near_a_tile() {
+        let t = Track::generate(4);
+        for i in 0..t.len() {
+            let p = t.points[i].pos();
+            assert!(t.near_tile(p, 1e-6), "point {i}");
+        }
+        assert!(!t.near_tile(DVec2::new(1000.0, 0.0), 1e-6));
+    }
+
+    #[test]
     fn the_car_starts_on_tile_zero() {
         for seed in 0..50 {
             let t = Track::generate(seed);
             let (p, _) = t.start();
-            // Exactly on the edge between tiles 0 and 1: road, not grass.
-            assert!(t.on_road_or_kerb(p), "seed {seed}");
+            // Exactly on the edge between tiles 0 and 1: not strictly inside, but within the
+            // sensor's edge tolerance.
+            assert!(t.on_road_or_kerb(p) || t.near_tile(p, 1e-6), "seed {seed}");
             assert!(p.length() < TRACK_RAD * 1.6);
         }
     }
