@@ -18,29 +18,36 @@ fn small(method: Method) -> TrainConfig {
     cfg
 }
 
+fn err(cfg: TrainConfig) -> String {
+    match Trainer::new(cfg) {
+        Ok(_) => panic!("config was accepted"),
+        Err(e) => e.to_string(),
+    }
+}
+
 #[test]
 fn bad_configs_are_refused_with_a_reason() {
     let mut cfg = small(Method::Sensor);
     cfg.episodes = 0;
-    assert!(Trainer::new(cfg).unwrap_err().to_string().contains("episodes"));
+    assert!(err(cfg).contains("episodes"));
     let mut cfg = small(Method::Sensor);
     cfg.policy.net.actor_lr = f32::NAN;
-    assert!(Trainer::new(cfg).unwrap_err().to_string().contains("actor_lr"));
+    assert!(err(cfg).contains("actor_lr"));
     let mut cfg = small(Method::Sensor);
     cfg.policy.net.batch_size = 0;
-    assert!(Trainer::new(cfg).unwrap_err().to_string().contains("batch_size"));
+    assert!(err(cfg).contains("batch_size"));
     let mut cfg = small(Method::Ensemble);
     cfg.policy.ensemble_size = 9;
-    assert!(Trainer::new(cfg).unwrap_err().to_string().contains("ensemble size"));
+    assert!(err(cfg).contains("ensemble size"));
     let mut cfg = small(Method::Multistage);
     cfg.stages.stage_switch = Some(10);
-    assert!(Trainer::new(cfg).unwrap_err().to_string().contains("stage switch"));
+    assert!(err(cfg).contains("stage switch"));
     let mut cfg = small(Method::Bootstrap);
     cfg.stages.speed_cap = Some(-1.0);
-    assert!(Trainer::new(cfg).unwrap_err().to_string().contains("speed cap"));
+    assert!(err(cfg).contains("speed cap"));
     let mut cfg = small(Method::Sensor);
     cfg.stages.f1.speed = f64::NAN;
-    assert!(Trainer::new(cfg).is_err());
+    assert!(Trainer::new(cfg).is_err(), "NaN reward weight accepted");
 }
 
 #[test]
@@ -100,8 +107,13 @@ fn agent_files_round_trip_exactly_and_reject_damage() {
     let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
     fn first_long_array(v: &mut serde_json::Value) -> Option<&mut Vec<serde_json::Value>> {
         match v {
-            serde_json::Value::Array(a) if a.len() > 100 => Some(a),
-            serde_json::Value::Array(a) => a.iter_mut().find_map(first_long_array),
+            serde_json::Value::Array(a) => {
+                if a.len() > 100 {
+                    Some(a)
+                } else {
+                    a.iter_mut().find_map(first_long_array)
+                }
+            }
             serde_json::Value::Object(o) => o.values_mut().find_map(first_long_array),
             _ => None,
         }

@@ -68,9 +68,13 @@ pub fn train_track_seed(track_seed: u64, episode: u32) -> u64 {
 impl TrainConfig {
     /// The paper's settings for `method` (§III, Table V).
     pub fn preset(method: Method) -> TrainConfig {
+        let mut policy = PolicyConfig::default();
+        // Lillicrap's τ = 0.001 barely moves the targets in a 400-episode budget (~50k updates);
+        // 0.005 learned clearly better here (docs/results.md, "Defaults").
+        policy.net.tau = 0.005;
         let mut cfg = TrainConfig {
             method,
-            policy: PolicyConfig::default(),
+            policy,
             features: FeatureSet::Paper,
             episodes: 400,
             seed: 0,
