@@ -68,9 +68,13 @@ pub fn train_track_seed(track_seed: u64, episode: u32) -> u64 {
 impl TrainConfig {
     /// The paper's settings for `method` (§III, Table V).
     pub fn preset(method: Method) -> TrainConfig {
+        let mut policy = PolicyConfig::default();
+        // Lillicrap's τ = 0.001 barely moves the targets in a 400-episode budget (~50k updates);
+        // 0.005 learned clearly better here (docs/results.md, "Defaults").
+        policy.net.tau = 0.005;
         let mut cfg = TrainConfig {
             method,
-            policy: PolicyConfig::default(),
+            policy,
             features: FeatureSet::Paper,
             episodes: 400,
             seed: 0,
@@ -119,10 +123,11 @@ impl TrainConfig {
                 self.reward_scale
             )));
         }
-        if !(self.noise.sigma.is_finite() && self.noise.sigma >= 0.0)
-            || !(self.noise.theta.is_finite() && self.noise.theta >= 0.0)
-            || !(self.noise.sigma_decay_per_episode.is_finite()
-                && (0.0..=1.0).contains(&self.noise.sigma_decay_per_episode))
+        let n = &self.noise;
+        let non_negative = |x: f64| x.is_finite() && x >= 0.0;
+        if !(non_negative(n.sigma)
+            && non_negative(n.theta)
+            && (0.0..=1.0).contains(&n.sigma_decay_per_episode))
         {
             return Err(TrainError::Config(
                 "noise: sigma and theta must be ≥ 0 and sigma_decay_per_episode in [0, 1]".into(),
