@@ -98,7 +98,7 @@ test-native:
 
 # Only tests/wasm_node.rs: the native suites (proptest and friends) are not meant for wasm32.
 test-wasm-node: setup
-	wasm-pack test --node -- --test wasm_node
+	wasm-pack test --node -- --test wasm_node --test env_wasm --test wasm_train
 
 test-e2e: wasm setup-chromium
 	node --test tests/e2e/

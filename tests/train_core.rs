@@ -60,7 +60,9 @@ fn chunks_add_up_to_the_configured_episodes_and_are_deterministic() {
         }
         assert_eq!(logs.len(), 6, "{method:?}");
         assert_eq!(a.episodes_done(), 6);
-        assert!(logs.iter().all(|l| l.length >= 1 && l.mean_speed.is_finite()));
+        assert!(logs
+            .iter()
+            .all(|l| l.length >= 1 && l.mean_speed.is_finite()));
         if method == Method::Multistage {
             assert_eq!(logs[2].stage, 1);
             assert_eq!(logs[3].stage, 2);
@@ -95,13 +97,21 @@ fn agent_files_round_trip_exactly_and_reject_damage() {
     assert!(matches!(err, TrainError::AgentFile(_)), "{err}");
     // Another file format.
     let err = AgentFile::from_json(r#"{"hello": 1}"#).unwrap_err();
-    assert!(err.to_string().contains("not an ensemble-racer agent"), "{err}");
+    assert!(
+        err.to_string().contains("not an ensemble-racer agent"),
+        "{err}"
+    );
     // Another version.
-    let err = AgentFile::from_json(&json.replacen("\"version\":1", "\"version\":99", 1)).unwrap_err();
+    let err =
+        AgentFile::from_json(&json.replacen("\"version\":1", "\"version\":99", 1)).unwrap_err();
     assert!(err.to_string().contains("version 99"), "{err}");
     // A method whose learner does not match the weights.
-    let err = AgentFile::from_json(&json.replacen("\"method\":\"bootstrap\"", "\"method\":\"ensemble\"", 1))
-        .unwrap_err();
+    let err = AgentFile::from_json(&json.replacen(
+        "\"method\":\"bootstrap\"",
+        "\"method\":\"ensemble\"",
+        1,
+    ))
+    .unwrap_err();
     assert!(err.to_string().contains("ensemble"), "{err}");
     // A wrong-shape weight matrix: drop one number from the first long weight list.
     let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
@@ -157,6 +167,25 @@ fn evaluation_reports_the_table_v_metrics() {
     let mean_len = r.per_episode.iter().map(|e| e.length as f64).sum::<f64>() / 3.0;
     assert!((r.avg_length - mean_len).abs() < 1e-9);
     assert!(r.insight.speed_vs_gas.total() as f64 >= mean_len * 3.0 - 1e-9);
-    assert!(EvalConfig { episodes: 0, ..cfg.clone() }.validate().is_err());
-    assert!(EvalConfig { seed_start: u64::MAX, ..cfg }.validate().is_err());
+    assert!(EvalConfig {
+        episodes: 0,
+        ..cfg.clone()
+    }
+    .validate()
+    .is_err());
+    assert!(EvalConfig {
+        seed_start: u64::MAX,
+        ..cfg
+    }
+    .validate()
+    .is_err());
+}
+
+#[test]
+fn the_reference_run_is_pinned() {
+    use ensemble_racer::train::trainer::{reference_run_fingerprint, REFERENCE_RUN_FINGERPRINT};
+    assert_eq!(
+        reference_run_fingerprint().unwrap(),
+        REFERENCE_RUN_FINGERPRINT
+    );
 }

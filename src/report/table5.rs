@@ -158,11 +158,7 @@ fn cell(xs: &[f64], digits: usize) -> String {
 type Curve = (Vec<(f64, f64)>, Vec<(f64, f64, f64)>);
 
 /// Mean and ±std band of a per-episode quantity over runs, smoothed over `window` episodes.
-fn curve(
-    runs: &[Run],
-    window: usize,
-    f: &dyn Fn(&EpisodeLog) -> f64,
-) -> Curve {
+fn curve(runs: &[Run], window: usize, f: &dyn Fn(&EpisodeLog) -> f64) -> Curve {
     let len = runs.iter().map(|r| r.history.len()).min().unwrap_or(0);
     let smoothed: Vec<Vec<f64>> = runs
         .iter()

@@ -22,7 +22,6 @@ pub struct StageConfig {
     pub stage2_speed_cap: Option<f64>,
 }
 
-
 /// Which shaped reward a stage pays.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum StageReward {

@@ -470,3 +470,40 @@ pub fn observe(env: &Env, car: usize, features: FeatureSet, out: &mut [f32]) {
         }
     }
 }
+
+/// FNV-1a over the bit patterns of every episode's stage reward, gym score and length: a
+/// fingerprint of a whole training run.
+pub fn history_fingerprint(history: &[EpisodeLog]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |x: u64| {
+        for b in x.to_le_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for l in history {
+        eat(l.stage_reward.to_bits());
+        eat(l.gym_score.to_bits());
+        eat(l.length as u64);
+    }
+    h
+}
+
+/// A short, fixed training run (bootstrap method, 5 episodes) whose fingerprint pins
+/// determinism across platforms: native tests and the wasm tests assert the same
+/// [`REFERENCE_RUN_FINGERPRINT`].
+pub fn reference_run_fingerprint() -> Result<u64, TrainError> {
+    let mut cfg = TrainConfig::preset(Method::Bootstrap);
+    cfg.episodes = 5;
+    cfg.warmup_steps = 64;
+    cfg.policy.net.buffer_capacity = 5_000;
+    let mut t = Trainer::new(cfg)?;
+    while !t.finished() {
+        t.run(1000)?;
+    }
+    Ok(history_fingerprint(t.history()))
+}
+
+/// What [`reference_run_fingerprint`] returns on every platform. Changes whenever the env,
+/// the nets, the learner or the trainer change behaviour.
+pub const REFERENCE_RUN_FINGERPRINT: u64 = 0x97ec_9e36_c8ec_ad09;
