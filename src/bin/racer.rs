@@ -23,8 +23,10 @@ commands:
                                          methods: sensor, bootstrap, multistage, ensemble, cnn
   eval     --agent FILE [--episodes 100] [--seed S] [--json] [--no-grass-termination]
   bench    env|learn [--json] [--seconds T]
-  table5   [--seeds 3] [--episodes 400] [--eval-episodes 100] [--methods a,b,..] [--out docs]
-           [--threads 2]                 trains and evaluates every method, writes docs/results.md
+  table5   [--seeds 3] [--extension-seeds 1] [--episodes 400] [--eval-episodes 100]
+           [--methods a,b,..] [--out docs] [--threads 2] [--report-only]
+                                         trains and evaluates every method, writes docs/results.md;
+                                         finished runs are cached in docs/runs/ and reused
 ";
 
 /// A user error: printed to stderr, exit code 2.
@@ -434,18 +436,24 @@ fn cmd_eval(opts: &Options) -> Result<(), UsageError> {
 }
 
 fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
-    use ensemble_racer::report::table5::{train_and_evaluate, variants, write_results};
+    use ensemble_racer::report::table5::{
+        load_cached_run, save_run, train_and_evaluate, variants, write_results,
+    };
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
     opts.only(&[
         "seeds",
+        "extension-seeds",
         "episodes",
         "eval-episodes",
         "methods",
         "out",
         "threads",
+        "report-only",
     ])?;
     let seeds: u64 = opts.get("seeds", 3)?;
+    let extension_seeds: u64 = opts.get("extension-seeds", 1)?;
+    let report_only = opts.flag("report-only");
     let episodes: u32 = opts.get("episodes", 400)?;
     let eval_episodes: u32 = opts.get("eval-episodes", 100)?;
     let threads: usize = opts.get("threads", 2)?;
@@ -473,8 +481,10 @@ fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
         episodes: eval_episodes,
         ..EvalConfig::default()
     };
-    let jobs: Vec<(usize, u64)> = (0..all.len())
-        .flat_map(|v| (0..seeds).map(move |s| (v, s)))
+    // Paper rows get every seed; our extensions fewer (they are the slowest to train).
+    let jobs: Vec<(usize, u64)> = (0..seeds)
+        .flat_map(|s| (0..all.len()).map(move |v| (v, s)))
+        .filter(|&(v, s)| all[v].paper.is_some() || s < extension_seeds)
         .collect();
     let next = AtomicUsize::new(0);
     let results = Mutex::new(Vec::new());
@@ -485,7 +495,19 @@ fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
                 let j = next.fetch_add(1, Ordering::SeqCst);
                 let Some(&(v, seed)) = jobs.get(j) else { break };
                 let variant = &all[v];
-                let run = train_and_evaluate(variant, seed, &eval, &now_s);
+                let run = match load_cached_run(&out_dir, &variant.key, seed) {
+                    Some(r) => Ok(r),
+                    None if report_only => continue,
+                    None => {
+                        let run = train_and_evaluate(variant, seed, &eval, &now_s);
+                        if let Ok(r) = &run {
+                            if let Err(e) = save_run(&out_dir, &variant.key, r) {
+                                eprintln!("racer: could not cache {} seed {seed}: {e}", variant.key);
+                            }
+                        }
+                        run
+                    }
+                };
                 if let Ok(r) = &run {
                     eprintln!(
                         "[{:>6.0}s] {} seed {seed}: length {:.1}, reward {:.0}, speed {:.1}, gym {:.1} (trained in {:.0}s)",
@@ -538,7 +560,7 @@ fn run(args: &[String]) -> Result<(), UsageError> {
         "train" => cmd_train(&Options::parse(rest, &[])?),
         "eval" => cmd_eval(&Options::parse(rest, &["json", "no-grass-termination"])?),
         "bench" => cmd_bench(rest),
-        "table5" => cmd_table5(&Options::parse(rest, &[])?, rest),
+        "table5" => cmd_table5(&Options::parse(rest, &["report-only"])?, rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

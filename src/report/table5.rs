@@ -103,7 +103,7 @@ pub fn variants(episodes: u32) -> Vec<Variant> {
 }
 
 /// One trained and evaluated agent.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Run {
     /// Training seed.
     pub seed: u64,
@@ -113,6 +113,9 @@ pub struct Run {
     pub eval: EvalReport,
     /// Wall time of training, s.
     pub train_s: f64,
+    /// The trained agent file (JSON), so the best runs can be shipped as pretrained agents.
+    #[serde(skip)]
+    pub agent_json: String,
 }
 
 /// Trains `variant` with `seed` and evaluates it.
@@ -131,14 +134,18 @@ pub fn train_and_evaluate(
         trainer.run(10_000)?;
     }
     let train_s = now() - start;
-    let file = trainer.agent_file()?;
+    let mut file = trainer.agent_file()?;
     let mut driver = Driver::from_file(&file, trainer.policy().clone());
     let report = evaluate(&mut driver, eval)?;
+    let mut summary_eval = report.clone();
+    summary_eval.per_episode.clear();
+    file.summary.evaluation = Some(summary_eval);
     Ok(Run {
         seed,
         history: trainer.history().to_vec(),
         eval: report,
         train_s,
+        agent_json: file.to_json()?,
     })
 }
 
@@ -396,4 +403,27 @@ pub fn write_results(
     }
     let path = out_dir.join("results.md");
     std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Where a run's cached result lives: `<out>/runs/<key>-seed<S>.json` (and `.agent.json`).
+pub fn run_cache_path(out_dir: &Path, key: &str, seed: u64) -> std::path::PathBuf {
+    out_dir.join("runs").join(format!("{key}-seed{seed}.json"))
+}
+
+/// A cached run, if one was saved by an earlier (possibly interrupted) `racer table5`.
+pub fn load_cached_run(out_dir: &Path, key: &str, seed: u64) -> Option<Run> {
+    let text = std::fs::read_to_string(run_cache_path(out_dir, key, seed)).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// Saves a run (result and agent file) so an interrupted `racer table5` resumes where it was.
+pub fn save_run(out_dir: &Path, key: &str, run: &Run) -> Result<(), String> {
+    let path = run_cache_path(out_dir, key, run.seed);
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let json = serde_json::to_string(run).map_err(|e| e.to_string())?;
+    std::fs::write(&path, json).map_err(|e| format!("{}: {e}", path.display()))?;
+    let agent = path.with_extension("agent.json");
+    std::fs::write(&agent, &run.agent_json).map_err(|e| format!("{}: {e}", agent.display()))
 }
