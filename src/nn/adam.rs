@@ -74,13 +74,22 @@ impl Adam {
 multiversion! {
     /// The element-wise Adam update; `k` = [β1, β2, ε, 1/(1 − β1ᵗ), 1/(1 − β2ᵗ), lr]. Indexing
     /// equal-length slices (rather than a four-way zip) lets LLVM vectorise it.
+    ///
+    /// Subnormal numbers are flushed to zero *in software*: once a unit's gradient stops (a dead
+    /// ReLU), m decays by β1 per step into the subnormal range, where x86 arithmetic is ~50×
+    /// slower (measured: 0.5 → 22 ns per parameter). Hardware flush-to-zero would make native
+    /// results differ from wasm; this explicit flush is the same everywhere. Gradients below
+    /// 1e-18 (whose square would underflow) and moments below the smallest normal f32 become
+    /// 0, which changes a step by far less than ε does.
     fn adam_kernel(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], k: [f32; 6]) {
         let [b1, b2, eps, c1, c2, lr] = k;
+        let flush = |x: f32, tiny: f32| if x.abs() < tiny { 0.0 } else { x };
         let n = p.len().min(g.len()).min(m.len()).min(v.len());
         let (p, g, m, v) = (&mut p[..n], &g[..n], &mut m[..n], &mut v[..n]);
         for i in 0..n {
-            m[i] = b1 * m[i] + (1.0 - b1) * g[i];
-            v[i] = b2 * v[i] + (1.0 - b2) * g[i] * g[i];
+            let gi = flush(g[i], 1e-18);
+            m[i] = flush(b1 * m[i] + (1.0 - b1) * gi, f32::MIN_POSITIVE);
+            v[i] = flush(b2 * v[i] + (1.0 - b2) * gi * gi, f32::MIN_POSITIVE);
             p[i] -= lr * (m[i] * c1) / ((v[i] * c2).sqrt() + eps);
         }
     }
@@ -116,5 +125,52 @@ mod tests {
         assert!(Adam::new(3, 0.0).is_err());
         let mut opt = Adam::new(3, 1e-3).unwrap();
         assert!(opt.step(&mut [0.0; 2], &[0.0; 2]).is_err());
+    }
+}
+
+#[cfg(test)]
+mod speed {
+    use super::*;
+
+    /// `cargo test --release --lib nn::adam::speed -- --ignored --nocapture`: ns per parameter.
+    #[test]
+    #[ignore]
+    fn print_adam_throughput() {
+        let cpu = || {
+            std::fs::read_to_string("/proc/thread-self/schedstat")
+                .ok()
+                .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+                .map_or(f64::NAN, |ns| ns * 1e-9)
+        };
+        let n = 11_073;
+        let mut opt = Adam::new(n, 1e-3).unwrap();
+        let mut p = vec![0.1f32; n];
+        let g: Vec<f32> = (0..n).map(|i| ((i as f32) * 0.37).sin() * 1e-2).collect();
+        let reps = 5000;
+        let t = cpu();
+        for _ in 0..reps {
+            opt.step(&mut p, &g).unwrap();
+        }
+        let dt = cpu() - t;
+        println!(
+            "adam: {:.2} ns/param, {:.1} µs/step",
+            dt / (n * reps) as f64 * 1e9,
+            dt / reps as f64 * 1e6
+        );
+        // Gradients that stop (dead ReLU units): m decays into subnormal numbers.
+        let zero = vec![0.0f32; n];
+        for _ in 0..700 {
+            opt.step(&mut p, &zero).unwrap();
+        }
+        let t = cpu();
+        for _ in 0..reps {
+            opt.step(&mut p, &zero).unwrap();
+        }
+        let dt = cpu() - t;
+        println!(
+            "adam after gradients stop: {:.2} ns/param",
+            dt / (n * reps) as f64 * 1e9
+        );
+        assert!(p.iter().all(|v| v.is_finite()));
     }
 }
