@@ -122,16 +122,6 @@ fn gemm_generic<const TA: bool, const R: usize>(
     }
 }
 
-/// Element (i, p) of the left operand.
-#[inline(always)]
-fn a_at<const TA: bool>(a: &[f32], m: usize, k: usize, i: usize, p: usize) -> f32 {
-    if TA {
-        a[p * m + i]
-    } else {
-        a[i * k + p]
-    }
-}
-
 /// Rows `i0..i0 + R`, columns `0..full` (a multiple of 16) of `c`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -151,12 +141,27 @@ fn tiles<const TA: bool, const R: usize>(
         for (r, row) in acc.iter_mut().enumerate() {
             row.copy_from_slice(&c[(i0 + r) * n + j0..][..COLS]);
         }
-        for p in 0..k {
-            let brow = &b[p * n + j0..][..COLS];
-            for (r, row) in acc.iter_mut().enumerate() {
-                let ar = a_at::<TA>(a, m, k, i0 + r, p);
-                for (cq, &bq) in row.iter_mut().zip(brow.iter()) {
-                    *cq += ar * bq;
+        if TA {
+            for p in 0..k {
+                let brow = &b[p * n + j0..][..COLS];
+                for (r, row) in acc.iter_mut().enumerate() {
+                    let ar = a[p * m + i0 + r];
+                    for (cq, &bq) in row.iter_mut().zip(brow.iter()) {
+                        *cq += ar * bq;
+                    }
+                }
+            }
+        } else {
+            // One slice per row, each known to hold k values, so the loop over p needs no
+            // bounds checks (eight per step otherwise).
+            let rows: [&[f32]; R] = std::array::from_fn(|r| &a[(i0 + r) * k..][..k]);
+            for p in 0..k {
+                let brow = &b[p * n + j0..][..COLS];
+                for (row, ar) in acc.iter_mut().zip(rows.iter()) {
+                    let ar = ar[p];
+                    for (cq, &bq) in row.iter_mut().zip(brow.iter()) {
+                        *cq += ar * bq;
+                    }
                 }
             }
         }
@@ -188,11 +193,26 @@ fn narrow<const TA: bool, const W: usize>(
                 *v = c[(i0 + r) * n + j0 + q];
             }
         }
+        // Rows past the end repeat the last row; their results are never stored.
+        let row_slices: [&[f32]; RB] = std::array::from_fn(|r| {
+            let i = i0 + r.min(rows - 1);
+            if TA {
+                &a[..0]
+            } else {
+                &a[i * k..][..k]
+            }
+        });
         for p in 0..k {
             let bp = &b[p * n + j0..][..W];
             let mut av = [0f32; RB];
-            for (r, v) in av[..rows].iter_mut().enumerate() {
-                *v = a_at::<TA>(a, m, k, i0 + r, p);
+            if TA {
+                for (r, v) in av[..rows].iter_mut().enumerate() {
+                    *v = a[p * m + i0 + r];
+                }
+            } else {
+                for (v, row) in av.iter_mut().zip(row_slices.iter()) {
+                    *v = row[p];
+                }
             }
             for (col, &bq) in acc.iter_mut().zip(bp.iter()) {
                 for (cv, &ar) in col.iter_mut().zip(av.iter()) {

@@ -116,8 +116,10 @@ mod tests {
                 .map_or(f64::NAN, |ns| ns * 1e-9)
         };
         if cpu().is_finite() {
-            let r = bench_learn(6.0, &cpu).unwrap();
-            println!("thread CPU time: {r:?}");
+            for _ in 0..3 {
+                let r = bench_learn(4.0, &cpu).unwrap();
+                println!("thread CPU time: {r:?}");
+            }
         }
         assert!(r.ddpg_updates_per_s > 0.0 && r.ensemble5_updates_per_s > 0.0);
     }
