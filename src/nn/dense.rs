@@ -8,6 +8,7 @@
 use super::matmul::{gemm_acc, gemm_tn_acc};
 use super::{check_len, NnError};
 use serde::{Deserialize, Serialize};
+use std::ops::Range;
 
 /// The non-linearity applied after a layer's affine map.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -43,20 +44,24 @@ impl Activation {
 
 /// One dense layer's shape and activation plus the scratch buffers its forward and backward
 /// passes use. Buffers grow to the largest batch seen and are then reused.
+///
+/// The layer does not keep its input: [`Dense::backward`] is given the same `x` again (in an
+/// [`crate::nn::Mlp`] it is the previous layer's output, still in that layer's buffer), which
+/// saves a copy per layer and pass.
 #[derive(Clone, Debug)]
 pub struct Dense {
     in_dim: usize,
     out_dim: usize,
     activation: Activation,
-    /// Copy of the last forward input, `[batch×in]`: the weight gradient needs it.
-    x: Vec<f32>,
     /// Last forward output after the activation, `[batch×out]`.
     y: Vec<f32>,
     /// Gradient with respect to the pre-activation, `[batch×out]`.
     delta: Vec<f32>,
-    /// Gradient with respect to the input, `[batch×in]`.
+    /// Gradient with respect to the requested input columns, `[batch×cols]`.
     grad_in: Vec<f32>,
-    /// `Wᵀ` (`[out×in]`), refreshed at each backward pass so `δ·Wᵀ` is a plain product.
+    /// Width of `grad_in` rows (the number of requested input columns).
+    grad_in_cols: usize,
+    /// The requested rows of `W`, transposed (`[out×cols]`), so `δ·Wᵀ` is a plain product.
     wt: Vec<f32>,
 }
 
@@ -67,10 +72,10 @@ impl Dense {
             in_dim,
             out_dim,
             activation,
-            x: Vec::new(),
             y: Vec::new(),
             delta: Vec::new(),
             grad_in: Vec::new(),
+            grad_in_cols: 0,
             wt: vec![0.0; in_dim * out_dim],
         }
     }
@@ -95,27 +100,17 @@ impl Dense {
         self.in_dim * self.out_dim + self.out_dim
     }
 
-    fn ensure_batch(&mut self, batch: usize) {
-        let (i, o) = (batch * self.in_dim, batch * self.out_dim);
-        if self.x.len() < i {
-            self.x.resize(i, 0.0);
-            self.grad_in.resize(i, 0.0);
-        }
-        if self.y.len() < o {
-            self.y.resize(o, 0.0);
-            self.delta.resize(o, 0.0);
-        }
-    }
-
     /// Forward pass of `batch` rows: `x` is `[batch×in]`, `params` is this layer's `W` then
     /// `b`. Returns the output `[batch×out]`, which stays readable through [`Dense::output`].
     pub fn forward(&mut self, params: &[f32], x: &[f32], batch: usize) -> Result<&[f32], NnError> {
         check_len("dense params", params, self.param_len())?;
         check_len("dense input", x, batch * self.in_dim)?;
-        self.ensure_batch(batch);
+        let n_out = batch * self.out_dim;
+        if self.y.len() < n_out {
+            self.y.resize(n_out, 0.0);
+            self.delta.resize(n_out, 0.0);
+        }
         let (w, b) = params.split_at(self.in_dim * self.out_dim);
-        let (n_in, n_out) = (batch * self.in_dim, batch * self.out_dim);
-        self.x[..n_in].copy_from_slice(x);
         let y = &mut self.y[..n_out];
         for row in y.chunks_exact_mut(self.out_dim) {
             row.copy_from_slice(b);
@@ -130,54 +125,75 @@ impl Dense {
         &self.y[..(batch * self.out_dim).min(self.y.len())]
     }
 
-    /// Backward pass for the last forward pass of `batch` rows. `grad_out` is `dL/dy`
-    /// (`[batch×out]`). If `grads` is given (this layer's `dW` then `db`), the parameter
-    /// gradients are *added* to it. If `want_grad_in`, `dL/dx` is computed and readable through
-    /// [`Dense::grad_in`]; the first layer of a net skips it.
+    /// Backward pass for the last forward pass, whose input `x` (`[batch×in]`) is passed
+    /// again. `grad_out` is `dL/dy` (`[batch×out]`). If `grads` is given (this layer's `dW`
+    /// then `db`), the parameter gradients are *added* to it. If `grad_in_cols` is given,
+    /// `dL/dx` for those input columns only is computed (`[batch×cols]`, through
+    /// [`Dense::grad_in`]): the first layer needs none, the critic's action layer only the
+    /// action columns for the actor step.
     pub fn backward(
         &mut self,
         params: &[f32],
         grads: Option<&mut [f32]>,
+        x: &[f32],
         grad_out: &[f32],
         batch: usize,
-        want_grad_in: bool,
+        grad_in_cols: Option<Range<usize>>,
     ) -> Result<(), NnError> {
         check_len("dense params", params, self.param_len())?;
+        check_len("dense input", x, batch * self.in_dim)?;
         check_len("dense output gradient", grad_out, batch * self.out_dim)?;
-        if self.y.len() < batch * self.out_dim {
+        let n_out = batch * self.out_dim;
+        if self.y.len() < n_out {
             return Err(NnError::new(
                 "dense backward: no forward pass of this batch size was run",
             ));
         }
-        let (n_in, n_out) = (batch * self.in_dim, batch * self.out_dim);
         let (in_dim, out_dim) = (self.in_dim, self.out_dim);
         let delta = &mut self.delta[..n_out];
         self.activation.backprop(&self.y[..n_out], grad_out, delta);
         if let Some(g) = grads {
             check_len("dense param gradients", g, in_dim * out_dim + out_dim)?;
             let (dw, db) = g.split_at_mut(in_dim * out_dim);
-            gemm_tn_acc(in_dim, batch, out_dim, &self.x[..n_in], delta, dw);
+            gemm_tn_acc(in_dim, batch, out_dim, x, delta, dw);
             for row in delta.chunks_exact(out_dim) {
                 db.iter_mut().zip(row).for_each(|(d, &v)| *d += v);
             }
         }
-        if want_grad_in {
-            let w = &params[..in_dim * out_dim];
+        if let Some(cols) = grad_in_cols {
+            if cols.start > cols.end || cols.end > in_dim {
+                return Err(NnError(format!(
+                    "dense backward: input columns {cols:?} outside 0..{in_dim}"
+                )));
+            }
+            let w_cols = cols.len();
+            let w = &params[cols.start * out_dim..cols.end * out_dim];
             for (i, wrow) in w.chunks_exact(out_dim).enumerate() {
                 for (j, &v) in wrow.iter().enumerate() {
-                    self.wt[j * in_dim + i] = v;
+                    self.wt[j * w_cols + i] = v;
                 }
             }
-            let gi = &mut self.grad_in[..n_in];
+            if self.grad_in.len() < batch * w_cols {
+                self.grad_in.resize(batch * w_cols, 0.0);
+            }
+            let gi = &mut self.grad_in[..batch * w_cols];
             gi.fill(0.0);
-            gemm_acc(batch, out_dim, in_dim, delta, &self.wt, gi);
+            gemm_acc(
+                batch,
+                out_dim,
+                w_cols,
+                delta,
+                &self.wt[..out_dim * w_cols],
+                gi,
+            );
+            self.grad_in_cols = w_cols;
         }
         Ok(())
     }
 
-    /// `dL/dx` of the last backward pass run with `want_grad_in`.
+    /// `dL/dx` for the input columns requested by the last backward pass (`[batch×cols]`).
     pub fn grad_in(&self, batch: usize) -> &[f32] {
-        &self.grad_in[..(batch * self.in_dim).min(self.grad_in.len())]
+        &self.grad_in[..(batch * self.grad_in_cols).min(self.grad_in.len())]
     }
 }
 
@@ -225,8 +241,19 @@ mod tests {
         };
         loss(&mut layer, &p, &x);
         let mut g = vec![0.0; layer.param_len()];
-        layer.backward(&p, Some(&mut g), &c, batch, true).unwrap();
+        layer
+            .backward(&p, Some(&mut g), &x, &c, batch, Some(0..bi))
+            .unwrap();
         let gin = layer.grad_in(batch).to_vec();
+        // A column range gives the same numbers for just those columns.
+        layer.forward(&p, &x, batch).unwrap();
+        layer.backward(&p, None, &x, &c, batch, Some(2..4)).unwrap();
+        for n in 0..batch {
+            assert_eq!(
+                &layer.grad_in(batch)[n * 2..n * 2 + 2],
+                &gin[n * bi + 2..n * bi + 4]
+            );
+        }
         let h = 1e-2f32;
         for i in 0..p.len() {
             let orig = p[i];

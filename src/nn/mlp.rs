@@ -27,16 +27,6 @@ pub struct MlpSpec {
     pub extra: Option<ExtraInput>,
 }
 
-/// Which gradients a backward pass computes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Backprop {
-    /// Accumulate the gradients of every parameter (and of the extra input, for free).
-    Params,
-    /// Only `dL/d(extra input)`, stopping at the layer that receives it and leaving parameter
-    /// gradients untouched: all the actor update needs from the critic.
-    ExtraInputOnly,
-}
-
 /// One layer's parameters as stored in agent files.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DenseParams {
@@ -70,12 +60,11 @@ pub struct Mlp {
     offsets: Vec<usize>,
     params: Vec<f32>,
     grads: Vec<f32>,
+    /// Copy of the last forward input, `[batch×input]` (layers keep no copy of their input;
+    /// inner layers read the previous layer's output instead).
+    x0: Vec<f32>,
     /// Input of the layer that receives the extra input: `[batch × (main + extra)]`.
     cat: Vec<f32>,
-    /// The part of that layer's input gradient that flows back into the previous layer.
-    grad_main: Vec<f32>,
-    /// The part that belongs to the extra input.
-    grad_extra: Vec<f32>,
 }
 
 impl Mlp {
@@ -120,9 +109,8 @@ impl Mlp {
             offsets,
             params: vec![0.0; n],
             grads: vec![0.0; n],
+            x0: Vec::new(),
             cat: Vec::new(),
-            grad_main: Vec::new(),
-            grad_extra: Vec::new(),
         })
     }
 
@@ -199,20 +187,24 @@ impl Mlp {
     pub fn forward(&mut self, x: &[f32], extra: &[f32], batch: usize) -> Result<&[f32], NnError> {
         check_len("network input", x, batch * self.input_dim)?;
         check_len("network extra input", extra, batch * self.extra_dim())?;
+        if self.x0.len() < x.len() {
+            self.x0.resize(x.len(), 0.0);
+        }
+        self.x0[..x.len()].copy_from_slice(x);
         for l in 0..self.layers.len() {
             let (done, rest) = self.layers.split_at_mut(l);
             let prev: &[f32] = if l == 0 { x } else { done[l - 1].output(batch) };
             let p = &self.params[self.offsets[l]..self.offsets[l + 1]];
             let input = match self.extra {
                 Some(e) if e.layer == l => {
-                    let main = prev.len() / batch.max(1);
+                    let main = rest[0].in_dim() - e.dim;
                     let w = main + e.dim;
                     if self.cat.len() < batch * w {
                         self.cat.resize(batch * w, 0.0);
                     }
                     for ((row, m), a) in self.cat[..batch * w]
                         .chunks_exact_mut(w)
-                        .zip(prev.chunks_exact(main.max(1)))
+                        .zip(prev.chunks_exact(main))
                         .zip(extra.chunks_exact(e.dim))
                     {
                         row[..main].copy_from_slice(m);
@@ -232,69 +224,72 @@ impl Mlp {
         self.layers.last().map_or(&[], |l| l.output(batch))
     }
 
-    /// Backward pass for the last forward pass: `grad_out` is `dL/d(output)` (`[batch×out]`).
-    /// [`Backprop::Params`] adds parameter gradients into [`Mlp::grads`];
-    /// [`Backprop::ExtraInputOnly`] only fills [`Mlp::grad_extra`].
-    pub fn backward(
-        &mut self,
-        grad_out: &[f32],
-        batch: usize,
-        mode: Backprop,
-    ) -> Result<(), NnError> {
+    /// Backward pass for the last forward pass: `grad_out` is `dL/d(output)` (`[batch×out]`);
+    /// the gradients of every parameter are *added* into [`Mlp::grads`].
+    pub fn backward_params(&mut self, grad_out: &[f32], batch: usize) -> Result<(), NnError> {
+        self.backward(grad_out, batch, true)
+    }
+
+    /// Backward pass for the last forward pass that only computes `dL/d(extra input)`
+    /// (`[batch×extra]`), stopping at the layer that receives it and leaving parameter
+    /// gradients untouched: all the actor step needs from the critic.
+    pub fn backward_extra(&mut self, grad_out: &[f32], batch: usize) -> Result<&[f32], NnError> {
+        let Some(e) = self.extra else {
+            return Err(NnError::new(
+                "backward to the extra input of a network that has none",
+            ));
+        };
+        self.backward(grad_out, batch, false)?;
+        Ok(self.layers[e.layer].grad_in(batch))
+    }
+
+    fn backward(&mut self, grad_out: &[f32], batch: usize, params: bool) -> Result<(), NnError> {
         check_len(
             "network output gradient",
             grad_out,
             batch * self.output_dim(),
         )?;
         let last = self.layers.len() - 1;
-        let stop = match (mode, self.extra) {
-            (Backprop::Params, _) => 0,
-            (Backprop::ExtraInputOnly, Some(e)) => e.layer,
-            (Backprop::ExtraInputOnly, None) => {
-                return Err(NnError::new(
-                    "backward to the extra input of a network that has none",
-                ))
-            }
+        let stop = match (params, self.extra) {
+            (false, Some(e)) => e.layer,
+            _ => 0,
         };
         for l in (stop..=last).rev() {
-            let (left, right) = self.layers.split_at_mut(l + 1);
+            let (before, rest) = self.layers.split_at_mut(l);
+            let (current, after) = rest.split_at_mut(1);
+            let layer = &mut current[0];
             let go: &[f32] = if l == last {
                 grad_out
-            } else if self.extra.is_some_and(|e| e.layer == l + 1) {
-                &self.grad_main[..batch * left[l].out_dim()]
             } else {
-                right[0].grad_in(batch)
+                after[0].grad_in(batch)
             };
             let (o0, o1) = (self.offsets[l], self.offsets[l + 1]);
-            let grads = match mode {
-                Backprop::Params => Some(&mut self.grads[o0..o1]),
-                Backprop::ExtraInputOnly => None,
+            let in_dim = layer.in_dim();
+            // The input this layer saw, and which input columns need a gradient: the previous
+            // layer's outputs when training parameters, only the extra columns otherwise.
+            let (x, cols) = match self.extra {
+                Some(e) if e.layer == l => {
+                    let main = in_dim - e.dim;
+                    let cols = if !params {
+                        Some(main..in_dim)
+                    } else if l > 0 {
+                        Some(0..main)
+                    } else {
+                        None
+                    };
+                    (&self.cat[..batch * in_dim], cols)
+                }
+                _ if l == 0 => (&self.x0[..batch * in_dim], None),
+                _ => (before[l - 1].output(batch), Some(0..in_dim)),
             };
-            let receives_extra = self.extra.is_some_and(|e| e.layer == l);
-            let want_grad_in = l > 0 || receives_extra;
-            left[l].backward(&self.params[o0..o1], grads, go, batch, want_grad_in)?;
-            if let (true, Some(e)) = (receives_extra, self.extra) {
-                let w = left[l].in_dim();
-                let main = w - e.dim;
-                if self.grad_main.len() < batch * main {
-                    self.grad_main.resize(batch * main, 0.0);
-                }
-                if self.grad_extra.len() < batch * e.dim {
-                    self.grad_extra.resize(batch * e.dim, 0.0);
-                }
-                let gi = left[l].grad_in(batch);
-                for (n, row) in gi.chunks_exact(w).enumerate() {
-                    self.grad_main[n * main..][..main].copy_from_slice(&row[..main]);
-                    self.grad_extra[n * e.dim..][..e.dim].copy_from_slice(&row[main..]);
-                }
-            }
+            let grads = if params {
+                Some(&mut self.grads[o0..o1])
+            } else {
+                None
+            };
+            layer.backward(&self.params[o0..o1], grads, x, go, batch, cols)?;
         }
         Ok(())
-    }
-
-    /// `dL/d(extra input)` (`[batch×extra]`) from the last backward pass.
-    pub fn grad_extra(&self, batch: usize) -> &[f32] {
-        &self.grad_extra[..(batch * self.extra_dim()).min(self.grad_extra.len())]
     }
 
     /// Copies all parameters from `src`, which must have the same architecture.
@@ -424,14 +419,11 @@ pub(crate) mod gradcheck {
             .collect();
         let (_, base) = loss_and_pattern(net, &x, &e, &c, batch);
         net.zero_grads();
-        net.backward(&c, batch, Backprop::Params).unwrap();
+        net.backward_params(&c, batch).unwrap();
         let g = net.grads().to_vec();
-        let ge = net.grad_extra(batch).to_vec();
+        let mut ge = Vec::new();
         if net.extra_dim() > 0 {
-            // The extra-only pass must agree with the full pass.
-            net.forward(&x, &e, batch).unwrap();
-            net.backward(&c, batch, Backprop::ExtraInputOnly).unwrap();
-            assert_eq!(net.grad_extra(batch), &ge[..]);
+            ge = net.backward_extra(&c, batch).unwrap().to_vec();
             assert_eq!(
                 net.grads(),
                 &g[..],

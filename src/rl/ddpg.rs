@@ -13,7 +13,6 @@
 use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
 use super::replay::Batch;
 use super::{Agent, UpdateStats};
-use crate::nn::mlp::Backprop;
 use crate::nn::{mse_loss, NnError};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -206,9 +205,7 @@ impl Ddpg {
         let q = self.critic.net.forward(&b.s, &b.a, n)?;
         let critic_loss = mse_loss(q, &self.y[..n], &mut self.dq[..n])?;
         self.critic.net.zero_grads();
-        self.critic
-            .net
-            .backward(&self.dq[..n], n, Backprop::Params)?;
+        self.critic.net.backward_params(&self.dq[..n], n)?;
         self.critic.step()?;
 
         // Actor: ascend 1/N Σ ∇_a Q(s, a)|_{a=μ(s)} ∇_θ μ(s), i.e. minimise −mean Q(s, μ(s))
@@ -216,12 +213,9 @@ impl Ddpg {
         let q_pi = self.critic.net.forward(&b.s, a_pi, n)?;
         let actor_q = q_pi.iter().sum::<f32>() / n as f32;
         self.dq[..n].fill(-1.0 / n as f32);
-        self.critic
-            .net
-            .backward(&self.dq[..n], n, Backprop::ExtraInputOnly)?;
-        let dl_da = self.critic.net.grad_extra(n);
+        let dl_da = self.critic.net.backward_extra(&self.dq[..n], n)?;
         self.actor.net.zero_grads();
-        self.actor.net.backward(dl_da, n, Backprop::Params)?;
+        self.actor.net.backward_params(dl_da, n)?;
         self.actor.step()?;
 
         // θ' ← τθ + (1 − τ)θ'

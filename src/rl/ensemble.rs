@@ -34,7 +34,6 @@ use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
 use super::replay::Batch;
 use super::td3::{smooth_target_actions, Td3Params};
 use super::{Agent, UpdateStats};
-use crate::nn::mlp::Backprop;
 use crate::nn::{check_len, mse_loss, Adam, NnError};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -393,7 +392,7 @@ impl Ensemble {
                 let q = c.net.forward(&b.s, joint, n)?;
                 critic_loss += mse_loss(q, y, dq)? * loss_share;
                 c.net.zero_grads();
-                c.net.backward(dq, n, Backprop::Params)?;
+                c.net.backward_params(dq, n)?;
                 c.step()?;
             }
 
@@ -406,10 +405,10 @@ impl Ensemble {
                 let q_pi = c0.net.forward(&b.s, joint_pi, n)?;
                 actor_q += q_pi.iter().sum::<f32>() / (n * k_members) as f32;
                 dq.fill(-1.0 / n as f32);
-                c0.net.backward(dq, n, Backprop::ExtraInputOnly)?;
-                get_cols(da, ACTION_DIM, c0.net.grad_extra(n), aw, k * ACTION_DIM);
+                let dl_dall = c0.net.backward_extra(dq, n)?;
+                get_cols(da, ACTION_DIM, dl_dall, aw, k * ACTION_DIM);
                 m.actor.net.zero_grads();
-                m.actor.net.backward(da, n, Backprop::Params)?;
+                m.actor.net.backward_params(da, n)?;
                 m.actor.step()?;
 
                 // θ' ← τθ + (1 − τ)θ'
@@ -486,10 +485,10 @@ impl Ensemble {
             let c0 = &mut m.critics[0];
             let q = c0.net.forward(s, tiled, n)?;
             objective += q.iter().sum::<f32>() / (n * k_members) as f32;
-            c0.net.backward(dq, n, Backprop::ExtraInputOnly)?;
+            let dl_dall = c0.net.backward_extra(dq, n)?;
             for (g, row) in g_abar
                 .chunks_exact_mut(ACTION_DIM)
-                .zip(c0.net.grad_extra(n).chunks_exact(aw))
+                .zip(dl_dall.chunks_exact(aw))
             {
                 for slot in row.chunks_exact(ACTION_DIM) {
                     g[0] += slot[0];

@@ -15,7 +15,6 @@ use super::ddpg::DdpgConfig;
 use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
 use super::replay::Batch;
 use super::{Agent, UpdateStats};
-use crate::nn::mlp::Backprop;
 use crate::nn::{check_len, mse_loss, NnError};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -205,7 +204,7 @@ impl Td3 {
             let q = c.net.forward(&b.s, &b.a, n)?;
             critic_loss += 0.5 * mse_loss(q, &self.y[..n], &mut self.dq[..n])?;
             c.net.zero_grads();
-            c.net.backward(&self.dq[..n], n, Backprop::Params)?;
+            c.net.backward_params(&self.dq[..n], n)?;
             c.step()?;
         }
         self.updates += 1;
@@ -220,12 +219,9 @@ impl Td3 {
             let q_pi = c1.net.forward(&b.s, a_pi, n)?;
             self.last_actor_q = q_pi.iter().sum::<f32>() / n as f32;
             self.dq[..n].fill(-1.0 / n as f32);
-            c1.net
-                .backward(&self.dq[..n], n, Backprop::ExtraInputOnly)?;
+            let dl_da = c1.net.backward_extra(&self.dq[..n], n)?;
             self.actor.net.zero_grads();
-            self.actor
-                .net
-                .backward(c1.net.grad_extra(n), n, Backprop::Params)?;
+            self.actor.net.backward_params(dl_da, n)?;
             self.actor.step()?;
             for c in self.critics.iter_mut() {
                 c.soft_update(tau)?;
