@@ -100,22 +100,46 @@ impl Dense {
         self.in_dim * self.out_dim + self.out_dim
     }
 
-    /// Forward pass of `batch` rows: `x` is `[batch×in]`, `params` is this layer's `W` then
-    /// `b`. Returns the output `[batch×out]`, which stays readable through [`Dense::output`].
-    pub fn forward(&mut self, params: &[f32], x: &[f32], batch: usize) -> Result<&[f32], NnError> {
+    /// Widths of the two parts of the input, `x` then `extra`, from their lengths.
+    fn split(&self, x: &[f32], extra: &[f32], batch: usize) -> Result<(usize, usize), NnError> {
+        let e = extra.len().checked_div(batch).unwrap_or(0);
+        let main = self.in_dim.saturating_sub(e);
+        check_len("dense extra input", extra, batch * e)?;
+        check_len("dense input", x, batch * main)?;
+        Ok((main, e))
+    }
+
+    /// Forward pass of `batch` rows. The input is `[x, extra]` concatenated column-wise: `x`
+    /// is `[batch×main]` and `extra` (empty for most layers) `[batch×(in − main)]`; passing the
+    /// two parts saves building the concatenation (the critic's action layer). `params` is
+    /// this layer's `W` then `b`. Returns the output `[batch×out]`, which stays readable
+    /// through [`Dense::output`].
+    pub fn forward(
+        &mut self,
+        params: &[f32],
+        x: &[f32],
+        extra: &[f32],
+        batch: usize,
+    ) -> Result<&[f32], NnError> {
         check_len("dense params", params, self.param_len())?;
-        check_len("dense input", x, batch * self.in_dim)?;
+        let (main, e) = self.split(x, extra, batch)?;
         let n_out = batch * self.out_dim;
         if self.y.len() < n_out {
             self.y.resize(n_out, 0.0);
             self.delta.resize(n_out, 0.0);
         }
         let (w, b) = params.split_at(self.in_dim * self.out_dim);
+        let (w_main, w_extra) = w.split_at(main * self.out_dim);
         let y = &mut self.y[..n_out];
         for row in y.chunks_exact_mut(self.out_dim) {
             row.copy_from_slice(b);
         }
-        gemm_acc(batch, self.in_dim, self.out_dim, x, w, y);
+        // Summing the main inputs first and the extra ones after is exactly the order one
+        // product over the concatenated input would use.
+        gemm_acc(batch, main, self.out_dim, x, w_main, y);
+        if e > 0 {
+            gemm_acc(batch, e, self.out_dim, extra, w_extra, y);
+        }
         self.activation.apply(y);
         Ok(&self.y[..n_out])
     }
@@ -125,23 +149,26 @@ impl Dense {
         &self.y[..(batch * self.out_dim).min(self.y.len())]
     }
 
-    /// Backward pass for the last forward pass, whose input `x` (`[batch×in]`) is passed
+    /// Backward pass for the last forward pass, whose input parts `x` and `extra` are passed
     /// again. `grad_out` is `dL/dy` (`[batch×out]`). If `grads` is given (this layer's `dW`
     /// then `db`), the parameter gradients are *added* to it. If `grad_in_cols` is given,
     /// `dL/dx` for those input columns only is computed (`[batch×cols]`, through
     /// [`Dense::grad_in`]): the first layer needs none, the critic's action layer only the
     /// action columns for the actor step.
+    // Each argument is one buffer or shape of the pass; bundling them would only rename them.
+    #[allow(clippy::too_many_arguments)]
     pub fn backward(
         &mut self,
         params: &[f32],
         grads: Option<&mut [f32]>,
         x: &[f32],
+        extra: &[f32],
         grad_out: &[f32],
         batch: usize,
         grad_in_cols: Option<Range<usize>>,
     ) -> Result<(), NnError> {
         check_len("dense params", params, self.param_len())?;
-        check_len("dense input", x, batch * self.in_dim)?;
+        let (main, e) = self.split(x, extra, batch)?;
         check_len("dense output gradient", grad_out, batch * self.out_dim)?;
         let n_out = batch * self.out_dim;
         if self.y.len() < n_out {
@@ -155,7 +182,11 @@ impl Dense {
         if let Some(g) = grads {
             check_len("dense param gradients", g, in_dim * out_dim + out_dim)?;
             let (dw, db) = g.split_at_mut(in_dim * out_dim);
-            gemm_tn_acc(in_dim, batch, out_dim, x, delta, dw);
+            let (dw_main, dw_extra) = dw.split_at_mut(main * out_dim);
+            gemm_tn_acc(main, batch, out_dim, x, delta, dw_main);
+            if e > 0 {
+                gemm_tn_acc(e, batch, out_dim, extra, delta, dw_extra);
+            }
             for row in delta.chunks_exact(out_dim) {
                 db.iter_mut().zip(row).for_each(|(d, &v)| *d += v);
             }
@@ -236,18 +267,28 @@ mod tests {
             .map(|_| rng.uniform_f32(-1.0, 1.0))
             .collect();
         let loss = |layer: &mut Dense, p: &[f32], x: &[f32]| -> f64 {
-            let y = layer.forward(p, x, batch).unwrap();
+            let y = layer.forward(p, x, &[], batch).unwrap();
             y.iter().zip(&c).map(|(&a, &b)| a as f64 * b as f64).sum()
         };
         loss(&mut layer, &p, &x);
         let mut g = vec![0.0; layer.param_len()];
         layer
-            .backward(&p, Some(&mut g), &x, &c, batch, Some(0..bi))
+            .backward(&p, Some(&mut g), &x, &[], &c, batch, Some(0..bi))
             .unwrap();
         let gin = layer.grad_in(batch).to_vec();
-        // A column range gives the same numbers for just those columns.
-        layer.forward(&p, &x, batch).unwrap();
-        layer.backward(&p, None, &x, &c, batch, Some(2..4)).unwrap();
+        // The input split into two parts and a column range give the same numbers.
+        let (mut xm, mut xe) = (Vec::new(), Vec::new());
+        for row in x.chunks_exact(bi) {
+            xm.extend_from_slice(&row[..3]);
+            xe.extend_from_slice(&row[3..]);
+        }
+        let y_cat = layer.forward(&p, &x, &[], batch).unwrap().to_vec();
+        assert_eq!(layer.forward(&p, &xm, &xe, batch).unwrap(), &y_cat[..]);
+        let mut g2 = vec![0.0; layer.param_len()];
+        layer
+            .backward(&p, Some(&mut g2), &xm, &xe, &c, batch, Some(2..4))
+            .unwrap();
+        assert_eq!(g2, g);
         for n in 0..batch {
             assert_eq!(
                 &layer.grad_in(batch)[n * 2..n * 2 + 2],
@@ -325,7 +366,7 @@ mod tests {
     fn wrong_input_length_is_an_error_not_a_panic() {
         let mut layer = Dense::new(3, 2, Activation::Relu);
         let p = vec![0.0; layer.param_len()];
-        let err = layer.forward(&p, &[1.0; 5], 2).unwrap_err();
+        let err = layer.forward(&p, &[1.0; 5], &[], 2).unwrap_err();
         assert!(err.0.contains("expected 6"), "{err}");
     }
 }

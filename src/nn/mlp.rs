@@ -63,8 +63,8 @@ pub struct Mlp {
     /// Copy of the last forward input, `[batch×input]` (layers keep no copy of their input;
     /// inner layers read the previous layer's output instead).
     x0: Vec<f32>,
-    /// Input of the layer that receives the extra input: `[batch × (main + extra)]`.
-    cat: Vec<f32>,
+    /// Copy of the last extra input, `[batch×extra]`, for the backward pass.
+    extra_in: Vec<f32>,
 }
 
 impl Mlp {
@@ -110,7 +110,7 @@ impl Mlp {
             params: vec![0.0; n],
             grads: vec![0.0; n],
             x0: Vec::new(),
-            cat: Vec::new(),
+            extra_in: Vec::new(),
         })
     }
 
@@ -191,30 +191,19 @@ impl Mlp {
             self.x0.resize(x.len(), 0.0);
         }
         self.x0[..x.len()].copy_from_slice(x);
+        if self.extra_in.len() < extra.len() {
+            self.extra_in.resize(extra.len(), 0.0);
+        }
+        self.extra_in[..extra.len()].copy_from_slice(extra);
         for l in 0..self.layers.len() {
             let (done, rest) = self.layers.split_at_mut(l);
             let prev: &[f32] = if l == 0 { x } else { done[l - 1].output(batch) };
             let p = &self.params[self.offsets[l]..self.offsets[l + 1]];
-            let input = match self.extra {
-                Some(e) if e.layer == l => {
-                    let main = rest[0].in_dim() - e.dim;
-                    let w = main + e.dim;
-                    if self.cat.len() < batch * w {
-                        self.cat.resize(batch * w, 0.0);
-                    }
-                    for ((row, m), a) in self.cat[..batch * w]
-                        .chunks_exact_mut(w)
-                        .zip(prev.chunks_exact(main))
-                        .zip(extra.chunks_exact(e.dim))
-                    {
-                        row[..main].copy_from_slice(m);
-                        row[main..].copy_from_slice(a);
-                    }
-                    &self.cat[..batch * w]
-                }
-                _ => prev,
+            let e: &[f32] = match self.extra {
+                Some(e) if e.layer == l => extra,
+                _ => &[],
             };
-            rest[0].forward(p, input, batch)?;
+            rest[0].forward(p, prev, e, batch)?;
         }
         Ok(self.output(batch))
     }
@@ -267,7 +256,7 @@ impl Mlp {
             let in_dim = layer.in_dim();
             // The input this layer saw, and which input columns need a gradient: the previous
             // layer's outputs when training parameters, only the extra columns otherwise.
-            let (x, cols) = match self.extra {
+            let (extra, cols) = match self.extra {
                 Some(e) if e.layer == l => {
                     let main = in_dim - e.dim;
                     let cols = if !params {
@@ -277,17 +266,22 @@ impl Mlp {
                     } else {
                         None
                     };
-                    (&self.cat[..batch * in_dim], cols)
+                    (&self.extra_in[..batch * e.dim], cols)
                 }
-                _ if l == 0 => (&self.x0[..batch * in_dim], None),
-                _ => (before[l - 1].output(batch), Some(0..in_dim)),
+                _ if l == 0 => (&[][..], None),
+                _ => (&[][..], Some(0..in_dim)),
+            };
+            let x = if l == 0 {
+                &self.x0[..batch * self.input_dim]
+            } else {
+                before[l - 1].output(batch)
             };
             let grads = if params {
                 Some(&mut self.grads[o0..o1])
             } else {
                 None
             };
-            layer.backward(&self.params[o0..o1], grads, x, go, batch, cols)?;
+            layer.backward(&self.params[o0..o1], grads, x, extra, go, batch, cols)?;
         }
         Ok(())
     }
