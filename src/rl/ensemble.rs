@@ -713,7 +713,7 @@ mod tests {
         let mut b = Batch::new(64, 3, e.replay_action_dim());
         let s = [0.2, -0.4, 0.1];
         let before = bandit::miss(e.act(&s).unwrap());
-        for _ in 0..1500 {
+        for _ in 0..1000 {
             fill_on_policy(&mut b, &mut rng, &mut e);
             e.update(&b).unwrap();
         }

@@ -9,8 +9,12 @@ pub mod noise;
 pub mod replay;
 pub mod td3;
 
-pub use ddpg::{Ddpg, DdpgConfig};
+pub use bench::{bench_learn, BenchLearn};
+pub use ddpg::{Ddpg, DdpgConfig, DdpgWeights};
+pub use ensemble::{Backbone, Ensemble, EnsembleConfig, EnsembleWeights};
+pub use noise::{Gaussian, OrnsteinUhlenbeck, OuConfig};
 pub use replay::{Batch, ReplayBuffer};
+pub use td3::{Td3, Td3Config, Td3Params, Td3Weights};
 
 use crate::nn::NnError;
 
