@@ -102,14 +102,23 @@ fn gemm_generic<const TA: bool, const R: usize>(
     b: &[f32],
     c: &mut [f32],
 ) {
-    let full = n - n % COLS;
+    // Columns 0..full16 in 16-wide tiles, then at most one 8-wide tile (the ensemble critic's
+    // 10 action inputs), then the rest narrow.
+    let full16 = n - n % COLS;
+    let full = if n - full16 >= COLS / 2 {
+        full16 + COLS / 2
+    } else {
+        full16
+    };
     let mut i0 = 0;
     while i0 + R <= m {
-        tiles::<TA, R>(i0, full, m, k, n, a, b, c);
+        tiles::<TA, R, COLS>(i0, 0, full16, m, k, n, a, b, c);
+        tiles::<TA, R, { COLS / 2 }>(i0, full16, full, m, k, n, a, b, c);
         i0 += R;
     }
     while i0 < m {
-        tiles::<TA, 1>(i0, full, m, k, n, a, b, c);
+        tiles::<TA, 1, COLS>(i0, 0, full16, m, k, n, a, b, c);
+        tiles::<TA, 1, { COLS / 2 }>(i0, full16, full, m, k, n, a, b, c);
         i0 += 1;
     }
     let mut j0 = full;
@@ -122,12 +131,14 @@ fn gemm_generic<const TA: bool, const R: usize>(
     }
 }
 
-/// Rows `i0..i0 + R`, columns `0..full` (a multiple of 16) of `c`.
+/// Rows `i0..i0 + R`, columns `j_begin..j_end` (a multiple of `C` wide) of `c`, in tiles of
+/// `R × C` held in registers.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn tiles<const TA: bool, const R: usize>(
+fn tiles<const TA: bool, const R: usize, const C: usize>(
     i0: usize,
-    full: usize,
+    j_begin: usize,
+    j_end: usize,
     m: usize,
     k: usize,
     n: usize,
@@ -135,15 +146,15 @@ fn tiles<const TA: bool, const R: usize>(
     b: &[f32],
     c: &mut [f32],
 ) {
-    let mut j0 = 0;
-    while j0 < full {
-        let mut acc = [[0f32; COLS]; R];
+    let mut j0 = j_begin;
+    while j0 < j_end {
+        let mut acc = [[0f32; C]; R];
         for (r, row) in acc.iter_mut().enumerate() {
-            row.copy_from_slice(&c[(i0 + r) * n + j0..][..COLS]);
+            row.copy_from_slice(&c[(i0 + r) * n + j0..][..C]);
         }
         if TA {
             for p in 0..k {
-                let brow = &b[p * n + j0..][..COLS];
+                let brow = &b[p * n + j0..][..C];
                 for (r, row) in acc.iter_mut().enumerate() {
                     let ar = a[p * m + i0 + r];
                     for (cq, &bq) in row.iter_mut().zip(brow.iter()) {
@@ -156,7 +167,7 @@ fn tiles<const TA: bool, const R: usize>(
             // bounds checks (eight per step otherwise).
             let rows: [&[f32]; R] = std::array::from_fn(|r| &a[(i0 + r) * k..][..k]);
             for p in 0..k {
-                let brow = &b[p * n + j0..][..COLS];
+                let brow = &b[p * n + j0..][..C];
                 for (row, ar) in acc.iter_mut().zip(rows.iter()) {
                     let ar = ar[p];
                     for (cq, &bq) in row.iter_mut().zip(brow.iter()) {
@@ -166,9 +177,9 @@ fn tiles<const TA: bool, const R: usize>(
             }
         }
         for (r, row) in acc.iter().enumerate() {
-            c[(i0 + r) * n + j0..][..COLS].copy_from_slice(row);
+            c[(i0 + r) * n + j0..][..C].copy_from_slice(row);
         }
-        j0 += COLS;
+        j0 += C;
     }
 }
 
@@ -255,6 +266,8 @@ mod tests {
             (3, 2, 1),
             (64, 64, 32),
             (9, 17, 66),
+            (13, 9, 10),
+            (6, 5, 26),
         ] {
             let a: Vec<f32> = (0..m * k).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
             let b: Vec<f32> = (0..k * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
