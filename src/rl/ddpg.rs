@@ -187,6 +187,8 @@ impl Ddpg {
     }
 
     /// One DDPG update (critic step, actor step, soft target updates) from a minibatch.
+    /// Returns an error if the batch has the wrong shape or the weights became NaN or
+    /// infinite; a diverged learner should be discarded (or reloaded from a saved file).
     pub fn update(&mut self, b: &Batch) -> Result<UpdateStats, NnError> {
         b.validate(self.state_dim, self.action_dim)?;
         let n = b.len;
@@ -350,6 +352,26 @@ mod tests {
         assert!(
             after < 0.15,
             "actor did not move to the target: {before} → {after}"
+        );
+    }
+
+    #[test]
+    fn same_seed_and_batches_give_bit_identical_training() {
+        let run = || {
+            let mut d = Ddpg::new(fast_cfg(), 7, 2, 11).unwrap();
+            let mut rng = Rng::new(12);
+            let mut b = Batch::new(64, 7, 2);
+            for _ in 0..10 {
+                bandit::fill(&mut b, &mut rng, 0);
+                d.update(&b).unwrap();
+            }
+            d.weights()
+        };
+        assert_eq!(run(), run());
+        let other = Ddpg::new(fast_cfg(), 7, 2, 13).unwrap();
+        assert_ne!(
+            other.weights().actor,
+            Ddpg::new(fast_cfg(), 7, 2, 11).unwrap().weights().actor
         );
     }
 
