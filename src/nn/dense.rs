@@ -5,7 +5,7 @@
 //! in one flat vector (so Adam, soft target updates and finiteness checks are one loop), and
 //! hands each layer its slice laid out as `W` (`[in×out]`, row-major) followed by `b` (`[out]`).
 
-use super::matmul::{gemm_acc, gemm_tn_acc};
+use super::matmul::{gemm_acc, gemm_tn_acc, transpose};
 use super::{check_len, NnError};
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -131,8 +131,14 @@ impl Dense {
         let (w, b) = params.split_at(self.in_dim * self.out_dim);
         let (w_main, w_extra) = w.split_at(main * self.out_dim);
         let y = &mut self.y[..n_out];
-        for row in y.chunks_exact_mut(self.out_dim) {
-            row.copy_from_slice(b);
+        // Every row starts as the bias; doubling the filled prefix takes log2(batch) copies
+        // instead of one (out-of-line) memcpy per row.
+        let mut filled = self.out_dim.min(n_out);
+        y[..filled].copy_from_slice(&b[..filled]);
+        while filled < n_out {
+            let len = filled.min(n_out - filled);
+            y.copy_within(..len, filled);
+            filled += len;
         }
         // Summing the main inputs first and the extra ones after is exactly the order one
         // product over the concatenated input would use.
@@ -199,11 +205,7 @@ impl Dense {
             }
             let w_cols = cols.len();
             let w = &params[cols.start * out_dim..cols.end * out_dim];
-            for (i, wrow) in w.chunks_exact(out_dim).enumerate() {
-                for (j, &v) in wrow.iter().enumerate() {
-                    self.wt[j * w_cols + i] = v;
-                }
-            }
+            transpose(w_cols, out_dim, w, &mut self.wt);
             if self.grad_in.len() < batch * w_cols {
                 self.grad_in.resize(batch * w_cols, 0.0);
             }

@@ -91,6 +91,44 @@ macro_rules! multiversion {
 }
 pub(crate) use multiversion;
 
+multiversion! {
+    /// `dst[cols×rows] = srcᵀ` for `src` stored `[rows×cols]`: the backward pass transposes
+    /// weights so `δ·Wᵀ` runs through the tiled product. Works in 8×8 blocks, which LLVM turns
+    /// into register shuffles instead of one strided scalar store per element.
+    pub fn transpose(rows: usize, cols: usize, src: &[f32], dst: &mut [f32]) {
+        const B: usize = 8;
+        let (src, dst) = (&src[..rows * cols], &mut dst[..rows * cols]);
+        let mut i0 = 0;
+        while i0 + B <= rows {
+            let mut j0 = 0;
+            while j0 + B <= cols {
+                let mut blk = [[0f32; B]; B];
+                for (ii, row) in blk.iter_mut().enumerate() {
+                    row.copy_from_slice(&src[(i0 + ii) * cols + j0..][..B]);
+                }
+                for jj in 0..B {
+                    let d = &mut dst[(j0 + jj) * rows + i0..][..B];
+                    for (ii, v) in d.iter_mut().enumerate() {
+                        *v = blk[ii][jj];
+                    }
+                }
+                j0 += B;
+            }
+            for j in j0..cols {
+                for ii in 0..B {
+                    dst[j * rows + i0 + ii] = src[(i0 + ii) * cols + j];
+                }
+            }
+            i0 += B;
+        }
+        for i in i0..rows {
+            for j in 0..cols {
+                dst[j * rows + i] = src[i * cols + j];
+            }
+        }
+    }
+}
+
 /// Row blocks of `R` rows by 16-column tiles; leftover columns (fewer than 16, e.g. the 1- and
 /// 2-wide output layers) go through [`narrow`], which vectorises along rows instead.
 #[inline(always)]
@@ -287,6 +325,9 @@ mod tests {
                     at[p * m + i] = a[i * k + p];
                 }
             }
+            let mut at2 = vec![0.0; m * k];
+            transpose(m, k, &a, &mut at2);
+            assert_eq!(at2, at, "transpose {m}×{k}");
             let mut got_t = c0.clone();
             gemm_tn_acc(m, k, n, &at, &b, &mut got_t);
             assert_eq!(got_t, want, "gemm_tn_acc {m}×{k}×{n}");
