@@ -22,7 +22,8 @@
 //!    the members more tightly), or one shared critic evaluating the mean action.
 //! 6. Members are updated one after another within one update, each seeing the same batch.
 //! 7. Optional TD3 members (paper §VII item 1): twin critics per member (each seeing all
-//!    actions), smoothing noise on every target actor's action, delayed actor updates.
+//!    actions), smoothing noise on every target actor's action, actor and target updates
+//!    every `policy_delay` updates.
 //! 8. Optional learned ensemble weights (paper §VII item 2): the action is Σ_j softmax(z)_j
 //!    μ_j(s); the K logits z are trained by Adam to maximise the mean over members of
 //!    Q_k(s, ā, …, ā), with the weighted action ā placed in every member's action slot (the
