@@ -30,6 +30,8 @@
 //!    critics' value of the ensemble agreeing on ā). Off by default (the paper uses the mean).
 //! 9. The paper does not give K; 5 by default, 1–8 allowed.
 
+mod weights;
+
 use super::ddpg::DdpgConfig;
 use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
 use super::replay::Batch;
@@ -187,17 +189,6 @@ fn get_cols(dst: &mut [f32], w: usize, src: &[f32], src_w: usize, col: usize) {
     }
 }
 
-/// softmax(z) written into `out`, through `libm::expf` for cross-platform identity.
-fn softmax(z: &[f32], out: &mut [f32]) {
-    let max = z.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
-    let mut sum = 0.0;
-    for (o, &v) in out.iter_mut().zip(z) {
-        *o = libm::expf(v - max);
-        sum += *o;
-    }
-    out.iter_mut().for_each(|o| *o /= sum);
-}
-
 impl Ensemble {
     /// A freshly initialised ensemble for `state_dim` inputs; `seed` fixes all members' weights
     /// (each member draws from its own stream, so members differ).
@@ -286,7 +277,7 @@ impl Ensemble {
 
     fn weights_into(&self, w: &mut [f32]) {
         if self.cfg.learned_weights {
-            softmax(&self.logits, w);
+            weights::softmax(&self.logits, w);
         } else {
             w.fill(1.0 / self.members.len() as f32);
         }
@@ -444,76 +435,6 @@ impl Ensemble {
         })
     }
 
-    /// Fills `grad_z` with dL/dz for L = −mean_k mean_i Q_k(s_i, ā_i, …, ā_i), where
-    /// ā = Σ_j softmax(z)_j μ_j(s), and returns −L (the objective being maximised).
-    fn weight_gradient(&mut self, s: &[f32], n: usize) -> Result<f32, NnError> {
-        let k_members = self.members.len();
-        let aw = ACTION_DIM * k_members;
-        let mut w = [0.0f32; MAX_MEMBERS];
-        self.weights_into(&mut w[..k_members]);
-        ensure_len(&mut self.joint2, n * aw);
-        ensure_len(&mut self.joint_pi, n * aw);
-        ensure_len(&mut self.abar, n * ACTION_DIM);
-        ensure_len(&mut self.da, n * ACTION_DIM);
-        ensure_len(&mut self.dq, n);
-        let mu = &mut self.joint2[..n * aw];
-        let tiled = &mut self.joint_pi[..n * aw];
-        let abar = &mut self.abar[..n * ACTION_DIM];
-        let g_abar = &mut self.da[..n * ACTION_DIM];
-        let dq = &mut self.dq[..n];
-
-        // μ_j(s) for every member and the weighted action ā.
-        abar.fill(0.0);
-        for (j, m) in self.members.iter_mut().enumerate() {
-            let a = m.actor.net.forward(s, &[], n)?;
-            put_cols(mu, aw, j * ACTION_DIM, a, ACTION_DIM);
-            abar.iter_mut().zip(a).for_each(|(b, &v)| *b += w[j] * v);
-        }
-        for (row, a) in tiled
-            .chunks_exact_mut(aw)
-            .zip(abar.chunks_exact(ACTION_DIM))
-        {
-            for slot in row.chunks_exact_mut(ACTION_DIM) {
-                slot.copy_from_slice(a);
-            }
-        }
-
-        // dL/dā, summed over every critic and every action slot ā occupies.
-        g_abar.fill(0.0);
-        dq.fill(-1.0 / (n * k_members) as f32);
-        let mut objective = 0.0;
-        for m in self.members.iter_mut() {
-            let c0 = &mut m.critics[0];
-            let q = c0.net.forward(s, tiled, n)?;
-            objective += q.iter().sum::<f32>() / (n * k_members) as f32;
-            let dl_dall = c0.net.backward_extra(dq, n)?;
-            for (g, row) in g_abar
-                .chunks_exact_mut(ACTION_DIM)
-                .zip(dl_dall.chunks_exact(aw))
-            {
-                for slot in row.chunks_exact(ACTION_DIM) {
-                    g[0] += slot[0];
-                    g[1] += slot[1];
-                }
-            }
-        }
-
-        // dā/dz_j = w_j (μ_j − ā)  (softmax Jacobian)
-        for (j, gz) in self.grad_z.iter_mut().enumerate() {
-            let mut sum = 0.0;
-            for ((g, a), murow) in g_abar
-                .chunks_exact(ACTION_DIM)
-                .zip(abar.chunks_exact(ACTION_DIM))
-                .zip(mu.chunks_exact(aw))
-            {
-                let mj = &murow[j * ACTION_DIM..][..ACTION_DIM];
-                sum += g[0] * (mj[0] - a[0]) + g[1] * (mj[1] - a[1]);
-            }
-            *gz = w[j] * sum;
-        }
-        Ok(objective)
-    }
-
     /// The weights and configuration, for an agent file.
     pub fn weights(&self) -> EnsembleWeights {
         EnsembleWeights {
@@ -600,231 +521,4 @@ impl Agent for Ensemble {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::nn::mlp::gradcheck;
-    use crate::rl::ddpg::bandit;
-
-    fn cfg(k: usize, backbone: Backbone) -> EnsembleConfig {
-        EnsembleConfig {
-            members: k,
-            backbone,
-            ddpg: DdpgConfig {
-                actor_lr: 1e-3,
-                tau: 0.01,
-                ..DdpgConfig::default()
-            },
-            ..EnsembleConfig::default()
-        }
-    }
-
-    /// Bandit batches for an ensemble: random member actions, executed = their mean, reward
-    /// −|executed − TARGET|².
-    fn fill(b: &mut Batch, rng: &mut Rng, k: usize) {
-        bandit::fill(b, rng, 0);
-        set_executed_and_reward(b, k);
-    }
-
-    /// Bandit batches as the trainer makes them: member actions are the members' current
-    /// actions plus exploration noise, so replayed "other members' actions" are close to
-    /// their policies (MADDPG's assumption; with uniformly random others each actor would
-    /// instead aim at the best response to random partners).
-    fn fill_on_policy(b: &mut Batch, rng: &mut Rng, e: &mut Ensemble) {
-        bandit::fill(b, rng, 0);
-        let (k, w, sd) = (e.members(), b.action_dim, b.state_dim);
-        let mut m = vec![0.0; 2 * k];
-        for i in 0..b.len {
-            e.member_actions(&b.s[i * sd..][..sd], &mut m).unwrap();
-            for (dst, &a) in b.a[i * w..][..2 * k].iter_mut().zip(&m) {
-                *dst = (a + 0.3 * rng.normal() as f32).clamp(-1.0, 1.0);
-            }
-        }
-        set_executed_and_reward(b, k);
-    }
-
-    fn set_executed_and_reward(b: &mut Batch, k: usize) {
-        let w = b.action_dim;
-        for i in 0..b.len {
-            let row = &mut b.a[i * w..][..w];
-            let (mut m0, mut m1) = (0.0, 0.0);
-            for a in row[..2 * k].chunks_exact(2) {
-                m0 += a[0] / k as f32;
-                m1 += a[1] / k as f32;
-            }
-            row[2 * k] = m0;
-            row[2 * k + 1] = m1;
-            b.r[i] = -((m0 - bandit::TARGET[0]).powi(2) + (m1 - bandit::TARGET[1]).powi(2));
-        }
-    }
-
-    #[test]
-    fn five_member_critics_see_the_state_and_all_ten_actions() {
-        let e = Ensemble::new(EnsembleConfig::default(), 7, 1).unwrap();
-        assert_eq!(e.members(), 5);
-        assert_eq!(e.replay_action_dim(), 12);
-        for k in 0..5 {
-            let critics: Vec<_> = e.critic_nets(k).unwrap().collect();
-            assert_eq!(critics.len(), 1);
-            let c = critics[0];
-            assert_eq!(c.extra_dim(), 10);
-            assert_eq!(c.layer(2).in_dim(), 64 + 10);
-            assert_eq!(c.param_count(), 512 + 4160 + (74 * 64 + 64) + 2080 + 33);
-            assert_eq!(e.actor_net(k).unwrap().param_count(), 642);
-        }
-        let td3 = Ensemble::new(cfg(5, Backbone::Td3), 7, 1).unwrap();
-        assert_eq!(td3.critic_nets(0).unwrap().count(), 2);
-    }
-
-    #[test]
-    fn ensemble_critic_gradients_match_finite_differences() {
-        let e = Ensemble::new(EnsembleConfig::default(), 7, 2).unwrap();
-        let mut c = e.critic_nets(0).unwrap().next().unwrap().clone();
-        let last = c.layer_count() - 1;
-        c.layer_params_mut(last)
-            .iter_mut()
-            .for_each(|v| *v *= 300.0);
-        gradcheck::check(&mut c, 3, 11, 5, 3e-3);
-    }
-
-    #[test]
-    fn action_is_the_mean_of_member_actions() {
-        let mut e = Ensemble::new(cfg(3, Backbone::Ddpg), 4, 3).unwrap();
-        let s = [0.3, -0.1, 0.8, 0.0];
-        let mut m = [0.0; 6];
-        e.member_actions(&s, &mut m).unwrap();
-        let a = e.act(&s).unwrap();
-        let w = 1.0f32 / 3.0;
-        assert_eq!(a[0], 0.0 + w * m[0] + w * m[2] + w * m[4]);
-        assert_ne!(m[0], m[2], "members should start from different weights");
-        assert!(e.combine(&m[..4]).is_err());
-    }
-
-    fn learns_bandit(backbone: Backbone, learned_weights: bool) {
-        let k = 3;
-        let mut e = Ensemble::new(
-            EnsembleConfig {
-                learned_weights,
-                ..cfg(k, backbone)
-            },
-            3,
-            7,
-        )
-        .unwrap();
-        let mut rng = Rng::new(8);
-        let mut b = Batch::new(64, 3, e.replay_action_dim());
-        let s = [0.2, -0.4, 0.1];
-        let before = bandit::miss(e.act(&s).unwrap());
-        for _ in 0..1000 {
-            fill_on_policy(&mut b, &mut rng, &mut e);
-            e.update(&b).unwrap();
-        }
-        let after = bandit::miss(e.act(&s).unwrap());
-        assert!(
-            after < 0.15 && after < before,
-            "{backbone:?}: mean action did not reach the target: {before} → {after}"
-        );
-        let w = e.member_weights();
-        assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-5);
-        if learned_weights {
-            assert!(
-                w.iter().any(|&v| (v - 1.0 / 3.0).abs() > 1e-4),
-                "weights never moved: {w:?}"
-            );
-        }
-    }
-
-    #[test]
-    fn ddpg_ensemble_learns_a_one_step_bandit() {
-        learns_bandit(Backbone::Ddpg, false);
-    }
-
-    #[test]
-    fn td3_ensemble_with_learned_weights_learns_a_one_step_bandit() {
-        learns_bandit(Backbone::Td3, true);
-    }
-
-    #[test]
-    fn weight_gradient_matches_finite_differences() {
-        let mut e = Ensemble::new(
-            EnsembleConfig {
-                learned_weights: true,
-                ..cfg(3, Backbone::Ddpg)
-            },
-            3,
-            4,
-        )
-        .unwrap();
-        // Give the critics a non-trivial slope in the actions.
-        for m in e.members.iter_mut() {
-            let last = m.critics[0].net.layer_count() - 1;
-            m.critics[0]
-                .net
-                .layer_params_mut(last)
-                .iter_mut()
-                .for_each(|v| *v *= 300.0);
-        }
-        e.logits.copy_from_slice(&[0.3, -0.2, 0.5]);
-        let mut rng = Rng::new(6);
-        let n = 8;
-        let s: Vec<f32> = (0..n * 3).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
-        e.weight_gradient(&s, n).unwrap();
-        let g = e.grad_z.clone();
-        let h = 1e-2;
-        for (j, &gj) in g.iter().enumerate() {
-            let z = e.logits[j];
-            e.logits[j] = z + h;
-            let jp = e.weight_gradient(&s, n).unwrap() as f64;
-            e.logits[j] = z - h;
-            let jm = e.weight_gradient(&s, n).unwrap() as f64;
-            e.logits[j] = z;
-            // grad_z is of the loss −objective.
-            let num = -(jp - jm) / (2.0 * h as f64);
-            assert!(
-                (num - gj as f64).abs() < 1e-4 + 2e-2 * num.abs(),
-                "logit {j}: {num} vs {gj}"
-            );
-        }
-        assert!(g.iter().any(|v| v.abs() > 1e-5), "degenerate test: {g:?}");
-    }
-
-    #[test]
-    fn save_load_round_trip_gives_bit_identical_actions() {
-        let mut e = Ensemble::new(
-            EnsembleConfig {
-                learned_weights: true,
-                ..cfg(2, Backbone::Td3)
-            },
-            7,
-            3,
-        )
-        .unwrap();
-        let mut b = Batch::new(16, 7, e.replay_action_dim());
-        let mut rng = Rng::new(2);
-        for _ in 0..4 {
-            fill(&mut b, &mut rng, 2);
-            e.update(&b).unwrap();
-        }
-        let mut f = Ensemble::from_json(&e.to_json().unwrap()).unwrap();
-        let s = [0.1, 0.2, -0.3, 0.4, 0.5, -0.6, 0.7];
-        assert_eq!(
-            e.act(&s).unwrap().map(f32::to_bits),
-            f.act(&s).unwrap().map(f32::to_bits)
-        );
-        assert_eq!(e.weights(), f.weights());
-        let mut w = e.weights();
-        w.members.pop();
-        assert!(Ensemble::from_weights(&w)
-            .unwrap_err()
-            .0
-            .contains("2 members"));
-    }
-
-    #[test]
-    fn member_counts_outside_one_to_eight_are_rejected() {
-        for k in [0, 9] {
-            let err = Ensemble::new(cfg(k, Backbone::Ddpg), 7, 0).unwrap_err();
-            assert!(err.0.contains("members"), "{err}");
-        }
-        assert!(Ensemble::new(cfg(8, Backbone::Ddpg), 7, 0).is_ok());
-    }
-}
+mod tests;
