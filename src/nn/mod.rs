@@ -8,6 +8,8 @@
 
 pub mod adam;
 pub mod dense;
+#[cfg(test)]
+pub(crate) mod gradcheck;
 pub mod init;
 pub mod matmul;
 pub mod mlp;

@@ -126,7 +126,7 @@ pub(crate) fn ensure_len(v: &mut Vec<f32>, n: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nn::mlp::gradcheck;
+    use crate::nn::gradcheck;
 
     #[test]
     fn paper_nets_have_the_table_iii_and_iv_parameter_counts() {

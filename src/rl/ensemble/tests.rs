@@ -1,7 +1,7 @@
 //! Tests of the ensemble: shapes, gradients, learning a bandit, agent files.
 
 use super::*;
-use crate::nn::mlp::gradcheck;
+use crate::nn::gradcheck;
 use crate::rl::ddpg::bandit;
 
 /// A small, fast-learning configuration for tests.
