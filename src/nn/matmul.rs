@@ -91,6 +91,44 @@ macro_rules! multiversion {
 }
 pub(crate) use multiversion;
 
+multiversion! {
+    /// `dst[cols×rows] = srcᵀ` for `src` stored `[rows×cols]`: the backward pass transposes
+    /// weights so `δ·Wᵀ` runs through the tiled product. Works in 8×8 blocks, which LLVM turns
+    /// into register shuffles instead of one strided scalar store per element.
+    pub fn transpose(rows: usize, cols: usize, src: &[f32], dst: &mut [f32]) {
+        const B: usize = 8;
+        let (src, dst) = (&src[..rows * cols], &mut dst[..rows * cols]);
+        let mut i0 = 0;
+        while i0 + B <= rows {
+            let mut j0 = 0;
+            while j0 + B <= cols {
+                let mut blk = [[0f32; B]; B];
+                for (ii, row) in blk.iter_mut().enumerate() {
+                    row.copy_from_slice(&src[(i0 + ii) * cols + j0..][..B]);
+                }
+                for jj in 0..B {
+                    let d = &mut dst[(j0 + jj) * rows + i0..][..B];
+                    for (ii, v) in d.iter_mut().enumerate() {
+                        *v = blk[ii][jj];
+                    }
+                }
+                j0 += B;
+            }
+            for j in j0..cols {
+                for ii in 0..B {
+                    dst[j * rows + i0 + ii] = src[(i0 + ii) * cols + j];
+                }
+            }
+            i0 += B;
+        }
+        for i in i0..rows {
+            for j in 0..cols {
+                dst[j * rows + i] = src[i * cols + j];
+            }
+        }
+    }
+}
+
 /// Row blocks of `R` rows by 16-column tiles; leftover columns (fewer than 16, e.g. the 1- and
 /// 2-wide output layers) go through [`narrow`], which vectorises along rows instead.
 #[inline(always)]
@@ -102,14 +140,23 @@ fn gemm_generic<const TA: bool, const R: usize>(
     b: &[f32],
     c: &mut [f32],
 ) {
-    let full = n - n % COLS;
+    // Columns 0..full16 in 16-wide tiles, then at most one 8-wide tile (the ensemble critic's
+    // 10 action inputs), then the rest narrow.
+    let full16 = n - n % COLS;
+    let full = if n - full16 >= COLS / 2 {
+        full16 + COLS / 2
+    } else {
+        full16
+    };
     let mut i0 = 0;
     while i0 + R <= m {
-        tiles::<TA, R>(i0, full, m, k, n, a, b, c);
+        tiles::<TA, R, COLS>(i0, 0, full16, m, k, n, a, b, c);
+        tiles::<TA, R, { COLS / 2 }>(i0, full16, full, m, k, n, a, b, c);
         i0 += R;
     }
     while i0 < m {
-        tiles::<TA, 1>(i0, full, m, k, n, a, b, c);
+        tiles::<TA, 1, COLS>(i0, 0, full16, m, k, n, a, b, c);
+        tiles::<TA, 1, { COLS / 2 }>(i0, full16, full, m, k, n, a, b, c);
         i0 += 1;
     }
     let mut j0 = full;
@@ -122,22 +169,14 @@ fn gemm_generic<const TA: bool, const R: usize>(
     }
 }
 
-/// Element (i, p) of the left operand.
-#[inline(always)]
-fn a_at<const TA: bool>(a: &[f32], m: usize, k: usize, i: usize, p: usize) -> f32 {
-    if TA {
-        a[p * m + i]
-    } else {
-        a[i * k + p]
-    }
-}
-
-/// Rows `i0..i0 + R`, columns `0..full` (a multiple of 16) of `c`.
+/// Rows `i0..i0 + R`, columns `j_begin..j_end` (a multiple of `C` wide) of `c`, in tiles of
+/// `R × C` held in registers.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn tiles<const TA: bool, const R: usize>(
+fn tiles<const TA: bool, const R: usize, const C: usize>(
     i0: usize,
-    full: usize,
+    j_begin: usize,
+    j_end: usize,
     m: usize,
     k: usize,
     n: usize,
@@ -145,25 +184,40 @@ fn tiles<const TA: bool, const R: usize>(
     b: &[f32],
     c: &mut [f32],
 ) {
-    let mut j0 = 0;
-    while j0 < full {
-        let mut acc = [[0f32; COLS]; R];
+    let mut j0 = j_begin;
+    while j0 < j_end {
+        let mut acc = [[0f32; C]; R];
         for (r, row) in acc.iter_mut().enumerate() {
-            row.copy_from_slice(&c[(i0 + r) * n + j0..][..COLS]);
+            row.copy_from_slice(&c[(i0 + r) * n + j0..][..C]);
         }
-        for p in 0..k {
-            let brow = &b[p * n + j0..][..COLS];
-            for (r, row) in acc.iter_mut().enumerate() {
-                let ar = a_at::<TA>(a, m, k, i0 + r, p);
-                for (cq, &bq) in row.iter_mut().zip(brow.iter()) {
-                    *cq += ar * bq;
+        if TA {
+            for p in 0..k {
+                let brow = &b[p * n + j0..][..C];
+                for (r, row) in acc.iter_mut().enumerate() {
+                    let ar = a[p * m + i0 + r];
+                    for (cq, &bq) in row.iter_mut().zip(brow.iter()) {
+                        *cq += ar * bq;
+                    }
+                }
+            }
+        } else {
+            // One slice per row, each known to hold k values, so the loop over p needs no
+            // bounds checks (eight per step otherwise).
+            let rows: [&[f32]; R] = std::array::from_fn(|r| &a[(i0 + r) * k..][..k]);
+            for p in 0..k {
+                let brow = &b[p * n + j0..][..C];
+                for (row, ar) in acc.iter_mut().zip(rows.iter()) {
+                    let ar = ar[p];
+                    for (cq, &bq) in row.iter_mut().zip(brow.iter()) {
+                        *cq += ar * bq;
+                    }
                 }
             }
         }
         for (r, row) in acc.iter().enumerate() {
-            c[(i0 + r) * n + j0..][..COLS].copy_from_slice(row);
+            c[(i0 + r) * n + j0..][..C].copy_from_slice(row);
         }
-        j0 += COLS;
+        j0 += C;
     }
 }
 
@@ -188,11 +242,26 @@ fn narrow<const TA: bool, const W: usize>(
                 *v = c[(i0 + r) * n + j0 + q];
             }
         }
+        // Rows past the end repeat the last row; their results are never stored.
+        let row_slices: [&[f32]; RB] = std::array::from_fn(|r| {
+            let i = i0 + r.min(rows - 1);
+            if TA {
+                &a[..0]
+            } else {
+                &a[i * k..][..k]
+            }
+        });
         for p in 0..k {
             let bp = &b[p * n + j0..][..W];
             let mut av = [0f32; RB];
-            for (r, v) in av[..rows].iter_mut().enumerate() {
-                *v = a_at::<TA>(a, m, k, i0 + r, p);
+            if TA {
+                for (r, v) in av[..rows].iter_mut().enumerate() {
+                    *v = a[p * m + i0 + r];
+                }
+            } else {
+                for (v, row) in av.iter_mut().zip(row_slices.iter()) {
+                    *v = row[p];
+                }
             }
             for (col, &bq) in acc.iter_mut().zip(bp.iter()) {
                 for (cv, &ar) in col.iter_mut().zip(av.iter()) {
@@ -235,6 +304,8 @@ mod tests {
             (3, 2, 1),
             (64, 64, 32),
             (9, 17, 66),
+            (13, 9, 10),
+            (6, 5, 26),
         ] {
             let a: Vec<f32> = (0..m * k).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
             let b: Vec<f32> = (0..k * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
@@ -254,6 +325,9 @@ mod tests {
                     at[p * m + i] = a[i * k + p];
                 }
             }
+            let mut at2 = vec![0.0; m * k];
+            transpose(m, k, &a, &mut at2);
+            assert_eq!(at2, at, "transpose {m}×{k}");
             let mut got_t = c0.clone();
             gemm_tn_acc(m, k, n, &at, &b, &mut got_t);
             assert_eq!(got_t, want, "gemm_tn_acc {m}×{k}×{n}");

@@ -10,6 +10,8 @@ pub mod adam;
 pub mod cnn;
 pub mod conv;
 pub mod dense;
+#[cfg(test)]
+pub(crate) mod gradcheck;
 pub mod init;
 pub mod matmul;
 pub mod mlp;

@@ -13,7 +13,6 @@
 use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
 use super::replay::Batch;
 use super::{Agent, UpdateStats};
-use crate::nn::mlp::Backprop;
 use crate::nn::{mse_loss, NnError};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -188,6 +187,8 @@ impl Ddpg {
     }
 
     /// One DDPG update (critic step, actor step, soft target updates) from a minibatch.
+    /// Returns an error if the batch has the wrong shape or the weights became NaN or
+    /// infinite; a diverged learner should be discarded (or reloaded from a saved file).
     pub fn update(&mut self, b: &Batch) -> Result<UpdateStats, NnError> {
         b.validate(self.state_dim, self.action_dim)?;
         let n = b.len;
@@ -206,9 +207,7 @@ impl Ddpg {
         let q = self.critic.net.forward(&b.s, &b.a, n)?;
         let critic_loss = mse_loss(q, &self.y[..n], &mut self.dq[..n])?;
         self.critic.net.zero_grads();
-        self.critic
-            .net
-            .backward(&self.dq[..n], n, Backprop::Params)?;
+        self.critic.net.backward_params(&self.dq[..n], n)?;
         self.critic.step()?;
 
         // Actor: ascend 1/N Σ ∇_a Q(s, a)|_{a=μ(s)} ∇_θ μ(s), i.e. minimise −mean Q(s, μ(s))
@@ -216,12 +215,9 @@ impl Ddpg {
         let q_pi = self.critic.net.forward(&b.s, a_pi, n)?;
         let actor_q = q_pi.iter().sum::<f32>() / n as f32;
         self.dq[..n].fill(-1.0 / n as f32);
-        self.critic
-            .net
-            .backward(&self.dq[..n], n, Backprop::ExtraInputOnly)?;
-        let dl_da = self.critic.net.grad_extra(n);
+        let dl_da = self.critic.net.backward_extra(&self.dq[..n], n)?;
         self.actor.net.zero_grads();
-        self.actor.net.backward(dl_da, n, Backprop::Params)?;
+        self.actor.net.backward_params(dl_da, n)?;
         self.actor.step()?;
 
         // θ' ← τθ + (1 − τ)θ'
@@ -356,6 +352,26 @@ mod tests {
         assert!(
             after < 0.15,
             "actor did not move to the target: {before} → {after}"
+        );
+    }
+
+    #[test]
+    fn same_seed_and_batches_give_bit_identical_training() {
+        let run = || {
+            let mut d = Ddpg::new(fast_cfg(), 7, 2, 11).unwrap();
+            let mut rng = Rng::new(12);
+            let mut b = Batch::new(64, 7, 2);
+            for _ in 0..10 {
+                bandit::fill(&mut b, &mut rng, 0);
+                d.update(&b).unwrap();
+            }
+            d.weights()
+        };
+        assert_eq!(run(), run());
+        let other = Ddpg::new(fast_cfg(), 7, 2, 13).unwrap();
+        assert_ne!(
+            other.weights().actor,
+            Ddpg::new(fast_cfg(), 7, 2, 11).unwrap().weights().actor
         );
     }
 
