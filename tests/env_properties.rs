@@ -1,4 +1,5 @@
 //! Properties of long random runs, bad input and determinism.
+#![cfg(not(target_arch = "wasm32"))]
 
 use core::f64::consts::PI;
 
