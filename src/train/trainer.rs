@@ -70,7 +70,7 @@ impl TrainConfig {
     pub fn preset(method: Method) -> TrainConfig {
         let mut policy = PolicyConfig::default();
         // Lillicrap's τ = 0.001 barely moves the targets in a 400-episode budget (~50k updates);
-        // 0.005 learned clearly better here (docs/results.md, "Defaults").
+        // 0.005 learned clearly better here (docs/tuning.md).
         policy.net.tau = 0.005;
         let mut cfg = TrainConfig {
             method,
