@@ -32,7 +32,7 @@ RUST_SOURCES := $(shell find src -name '*.rs') Cargo.toml Cargo.lock
 NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
-        setup-npm setup-chromium wasm test-native test-wasm-node test-e2e
+        setup-npm setup-chromium wasm bench-wasm test-native test-wasm-node test-e2e
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -111,7 +111,13 @@ package: setup
 	node pkg-config/shape.mjs pkg/package.json
 
 bench:
-	cargo run --release --bin racer -- bench env
+	cargo run --release --bin racer -- bench env --json
+	cargo run --release --bin racer -- bench learn --json
+
+# The same numbers inside wasm on node (a release build for the nodejs target in target/).
+bench-wasm: setup
+	wasm-pack build --target nodejs --release --out-dir target/pkg-node --no-pack
+	node tests/bench/wasm.mjs target/pkg-node 3
 
 fmt:
 	cargo fmt --all -- --check

@@ -8,10 +8,12 @@
 
 use wasm_bindgen::prelude::*;
 
+mod bench;
 mod car;
 mod env;
 mod track;
 
+pub use bench::{bench_env, bench_learn};
 pub use car::car_shape;
 pub use env::{WasmEnv, ACTION_LEN, CAR_STATE_FIELDS, CAR_STATE_LEN};
 pub use track::{track_geometry, TrackGeometry, FLOATS_PER_QUAD};
