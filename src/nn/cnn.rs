@@ -20,10 +20,11 @@
 //! layout, layer after layer (a conv kernel `[k][k][in][out]`, a dense kernel `[in][out]` then
 //! its bias), so an Adam step, a soft target update or a finiteness check is one loop.
 
-use super::conv::{check_count, Conv2d, ConvShape, NnError};
+use super::conv::{Conv2d, ConvShape};
+use super::dense::{Activation, Dense};
+use super::{check_len, NnError};
 use crate::rng::Rng;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
-use temp_dense::{Activation, Dense};
 
 /// Height of a frame fed to the nets (the 96-row observation without its 12-row dashboard).
 pub const FRAME_H: usize = 84;
@@ -230,13 +231,8 @@ impl CnnNet {
 
     /// Forward pass of `batch` stacked NHWC frames `pixels` with the extra input `extra`.
     fn forward(&mut self, pixels: &[u8], extra: &[f32], batch: usize) -> Result<&[f32], NnError> {
-        let name = self.name;
-        check_count(
-            &format!("{name} frames"),
-            pixels.len(),
-            batch * self.input_len(),
-        )?;
-        check_count(&format!("{name} actions"), extra.len(), batch * self.extra)?;
+        check_net_len(self.name, "frames", pixels, batch * self.input_len())?;
+        check_net_len(self.name, "actions", extra, batch * self.extra)?;
         let (f, e) = (self.features(), self.extra);
         let CnnNet {
             convs,
@@ -270,13 +266,9 @@ impl CnnNet {
 
     /// Backward pass for the last forward pass; returns `dL/d(extra)`.
     fn backward(&mut self, grad_out: &[f32], mode: Backprop) -> Result<&[f32], NnError> {
-        let (batch, name) = (self.batch, self.name);
+        let batch = self.batch;
         let out_dim = self.dense[self.dense.len() - 1].out_dim();
-        check_count(
-            &format!("{name} output gradient"),
-            grad_out.len(),
-            batch * out_dim,
-        )?;
+        check_net_len(self.name, "output gradient", grad_out, batch * out_dim)?;
         let (f, e, nc) = (self.features(), self.extra, self.convs.len());
         let CnnNet {
             convs,
@@ -288,23 +280,21 @@ impl CnnNet {
             grad_extra,
             ..
         } = self;
-        // Each layer's parameter and gradient slices, split so that all can be borrowed at once.
-        let mut grad_slices = Vec::with_capacity(offsets.len() - 1);
-        let mut rest = &mut grads[..];
-        for w in offsets.windows(2) {
-            let (head, tail) = rest.split_at_mut(w[1] - w[0]);
-            grad_slices.push(Some(head));
-            rest = tail;
+        // Layer `l`'s gradient slice, or none when only `dL/d(extra)` is wanted. A macro, not a
+        // closure: a closure cannot hand out `&mut` borrows of what it captured.
+        macro_rules! grad_of {
+            ($l:expr) => {
+                match mode {
+                    Backprop::Full => Some(&mut grads[offsets[$l]..offsets[$l + 1]]),
+                    Backprop::ExtraOnly => None,
+                }
+            };
         }
-        let mut grad_of = |l: usize| match mode {
-            Backprop::Full => grad_slices[l].take(),
-            Backprop::ExtraOnly => None,
-        };
         let slice = |l: usize| &params[offsets[l]..offsets[l + 1]];
         for l in (0..dense.len()).rev() {
             let (now, later) = dense.split_at_mut(l + 1);
             let g_out = later.first().map_or(grad_out, |d| d.grad_in(batch));
-            now[l].backward(slice(nc + l), grad_of(nc + l), g_out, batch, true)?;
+            now[l].backward(slice(nc + l), grad_of!(nc + l), g_out, batch, true)?;
         }
         let g_head = dense[0].grad_in(batch);
         grad_features.resize(batch * f, 0.0);
@@ -319,7 +309,7 @@ impl CnnNet {
                 let g_out = later
                     .first()
                     .map_or(&grad_features[..], |c| c.grad_in(batch));
-                now[l].backward(slice(l), grad_of(l), g_out, batch, l > 0)?;
+                now[l].backward(slice(l), grad_of!(l), g_out, batch, l > 0)?;
             }
         }
         Ok(&self.grad_extra[..batch * e])
@@ -392,12 +382,8 @@ impl CnnNet {
                 )));
             }
             let k_len: usize = shape.iter().product();
-            check_count(&format!("{what} kernel"), lw.kernel.len(), k_len)?;
-            check_count(
-                &format!("{what} bias"),
-                lw.bias.len(),
-                info.param_count - k_len,
-            )?;
+            check_len(&format!("{what} kernel"), &lw.kernel, k_len)?;
+            check_len(&format!("{what} bias"), &lw.bias, info.param_count - k_len)?;
         }
         for (l, lw) in w.layers.iter().enumerate() {
             let p = &mut self.params[self.offsets[l]..self.offsets[l + 1]];
@@ -406,6 +392,16 @@ impl CnnNet {
             bias.copy_from_slice(&lw.bias);
         }
         Ok(())
+    }
+}
+
+/// [`check_len`] with the message `"{net} {what}"`, built only on error: the passes run this
+/// on every call, and a `format!` each time would allocate in the training loop.
+fn check_net_len<T>(net: &str, what: &str, slice: &[T], expected: usize) -> Result<(), NnError> {
+    if slice.len() == expected {
+        Ok(())
+    } else {
+        check_len(&format!("{net} {what}"), slice, expected)
     }
 }
 
@@ -521,12 +517,8 @@ impl CnnCritic {
         actions: &[f32],
     ) -> Result<&[f32], NnError> {
         let batch = batch_of("CnnCritic actions", actions.len(), CRITIC_ACTION_INPUTS)?;
-        check_count(
-            "CnnCritic previous frames",
-            prev_frames.len(),
-            batch * FRAME_LEN,
-        )?;
-        check_count("CnnCritic frames", frames.len(), batch * FRAME_LEN)?;
+        check_len("CnnCritic previous frames", prev_frames, batch * FRAME_LEN)?;
+        check_len("CnnCritic frames", frames, batch * FRAME_LEN)?;
         self.stacked.resize(2 * batch * FRAME_LEN, 0);
         let pixels = prev_frames
             .chunks_exact(FRAME_C)
@@ -651,149 +643,6 @@ fn bench_update_passes(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnErr
         let elapsed = now() - start;
         if elapsed >= seconds {
             return Ok(updates as f64 / elapsed);
-        }
-    }
-}
-
-/// Temporary: replaced by nn::dense at merge. A minimal dense layer with the same interface as
-/// the nn branch's `nn::dense::Dense` (parameters passed in as `W` `[in×out]` then `b`).
-mod temp_dense {
-    use super::super::conv::{check_count, NnError};
-
-    /// The non-linearity after a dense layer.
-    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-    pub enum Activation {
-        Identity,
-        Relu,
-        Tanh,
-    }
-
-    /// A dense layer's shape and activation, plus its forward/backward scratch.
-    #[derive(Clone, Debug)]
-    pub struct Dense {
-        in_dim: usize,
-        out_dim: usize,
-        activation: Activation,
-        x: Vec<f32>,
-        y: Vec<f32>,
-        delta: Vec<f32>,
-        grad_in: Vec<f32>,
-    }
-
-    impl Dense {
-        pub fn new(in_dim: usize, out_dim: usize, activation: Activation) -> Self {
-            Dense {
-                in_dim,
-                out_dim,
-                activation,
-                x: Vec::new(),
-                y: Vec::new(),
-                delta: Vec::new(),
-                grad_in: Vec::new(),
-            }
-        }
-
-        pub fn in_dim(&self) -> usize {
-            self.in_dim
-        }
-
-        pub fn out_dim(&self) -> usize {
-            self.out_dim
-        }
-
-        pub fn param_len(&self) -> usize {
-            self.in_dim * self.out_dim + self.out_dim
-        }
-
-        pub fn forward(
-            &mut self,
-            params: &[f32],
-            x: &[f32],
-            batch: usize,
-        ) -> Result<&[f32], NnError> {
-            check_count("dense params", params.len(), self.param_len())?;
-            check_count("dense input", x.len(), batch * self.in_dim)?;
-            let (w, b) = params.split_at(self.in_dim * self.out_dim);
-            self.x.clear();
-            self.x.extend_from_slice(x);
-            self.y.resize(batch * self.out_dim, 0.0);
-            for (yr, xr) in self
-                .y
-                .chunks_exact_mut(self.out_dim)
-                .zip(x.chunks_exact(self.in_dim))
-            {
-                yr.copy_from_slice(b);
-                for (&xv, wr) in xr.iter().zip(w.chunks_exact(self.out_dim)) {
-                    yr.iter_mut().zip(wr).for_each(|(y, &w)| *y += xv * w);
-                }
-            }
-            match self.activation {
-                Activation::Identity => {}
-                Activation::Relu => self.y.iter_mut().for_each(|v| *v = v.max(0.0)),
-                Activation::Tanh => self.y.iter_mut().for_each(|v| *v = libm::tanhf(*v)),
-            }
-            Ok(&self.y)
-        }
-
-        pub fn output(&self, batch: usize) -> &[f32] {
-            &self.y[..(batch * self.out_dim).min(self.y.len())]
-        }
-
-        pub fn backward(
-            &mut self,
-            params: &[f32],
-            grads: Option<&mut [f32]>,
-            grad_out: &[f32],
-            batch: usize,
-            want_grad_in: bool,
-        ) -> Result<(), NnError> {
-            check_count("dense params", params.len(), self.param_len())?;
-            check_count(
-                "dense output gradient",
-                grad_out.len(),
-                batch * self.out_dim,
-            )?;
-            check_count("dense saved output", self.y.len(), batch * self.out_dim)?;
-            let (n_in, n_out) = (self.in_dim, self.out_dim);
-            self.delta.resize(batch * n_out, 0.0);
-            for (d, (&y, &g)) in self.delta.iter_mut().zip(self.y.iter().zip(grad_out)) {
-                *d = match self.activation {
-                    Activation::Identity => g,
-                    Activation::Relu if y > 0.0 => g,
-                    Activation::Relu => 0.0,
-                    Activation::Tanh => g * (1.0 - y * y),
-                };
-            }
-            if let Some(g) = grads {
-                check_count("dense param gradients", g.len(), self.param_len())?;
-                let (dw, db) = g.split_at_mut(n_in * n_out);
-                for (xr, dr) in self
-                    .x
-                    .chunks_exact(n_in)
-                    .zip(self.delta.chunks_exact(n_out))
-                {
-                    for (&xv, gr) in xr.iter().zip(dw.chunks_exact_mut(n_out)) {
-                        gr.iter_mut().zip(dr).for_each(|(g, &d)| *g += xv * d);
-                    }
-                    db.iter_mut().zip(dr).for_each(|(g, &d)| *g += d);
-                }
-            }
-            if want_grad_in {
-                let w = &params[..n_in * n_out];
-                self.grad_in.resize(batch * n_in, 0.0);
-                for (gr, dr) in
-                    (self.grad_in.chunks_exact_mut(n_in)).zip(self.delta.chunks_exact(n_out))
-                {
-                    for (gi, wr) in gr.iter_mut().zip(w.chunks_exact(n_out)) {
-                        *gi = wr.iter().zip(dr).map(|(&w, &d)| w * d).sum();
-                    }
-                }
-            }
-            Ok(())
-        }
-
-        pub fn grad_in(&self, batch: usize) -> &[f32] {
-            &self.grad_in[..(batch * self.in_dim).min(self.grad_in.len())]
         }
     }
 }

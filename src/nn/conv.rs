@@ -2,7 +2,7 @@
 //! (batch, height, width, channels) row-major slices, valid padding, a square `k×k` kernel with
 //! a stride, no bias (the tables count none: 5·5·3·16 = 1200) and an optional ReLU.
 //!
-//! Like [`crate::nn::cnn`]'s dense layers, the layer does not own its weights: the network keeps
+//! Like [`crate::nn::Dense`], the layer does not own its weights: the network keeps
 //! every parameter in one flat vector and hands each layer its slice, laid out as Keras stores a
 //! `Conv2D` kernel, `[k][k][in_c][out_c]` row-major. The layer owns only scratch buffers, grown
 //! to the largest batch seen and then reused, so training does not allocate.
@@ -13,31 +13,7 @@
 //! no fused multiply-add is used, so native (scalar, SSE, AVX2) and wasm builds are
 //! bit-identical.
 
-/// The error type of the nets: a message saying what was wrong and what was expected.
-///
-/// Temporary: identical to `nn::NnError` of the nn branch; replaced by `use super::NnError` at
-/// merge.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct NnError(pub String);
-
-impl std::fmt::Display for NnError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for NnError {}
-
-/// Returns an error naming `what` unless `len` is exactly `expected`.
-pub(crate) fn check_count(what: &str, len: usize, expected: usize) -> Result<(), NnError> {
-    if len == expected {
-        Ok(())
-    } else {
-        Err(NnError(format!(
-            "{what}: expected {expected} values, got {len}"
-        )))
-    }
-}
+use super::{check_len, NnError};
 
 /// The geometry of one convolution: input height, width and channels, output channels, kernel
 /// size and stride. Only valid geometries can be built (see [`ConvShape::new`]).
@@ -203,7 +179,7 @@ impl Conv2d {
         input: &[f32],
         batch: usize,
     ) -> Result<&[f32], NnError> {
-        check_count("conv input", input.len(), batch * self.shape.input_len())?;
+        check_len("conv input", input, batch * self.shape.input_len())?;
         self.saved.values.clear();
         self.saved.values.extend_from_slice(input);
         self.saved.from_pixels = false;
@@ -218,7 +194,7 @@ impl Conv2d {
         pixels: &[u8],
         batch: usize,
     ) -> Result<&[f32], NnError> {
-        check_count("conv input", pixels.len(), batch * self.shape.input_len())?;
+        check_len("conv input", pixels, batch * self.shape.input_len())?;
         self.saved.pixels.clear();
         self.saved.pixels.extend_from_slice(pixels);
         self.saved.from_pixels = true;
@@ -227,7 +203,7 @@ impl Conv2d {
 
     fn forward_saved(&mut self, weights: &[f32], batch: usize) -> Result<&[f32], NnError> {
         let s = self.shape;
-        check_count("conv weights", weights.len(), s.param_len())?;
+        check_len("conv weights", weights, s.param_len())?;
         let (rows, patch, out_c) = (batch * s.positions(), s.patch_len(), s.out_c);
         grow(&mut self.out, rows * out_c);
         let out = &mut self.out[..rows * out_c];
@@ -266,12 +242,8 @@ impl Conv2d {
         want_grad_in: bool,
     ) -> Result<(), NnError> {
         let s = self.shape;
-        check_count("conv weights", weights.len(), s.param_len())?;
-        check_count(
-            "conv output gradient",
-            grad_out.len(),
-            batch * s.output_len(),
-        )?;
+        check_len("conv weights", weights, s.param_len())?;
+        check_len("conv output gradient", grad_out, batch * s.output_len())?;
         if batch != self.batch {
             return Err(NnError(format!(
                 "conv backward: batch {batch} but the last forward pass had batch {}",
@@ -291,7 +263,7 @@ impl Conv2d {
             delta.copy_from_slice(grad_out);
         }
         if let Some(g) = &grads {
-            check_count("conv weight gradients", g.len(), s.param_len())?;
+            check_len("conv weight gradients", g, s.param_len())?;
         }
         if want_grad_in {
             for (i, wrow) in weights.chunks_exact(out_c).enumerate() {

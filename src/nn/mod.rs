@@ -38,8 +38,9 @@ impl std::fmt::Display for NnError {
 
 impl std::error::Error for NnError {}
 
-/// Returns an error naming `what` unless `slice` holds exactly `expected` values.
-pub(crate) fn check_len(what: &str, slice: &[f32], expected: usize) -> Result<(), NnError> {
+/// Returns an error naming `what` unless `slice` holds exactly `expected` values (f32
+/// activations or u8 pixels alike).
+pub(crate) fn check_len<T>(what: &str, slice: &[T], expected: usize) -> Result<(), NnError> {
     if slice.len() == expected {
         Ok(())
     } else {
