@@ -110,21 +110,26 @@ pub struct LayerInfo {
 }
 
 /// The weights of one layer as stored in agent files.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-struct LayerWeights {
-    name: String,
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CnnLayerWeights {
+    /// Layer name as in [`LayerInfo::name`].
+    pub name: String,
     /// `[k, k, in, out]` for a convolution, `[in, out]` for a dense layer.
-    kernel_shape: Vec<usize>,
-    kernel: Vec<f32>,
+    pub kernel_shape: Vec<usize>,
+    /// The kernel, row-major in `kernel_shape`.
+    pub kernel: Vec<f32>,
     /// Empty for a convolution (they have no bias).
-    bias: Vec<f32>,
+    pub bias: Vec<f32>,
 }
 
-/// A network's weights as stored in agent files, validated against the architecture on load.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-struct NetWeights {
-    net: String,
-    layers: Vec<LayerWeights>,
+/// A network's weights as stored in agent files, validated against the architecture on load
+/// ([`CnnActor::load_weights`], [`CnnCritic::load_weights`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CnnWeights {
+    /// `"CnnActor"` or `"CnnCritic"`.
+    pub net: String,
+    /// Every parametrised layer, first to last.
+    pub layers: Vec<CnnLayerWeights>,
 }
 
 /// Which gradients a backward pass computes.
@@ -321,20 +326,20 @@ impl CnnNet {
         }
     }
 
-    fn to_weights(&self) -> NetWeights {
+    fn to_weights(&self) -> CnnWeights {
         let mut layers = Vec::new();
         for (l, info) in self.layers().into_iter().enumerate() {
             let p = &self.params[self.offsets[l]..self.offsets[l + 1]];
             let kernel_shape = self.kernel_shape(l);
             let (kernel, bias) = p.split_at(kernel_shape.iter().product());
-            layers.push(LayerWeights {
+            layers.push(CnnLayerWeights {
                 name: info.name,
                 kernel_shape,
                 kernel: kernel.to_vec(),
                 bias: bias.to_vec(),
             });
         }
-        NetWeights {
+        CnnWeights {
             net: self.name.to_string(),
             layers,
         }
@@ -356,7 +361,7 @@ impl CnnNet {
 
     /// Copies `w` into the parameters after checking every layer's name and shapes; on error
     /// the parameters are unchanged.
-    fn load_weights(&mut self, w: &NetWeights) -> Result<(), NnError> {
+    fn load_weights(&mut self, w: &CnnWeights) -> Result<(), NnError> {
         let name = self.name;
         if w.net != name {
             return Err(NnError(format!("expected {name} weights, got {:?}", w.net)));
@@ -459,6 +464,22 @@ macro_rules! shared_net_methods {
         pub fn soft_update_from(&mut self, other: &Self, tau: f32) {
             self.net.soft_update_from(&other.net, tau);
         }
+
+        /// True if no parameter is NaN or infinite (a diverged update makes this false).
+        pub fn all_finite(&self) -> bool {
+            self.net.params.iter().all(|v| v.is_finite())
+        }
+
+        /// The weights layer by layer, for an agent file.
+        pub fn weights(&self) -> CnnWeights {
+            self.net.to_weights()
+        }
+
+        /// Copies `w` into the parameters after checking the net's name and every layer's
+        /// name and shapes; on error the parameters are unchanged.
+        pub fn load_weights(&mut self, w: &CnnWeights) -> Result<(), NnError> {
+            self.net.load_weights(w)
+        }
     };
 }
 
@@ -545,107 +566,28 @@ impl CnnCritic {
     shared_net_methods!();
 }
 
-impl Serialize for CnnActor {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        self.net.to_weights().serialize(s)
-    }
-}
-
-impl<'de> Deserialize<'de> for CnnActor {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let w = NetWeights::deserialize(d)?;
-        let mut actor = CnnActor::new(&mut Rng::new(0));
-        actor
-            .net
-            .load_weights(&w)
-            .map_err(serde::de::Error::custom)?;
-        Ok(actor)
-    }
-}
-
-impl Serialize for CnnCritic {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        self.net.to_weights().serialize(s)
-    }
-}
-
-impl<'de> Deserialize<'de> for CnnCritic {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let w = NetWeights::deserialize(d)?;
-        let mut critic = CnnCritic::new(&mut Rng::new(0));
-        critic
-            .net
-            .load_weights(&w)
-            .map_err(serde::de::Error::custom)?;
-        Ok(critic)
-    }
-}
-
-/// Measures how many "DDPG updates worth" of CNN passes per second run at batch 64, for
-/// `seconds` of wall time read through `now` (seconds, any origin: the library has no clock so
-/// it builds for wasm). One update is: target actor and target critic forward on s′; critic
-/// forward and full backward on (s, a); actor forward, critic forward and `∂Q/∂a` on (s, μ(s)),
-/// actor backward. Optimiser steps are not included. Returns NaN only if a pass reports a shape
-/// error, which would be a bug in this module.
-pub fn bench_cnn_update_pass(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
-    bench_update_passes(seconds, now).unwrap_or(f64::NAN)
-}
-
-fn bench_update_passes(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnError> {
-    const BATCH: usize = 64;
-    let mut rng = Rng::new(1);
-    let mut actor = CnnActor::new(&mut rng);
-    let mut critic = CnnCritic::new(&mut rng);
-    let mut target_actor = actor.clone();
-    let mut target_critic = critic.clone();
-    // Frames t−1, t and t+1 of each transition.
-    let frames: Vec<u8> = (0..3 * BATCH * FRAME_LEN)
-        .map(|_| (rng.next_u64() >> 56) as u8)
-        .collect();
-    let (prev, rest) = frames.split_at(BATCH * FRAME_LEN);
-    let (cur, next) = rest.split_at(BATCH * FRAME_LEN);
-    let actions: Vec<f32> = (0..BATCH * CRITIC_ACTION_INPUTS)
-        .map(|_| rng.uniform_f32(-1.0, 1.0))
-        .collect();
-    let mut next_actions = actions.clone();
-    let mut grad = vec![0.0; BATCH * ACTION_DIM];
-    let grad_q = vec![1.0 / BATCH as f32; BATCH];
-    let start = now();
-    let mut updates = 0u64;
-    loop {
-        // Target: Q'(s', [a, μ'(s')]).
-        let mu_next = target_actor.forward(next)?;
-        for (row, mu) in next_actions
-            .chunks_exact_mut(4)
-            .zip(mu_next.chunks_exact(2))
-        {
-            row[2..].copy_from_slice(mu);
+/// Serde for both nets through [`CnnWeights`], validated on load.
+macro_rules! serde_through_weights {
+    ($net:ident) => {
+        impl Serialize for $net {
+            fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                self.weights().serialize(s)
+            }
         }
-        target_critic.forward(cur, next, &next_actions)?;
-        // Critic regression step.
-        critic.zero_grad();
-        critic.forward(prev, cur, &actions)?;
-        critic.backward(&grad_q)?;
-        // Actor step through ∂Q/∂a.
-        actor.zero_grad();
-        let mu = actor.forward(cur)?;
-        for (row, m) in next_actions.chunks_exact_mut(4).zip(mu.chunks_exact(2)) {
-            row[2..].copy_from_slice(m);
+
+        impl<'de> Deserialize<'de> for $net {
+            fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                let w = CnnWeights::deserialize(d)?;
+                let mut net = $net::new(&mut Rng::new(0));
+                net.load_weights(&w).map_err(serde::de::Error::custom)?;
+                Ok(net)
+            }
         }
-        critic.forward(prev, cur, &next_actions)?;
-        let dq = critic.action_grad(&grad_q)?;
-        for (g, d) in grad.chunks_exact_mut(2).zip(dq.chunks_exact(4)) {
-            g[0] = -d[2];
-            g[1] = -d[3];
-        }
-        actor.backward(&grad)?;
-        updates += 1;
-        let elapsed = now() - start;
-        if elapsed >= seconds {
-            return Ok(updates as f64 / elapsed);
-        }
-    }
+    };
 }
+
+serde_through_weights!(CnnActor);
+serde_through_weights!(CnnCritic);
 
 #[cfg(test)]
 mod tests {
@@ -924,15 +866,5 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("expected CnnCritic"), "{err}");
-    }
-
-    /// `cargo test --release --lib bench_cnn -- --ignored --nocapture`
-    #[test]
-    #[ignore]
-    fn bench_cnn_prints_update_rate() {
-        let t0 = std::time::Instant::now();
-        let now = move || t0.elapsed().as_secs_f64();
-        let rate = bench_cnn_update_pass(5.0, &now);
-        println!("CNN DDPG update passes at batch 64: {rate:.2} per second");
     }
 }
