@@ -6,6 +6,7 @@ pub mod ddpg;
 pub mod ensemble;
 pub mod nets;
 pub mod noise;
+pub mod pixel_replay;
 pub mod replay;
 pub mod td3;
 
