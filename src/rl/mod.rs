@@ -2,6 +2,7 @@
 //! (the paper's Algorithm 1), the TD3 backbone and the MADDPG-style ensemble of §III-D.
 
 pub mod bench;
+pub mod cnn_ddpg;
 pub mod ddpg;
 pub mod ensemble;
 pub mod nets;
