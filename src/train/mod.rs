@@ -6,6 +6,7 @@ pub mod bootstrap;
 pub mod eval;
 pub mod features;
 pub mod insight;
+pub mod pixels;
 pub mod stages;
 pub mod trainer;
 

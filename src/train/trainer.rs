@@ -50,6 +50,8 @@ pub struct TrainConfig {
     pub grass_terminates: bool,
     /// Tick limit of an episode (gym's TimeLimit).
     pub max_steps: u32,
+    /// Replay size and update interval of the CNN method (pixel training only).
+    pub pixels: super::pixels::PixelConfig,
 }
 
 impl Default for TrainConfig {
@@ -83,6 +85,7 @@ impl TrainConfig {
             reward_scale: 0.01,
             grass_terminates: true,
             max_steps: crate::env::consts::MAX_EPISODE_STEPS,
+            pixels: super::pixels::PixelConfig::default(),
         };
         match method {
             Method::Sensor | Method::Cnn => {}
