@@ -544,23 +544,26 @@ mod tests {
     }
 
     /// Env steps per second of the `cnn` preset (render, crop, act, step, store, one batch-64
-    /// update every 4 steps), after a warm-up that fills a batch:
+    /// update every 4 steps) after a warm-up that fills a batch, and without any update:
     /// `cargo test --release --lib bench_pixel -- --ignored --nocapture`
     #[test]
     #[ignore]
     fn bench_pixel_trainer_prints_step_rate() {
         let t0 = std::time::Instant::now();
-        let cfg = TrainConfig {
-            warmup_steps: 64,
-            ..TrainConfig::preset(Method::Cnn)
-        };
-        let mut t = PixelTrainer::new(cfg).unwrap();
-        t.run(64).unwrap();
-        let (start, steps0) = (t0.elapsed().as_secs_f64(), t.total_steps());
-        while t0.elapsed().as_secs_f64() - start < 20.0 {
-            t.run(4).unwrap();
+        let now = || t0.elapsed().as_secs_f64();
+        for (label, warmup_steps) in [("update every 4", 64), ("no updates", u32::MAX)] {
+            let cfg = TrainConfig {
+                warmup_steps,
+                ..TrainConfig::preset(Method::Cnn)
+            };
+            let mut t = PixelTrainer::new(cfg).unwrap();
+            t.run(64).unwrap();
+            let (start, steps0) = (now(), t.total_steps());
+            while now() - start < 15.0 {
+                t.run(4).unwrap();
+            }
+            let rate = (t.total_steps() - steps0) as f64 / (now() - start);
+            println!("PixelTrainer env steps per second ({label}): {rate:.2}");
         }
-        let rate = (t.total_steps() - steps0) as f64 / (t0.elapsed().as_secs_f64() - start);
-        println!("PixelTrainer env steps per second (update every 4): {rate:.2}");
     }
 }
