@@ -68,9 +68,11 @@ pub fn bench_env(seconds: f64, now: &dyn Fn() -> f64) -> Value {
 
 /// `racer bench learn`: updates per second of the paper's nets at batch 64, one thread.
 pub fn bench_learn(seconds: f64, now: &dyn Fn() -> f64) -> Result<Value, NnError> {
-    let l = crate::rl::bench::bench_learn(seconds, now)?;
+    let l = crate::rl::bench::bench_learn(seconds * 0.75, now)?;
+    let cnn = crate::rl::cnn_ddpg::bench_cnn_updates(seconds * 0.25, now)?;
     Ok(json!({
         "ddpg_updates_per_s": l.ddpg_updates_per_s.round(),
         "ensemble5_updates_per_s": l.ensemble5_updates_per_s.round(),
+        "cnn_updates_per_s": (cnn * 100.0).round() / 100.0,
     }))
 }

@@ -9,7 +9,7 @@ use std::io::{BufRead, Write};
 use ensemble_racer::env::track::Track;
 use ensemble_racer::env::{Action, Env, EnvConfig};
 use ensemble_racer::train::{
-    evaluate, AgentFile, Driver, EpisodeLog, EvalConfig, Method, TrainConfig, Trainer,
+    evaluate, AgentFile, Driver, EpisodeLog, EvalConfig, Method, TrainConfig, Training,
 };
 
 const USAGE: &str = "usage: racer <command> [options]
@@ -362,7 +362,7 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
         None => None,
     };
     let total = cfg.episodes;
-    let mut trainer = Trainer::new(cfg)?;
+    let mut trainer = Training::new(cfg)?;
     let start = now_s();
     while !trainer.finished() {
         for log in trainer.run(1000)? {

@@ -260,10 +260,10 @@ impl CnnNet {
             row[f..].copy_from_slice(&extra[b * e..(b + 1) * e]);
         }
         let nc = convs.len();
-        dense[0].forward(slice(nc), head_in, batch)?;
+        dense[0].forward(slice(nc), head_in, &[], batch)?;
         for l in 1..dense.len() {
             let (done, rest) = dense.split_at_mut(l);
-            rest[0].forward(slice(nc + l), done[l - 1].output(batch), batch)?;
+            rest[0].forward(slice(nc + l), done[l - 1].output(batch), &[], batch)?;
         }
         self.batch = batch;
         Ok(self.dense[self.dense.len() - 1].output(batch))
@@ -283,6 +283,7 @@ impl CnnNet {
             grads,
             grad_features,
             grad_extra,
+            head_in,
             ..
         } = self;
         // Layer `l`'s gradient slice, or none when only `dL/d(extra)` is wanted. A macro, not a
@@ -299,7 +300,21 @@ impl CnnNet {
         for l in (0..dense.len()).rev() {
             let (now, later) = dense.split_at_mut(l + 1);
             let g_out = later.first().map_or(grad_out, |d| d.grad_in(batch));
-            now[l].backward(slice(nc + l), grad_of!(nc + l), g_out, batch, true)?;
+            let (before, this) = now.split_at_mut(l);
+            let x: &[f32] = match before.last() {
+                Some(prev) => prev.output(batch),
+                None => head_in,
+            };
+            let cols = 0..this[0].in_dim();
+            this[0].backward(
+                slice(nc + l),
+                grad_of!(nc + l),
+                x,
+                &[],
+                g_out,
+                batch,
+                Some(cols),
+            )?;
         }
         let g_head = dense[0].grad_in(batch);
         grad_features.resize(batch * f, 0.0);

@@ -11,7 +11,7 @@ use crate::train::agent::{Backbone, EnsembleWeights, Method};
 use crate::train::features::FeatureSet;
 use crate::train::insight::{Binned, Insight};
 use crate::train::{
-    evaluate, Driver, EpisodeLog, EvalConfig, EvalReport, TrainConfig, TrainError, Trainer,
+    evaluate, EpisodeLog, EvalConfig, EvalReport, TrainConfig, TrainError, Training,
 };
 
 /// One row of the table: a method and its settings.
@@ -129,13 +129,13 @@ pub fn train_and_evaluate(
     cfg.seed = seed;
     cfg.track_seed = 1000 + seed;
     let start = now();
-    let mut trainer = Trainer::new(cfg.clone())?;
+    let mut trainer = Training::new(cfg.clone())?;
     while !trainer.finished() {
         trainer.run(10_000)?;
     }
     let train_s = now() - start;
     let mut file = trainer.agent_file()?;
-    let mut driver = Driver::from_file(&file, trainer.policy().clone());
+    let mut driver = trainer.driver()?;
     let report = evaluate(&mut driver, eval)?;
     let mut summary_eval = report.clone();
     summary_eval.per_episode.clear();

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::features::Normalisation;
 use super::trainer::{EpisodeLog, TrainConfig};
 use super::TrainError;
+use crate::rl::cnn_ddpg::CnnDdpg;
 use crate::rl::ensemble::{Backbone as EnsembleBackbone, Ensemble, EnsembleConfig};
 use crate::rl::noise::OrnsteinUhlenbeck;
 use crate::rl::td3::{Td3, Td3Config};
@@ -158,6 +159,8 @@ pub enum Policy {
     Td3(Td3),
     /// K members with centralised critics (either backbone).
     Ensemble(Ensemble),
+    /// The CNN baseline: acts on frames, not on a state vector (see [`crate::train::Driver`]).
+    Cnn(Box<CnnDdpg>),
 }
 
 /// The learner's weights, as stored in agent files.
@@ -170,6 +173,8 @@ pub enum PolicyWeights {
     Td3(crate::rl::td3::Td3Weights),
     /// An ensemble.
     Ensemble(crate::rl::ensemble::EnsembleWeights),
+    /// The CNN baseline's four nets.
+    Cnn(Box<crate::rl::cnn_ddpg::CnnDdpgWeights>),
 }
 
 impl PolicyWeights {
@@ -179,6 +184,7 @@ impl PolicyWeights {
             PolicyWeights::Ddpg(w) => w.state_dim,
             PolicyWeights::Td3(w) => w.state_dim,
             PolicyWeights::Ensemble(w) => w.state_dim,
+            PolicyWeights::Cnn(_) => 0,
         }
     }
 
@@ -188,11 +194,17 @@ impl PolicyWeights {
             PolicyWeights::Ddpg(_) => "a single DDPG learner",
             PolicyWeights::Td3(_) => "a single TD3 learner",
             PolicyWeights::Ensemble(_) => "an ensemble",
+            PolicyWeights::Cnn(_) => "the CNN baseline",
         };
         let fits = match (self, method, cfg.backbone) {
             (PolicyWeights::Ensemble(_), Method::Ensemble, _) => true,
-            (PolicyWeights::Ddpg(_), m, Backbone::Ddpg) => m != Method::Ensemble,
-            (PolicyWeights::Td3(_), m, Backbone::Td3) => m != Method::Ensemble,
+            (PolicyWeights::Cnn(_), Method::Cnn, Backbone::Ddpg) => true,
+            (PolicyWeights::Ddpg(_), m, Backbone::Ddpg) => {
+                !matches!(m, Method::Ensemble | Method::Cnn)
+            }
+            (PolicyWeights::Td3(_), m, Backbone::Td3) => {
+                !matches!(m, Method::Ensemble | Method::Cnn)
+            }
             _ => false,
         };
         if fits {
@@ -217,6 +229,13 @@ impl Policy {
         seed: u64,
     ) -> Result<Policy, TrainError> {
         Ok(match (method, cfg.backbone) {
+            (Method::Cnn, Backbone::Ddpg) => {
+                Policy::Cnn(Box::new(CnnDdpg::new(cfg.net.clone(), seed)?))
+            }
+            (Method::Cnn, Backbone::Td3) => return Err(TrainError::Config(
+                "the CNN baseline trains with DDPG only (TD3 is offered for the sensor methods)"
+                    .into(),
+            )),
             (Method::Ensemble, backbone) => Policy::Ensemble(Ensemble::new(
                 EnsembleConfig {
                     members: cfg.ensemble_size,
@@ -247,7 +266,7 @@ impl Policy {
     /// Actors whose noise processes the trainer keeps.
     pub fn members(&self) -> usize {
         match self {
-            Policy::Ddpg(_) | Policy::Td3(_) => 1,
+            Policy::Ddpg(_) | Policy::Td3(_) | Policy::Cnn(_) => 1,
             Policy::Ensemble(e) => e.members(),
         }
     }
@@ -255,7 +274,7 @@ impl Policy {
     /// Width of the action rows in the replay buffer.
     pub fn replay_action_dim(&self) -> usize {
         match self {
-            Policy::Ddpg(_) | Policy::Td3(_) => 2,
+            Policy::Ddpg(_) | Policy::Td3(_) | Policy::Cnn(_) => 2,
             Policy::Ensemble(e) => e.replay_action_dim(),
         }
     }
@@ -266,6 +285,7 @@ impl Policy {
             Policy::Ddpg(d) => d.act_into(state, &mut out[..2])?,
             Policy::Td3(t) => t.act_into(state, &mut out[..2])?,
             Policy::Ensemble(e) => e.member_actions(state, out)?,
+            Policy::Cnn(_) => return Err(frames_only()),
         }
         Ok(())
     }
@@ -321,6 +341,7 @@ impl Policy {
             Policy::Ddpg(d) => d.update(batch)?,
             Policy::Td3(t) => t.update(batch)?,
             Policy::Ensemble(e) => e.update(batch)?,
+            Policy::Cnn(_) => return Err(frames_only()),
         })
     }
 
@@ -338,6 +359,7 @@ impl Policy {
             Policy::Ddpg(d) => PolicyWeights::Ddpg(d.weights()),
             Policy::Td3(t) => PolicyWeights::Td3(t.weights()),
             Policy::Ensemble(e) => PolicyWeights::Ensemble(e.weights()),
+            Policy::Cnn(c) => PolicyWeights::Cnn(Box::new(c.weights())),
         })
     }
 
@@ -347,8 +369,14 @@ impl Policy {
             PolicyWeights::Ddpg(d) => Policy::Ddpg(Ddpg::from_weights(d)?),
             PolicyWeights::Td3(t) => Policy::Td3(Td3::from_weights(t)?),
             PolicyWeights::Ensemble(e) => Policy::Ensemble(Ensemble::from_weights(e)?),
+            PolicyWeights::Cnn(c) => Policy::Cnn(Box::new(CnnDdpg::from_weights(c)?)),
         })
     }
+}
+
+/// The error for asking the CNN learner about state vectors.
+fn frames_only() -> TrainError {
+    TrainError::Config("the CNN baseline acts on frames: use Driver or PixelTrainer".into())
 }
 
 /// What the file says about the run that produced it.
@@ -469,7 +497,9 @@ impl AgentFile {
         file.weights
             .check_fits(file.config.method, &file.config.policy)
             .map_err(TrainError::AgentFile)?;
-        if file.weights.state_dim() != file.config.features.dim() {
+        if !matches!(file.weights, PolicyWeights::Cnn(_))
+            && file.weights.state_dim() != file.config.features.dim()
+        {
             return Err(TrainError::AgentFile(format!(
                 "the nets take {} state inputs but the {:?} feature set has {}",
                 file.weights.state_dim(),

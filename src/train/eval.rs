@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::agent::{AgentFile, Policy};
 use super::features::{to_env_action, FeatureSet, Normalisation};
 use super::insight::Insight;
+use super::pixels::PixelObserver;
 use super::trainer::observe;
 use super::TrainError;
 use crate::env::reward::{f1, F1Weights};
@@ -30,6 +31,7 @@ pub struct Driver {
     pub f1: F1Weights,
     raw: Vec<f32>,
     state: Vec<f32>,
+    pixels: PixelObserver,
 }
 
 impl Driver {
@@ -50,6 +52,7 @@ impl Driver {
             f1,
             raw: vec![0.0; dim],
             state: vec![0.0; dim],
+            pixels: PixelObserver::default(),
         }
     }
 
@@ -66,9 +69,15 @@ impl Driver {
 
     /// The deterministic action for car `car` of `env`, and the raw actor output.
     pub fn act(&mut self, env: &Env, car: usize) -> Result<(Action, [f32; 2]), TrainError> {
-        observe(env, car, self.features, &mut self.raw);
-        self.normalisation.apply(&self.raw, &mut self.state);
-        let out = self.policy.act(&self.state)?;
+        let out = match &mut self.policy {
+            // The CNN sees the 84×96 crop of its own rendered view, not the sensors.
+            Policy::Cnn(cnn) => cnn.act(self.pixels.observe(env, car)?)?,
+            policy => {
+                observe(env, car, self.features, &mut self.raw);
+                self.normalisation.apply(&self.raw, &mut self.state);
+                policy.act(&self.state)?
+            }
+        };
         let speed = env.sensors(car).speed;
         Ok((to_env_action(out, speed, self.speed_cap), out))
     }

@@ -9,10 +9,12 @@ pub mod insight;
 pub mod pixels;
 pub mod stages;
 pub mod trainer;
+pub mod training;
 
 pub use agent::{AgentFile, Method, Policy};
 pub use eval::{evaluate, Driver, EvalConfig, EvalReport, Evaluator};
 pub use trainer::{EpisodeLog, TrainConfig, Trainer};
+pub use training::Training;
 
 use crate::env::EnvError;
 use crate::nn::NnError;

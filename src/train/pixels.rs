@@ -20,8 +20,8 @@ use super::trainer::{train_track_seed, EpisodeLog, TrainConfig};
 use super::{agent::Backbone, features::to_env_action, Method, TrainError};
 use crate::env::consts::{STATE_H, STATE_W};
 use crate::env::raster::crop_scene;
-use crate::env::reward::{f1, f2, F1Weights};
-use crate::env::{Action, Env, EnvConfig, EnvError, Termination};
+use crate::env::reward::{f1, f2};
+use crate::env::{Env, EnvConfig, EnvError, Termination};
 use crate::nn::cnn::FRAME_LEN;
 use crate::rl::cnn_ddpg::{CnnDdpg, CnnDdpgWeights};
 use crate::rl::noise::OrnsteinUhlenbeck;
@@ -92,38 +92,6 @@ impl PixelObserver {
     /// The frame of the last [`PixelObserver::observe`].
     pub fn frame(&self) -> &[u8] {
         &self.frame
-    }
-}
-
-/// A trained CNN agent with what shapes its actions: the evaluation counterpart of
-/// [`crate::train::Driver`] for pixels (same `act` contract).
-#[derive(Clone, Debug)]
-pub struct CnnDriver {
-    /// The learner.
-    pub learner: CnnDdpg,
-    /// The speed cap it drives with (its last training stage's), m/s.
-    pub speed_cap: Option<f64>,
-    /// The evaluation reward's weights (always f1, as the paper evaluates).
-    pub f1: F1Weights,
-    observer: PixelObserver,
-}
-
-impl CnnDriver {
-    /// A driver from its parts.
-    pub fn new(learner: CnnDdpg, speed_cap: Option<f64>, f1: F1Weights) -> CnnDriver {
-        CnnDriver {
-            learner,
-            speed_cap,
-            f1,
-            observer: PixelObserver::default(),
-        }
-    }
-
-    /// The deterministic action for car `car` of `env`, and the raw actor output.
-    pub fn act(&mut self, env: &Env, car: usize) -> Result<(Action, [f32; 2]), TrainError> {
-        let out = self.learner.act(self.observer.observe(env, car)?)?;
-        let speed = env.sensors(car).speed;
-        Ok((to_env_action(out, speed, self.speed_cap), out))
     }
 }
 
@@ -532,7 +500,15 @@ mod tests {
         let mut env = Env::new(EnvConfig::default()).unwrap();
         env.reset(3);
         let mut learner = t.learner().clone();
-        let mut driver = CnnDriver::new(t.learner().clone(), Some(60.0), F1Weights::default());
+        let mut driver = crate::train::Driver::new(
+            crate::train::Policy::Cnn(Box::new(t.learner().clone())),
+            crate::train::features::FeatureSet::Paper,
+            crate::train::features::Normalisation::for_features(
+                crate::train::features::FeatureSet::Paper,
+            ),
+            Some(60.0),
+            crate::env::reward::F1Weights::default(),
+        );
         let (action, out) = driver.act(&env, 0).unwrap();
         let mut observer = PixelObserver::default();
         assert_eq!(

@@ -1,0 +1,139 @@
+//! One handle for a training run of any method: the sensor methods train through
+//! [`Trainer`] (state vectors), the CNN baseline through [`PixelTrainer`] (frames). The CLI, the
+//! Table V run and the browser facade use this so they never branch on the method themselves.
+
+use super::agent::{AgentFile, Method, Policy, PolicyWeights, TrainingSummary};
+use super::eval::Driver;
+use super::features::Normalisation;
+use super::pixels::PixelTrainer;
+use super::stages::StageConfig;
+use super::trainer::{EpisodeLog, TrainConfig, Trainer};
+use super::TrainError;
+use crate::env::Env;
+
+/// A training run in progress, whichever learner it drives.
+#[allow(clippy::large_enum_variant)]
+pub enum Training {
+    /// Sensor, bootstrap, multistage, ensemble (state vectors).
+    Vector(Trainer),
+    /// The CNN baseline (pixels).
+    Pixels(PixelTrainer),
+}
+
+impl Training {
+    /// Starts a run of `cfg.method`.
+    pub fn new(cfg: TrainConfig) -> Result<Training, TrainError> {
+        Ok(if cfg.method == Method::Cnn {
+            Training::Pixels(PixelTrainer::new(cfg)?)
+        } else {
+            Training::Vector(Trainer::new(cfg)?)
+        })
+    }
+
+    /// Runs up to `steps` env steps; returns the episodes that ended.
+    pub fn run(&mut self, steps: u32) -> Result<Vec<EpisodeLog>, TrainError> {
+        match self {
+            Training::Vector(t) => t.run(steps),
+            Training::Pixels(t) => t.run(steps),
+        }
+    }
+
+    /// Runs for `seconds` on the caller's clock.
+    pub fn run_for(
+        &mut self,
+        seconds: f64,
+        now: &dyn Fn() -> f64,
+    ) -> Result<Vec<EpisodeLog>, TrainError> {
+        match self {
+            Training::Vector(t) => t.run_for(seconds, now),
+            Training::Pixels(t) => t.run_for(seconds, now),
+        }
+    }
+
+    /// True once every configured episode has run.
+    pub fn finished(&self) -> bool {
+        match self {
+            Training::Vector(t) => t.finished(),
+            Training::Pixels(t) => t.finished(),
+        }
+    }
+
+    /// Every finished episode.
+    pub fn history(&self) -> &[EpisodeLog] {
+        match self {
+            Training::Vector(t) => t.history(),
+            Training::Pixels(t) => t.history(),
+        }
+    }
+
+    /// Env steps so far.
+    pub fn total_steps(&self) -> u64 {
+        match self {
+            Training::Vector(t) => t.total_steps(),
+            Training::Pixels(t) => t.total_steps(),
+        }
+    }
+
+    /// Gradient updates so far.
+    pub fn updates(&self) -> u64 {
+        match self {
+            Training::Vector(t) => t.updates(),
+            Training::Pixels(t) => t.updates(),
+        }
+    }
+
+    /// The environment as it is now, for drawing.
+    pub fn env(&self) -> &Env {
+        match self {
+            Training::Vector(t) => t.env(),
+            Training::Pixels(t) => t.env(),
+        }
+    }
+
+    /// The configuration (with run-time edits).
+    pub fn config(&self) -> &TrainConfig {
+        match self {
+            Training::Vector(t) => t.config(),
+            Training::Pixels(t) => t.config(),
+        }
+    }
+
+    /// Replaces rewards, stage switch and caps from the next tick on.
+    pub fn set_stages(&mut self, stages: StageConfig) -> Result<(), TrainError> {
+        match self {
+            Training::Vector(t) => t.set_stages(stages),
+            Training::Pixels(t) => t.set_stages(stages),
+        }
+    }
+
+    /// The learner as it is now.
+    pub fn policy(&self) -> Policy {
+        match self {
+            Training::Vector(t) => t.policy().clone(),
+            Training::Pixels(t) => Policy::Cnn(Box::new(t.learner().clone())),
+        }
+    }
+
+    /// The agent as a file.
+    pub fn agent_file(&self) -> Result<AgentFile, TrainError> {
+        match self {
+            Training::Vector(t) => t.agent_file(),
+            Training::Pixels(t) => {
+                let cfg = t.config().clone();
+                let norm = Normalisation::for_features(cfg.features);
+                Ok(AgentFile::new(
+                    cfg,
+                    norm,
+                    PolicyWeights::Cnn(Box::new(t.agent_weights())),
+                    TrainingSummary::from_history(t.history(), t.total_steps(), t.updates()),
+                ))
+            }
+        }
+    }
+
+    /// A noise-free driver of the learner as it is now.
+    pub fn driver(&self) -> Result<Driver, TrainError> {
+        let file = self.agent_file()?;
+        Ok(Driver::from_file(&file, self.policy()))
+    }
+}
