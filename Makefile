@@ -1,7 +1,7 @@
 # ensemble-racer: build, serve, test and package.
 #
 #   make serve [PORT=8080]   install what is missing, build the wasm (release), serve www/
-#   make test                the same setup plus Chromium, then cargo test, wasm-pack test --node, e2e
+#   make test                the same setup plus Chromium, then cargo test, wasm tests on node, e2e
 #   make package             the npm package in pkg/, fields shaped by pkg-config/
 #   make bench | fmt | lint
 #
@@ -96,9 +96,16 @@ test: setup setup-chromium test-native test-wasm-node test-e2e
 test-native:
 	cargo test
 
-# Only tests/wasm_node.rs: the native suites (proptest and friends) are not meant for wasm32.
+# The wasm suites are the tests/*.rs files that are wasm32-only as a whole
+# (`#![cfg(target_arch = "wasm32")]`), run on node by wasm-bindgen-test-runner. This is what
+# `wasm-pack test --node` does, minus its build step: that one passes `cargo build --tests`,
+# which compiles every native suite for wasm32 too, and proptest's getrandom cannot.
+WASM_NODE_TESTS := $(basename $(notdir $(shell grep -l '^\#!\[cfg(target_arch = "wasm32")\]' tests/*.rs)))
+
 test-wasm-node: setup
-	wasm-pack test --node -- --test wasm_node
+	@test -n '$(WASM_NODE_TESTS)' || { echo 'no wasm32-only test files in tests/' >&2; exit 1; }
+	CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner WASM_BINDGEN_TEST_ONLY_NODE=1 \
+	  cargo test --target $(WASM_TARGET) $(addprefix --test ,$(WASM_NODE_TESTS))
 
 test-e2e: wasm setup-chromium
 	node --test tests/e2e/
