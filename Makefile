@@ -53,7 +53,7 @@ setup-wasm-pack:
 	fi
 
 # wasm-pack would download wasm-bindgen itself, which cannot work here; with the right version on
-# PATH it uses that one. The same package brings wasm-bindgen-test-runner for `wasm-pack test`.
+# PATH it uses that one. The same package brings wasm-bindgen-test-runner for the wasm tests.
 setup-wasm-bindgen:
 	@test -n '$(WASM_BINDGEN_VERSION)' || { echo 'wasm-bindgen not found in Cargo.lock' >&2; exit 1; }
 	@if [ "$$(wasm-bindgen --version 2>/dev/null)" != 'wasm-bindgen $(WASM_BINDGEN_VERSION)' ]; then \
