@@ -17,7 +17,7 @@ commands:
   track    --seed S                      one track's summary as JSON
   rollout  --seed S [--actions FILE]     step one car through CSV actions (steer,gas,brake per line;
                                          stdin without --actions); one JSON object per step
-  train    --method M --episodes N --seed S --out FILE [--config FILE] [--log FILE.jsonl]
+  train    --method M --episodes N --seed S --out FILE [--config FILE] [--log FILE.jsonl] [--init AGENT]
            [--backbone ddpg|td3] [--ensemble-size K] [--ensemble-weights mean|learned]
            [--features paper|lookahead] [--speed-cap V] [--stage-switch E] [--track-seed T]
                                          methods: sensor, bootstrap, multistage, ensemble, cnn
@@ -352,6 +352,7 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
         "speed-cap",
         "stage-switch",
         "track-seed",
+        "init",
     ])?;
     let out_path: String = opts.required("out")?;
     let cfg = train_config(opts)?;
@@ -362,7 +363,15 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
         None => None,
     };
     let total = cfg.episodes;
-    let mut trainer = Training::new(cfg)?;
+    let mut trainer = match opts.str("init") {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| UsageError(format!("--init {path}: {e}")))?;
+            let (file, policy) = AgentFile::from_json(&text)?;
+            Training::from_agent(cfg, &file, policy)?
+        }
+        None => Training::new(cfg)?,
+    };
     let start = now_s();
     while !trainer.finished() {
         for log in trainer.run(1000)? {

@@ -30,6 +30,36 @@ impl Training {
         })
     }
 
+    /// Continues training a loaded agent under `cfg`. The agent must have been trained with the
+    /// same method, backbone and features; anything else is an error naming the mismatch.
+    pub fn from_agent(
+        cfg: TrainConfig,
+        file: &AgentFile,
+        policy: Policy,
+    ) -> Result<Training, TrainError> {
+        let was = &file.config;
+        if was.method != cfg.method {
+            return Err(TrainError::AgentFile(format!(
+                "the agent was trained with method {}, not {}",
+                was.method.name(),
+                cfg.method.name()
+            )));
+        }
+        if was.features != cfg.features || was.policy.backbone != cfg.policy.backbone {
+            return Err(TrainError::AgentFile(format!(
+                "the agent uses {:?} features and the {:?} backbone; the run asks for {:?} and {:?}",
+                was.features, was.policy.backbone, cfg.features, cfg.policy.backbone
+            )));
+        }
+        file.weights
+            .check_fits(cfg.method, &cfg.policy)
+            .map_err(TrainError::AgentFile)?;
+        Ok(match policy {
+            Policy::Cnn(cnn) => Training::Pixels(PixelTrainer::with_learner(cfg, *cnn)?),
+            other => Training::Vector(Trainer::with_policy(cfg, other)?),
+        })
+    }
+
     /// Runs up to `steps` env steps; returns the episodes that ended.
     pub fn run(&mut self, steps: u32) -> Result<Vec<EpisodeLog>, TrainError> {
         match self {

@@ -1,0 +1,267 @@
+//! The `racer` command line: JSON shapes, and exit code 2 with a message for bad input.
+#![cfg(not(target_arch = "wasm32"))]
+
+use std::io::Write;
+use std::process::{Command, Output, Stdio};
+
+fn racer(args: &[&str], stdin: &str) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_racer"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("racer starts");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(stdin.as_bytes())
+        .expect("write stdin");
+    child.wait_with_output().expect("racer finishes")
+}
+
+fn fails_with(args: &[&str], stdin: &str, needle: &str) {
+    let out = racer(args, stdin);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert!(
+        err.contains(needle),
+        "{args:?}: expected '{needle}' in: {err}"
+    );
+}
+
+#[test]
+fn track_prints_one_object_with_the_documented_fields() {
+    let out = racer(&["track", "--seed", "3"], "");
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["seed"], 3);
+    let tiles = v["tiles"].as_u64().unwrap();
+    assert!((200..400).contains(&tiles));
+    let length = v["length"].as_f64().unwrap();
+    assert!(
+        (length / tiles as f64 - 3.5).abs() < 0.1,
+        "{length} m for {tiles} tiles"
+    );
+    for k in ["x", "y", "angle"] {
+        assert!(v["start"][k].is_number());
+    }
+    assert!(v["kerb_tiles"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn rollout_prints_a_line_per_step_and_skips_blank_lines() {
+    let out = racer(&["rollout", "--seed", "3"], "0,1,0\n\n0,1,0\n0.5,0.5,0\n");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    assert_eq!(lines[0]["step"], 1);
+    assert_eq!(lines[2]["step"], 3);
+    // The reset-step bonus surfaces in step 1: 2000/N − 0.1.
+    let n: f64 =
+        serde_json::from_slice::<serde_json::Value>(&racer(&["track", "--seed", "3"], "").stdout)
+            .unwrap()["tiles"]
+            .as_f64()
+            .unwrap();
+    assert!((lines[0]["reward"].as_f64().unwrap() - (2000.0 / n - 0.1)).abs() < 1e-9);
+    assert_eq!(lines[0]["sensors"].as_array().unwrap().len(), 7);
+    assert!(lines[1]["speed"].as_f64().unwrap() > lines[0]["speed"].as_f64().unwrap());
+}
+
+#[test]
+fn bad_rollout_input_names_the_line() {
+    fails_with(&["rollout", "--seed", "1"], "0,1,0\n0,1\n", "line 2");
+    fails_with(&["rollout", "--seed", "1"], "0,1,0\n\nnan,1,0\n", "line 3");
+    fails_with(&["rollout", "--seed", "1"], "0,x,0\n", "line 1");
+    fails_with(&["rollout", "--seed", "1"], "0,inf,0\n", "finite");
+    fails_with(&["rollout", "--seed", "-4"], "", "--seed");
+    fails_with(
+        &["rollout", "--seed", "1", "--actions", "/nonexistent/file"],
+        "",
+        "--actions",
+    );
+}
+
+#[test]
+fn bad_training_input_is_refused() {
+    let out = std::env::temp_dir().join("racer-cli-test-agent.json");
+    let out = out.to_str().unwrap();
+    let base = ["train", "--episodes", "3", "--seed", "1", "--out", out];
+    fails_with(
+        &[&base[..], &["--method", "genetic"]].concat(),
+        "",
+        "unknown method",
+    );
+    fails_with(
+        &[
+            "train",
+            "--method",
+            "sensor",
+            "--episodes",
+            "0",
+            "--seed",
+            "1",
+            "--out",
+            out,
+        ],
+        "",
+        "episodes",
+    );
+    fails_with(
+        &[
+            "train",
+            "--method",
+            "sensor",
+            "--episodes",
+            "-5",
+            "--seed",
+            "1",
+            "--out",
+            out,
+        ],
+        "",
+        "episodes",
+    );
+    fails_with(
+        &[&base[..], &["--method", "ensemble", "--ensemble-size", "9"]].concat(),
+        "",
+        "ensemble size",
+    );
+    fails_with(
+        &[&base[..], &["--method", "ensemble", "--ensemble-size", "0"]].concat(),
+        "",
+        "ensemble size",
+    );
+    fails_with(
+        &[
+            &base[..],
+            &["--method", "multistage", "--stage-switch", "7"],
+        ]
+        .concat(),
+        "",
+        "stage switch",
+    );
+    fails_with(
+        &[&base[..], &["--method", "bootstrap", "--speed-cap", "0"]].concat(),
+        "",
+        "speed cap",
+    );
+    fails_with(
+        &[&base[..], &["--method", "sensor", "--bogus", "1"]].concat(),
+        "",
+        "unknown option",
+    );
+    let cfg = std::env::temp_dir().join("racer-cli-test-config.json");
+    std::fs::write(&cfg, r#"{"policy": {"net": {"actor_lr": -1.0}}}"#).unwrap();
+    fails_with(
+        &[
+            &base[..],
+            &["--method", "sensor", "--config", cfg.to_str().unwrap()],
+        ]
+        .concat(),
+        "",
+        "actor_lr",
+    );
+    std::fs::write(&cfg, r#"{"policy": {"net": {"batch_size": 0}}}"#).unwrap();
+    fails_with(
+        &[
+            &base[..],
+            &["--method", "sensor", "--config", cfg.to_str().unwrap()],
+        ]
+        .concat(),
+        "",
+        "batch_size",
+    );
+    std::fs::write(&cfg, r#"{"stages": {"f1": {"speed": "fast"}}}"#).unwrap();
+    fails_with(
+        &[
+            &base[..],
+            &["--method", "sensor", "--config", cfg.to_str().unwrap()],
+        ]
+        .concat(),
+        "",
+        "--config",
+    );
+}
+
+#[test]
+fn train_then_eval_round_trip_and_method_mismatch_is_refused() {
+    let dir = std::env::temp_dir();
+    let agent = dir.join("racer-cli-test-trained.json");
+    let agent = agent.to_str().unwrap();
+    let out = racer(
+        &[
+            "train",
+            "--method",
+            "sensor",
+            "--episodes",
+            "3",
+            "--seed",
+            "2",
+            "--out",
+            agent,
+        ],
+        "",
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = racer(&["eval", "--agent", agent, "--episodes", "2", "--json"], "");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in [
+        "avg_reward",
+        "avg_length",
+        "avg_speed",
+        "avg_gym_score",
+        "laps_completed",
+    ] {
+        assert!(v[k].is_number(), "{k} missing in {v}");
+    }
+    assert_eq!(v["episodes"], 2);
+    // Continuing a sensor agent as an ensemble is refused.
+    fails_with(
+        &[
+            "train",
+            "--method",
+            "ensemble",
+            "--episodes",
+            "2",
+            "--seed",
+            "1",
+            "--out",
+            agent,
+            "--init",
+            agent,
+        ],
+        "",
+        "trained with method sensor",
+    );
+    // A file that is not an agent.
+    let junk = dir.join("racer-cli-test-junk.json");
+    std::fs::write(&junk, "[1, 2, 3]").unwrap();
+    fails_with(
+        &["eval", "--agent", junk.to_str().unwrap()],
+        "",
+        "not an ensemble-racer agent",
+    );
+    fails_with(
+        &["eval", "--agent", agent, "--episodes", "0"],
+        "",
+        "episodes",
+    );
+}
