@@ -255,14 +255,13 @@ pub fn write_results(
     let _ =
         writeln!(
         md,
-        "Each method is trained once per training seed ({} episodes unless noted), then evaluated \
+        "Each method is trained once per training seed (episodes per run in the table), then evaluated \
          without exploration noise on the same {} unseen tracks (seeds {}..{}; training tracks \
          never overlap them), with the paper's grass termination{}. \"Reward\" is the sum of the \
          paper's f1 over an episode (the paper's metric; note that the literal f1 pays \
          5·speed every tick, so it mostly measures distance driven), \"length\" the ticks until \
          crash or the 1000-tick limit, \"gym score\" the unshaped CarRacing return. Cells are \
          mean ± std over training seeds.\n",
-        results.first().map_or(0, |(v, _)| v.config.episodes),
         eval.episodes,
         eval.seed_start,
         eval.seed_start + eval.episodes as u64,
@@ -270,9 +269,9 @@ pub fn write_results(
     );
     let _ = writeln!(
         md,
-        "| Method | Paper reward | Paper length | Paper speed | Our reward | Our length | Our speed (m/s) | Gym score | Laps completed | Seeds | Train time / seed |"
+        "| Method | Paper reward | Paper length | Paper speed | Our reward | Our length | Our speed (m/s) | Gym score | Laps completed | Seeds | Episodes | Train time / seed |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (v, runs) in results {
         let get =
             |f: &dyn Fn(&EvalReport) -> f64| runs.iter().map(|r| f(&r.eval)).collect::<Vec<_>>();
@@ -283,7 +282,7 @@ pub fn write_results(
             });
         let _ = writeln!(
             md,
-            "| {} | {p_r} | {p_l} | {p_s} | {} | {} | {} | {} | {} | {} | {:.0} s |",
+            "| {} | {p_r} | {p_l} | {p_s} | {} | {} | {} | {} | {} | {} | {} | {:.0} s |",
             v.label,
             cell(&get(&|e| e.avg_reward), 0),
             cell(&get(&|e| e.avg_length), 1),
@@ -291,10 +290,16 @@ pub fn write_results(
             cell(&get(&|e| e.avg_gym_score), 1),
             cell(&get(&|e| e.laps_completed * 100.0), 0) + " %",
             runs.len(),
+            runs.first().map_or(0, |r| r.history.len()),
             mean_std(&runs.iter().map(|r| r.train_s).collect::<Vec<_>>()).0,
         );
     }
-    let _ = writeln!(md);
+    let _ = writeln!(
+        md,
+        "\nReading the numbers: episode length only counts ticks before a crash, so a slow, careful \
+         car scores well on it (and on the f1 sum, which pays every tick); the speed and the gym score \
+         (which pays for new tiles and charges 0.1 per tick) show how far and how fast it got.\n"
+    );
     // Does the paper's ordering (by episode length) hold?
     let paper_rows: Vec<(&Variant, f64)> = results
         .iter()
