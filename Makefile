@@ -124,6 +124,8 @@ bench:
 # The same numbers inside wasm on node (a release build for the nodejs target in target/).
 bench-wasm: setup
 	wasm-pack build --target nodejs --release --out-dir target/pkg-node --no-pack
+	@# The nodejs glue is CommonJS; without this the repo's "type": "module" would apply to it.
+	echo '{"type": "commonjs"}' > target/pkg-node/package.json
 	node tests/bench/wasm.mjs target/pkg-node 3
 
 fmt:
