@@ -1,12 +1,17 @@
-// Draws the track overview in gym CarRacing's colours (spec §6.2): field and grass patches, road
-// tiles, red/white kerbs and the cars. Everything is drawn in world metres (x right, y up) through one transform.
+// Draws the track in gym CarRacing's colours (spec §6.2): field and grass patches, road tiles,
+// red/white kerbs, visited tiles, the cars with steered front wheels and, for cars an agent
+// drives, each ensemble member's proposed action beside the executed mean. Two cameras: the whole
+// track (cached in an offscreen layer) or a chase camera behind the first car. Everything is
+// drawn in world metres (x right, y up) through one transform.
 
 const OUTSIDE = "rgb(0, 0, 0)";
 const FIELD = "rgb(102, 204, 102)";
 const GRASS_PATCH = "rgb(102, 230, 102)";
 const KERB_RED = "rgb(255, 0, 0)";
 const KERB_WHITE = "rgb(255, 255, 255)";
+const VISITED = "rgba(70, 120, 230, 0.35)";
 const WHEEL = "rgb(0, 0, 0)";
+const MEMBER_COLOURS = ["#ffb300", "#00acc1", "#ab47bc", "#7cb342", "#f4511e", "#3949ab", "#d81b60", "#6d4c41"];
 const FLOATS_PER_QUAD = 8;
 // Spec §6.2: patches of side PLAYFIELD / 20 at every other cell in x and in y.
 const GRASS_CELLS_PER_HALF = 20;
@@ -14,6 +19,12 @@ const GRASS_CELLS_PER_HALF = 20;
 const VIEW_MARGIN_M = 12;
 // At overview scale a 4.4 m car is a few pixels; draw it this much larger so it can be seen.
 const CAR_OVERVIEW_ZOOM = 3;
+// Chase camera: pixels per metre, and where the car sits (share of the height from the top).
+const CHASE_SCALE = 7;
+const CHASE_CAR_AT = 0.7;
+// Arrow of a proposed action: length at full gas and the angle of full steer, in the car frame.
+const ARROW_M = 9;
+const ARROW_STEER_RAD = Math.PI / 4;
 
 /** gym tints every third tile slightly lighter: road_color + 0.01 * (i % 3) * 255. */
 function roadColour(i) {
@@ -43,10 +54,7 @@ function bounds(tiles) {
   return { minX, minY, maxX, maxY };
 }
 
-/**
- * A view that fits the whole track in the canvas: { scale (px per m), cx, cy (world centre) }.
- * Computed once per track so the car can be redrawn every frame without refitting.
- */
+/** A view that fits the whole track in the canvas: { scale (px per m), cx, cy (world centre) }. */
 export function overviewView(canvas, tiles) {
   const b = bounds(tiles);
   const w = b.maxX - b.minX + 2 * VIEW_MARGIN_M;
@@ -61,6 +69,14 @@ export function overviewView(canvas, tiles) {
 function toWorld(ctx, canvas, view) {
   ctx.setTransform(view.scale, 0, 0, -view.scale,
     canvas.width / 2 - view.scale * view.cx, canvas.height / 2 + view.scale * view.cy);
+}
+
+/** Chase camera: the car near the bottom, pointing up the screen. */
+function toChase(ctx, canvas, car) {
+  ctx.setTransform(1, 0, 0, 1, canvas.width / 2, canvas.height * CHASE_CAR_AT);
+  ctx.scale(CHASE_SCALE, -CHASE_SCALE);
+  ctx.rotate(-car.angle);
+  ctx.translate(-car.x, -car.y);
 }
 
 function drawGrass(ctx, playfield) {
@@ -95,6 +111,16 @@ function drawRoad(ctx, geometry) {
   }
 }
 
+function drawVisited(ctx, tiles, touched) {
+  if (!touched) return;
+  ctx.fillStyle = VISITED;
+  for (let q = 0; q < touched.length; q++) {
+    if (!touched[q]) continue;
+    quadPath(ctx, tiles, q);
+    ctx.fill();
+  }
+}
+
 function polygonPath(ctx, points) {
   ctx.beginPath();
   ctx.moveTo(points[0][0], points[0][1]);
@@ -106,28 +132,58 @@ function rgb([r, g, b]) {
   return `rgb(${Math.round(255 * r)}, ${Math.round(255 * g)}, ${Math.round(255 * b)})`;
 }
 
+/** One proposed action as an arrow from the car's nose, in the hull frame (forward = +y). */
+function actionArrow(ctx, steer, axis, colour, width) {
+  // Positive steer is to the right, which is clockwise: a negative angle in the hull frame.
+  const a = -steer * ARROW_STEER_RAD;
+  const len = ARROW_M * (0.35 + 0.65 * Math.abs(axis));
+  const [dx, dy] = [-Math.sin(a) * len, Math.cos(a) * len];
+  const [x0, y0] = [0, 2.8];
+  ctx.strokeStyle = colour;
+  ctx.fillStyle = colour;
+  ctx.lineWidth = width;
+  ctx.setLineDash(axis < 0 ? [0.8, 0.6] : []); // dashed: braking
+  ctx.beginPath();
+  ctx.moveTo(x0, y0);
+  ctx.lineTo(x0 + dx, y0 + dy);
+  ctx.stroke();
+  ctx.setLineDash([]);
+  const ux = dx / len;
+  const uy = dy / len;
+  ctx.beginPath();
+  ctx.moveTo(x0 + dx + ux * 1.2, y0 + dy + uy * 1.2);
+  ctx.lineTo(x0 + dx - uy * 0.8, y0 + dy + ux * 0.8);
+  ctx.lineTo(x0 + dx + uy * 0.8, y0 + dy - ux * 0.8);
+  ctx.closePath();
+  ctx.fill();
+}
+
 /**
- * Draws one car at pose { x, y, angle, steer, id } (metres, radians, hull frame forward = +y)
- * with the wheels and hull of `shape` (the facade's carShape()); the front wheels turn by steer.
+ * Draws one car (pose { x, y, angle, steer, id, members: [[steer, axis], …], mean }) with the
+ * wheels and hull of `shape` (the facade's carShape()); the front wheels turn by steer.
  */
-function drawCar(ctx, shape, pose) {
+function drawCar(ctx, shape, car, zoom) {
   ctx.save();
-  ctx.translate(pose.x, pose.y);
-  ctx.rotate(pose.angle);
-  ctx.scale(CAR_OVERVIEW_ZOOM, CAR_OVERVIEW_ZOOM);
+  ctx.translate(car.x, car.y);
+  ctx.rotate(car.angle);
+  ctx.scale(zoom, zoom);
+  if (car.members.length) {
+    const thin = 0.35;
+    car.members.forEach(([s, a], k) => actionArrow(ctx, s, a, MEMBER_COLOURS[k % MEMBER_COLOURS.length], thin));
+    actionArrow(ctx, car.mean[0], car.mean[1], "rgba(255, 255, 255, 0.95)", 0.7);
+  }
   ctx.fillStyle = WHEEL;
   shape.wheels.forEach((wheel, i) => {
-    const front = i < 2;
     const cx = wheel.reduce((sum, p) => sum + p[0], 0) / wheel.length;
     const cy = wheel.reduce((sum, p) => sum + p[1], 0) / wheel.length;
     ctx.save();
     ctx.translate(cx, cy);
-    if (front) ctx.rotate(pose.steer ?? 0);
+    if (i < 2) ctx.rotate(car.steer ?? 0);
     polygonPath(ctx, wheel.map(([x, y]) => [x - cx, y - cy]));
     ctx.fill();
     ctx.restore();
   });
-  ctx.fillStyle = rgb(shape.colors[(pose.id ?? 0) % shape.colors.length]);
+  ctx.fillStyle = rgb(shape.colors[car.id % shape.colors.length]);
   for (const polygon of shape.hull) {
     polygonPath(ctx, polygon);
     ctx.fill();
@@ -135,10 +191,7 @@ function drawCar(ctx, shape, pose) {
   ctx.restore();
 }
 
-/**
- * Draws grass, road and kerbs once into an offscreen canvas the size of `canvas`, so a frame
- * only has to copy it and add the cars.
- */
+/** Grass, road and kerbs once into an offscreen canvas the size of `canvas` (overview camera). */
 export function trackLayer(canvas, view, geometry) {
   const layer = document.createElement("canvas");
   layer.width = canvas.width;
@@ -150,12 +203,57 @@ export function trackLayer(canvas, view, geometry) {
   return layer;
 }
 
-/** Draws one frame: the track layer, then each car pose in `cars` with `shape`. */
-export function drawFrame(canvas, view, layer, shape, cars) {
+/**
+ * One frame. `scene` is { geometry, view, layer } for the current track; `cars` come from
+ * carsFromViews; `camera` is "overview" or "chase"; `touched` marks visited tiles.
+ */
+export function drawFrame(canvas, scene, shape, cars, { camera, touched }) {
   const ctx = canvas.getContext("2d");
   ctx.setTransform(1, 0, 0, 1, 0, 0);
-  ctx.drawImage(layer, 0, 0);
-  toWorld(ctx, canvas, view);
-  for (const pose of cars) drawCar(ctx, shape, pose);
+  if (camera === "chase" && cars.length) {
+    toChase(ctx, canvas, cars[0]);
+    drawGrass(ctx, scene.geometry.playfieldM);
+    drawRoad(ctx, scene.geometry);
+  } else {
+    ctx.drawImage(scene.layer, 0, 0);
+    toWorld(ctx, canvas, scene.view);
+  }
+  drawVisited(ctx, scene.geometry.tiles, touched);
+  const zoom = camera === "chase" ? 1 : CAR_OVERVIEW_ZOOM;
+  for (let i = cars.length - 1; i >= 0; i--) drawCar(ctx, shape, cars[i], zoom);
   ctx.setTransform(1, 0, 0, 1, 0, 0);
+}
+
+/**
+ * Car poses from a worker frame's flat views; `fields` maps each name of the facade's
+ * carViewFields() to its offset, and the view of one car is fields' size long.
+ */
+export function carsFromViews(views, fields) {
+  const stride = Object.keys(fields).length;
+  const cars = [];
+  for (let id = 0; (id + 1) * stride <= views.length; id++) {
+    const v = (name) => views[id * stride + fields[name]];
+    const k = v("members");
+    const members = [];
+    for (let m = 0; m < k; m++) members.push([v(`member_steer_${m}`), v(`member_axis_${m}`)]);
+    cars.push({
+      id, x: v("x_m"), y: v("y_m"), angle: v("angle_rad"), speed: v("speed_m_per_s"),
+      steer: v("steer_angle_rad"), visited: v("visited_tiles"), speedCap: v("speed_cap_m_per_s"),
+      members: k > 1 ? members : [], mean: [v("mean_steer"), v("mean_axis")], agent: k > 0,
+    });
+  }
+  return cars;
+}
+
+/** Paints the agent's 84 × 96 RGB picture into `canvas` (84 rows of 96). */
+export function drawScene(canvas, rgb) {
+  const ctx = canvas.getContext("2d");
+  const image = ctx.createImageData(96, 84);
+  for (let i = 0, j = 0; i < rgb.length; i += 3, j += 4) {
+    image.data[j] = rgb[i];
+    image.data[j + 1] = rgb[i + 1];
+    image.data[j + 2] = rgb[i + 2];
+    image.data[j + 3] = 255;
+  }
+  ctx.putImageData(image, 0, 0);
 }

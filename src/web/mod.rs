@@ -10,16 +10,58 @@ use wasm_bindgen::prelude::*;
 
 mod car;
 mod env;
+mod eval;
+mod race;
+mod snapshot;
 mod track;
+mod train;
 
 pub use car::car_shape;
 pub use env::{WasmEnv, ACTION_LEN, CAR_STATE_FIELDS, CAR_STATE_LEN};
+pub use eval::{agent_info, WasmEvaluator};
+pub use race::WasmRace;
+pub use snapshot::{car_view_fields, CarView, CAR_VIEW_FIELDS, CAR_VIEW_LEN, SCENE_LEN};
 pub use track::{track_geometry, TrackGeometry, FLOATS_PER_QUAD};
+pub use train::{preset_config, WasmTrainer};
 
-/// Installs the panic hook once, when the module is instantiated.
+use std::sync::Mutex;
+
+/// The message of the last Rust panic, kept so the page can show it: after a panic the wasm
+/// instance traps, and JavaScript only sees an opaque `RuntimeError: unreachable`.
+static LAST_PANIC: Mutex<String> = Mutex::new(String::new());
+
+/// Installs the panic hook once, when the module is instantiated: the message goes to the
+/// console (console_error_panic_hook) and into [`last_panic`].
 #[wasm_bindgen(start)]
 pub fn start() {
-    console_error_panic_hook::set_once();
+    std::panic::set_hook(Box::new(|info| {
+        if let Ok(mut last) = LAST_PANIC.lock() {
+            *last = info.to_string();
+        }
+        console_error_panic_hook::hook(info);
+    }));
+}
+
+/// The last panic's message ("" if none): what the page shows after a `RuntimeError` from wasm.
+#[wasm_bindgen(js_name = lastPanic)]
+pub fn last_panic() -> String {
+    LAST_PANIC.lock().map(|m| m.clone()).unwrap_or_default()
+}
+
+/// Any library error as a JavaScript `Error` carrying its message.
+pub(crate) fn js_error(e: impl std::fmt::Display) -> JsError {
+    JsError::new(&e.to_string())
+}
+
+/// Parses the JSON text JavaScript sent; `what` names it in the message.
+pub(crate) fn from_json<T: serde::de::DeserializeOwned>(json: &str, what: &str) -> Result<T, JsError> {
+    serde_json::from_str(json).map_err(|e| JsError::new(&format!("bad {what}: {e}")))
+}
+
+/// Serialises a library value as JSON text for JavaScript's `JSON.parse` (JSON rather than
+/// serde-wasm-bindgen so that u64 seeds and `None` arrive as plain numbers and `null`).
+pub(crate) fn to_json<T: serde::Serialize>(value: &T) -> Result<String, JsError> {
+    serde_json::to_string(value).map_err(js_error)
 }
 
 /// A value from JavaScript that the library cannot accept; the message says what was expected.

@@ -1,0 +1,112 @@
+//! Evaluation for the page's worker (the Table V metrics and Fig. 4 bins over unseen tracks,
+//! advanced in chunks for a progress bar), and the check an uploaded agent file passes before
+//! anything on the page changes.
+
+use serde::Serialize;
+use wasm_bindgen::prelude::*;
+
+use super::{js_error, seed_from_js, to_json, WasmTrainer};
+use crate::train::{AgentFile, Driver, EvalConfig, Evaluator, Method, Policy};
+
+/// What the page shows about an agent file before using it.
+#[derive(Serialize)]
+struct AgentInfo {
+    method: Method,
+    backbone: crate::train::agent::Backbone,
+    members: usize,
+    features: crate::train::features::FeatureSet,
+    speed_cap: Option<f64>,
+    summary: crate::train::agent::TrainingSummary,
+}
+
+fn info(file: &AgentFile, policy: &Policy) -> AgentInfo {
+    AgentInfo {
+        method: file.config.method,
+        backbone: file.config.policy.backbone,
+        members: policy.members(),
+        features: file.config.features,
+        speed_cap: file.config.stages.final_speed_cap(),
+        summary: file.summary.clone(),
+    }
+}
+
+/// Checks `agent_json` fully (format, version, shapes) and returns a summary as JSON:
+/// `{ method, backbone, members, features, speed_cap, summary }`. A file that is not an agent
+/// or is for another version is an error whose message says so.
+#[wasm_bindgen(js_name = agentInfo)]
+pub fn agent_info(agent_json: &str) -> Result<String, JsError> {
+    let (file, policy) = AgentFile::from_json(agent_json).map_err(js_error)?;
+    to_json(&info(&file, &policy))
+}
+
+/// An evaluation in progress.
+#[wasm_bindgen]
+pub struct WasmEvaluator {
+    evaluator: Evaluator,
+    driver: Driver,
+}
+
+fn eval_config(episodes: u32, seed_start: f64) -> Result<EvalConfig, JsError> {
+    Ok(EvalConfig {
+        episodes,
+        seed_start: seed_from_js(seed_start)?,
+        ..EvalConfig::default()
+    })
+}
+
+#[wasm_bindgen]
+impl WasmEvaluator {
+    /// Evaluates the agent in `agent_json` on `episodes` tracks from seed `seed_start` (unseen:
+    /// training tracks live above 2^63).
+    #[wasm_bindgen(js_name = forAgent)]
+    pub fn for_agent(
+        agent_json: &str,
+        episodes: u32,
+        seed_start: f64,
+    ) -> Result<WasmEvaluator, JsError> {
+        let (file, policy) = AgentFile::from_json(agent_json).map_err(js_error)?;
+        Ok(WasmEvaluator {
+            evaluator: Evaluator::new(eval_config(episodes, seed_start)?).map_err(js_error)?,
+            driver: Driver::from_file(&file, policy),
+        })
+    }
+
+    /// Evaluates `trainer`'s policy as it is now.
+    #[wasm_bindgen(js_name = forTrainer)]
+    pub fn for_trainer(
+        trainer: &WasmTrainer,
+        episodes: u32,
+        seed_start: f64,
+    ) -> Result<WasmEvaluator, JsError> {
+        let t = trainer.trainer();
+        let file = t.agent_file().map_err(js_error)?;
+        Ok(WasmEvaluator {
+            evaluator: Evaluator::new(eval_config(episodes, seed_start)?).map_err(js_error)?,
+            driver: Driver::from_file(&file, t.policy().clone()),
+        })
+    }
+
+    /// Runs up to `ticks` env steps.
+    pub fn run(&mut self, ticks: u32) -> Result<(), JsError> {
+        self.evaluator.run(&mut self.driver, ticks).map_err(js_error)
+    }
+
+    /// Share of episodes done, 0–1.
+    #[wasm_bindgen(getter)]
+    pub fn progress(&self) -> f64 {
+        self.evaluator.progress()
+    }
+
+    /// True when every episode has run.
+    #[wasm_bindgen(getter)]
+    pub fn finished(&self) -> bool {
+        self.evaluator.finished()
+    }
+
+    /// The EvalReport over the episodes done so far, as JSON (Table V metrics, terminations,
+    /// Fig. 4 bins as `{ lo, hi, sums, counts }`).
+    #[wasm_bindgen(js_name = reportJson)]
+    pub fn report_json(&self) -> Result<String, JsError> {
+        to_json(&self.evaluator.report())
+    }
+}

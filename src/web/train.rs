@@ -1,0 +1,214 @@
+//! Training for the page's worker: a [`Trainer`] advanced in time slices on the browser's clock,
+//! with its configuration and episode logs crossing as JSON and its car drawn through
+//! [`CarView`].
+
+use wasm_bindgen::prelude::*;
+
+use super::snapshot::{CarView, Proposer};
+use super::{from_json, js_error, to_json};
+use crate::train::features::Normalisation;
+use crate::train::stages::StageConfig;
+use crate::train::{Method, TrainConfig, Trainer};
+
+/// The paper's settings for `method` ("sensor", "bootstrap", "multistage", "ensemble", "cnn")
+/// as TrainConfig JSON: the page edits this object and passes it to `new WasmTrainer`.
+#[wasm_bindgen(js_name = presetConfig)]
+pub fn preset_config(method: &str) -> Result<String, JsError> {
+    let method: Method = method.parse().map_err(|e: String| JsError::new(&e))?;
+    to_json(&TrainConfig::preset(method))
+}
+
+/// A training run the worker advances slice by slice.
+#[wasm_bindgen]
+pub struct WasmTrainer {
+    trainer: Trainer,
+    norm: Normalisation,
+    view: CarView,
+}
+
+impl WasmTrainer {
+    /// The run for `cfg`.
+    pub fn from_config(cfg: TrainConfig) -> Result<WasmTrainer, crate::train::TrainError> {
+        let norm = Normalisation::for_features(cfg.features);
+        Ok(WasmTrainer {
+            trainer: Trainer::new(cfg)?,
+            norm,
+            view: CarView::default(),
+        })
+    }
+
+    /// The library trainer, for the other facade pieces (watching, evaluating the current agent).
+    pub fn trainer(&self) -> &Trainer {
+        &self.trainer
+    }
+}
+
+/// Seconds on the page's clock: `performance.now()` where there is one (page, worker), else
+/// `Date.now()` (node without the global).
+fn now_s() -> f64 {
+    let perf = js_sys::Reflect::get(&js_sys::global(), &JsValue::from_str("performance"))
+        .ok()
+        .filter(|p| !p.is_undefined());
+    let ms = perf
+        .and_then(|p| {
+            let now = js_sys::Reflect::get(&p, &JsValue::from_str("now")).ok()?;
+            js_sys::Function::from(now).call0(&p).ok()?.as_f64()
+        })
+        .unwrap_or_else(js_sys::Date::now);
+    ms / 1000.0
+}
+
+#[wasm_bindgen]
+impl WasmTrainer {
+    /// A fresh run from TrainConfig JSON (missing fields take the sensor preset; start from
+    /// `presetConfig(method)` to get another method's). Refuses out-of-range settings.
+    #[wasm_bindgen(constructor)]
+    pub fn new(config_json: &str) -> Result<WasmTrainer, JsError> {
+        let cfg: TrainConfig = from_json(config_json, "training configuration")?;
+        WasmTrainer::from_config(cfg).map_err(js_error)
+    }
+
+    /// Trains for about `seconds` of wall-clock time; returns the episodes that ended, as a
+    /// JSON array of EpisodeLog.
+    #[wasm_bindgen(js_name = runFor)]
+    pub fn run_for(&mut self, seconds: f64) -> Result<String, JsError> {
+        let logs = self.trainer.run_for(seconds, &now_s).map_err(js_error)?;
+        to_json(&logs)
+    }
+
+    /// Runs at most `steps` env steps (real-time and 4× modes); returns ended episodes as JSON.
+    pub fn run(&mut self, steps: u32) -> Result<String, JsError> {
+        let logs = self.trainer.run(steps).map_err(js_error)?;
+        to_json(&logs)
+    }
+
+    /// Replaces rewards, stage switch and speed caps (StageConfig JSON); the next tick uses them.
+    #[wasm_bindgen(js_name = setStages)]
+    pub fn set_stages(&mut self, stages_json: &str) -> Result<(), JsError> {
+        let stages: StageConfig = from_json(stages_json, "stage configuration")?;
+        self.trainer.set_stages(stages).map_err(js_error)
+    }
+
+    /// The configuration in force, as JSON (run-time stage edits included).
+    #[wasm_bindgen(js_name = configJson)]
+    pub fn config_json(&self) -> Result<String, JsError> {
+        to_json(self.trainer.config())
+    }
+
+    /// The speed cap of the stage the current episode is in, m/s (NaN when off).
+    #[wasm_bindgen(js_name = speedCap)]
+    pub fn speed_cap(&self) -> f64 {
+        let t = &self.trainer;
+        t.config()
+            .stages
+            .stage(t.episodes_done())
+            .speed_cap
+            .unwrap_or(f64::NAN)
+    }
+
+    /// The stage (1 or 2) of the current episode.
+    pub fn stage(&self) -> u8 {
+        let t = &self.trainer;
+        t.config().stages.stage(t.episodes_done()).number
+    }
+
+    /// Episodes finished.
+    #[wasm_bindgen(getter, js_name = episodesDone)]
+    pub fn episodes_done(&self) -> u32 {
+        self.trainer.episodes_done()
+    }
+
+    /// Env steps taken.
+    #[wasm_bindgen(getter, js_name = totalSteps)]
+    pub fn total_steps(&self) -> f64 {
+        self.trainer.total_steps() as f64
+    }
+
+    /// Steps into the current episode.
+    #[wasm_bindgen(getter, js_name = episodeSteps)]
+    pub fn episode_steps(&self) -> u32 {
+        self.trainer.env().steps()
+    }
+
+    /// True once every configured episode has run.
+    #[wasm_bindgen(getter)]
+    pub fn finished(&self) -> bool {
+        self.trainer.finished()
+    }
+
+    /// The track being trained on, for drawing.
+    pub fn geometry(&self) -> super::TrackGeometry {
+        super::TrackGeometry::from_track(self.trainer.env().track())
+    }
+
+    /// Refreshes the car view (pose, visited tiles, each member's proposed action without noise)
+    /// and returns its address (`f64`s, CAR_VIEW_LEN; read with `viewLen`).
+    #[wasm_bindgen(js_name = viewPtr)]
+    pub fn view_ptr(&mut self) -> Result<*const f64, JsError> {
+        // Member actions need the nets' scratch space (&mut); the trainer lends its policy only
+        // immutably, so a copy proposes them. A few times per drawn frame at most.
+        let mut policy = self.trainer.policy().clone();
+        let cfg = self.trainer.config();
+        let proposer = Proposer {
+            policy: &mut policy,
+            features: cfg.features,
+            normalisation: &self.norm,
+            speed_cap: cfg.stages.stage(self.trainer.episodes_done()).speed_cap,
+        };
+        self.view
+            .write_car(self.trainer.env(), 0, Some(proposer))
+            .map_err(js_error)?;
+        Ok(self.view.buffer.as_ptr())
+    }
+
+    /// Number of `f64`s at `viewPtr`.
+    #[wasm_bindgen(js_name = viewLen)]
+    pub fn view_len(&self) -> usize {
+        self.view.buffer.len()
+    }
+
+    /// Address of one byte per tile, 1 once any car touched it (valid until the next step).
+    #[wasm_bindgen(js_name = touchedPtr)]
+    pub fn touched_ptr(&self) -> *const u8 {
+        self.trainer.env().tile_touched().as_ptr().cast()
+    }
+
+    /// Number of tiles at `touchedPtr`.
+    #[wasm_bindgen(js_name = touchedLen)]
+    pub fn touched_len(&self) -> usize {
+        self.trainer.env().tile_touched().len()
+    }
+
+    /// Renders the agent's-eye 84 × 96 RGB picture; returns its address (SCENE_LEN bytes).
+    #[wasm_bindgen(js_name = scenePtr)]
+    pub fn scene_ptr(&mut self) -> Result<*const u8, JsError> {
+        self.view
+            .write_scene(self.trainer.env(), 0)
+            .map_err(js_error)?;
+        Ok(self.view.scene.as_ptr())
+    }
+
+    /// The agent as it is now, as agent-file JSON (for download and localStorage).
+    #[wasm_bindgen(js_name = agentJson)]
+    pub fn agent_json(&self) -> Result<String, JsError> {
+        self.trainer
+            .agent_file()
+            .and_then(|f| f.to_json())
+            .map_err(js_error)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn preset_json_round_trips_into_a_trainer() {
+        let mut cfg = TrainConfig::preset(Method::Ensemble);
+        cfg.policy.net.buffer_capacity = 1000;
+        let mut t = WasmTrainer::from_config(cfg).expect("valid");
+        t.trainer.run(30).expect("runs");
+        assert_eq!(t.trainer.total_steps(), 30);
+        assert_eq!(t.speed_cap(), 40.0);
+    }
+}

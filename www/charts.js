@@ -1,0 +1,177 @@
+// Hand-drawn canvas charts: the live learning curves (one panel per metric, raw points and a
+// moving average) and the Fig. 4 state→action panels after an evaluation. No chart library:
+// four panels of lines need ~150 lines, nothing to download, and redraw in well under a
+// millisecond.
+
+const INK = "#1d232a";
+const GRID = "#e3e6e1";
+const MUTED = "#8a939c";
+const RAW = "rgba(70, 120, 230, 0.35)";
+const AVG = "#c62828";
+const MOVING_AVERAGE = 20;
+
+/** The learning-curve panels: which EpisodeLog field each plots. */
+export const CURVES = [
+  { key: "stage_reward", title: "Stage reward (f1 / f2)" },
+  { key: "gym_score", title: "Gym score (unshaped)" },
+  { key: "length", title: "Episode length, ticks" },
+  { key: "mean_speed", title: "Mean speed, m/s" },
+];
+
+/** Trailing mean over the last `n` values. */
+export function movingAverage(values, n = MOVING_AVERAGE) {
+  const out = [];
+  let sum = 0;
+  values.forEach((v, i) => {
+    sum += v;
+    if (i >= n) sum -= values[i - n];
+    out.push(sum / Math.min(i + 1, n));
+  });
+  return out;
+}
+
+function niceRange(lo, hi) {
+  if (!Number.isFinite(lo) || !Number.isFinite(hi)) return [0, 1];
+  if (lo === hi) return [lo - 1, hi + 1];
+  const pad = (hi - lo) * 0.05;
+  return [lo - pad, hi + pad];
+}
+
+function fmt(v) {
+  const a = Math.abs(v);
+  if (a >= 1e4) return `${(v / 1000).toFixed(0)}k`;
+  if (a >= 100) return v.toFixed(0);
+  if (a >= 1) return v.toFixed(1);
+  return v.toFixed(2);
+}
+
+/** Sizes the canvas backing store to its CSS box (crisp on high-DPI screens); returns the 2-D context. */
+function context(canvas) {
+  const dpr = window.devicePixelRatio || 1;
+  const w = Math.max(1, Math.round(canvas.clientWidth * dpr));
+  const h = Math.max(1, Math.round(canvas.clientHeight * dpr));
+  if (canvas.width !== w || canvas.height !== h) {
+    canvas.width = w;
+    canvas.height = h;
+  }
+  const ctx = canvas.getContext("2d");
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  return { ctx, w: w / dpr, h: h / dpr };
+}
+
+/**
+ * One panel: axes, title, and series [{ xs, ys, colour, width, dots }] in a box of the canvas.
+ * `xRange`/`yRange` fix the axes (else fitted to the data).
+ */
+function panel(ctx, box, title, series, { xRange, yRange, zeroLine } = {}) {
+  const { x, y, w, h } = box;
+  const left = x + 38;
+  const right = x + w - 6;
+  const top = y + 18;
+  const bottom = y + h - 16;
+  const xs = series.flatMap((s) => s.xs);
+  const ys = series.flatMap((s) => s.ys).filter(Number.isFinite);
+  const [x0, x1] = xRange ?? niceRange(Math.min(...xs), Math.max(...xs));
+  const [y0, y1] = yRange ?? niceRange(Math.min(...ys), Math.max(...ys));
+  const px = (v) => left + ((v - x0) / (x1 - x0)) * (right - left);
+  const py = (v) => bottom - ((v - y0) / (y1 - y0)) * (bottom - top);
+
+  ctx.fillStyle = INK;
+  ctx.font = "600 12px system-ui, sans-serif";
+  ctx.textBaseline = "alphabetic";
+  ctx.fillText(title, x + 4, y + 12);
+  ctx.strokeStyle = GRID;
+  ctx.lineWidth = 1;
+  ctx.strokeRect(left, top, right - left, bottom - top);
+  ctx.fillStyle = MUTED;
+  ctx.font = "11px system-ui, sans-serif";
+  ctx.textAlign = "right";
+  ctx.fillText(fmt(y1), left - 4, top + 9);
+  ctx.fillText(fmt(y0), left - 4, bottom);
+  ctx.textAlign = "left";
+  ctx.fillText(fmt(x0), left, bottom + 12);
+  ctx.textAlign = "right";
+  ctx.fillText(fmt(x1), right, bottom + 12);
+  ctx.textAlign = "left";
+  if (zeroLine && y0 < 0 && y1 > 0) {
+    ctx.strokeStyle = GRID;
+    ctx.beginPath();
+    ctx.moveTo(left, py(0));
+    ctx.lineTo(right, py(0));
+    ctx.stroke();
+  }
+  ctx.save();
+  ctx.beginPath();
+  ctx.rect(left, top, right - left, bottom - top);
+  ctx.clip();
+  for (const s of series) {
+    ctx.strokeStyle = s.colour;
+    ctx.fillStyle = s.colour;
+    ctx.lineWidth = s.width ?? 1.5;
+    if (s.dots) {
+      s.xs.forEach((xv, i) => {
+        if (Number.isFinite(s.ys[i])) ctx.fillRect(px(xv) - 1, py(s.ys[i]) - 1, 2, 2);
+      });
+      continue;
+    }
+    ctx.beginPath();
+    let pen = false;
+    s.xs.forEach((xv, i) => {
+      const yv = s.ys[i];
+      if (!Number.isFinite(yv)) {
+        pen = false;
+        return;
+      }
+      if (pen) ctx.lineTo(px(xv), py(yv));
+      else ctx.moveTo(px(xv), py(yv));
+      pen = true;
+    });
+    ctx.stroke();
+  }
+  ctx.restore();
+}
+
+function grid(canvas, count) {
+  const { ctx, w, h } = context(canvas);
+  ctx.clearRect(0, 0, w, h);
+  const cols = w > 560 ? count : 2;
+  const rows = Math.ceil(count / cols);
+  const boxes = Array.from({ length: count }, (_, i) => ({
+    x: (i % cols) * (w / cols), y: Math.floor(i / cols) * (h / rows), w: w / cols, h: h / rows,
+  }));
+  return { ctx, boxes };
+}
+
+/** Redraws the learning curves from every EpisodeLog so far. */
+export function drawCurves(canvas, logs) {
+  const { ctx, boxes } = grid(canvas, CURVES.length);
+  const xs = logs.map((l) => l.episode + 1);
+  CURVES.forEach((curve, i) => {
+    const ys = logs.map((l) => l[curve.key]);
+    const series = logs.length
+      ? [{ xs, ys, colour: RAW, dots: logs.length > 60, width: 1 },
+        { xs, ys: movingAverage(ys), colour: AVG, width: 2 }]
+      : [{ xs: [0, 1], ys: [NaN, NaN], colour: RAW }];
+    panel(ctx, boxes[i], curve.title, series, { zeroLine: true, xRange: logs.length ? undefined : [0, 1] });
+  });
+}
+
+/** The Fig. 4 panels: each bin's mean action against the bin's centre. */
+const INSIGHT = [
+  { key: "speed_vs_gas", title: "speed (m/s) → gas/brake" },
+  { key: "angle_vs_steer", title: "angle difference (rad) → steer" },
+  { key: "margin_vs_steer", title: "right − left (m) → steer" },
+];
+
+/** Draws Fig. 4 from an EvalReport's insight (Binned: { lo, hi, sums, counts }). */
+export function drawInsight(canvas, insight) {
+  const { ctx, boxes } = grid(canvas, INSIGHT.length);
+  INSIGHT.forEach((p, i) => {
+    const b = insight?.[p.key];
+    const n = b ? b.counts.length : 0;
+    const xs = Array.from({ length: n }, (_, k) => b.lo + ((k + 0.5) * (b.hi - b.lo)) / n);
+    const ys = Array.from({ length: n }, (_, k) => (b.counts[k] ? b.sums[k] / b.counts[k] : NaN));
+    panel(ctx, boxes[i], p.title, [{ xs, ys, colour: AVG, width: 2 }],
+      { yRange: [-1.05, 1.05], xRange: b ? [b.lo, b.hi] : [0, 1], zeroLine: true });
+  });
+}

@@ -1,0 +1,594 @@
+// The embeddable playground: `mountPlayground(element, options)` builds the whole UI inside
+// `element`, starts the simulation worker and draws what it reports. The page (main.js) and
+// embed.html both use it.
+//
+// options:
+//   hash      keep the state in location.hash (default true on the page, false when embedded)
+//   state     initial settings as a hash string, e.g. "#method=bootstrap&controls=0"
+//   base      URL of the folder holding worker.js, pkg/ and agents/ (default: this module's)
+//   storage   keep the last agent and settings in localStorage (default true)
+//   autoplay  watch the best pretrained agent at once (default true)
+// Returns { store, destroy() }.
+import { drawCurves, drawInsight } from "./charts.js";
+import { button, choiceField, el, formulas, keyboardDriver, numberField } from "./controls.js";
+import { carsFromViews, drawFrame, drawScene, overviewView, trackLayer } from "./render.js";
+import {
+  METHODS, createStore, hashFromState, randomSeed, stageConfig, stateFromHash, trainConfig,
+} from "./state.js";
+
+const STORAGE_AGENT = "ensemble-racer:agent";
+const STORAGE_SETTINGS = "ensemble-racer:settings";
+const EVAL_EPISODES = 100;
+// Evaluation tracks: seeds from here on, never used in training (those live above 2^63).
+const EVAL_SEED_START = 1_000_000;
+const AUTOPLAY_ORDER = ["ensemble", "multistage", "bootstrap", "sensor", "cnn"];
+
+function layout() {
+  const out = (name, text = "") => el("output", { "data-out": name, "aria-live": "polite", text });
+  const root = el("div", { class: "er-root" });
+  root.innerHTML = `
+    <section class="er-stage" aria-label="Track and learning curves">
+      <div class="er-view">
+        <canvas class="er-track" width="1200" height="760" aria-label="Track"></canvas>
+        <p class="er-badge" data-out="badge"></p>
+        <figure class="er-scene" hidden>
+          <canvas width="96" height="84" aria-label="What the CNN agent sees"></canvas>
+          <figcaption>agent's view, 84 × 96</figcaption>
+        </figure>
+        <p class="er-legend" hidden>arrows: each member's proposed action · white: the executed mean · dashed: braking</p>
+      </div>
+      <div class="er-status" data-slot="status"></div>
+      <p class="er-error" role="alert" hidden></p>
+      <h2>Learning curves <small>(dots: episodes, red: mean of the last 20)</small></h2>
+      <canvas class="er-curves" aria-label="Learning curves"></canvas>
+      <h2>Evaluation <small>(Table V metrics on ${EVAL_EPISODES} unseen tracks)</small></h2>
+      <div class="er-eval" data-slot="eval"></div>
+      <canvas class="er-insight" aria-label="State to action plots (Fig. 4)"></canvas>
+    </section>
+    <aside class="er-panel" aria-label="Controls" data-slot="panel"></aside>`;
+  const status = root.querySelector("[data-slot=status]");
+  status.append(out("episodes", "no training yet"), out("visited"), out("cap"), out("rate"), out("telemetry"), out("track-info"));
+  return { root, out };
+}
+
+/** Mounts the playground into `element`; see the options above. */
+export function mountPlayground(element, options = {}) {
+  const base = new URL(options.base ?? ".", import.meta.url);
+  const useHash = options.hash ?? false;
+  const storage = options.storage ?? true;
+  const { root } = layout();
+  element.replaceChildren(root);
+  const $ = (sel) => root.querySelector(sel);
+  const outEl = (name) => root.querySelector(`[data-out=${name}]`);
+  const canvas = $(".er-track");
+  const errorBox = $(".er-error");
+  const sceneFigure = $(".er-scene");
+  const curvesCanvas = $(".er-curves");
+  const insightCanvas = $(".er-insight");
+
+  let worker = null;
+  let store = null;
+  let presets = null;
+  let shape = null;
+  let fields = null;
+  let scene = null; // { key, geometry, view, layer }
+  let frame = null; // the latest frame from the worker
+  let logs = [];
+  let curvesDirty = true;
+  let trainerConfig = null; // the config the worker's trainer was built with, or null
+  let running = "idle";
+  const agents = new Map(); // name → { label, json?, file?, source, info }
+  let destroyed = false;
+
+  function showError(message) {
+    errorBox.textContent = message;
+    errorBox.hidden = false;
+  }
+  function clearError() {
+    errorBox.hidden = true;
+  }
+  const send = (msg) => worker?.postMessage(msg);
+
+  // ---------------------------------------------------------------- worker
+  function startWorker() {
+    worker = new Worker(new URL("worker.js", base), { type: "module" });
+    worker.onmessage = (event) => onMessage(event.data);
+    worker.onerror = (event) => showError(`simulation worker failed: ${event.message ?? "unknown error"}`);
+  }
+
+  const onMessageHandlers = {
+    ready(msg) {
+      const first = !presets;
+      presets = msg.presets;
+      shape = msg.shape;
+      fields = msg.fields;
+      if (first) init();
+      else {
+        // A restarted worker: settings are kept, the run is gone.
+        trainerConfig = null;
+        updateButtons();
+      }
+    },
+    track(msg) {
+      const view = overviewView(canvas, msg.tiles);
+      scene = { key: msg.key, geometry: msg, view, layer: trackLayer(canvas, view, msg) };
+      outEl("track-info").textContent = `${msg.tileCount} tiles · ${msg.lengthM.toFixed(0)} m · ` +
+        `${msg.attempts} attempt${msg.attempts === 1 ? "" : "s"}`;
+      canvas.dataset.seed = msg.key.startsWith("seed-") || msg.key.startsWith("race-") ? String(store.get().seed) : "";
+      if (!frame || !msg.key.startsWith("seed-")) return;
+      frame = null;
+    },
+    frame(msg) {
+      frame = msg;
+      if (msg.mode === "train") {
+        outEl("episodes").textContent = `episode ${msg.episode + 1} · stage ${msg.stage}`;
+      }
+    },
+    logs(msg) {
+      logs.push(...msg.logs);
+      curvesDirty = true;
+      const last = logs[logs.length - 1];
+      const total = trainerConfig?.episodes ?? "?";
+      const o = outEl("episodes");
+      o.textContent = `${logs.length} / ${total} episodes trained · last: ${last.length} ticks, ` +
+        `gym ${last.gym_score.toFixed(0)}`;
+      o.dataset.episodes = String(logs.length);
+    },
+    stats(msg) {
+      const o = outEl("rate");
+      o.textContent = `worker: ${msg.episodesPerS.toFixed(1)} episodes/s · ${Math.round(msg.stepsPerS)} steps/s`;
+      o.dataset.episodesPerS = msg.episodesPerS.toFixed(2);
+      o.dataset.stepsPerS = msg.stepsPerS.toFixed(0);
+    },
+    cap(msg) {
+      showCap(msg.speedCap);
+    },
+    trainer(msg) {
+      trainerConfig = msg.config;
+      if (!msg.config) {
+        logs = [];
+        curvesDirty = true;
+        outEl("episodes").textContent = "no training yet";
+      }
+      updateButtons();
+    },
+    paused(msg) {
+      running = "idle";
+      updateButtons();
+      if (storage) send({ type: "save", purpose: "store" });
+      if (msg.finished) outEl("episodes").textContent += " · finished";
+    },
+    "race-over"(msg) {
+      const o = outEl("telemetry");
+      o.dataset.termination = msg.termination;
+      if (running === "race" || running === "drive") {
+        running = "idle";
+        updateButtons();
+      }
+    },
+    "eval-progress"(msg) {
+      const bar = $(".er-eval progress");
+      bar.value = msg.progress;
+      bar.textContent = `${Math.round(100 * msg.progress)}%`;
+    },
+    "eval-done"(msg) {
+      showReport(msg.report);
+      $("[data-action=evaluate]").disabled = false;
+    },
+    agent(msg) {
+      if (msg.purpose === "download") download(msg.json);
+      else if (msg.purpose === "store") {
+        try {
+          localStorage.setItem(STORAGE_AGENT, msg.json);
+        } catch {
+          // Quota exceeded (large ensembles): the download button still works.
+        }
+        addAgent("last-trained", { label: "last trained here (saved)", json: msg.json, source: "trained" });
+      }
+    },
+    inspected(msg) {
+      clearError();
+      addAgent(msg.name, { label: `${msg.name} (uploaded)`, json: msg.json, source: "uploaded", info: msg.info });
+      agentSelect().value = msg.name;
+      showAgentInfo(msg.info, "uploaded");
+    },
+    error(msg) {
+      const what = { inspect: "Could not load the agent file", train: "Could not start training",
+        race: "Could not start", evaluate: "Could not evaluate", start: "Simulation" }[msg.context] ?? "Error";
+      showError(`${what}: ${msg.message}`);
+      if (msg.context === "train" || msg.context === "stepEpisode") running = "idle";
+      if (msg.context === "evaluate") $("[data-action=evaluate]").disabled = false;
+      updateButtons();
+      if (msg.fatal && msg.context !== "start") {
+        // The wasm instance trapped: start a fresh worker so the page keeps working.
+        worker.terminate();
+        running = "idle";
+        startWorker();
+        showError(`The simulation crashed: ${msg.message} (restarted; training progress was lost)`);
+      }
+    },
+  };
+
+  function onMessage(msg) {
+    onMessageHandlers[msg.type]?.(msg);
+  }
+
+  // ---------------------------------------------------------------- agents
+  function agentSelect() {
+    return $("select[data-key=agent]");
+  }
+  function addAgent(name, agent) {
+    agents.set(name, { ...agents.get(name), ...agent });
+    const select = agentSelect();
+    let option = [...select.options].find((o) => o.value === name);
+    if (!option) {
+      option = el("option", { value: name });
+      select.append(option);
+    }
+    option.textContent = agent.label;
+  }
+  async function agentJson(name) {
+    const agent = agents.get(name);
+    if (!agent) throw new Error(`no agent named ${name}`);
+    if (!agent.json) {
+      const response = await fetch(new URL(`agents/${agent.file}`, base));
+      if (!response.ok) throw new Error(`agents/${agent.file}: HTTP ${response.status}`);
+      agent.json = await response.text();
+    }
+    return agent.json;
+  }
+  function showAgentInfo(info, source) {
+    const m = info.summary?.evaluation;
+    const metrics = m ? ` · eval: length ${m.avg_length.toFixed(0)}, speed ${m.avg_speed.toFixed(1)} m/s, gym ${m.avg_gym_score.toFixed(0)}` : "";
+    $("[data-out=agent-info]").textContent = `${source}: ${METHODS[info.method]?.label ?? info.method}, ` +
+      `${info.members} member${info.members === 1 ? "" : "s"}, ${info.summary.episodes} episodes${metrics}`;
+  }
+  async function loadManifest() {
+    try {
+      const response = await fetch(new URL("agents/index.json", base));
+      if (!response.ok) return [];
+      const manifest = await response.json();
+      for (const entry of manifest.agents ?? []) {
+        const metrics = entry.metrics
+          ? ` — length ${Math.round(entry.metrics.avg_length)}, gym ${Math.round(entry.metrics.avg_gym_score)}` : "";
+        addAgent(`pretrained-${entry.method}`, {
+          label: `pretrained ${METHODS[entry.method]?.label ?? entry.method}${metrics}`,
+          file: entry.file, source: "pretrained", method: entry.method,
+        });
+      }
+      return manifest.agents ?? [];
+    } catch (err) {
+      showError(`Could not read the pretrained agents: ${err.message}`);
+      return [];
+    }
+  }
+
+  // ---------------------------------------------------------------- actions
+  function config() {
+    return trainConfig(store.get(), presets);
+  }
+  function setRunning(what) {
+    running = what;
+    updateButtons();
+  }
+  function train() {
+    clearError();
+    send({ type: "train", config: config(), resume: true });
+    setRunning("train");
+  }
+  async function race(kind) {
+    clearError();
+    const state = store.get();
+    let cars;
+    try {
+      if (kind === "drive") cars = [{ kind: "human", name: "you" }];
+      else if (kind === "watch") cars = [await seatFor(agentSelect().value)];
+      else cars = await raceCars();
+    } catch (err) {
+      showError(err.message);
+      return;
+    }
+    if (!cars.length) {
+      showError("Pick at least one car for the race (at most 4).");
+      return;
+    }
+    send({ type: "race", kind, cars, seed: state.seed, grassEnds: kind === "drive" ? false : state.grassEnds });
+    setRunning(kind);
+    canvas.focus();
+  }
+  async function seatFor(name) {
+    if (name === "current") return { kind: "trainer", name: "training live" };
+    const agent = agents.get(name);
+    return { kind: "agent", json: await agentJson(name), name: agent.label, source: agent.source };
+  }
+  async function raceCars() {
+    const picks = [...root.querySelectorAll("[data-race] input:checked")].map((i) => i.value);
+    if (picks.length > 4) throw new Error("A race has at most 4 cars: untick some.");
+    const cars = [];
+    for (const pick of picks) {
+      cars.push(pick === "you" ? { kind: "human", name: "you" } : await seatFor(pick));
+    }
+    return cars;
+  }
+  function download(json) {
+    const blob = new Blob([json], { type: "application/json" });
+    const a = el("a", { href: URL.createObjectURL(blob), download: `${store.get().method}-agent.json` });
+    root.append(a);
+    a.click();
+    a.remove();
+    setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+  }
+  function showReport(r) {
+    const terms = Object.entries(r.terminations).map(([k, v]) => `${k} ${v}`).join(", ");
+    const o = $("[data-out=report]");
+    o.innerHTML = "";
+    const table = el("table");
+    table.innerHTML = `<tr><th>avg reward (f1)</th><th>avg length</th><th>avg speed</th><th>gym score</th><th>laps</th></tr>`;
+    const row = el("tr");
+    for (const v of [r.avg_reward.toFixed(0), r.avg_length.toFixed(1), `${r.avg_speed.toFixed(1)} m/s`,
+      r.avg_gym_score.toFixed(1), `${(100 * r.laps_completed).toFixed(0)}%`]) row.append(el("td", { text: v }));
+    table.append(row);
+    o.append(table, el("p", { class: "muted", text: `${r.episodes} episodes · endings: ${terms}` }));
+    o.dataset.avgLength = String(r.avg_length);
+    drawInsight(insightCanvas, r.insight);
+  }
+  function showCap(cap) {
+    const o = outEl("cap");
+    o.dataset.cap = Number.isFinite(cap) ? String(cap) : "off";
+    o.textContent = `speed cap in force (worker): ${Number.isFinite(cap) ? `${cap} m/s` : "off"}`;
+  }
+
+  // ---------------------------------------------------------------- panel
+  function buildPanel() {
+    const panel = $("[data-slot=panel]");
+    const section = (title, ...children) => el("fieldset", {}, el("legend", { text: title }), ...children);
+    const methodText = el("p", { class: "teach", "data-out": "method-text" });
+    const note = el("p", { class: "note", "data-out": "reset-note", hidden: "" });
+    const buttons = el("div", { class: "buttons" });
+    const actions = [
+      ["train", "Train", "Start or continue training in the worker.", () => train()],
+      ["pause", "Pause", "Pause training (the agent is kept).", () => { send({ type: "pause" }); setRunning("idle"); }],
+      ["step", "Step one episode", "Train exactly one more episode, then pause.",
+        () => { send({ type: "stepEpisode", config: config() }); setRunning("train"); }],
+      ["reset", "Reset", "Forget the agent being trained; the next Train starts afresh with the current settings.",
+        () => { send({ type: "reset" }); setRunning("idle"); }],
+    ];
+    for (const [name, text, helpText, fn] of actions) buttons.append(button(name, text, helpText, fn).node);
+
+    const rewardF1 = el("p", { class: "formula", "data-out": "f1" });
+    const rewardF2 = el("p", { class: "formula", "data-out": "f2" });
+    const seedRow = el("div", { class: "row" }, numberField(store, "seed", { compact: true }),
+      button("random-track", "Random track", "A new random track seed.", () => store.set({ seed: randomSeed() })).node);
+
+    const agentPick = el("select", { "data-key": "agent", id: "er-agent", title: "The agent Watch drives." });
+    agentPick.append(el("option", { value: "current", text: "the agent training here (live)" }));
+    const upload = el("input", { type: "file", accept: ".json,application/json", "data-action": "upload", id: "er-upload",
+      title: "Load an agent file saved by this page or by racer train." });
+    upload.addEventListener("change", async () => {
+      const file = upload.files[0];
+      if (!file) return;
+      const text = await file.text();
+      upload.value = "";
+      send({ type: "inspect", json: text, name: file.name, purpose: "load" });
+    });
+    const grass = el("input", { type: "checkbox", id: "er-grass", "data-key": "grassEnds", title: "End watched episodes on grass, as in training and evaluation." });
+    grass.checked = store.get().grassEnds;
+    grass.addEventListener("change", () => store.set({ grassEnds: grass.checked }));
+    store.subscribe((s, changed) => changed.includes("grassEnds") && (grass.checked = s.grassEnds));
+    const raceList = el("div", { class: "race-list", "data-race": "" });
+    const watchButtons = el("div", { class: "buttons" },
+      button("watch", "Watch", "Watch the chosen agent drive a new track without exploration noise.", () => race("watch")).node,
+      button("race", "Race", "Race the ticked cars (up to 4) on one track.", () => race("race")).node,
+      button("drive", "Drive yourself", "Drive with the arrow keys or WASD; R restarts.", () => race("drive")).node,
+      button("stop", "Stop", "Stop watching, racing or driving.", () => { send({ type: "stop" }); setRunning("idle"); }).node);
+    const saveButtons = el("div", { class: "buttons" },
+      button("save", "Save agent", "Download the agent being trained as JSON.", () => send({ type: "save", purpose: "download" })).node,
+      el("label", { for: upload.id, class: "file-label", text: "Load agent…" }), upload);
+
+    panel.append(
+      section("Method", choiceField(store, "method"), methodText,
+        el("details", {}, el("summary", { text: "Method options" }),
+          choiceField(store, "backbone"), choiceField(store, "weights"), choiceField(store, "features"),
+          numberField(store, "members"), numberField(store, "episodes"), numberField(store, "trainSeed"))),
+      section("Training", buttons, note, numberField(store, "speedCap", { slider: true }),
+        choiceField(store, "sim"), numberField(store, "drawEvery")),
+      section("Stage rewards",
+        el("p", { class: "teach", text: "Stage 1 pays f1, stage 2 (from the switch episode) pays f2. Edits reach the worker on the next tick." }),
+        rewardF1,
+        el("div", { class: "grid4" }, ...["f1Speed", "f1Angle", "f1Margin", "f1Grass"].map((k) => numberField(store, k, { compact: true }))),
+        rewardF2,
+        el("div", { class: "grid4" }, ...["f2A", "f2B", "f2C", "f2Grass"].map((k) => numberField(store, k, { compact: true }))),
+        el("div", { class: "grid2" }, numberField(store, "stageSwitch", { compact: true }), numberField(store, "stage2SpeedCap", { compact: true }))),
+      el("details", { class: "advanced" }, el("summary", { text: "Advanced: learning rates, τ, γ, batch, noise" }),
+        el("div", { class: "grid2" }, ...["actorLr", "criticLr", "tau", "gamma", "batch", "sigma", "theta", "crashReplay"]
+          .map((k) => numberField(store, k, { compact: true })))),
+      section("Watch, race, drive",
+        el("div", { class: "field" }, el("label", { for: agentPick.id, text: "Agent" }), agentPick),
+        el("p", { class: "muted", "data-out": "agent-info" }),
+        el("div", { class: "field inline" }, grass, el("label", { for: grass.id, text: "end on grass (as in training)" })),
+        seedRow, choiceField(store, "camera"), watchButtons,
+        el("p", { class: "muted", text: "Race these (up to 4):" }), raceList, saveButtons));
+
+    const syncRace = () => {
+      const checked = new Set([...raceList.querySelectorAll("input:checked")].map((i) => i.value));
+      raceList.replaceChildren();
+      for (const option of agentPick.options) {
+        const cb = el("input", { type: "checkbox", value: option.value, id: `er-race-${option.value}` });
+        cb.checked = checked.has(option.value);
+        raceList.append(el("div", { class: "field inline" }, cb, el("label", { for: cb.id, text: option.textContent })));
+      }
+      const you = el("input", { type: "checkbox", value: "you", id: "er-race-you" });
+      you.checked = checked.has("you") || !checked.size;
+      raceList.append(el("div", { class: "field inline" }, you, el("label", { for: you.id, text: "you (arrow keys / WASD)" })));
+    };
+    new MutationObserver(syncRace).observe(agentPick, { childList: true, subtree: true, characterData: true });
+    syncRace();
+
+    const evalSlot = $("[data-slot=eval]");
+    const evalButton = button("evaluate", "Evaluate", `Run the chosen agent on ${EVAL_EPISODES} unseen tracks without noise (in the worker).`, async () => {
+      clearError();
+      const name = agentPick.value;
+      evalButton.button.disabled = true;
+      try {
+        const msg = name === "current"
+          ? { source: "trainer" }
+          : { source: "agent", json: await agentJson(name) };
+        send({ type: "evaluate", ...msg, episodes: EVAL_EPISODES, seedStart: EVAL_SEED_START });
+      } catch (err) {
+        showError(err.message);
+        evalButton.button.disabled = false;
+      }
+    });
+    evalSlot.append(evalButton.node, el("progress", { max: "1", value: "0", "aria-label": "Evaluation progress" }),
+      el("div", { "data-out": "report", class: "report" }));
+  }
+
+  function updateButtons() {
+    const b = (name) => root.querySelector(`[data-action=${name}]`);
+    if (!b("train")) return;
+    b("train").disabled = running === "train";
+    b("train").textContent = trainerConfig ? "Continue training" : "Train";
+    b("pause").disabled = running !== "train";
+    b("stop").disabled = !["watch", "race", "drive"].includes(running);
+    b("save").disabled = !trainerConfig;
+    root.dataset.running = running;
+    const note = root.querySelector("[data-out=reset-note]");
+    const stale = trainerConfig && JSON.stringify(structuralPart(trainerConfig)) !== JSON.stringify(structuralPart(config()));
+    note.hidden = !stale;
+    note.textContent = "Settings changed: press Reset, then Train, to train with them.";
+  }
+  function structuralPart(cfg) {
+    const { stages, ...rest } = cfg;
+    return rest;
+  }
+
+  // ---------------------------------------------------------------- drawing
+  let frames = 0;
+  function draw() {
+    if (destroyed) return;
+    frames++;
+    if (scene && shape) {
+      const live = frame && frame.key === scene.key ? frame : null;
+      const cars = live ? carsFromViews(live.views, fields) : [];
+      drawFrame(canvas, scene, shape, cars, { camera: store.get().camera, touched: live?.touched });
+      showFrame(live, cars);
+      if (live?.scene) drawScene(sceneFigure.querySelector("canvas"), live.scene);
+      root.dataset.ready = "track";
+    }
+    if (curvesDirty) {
+      drawCurves(curvesCanvas, logs);
+      curvesDirty = false;
+    }
+    requestAnimationFrame(draw);
+  }
+  function showFrame(live, cars) {
+    const badge = outEl("badge");
+    const legend = $(".er-legend");
+    if (!live || !cars.length) {
+      badge.textContent = running === "train" ? "training live · drawing every Nth episode" : "";
+      badge.dataset.kind = running === "train" ? "live" : "";
+      legend.hidden = true;
+      return;
+    }
+    const car = cars[0];
+    const pretrained = live.mode !== "train" && live.seats[0]?.startsWith("pretrained");
+    badge.dataset.kind = live.mode === "train" ? "live" : pretrained ? "pretrained" : "";
+    badge.textContent = live.mode === "train"
+      ? `training live · episode ${live.episode + 1}${live.training ? "" : " (paused)"}`
+      : live.seats.map((s, i) => `${i === 0 ? "" : "vs "}${s}`).join(" ");
+    legend.hidden = !cars.some((c) => c.members.length);
+    sceneFigure.hidden = !(live.scene);
+    const tiles = scene.geometry.tileCount;
+    const visited = outEl("visited");
+    visited.textContent = `visited ${car.visited} / ${tiles} tiles`;
+    visited.dataset.visited = String(car.visited);
+    visited.dataset.tiles = String(tiles);
+    if (live.mode === "train") showCap(live.speedCap);
+    const t = outEl("telemetry");
+    t.textContent = `${car.speed.toFixed(1)} m/s · step ${live.steps}` +
+      (live.termination !== "Running" ? ` · ended: ${live.termination}` : "") +
+      (live.mode === "drive" && live.steps === 0 ? " · arrows or WASD to drive, R restarts" : "");
+    Object.assign(t.dataset, {
+      x: car.x.toFixed(3), y: car.y.toFixed(3), angle: car.angle.toFixed(4),
+      speed: car.speed.toFixed(3), steps: String(live.steps), mode: live.mode,
+    });
+  }
+
+  // ---------------------------------------------------------------- state wiring
+  function init() {
+    const stored = storage ? localStorage.getItem(STORAGE_SETTINGS) : null;
+    const initialHash = (useHash && location.hash) || options.state || stored || "";
+    store = createStore(presets, stateFromHash(initialHash, presets));
+    buildPanel();
+    const s0 = store.get();
+    root.classList.toggle("er-embed", s0.embed);
+    root.classList.toggle("er-no-controls", !s0.controls);
+
+    const onState = (state, changed) => {
+      const hash = hashFromState(state, presets);
+      if (useHash && location.hash !== hash) history.replaceState(null, "", hash);
+      if (storage) localStorage.setItem(STORAGE_SETTINGS, hash);
+      $("[data-out=method-text]").textContent = METHODS[state.method].text;
+      const f = formulas(state);
+      $("[data-out=f1]").textContent = f.f1;
+      $("[data-out=f2]").textContent = f.f2;
+      if (changed.some((k) => ["speedCap", "stage2SpeedCap", "stageSwitch"].includes(k) || k.startsWith("f1") || k.startsWith("f2"))) {
+        if (trainerConfig) send({ type: "stages", stages: stageConfig(state, presets) });
+      }
+      if (changed.includes("sim") || changed.includes("drawEvery") || changed.includes("method")) {
+        send({ type: "settings", sim: state.sim, drawEvery: state.drawEvery, wantScene: state.method === "cnn" });
+      }
+      if (changed.includes("seed") && running !== "train") {
+        if (["watch", "race", "drive"].includes(running)) race(running);
+        else send({ type: "geometry", seed: state.seed });
+      }
+      updateButtons();
+    };
+    store.subscribe(onState);
+    onState(store.get(), ["method", "sim"]);
+    if (useHash) {
+      window.addEventListener("hashchange", onHashChange);
+    }
+    keyboardDriver(window, () => ["drive", "race"].includes(running), (action) => send({ type: "keys", action }));
+    window.addEventListener("keydown", onRestartKey);
+    start();
+  }
+  function onHashChange() {
+    const next = stateFromHash(location.hash, presets);
+    store.set(next);
+  }
+  function onRestartKey(event) {
+    if (event.code === "KeyR" && running === "drive" && !(event.target instanceof HTMLInputElement)) race("drive");
+  }
+
+  async function start() {
+    const stored = storage ? localStorage.getItem(STORAGE_AGENT) : null;
+    const manifest = await loadManifest();
+    if (stored) addAgent("last-trained", { label: "last trained here (saved)", json: stored, source: "trained" });
+    const pick = AUTOPLAY_ORDER.map((m) => manifest.find((a) => a.method === m)).find(Boolean);
+    send({ type: "geometry", seed: store.get().seed });
+    if (pick) {
+      agentSelect().value = `pretrained-${pick.method}`;
+      if (options.autoplay ?? true) race("watch");
+    }
+    updateButtons();
+  }
+
+  startWorker();
+  requestAnimationFrame(draw);
+  root.querySelector(".er-track").tabIndex = 0;
+
+  return {
+    get store() {
+      return store;
+    },
+    frames: () => frames,
+    destroy() {
+      destroyed = true;
+      worker?.terminate();
+      window.removeEventListener("hashchange", onHashChange);
+      window.removeEventListener("keydown", onRestartKey);
+      element.replaceChildren();
+    },
+  };
+}

@@ -1,0 +1,315 @@
+// The simulation thread: training, watching, racing, driving and evaluation all run here, so the
+// page's thread only draws. Training is paced by the worker's own clock, not by
+// requestAnimationFrame, so it keeps going in a background tab. The page sends commands (see
+// `handlers`); the worker sends back `frame` snapshots (car views read through typed-array views
+// of wasm memory, then copied), `track` geometry when the track changes, episode `logs`, `stats`,
+// evaluation progress and reports, and `error` messages.
+import init, {
+  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, carShape, carViewFields, lastPanic, presetConfig, trackGeometry,
+} from "./pkg/ensemble_racer.js";
+
+const TICKS_PER_S = 50; // gym's FPS
+const FRAME_MS = 16; // snapshot rate while drawing, ≈ 60 per second
+const SLICE_S = 0.03; // one training slice at maximum speed
+const EVAL_SLICE_MS = 30;
+const LOG_FLUSH_MS = 150;
+const WATCH_MAX_STEPS = 1000; // gym's TimeLimit
+const DRIVE_MAX_STEPS = 50 * 3600;
+const RESTART_PAUSE_MS = 1500;
+const SPEED = { realtime: 1, "4x": 4 };
+
+let wasm;
+let trainer = null;
+let race = null;
+let evaluator = null;
+let mode = "idle"; // idle | train | watch | race | drive
+let training = false; // the trainer runs when mode is train and this is set
+let stopAfterEpisode = false;
+let sim = "max";
+let drawEvery = 10;
+let wantScene = false;
+let keys = [0, 0, 0];
+let raceSpec = null; // how to rebuild the race for the next episode of watch mode
+let pendingLogs = [];
+let lastFlush = 0;
+let lastFrame = 0;
+let lastTick = 0;
+let tickDebt = 0;
+let sentTrack = null;
+let restartAt = 0;
+let stats = { t: 0, episodes: 0, steps: 0 };
+
+const post = (msg, transfer) => self.postMessage(msg, transfer ?? []);
+
+function reportError(err, context) {
+  // After a Rust panic the instance has trapped: its message is in lastPanic, and the page
+  // restarts the worker.
+  const panic = err instanceof WebAssembly.RuntimeError ? lastPanic() : "";
+  post({ type: "error", context, message: panic || err.message || String(err), fatal: Boolean(panic) });
+}
+
+function geometryMessage(geometry, key) {
+  const msg = {
+    type: "track", key,
+    tiles: geometry.tiles, kerbs: geometry.kerbs, kerbRed: geometry.kerbRed,
+    playfieldM: geometry.playfieldM, tileCount: geometry.tileCount,
+    lengthM: geometry.lengthM, attempts: geometry.attempts,
+  };
+  geometry.free();
+  return msg;
+}
+
+/** Posts the car views (and track when it changed) of whatever sim is active. */
+function postFrame(now) {
+  const source = mode === "train" ? trainer : race;
+  if (!source) return;
+  const key = mode === "train" ? `train-${trainer.episodesDone}` : `race-${raceSpec?.seed}-${raceSpec?.serial}`;
+  if (mode === "train" && trainer.episodeSteps === 0) return; // between episodes: old track
+  if (sentTrack !== key) {
+    post(geometryMessage(mode === "train" ? trainer.geometry() : race.geometry(), key));
+    sentTrack = key;
+  }
+  const views = new Float64Array(wasm.memory.buffer, source.viewPtr(), source.viewLen()).slice();
+  const touchedPtr = source.touchedPtr();
+  const touched = new Uint8Array(wasm.memory.buffer, touchedPtr, source.touchedLen()).slice();
+  let scene = null;
+  if (wantScene) {
+    const ptr = mode === "train" ? trainer.scenePtr() : race.scenePtr(0);
+    scene = new Uint8Array(wasm.memory.buffer, ptr, 84 * 96 * 3).slice();
+  }
+  const frame = {
+    type: "frame", mode, key, views, touched, scene,
+    steps: mode === "train" ? trainer.episodeSteps : race.steps,
+    episode: trainer ? trainer.episodesDone : 0,
+    training: mode === "train" && training,
+    speedCap: trainer ? trainer.speedCap() : NaN,
+    stage: trainer ? trainer.stage() : 1,
+    termination: mode === "train" ? "Running" : race.termination,
+    seats: raceSpec && mode !== "train" ? raceSpec.cars.map((c) => c.name) : ["training"],
+  };
+  post(frame, [views.buffer, touched.buffer].concat(scene ? [scene.buffer] : []));
+  lastFrame = now;
+}
+
+function flushLogs(now, force) {
+  if (!pendingLogs.length || (!force && now - lastFlush < LOG_FLUSH_MS)) return;
+  post({ type: "logs", logs: pendingLogs });
+  pendingLogs = [];
+  lastFlush = now;
+}
+
+function postStats(now) {
+  if (now - stats.t < 1000 || !trainer) return;
+  const dt = (now - stats.t) / 1000;
+  post({
+    type: "stats",
+    episodesPerS: (trainer.episodesDone - stats.episodes) / dt,
+    stepsPerS: (trainer.totalSteps - stats.steps) / dt,
+    episodes: trainer.episodesDone, steps: trainer.totalSteps, finished: trainer.finished,
+    training,
+  });
+  stats = { t: now, episodes: trainer.episodesDone, steps: trainer.totalSteps };
+}
+
+/** Ticks owed since the last call at `speed`× real time (at most a quarter second's worth). */
+function ticksDue(now, speed) {
+  tickDebt = Math.min(tickDebt + ((now - lastTick) / 1000) * TICKS_PER_S * speed, TICKS_PER_S * speed / 4);
+  lastTick = now;
+  const n = Math.floor(tickDebt);
+  tickDebt -= n;
+  return n;
+}
+
+function trainSlice(now) {
+  const before = trainer.episodesDone;
+  const json = sim === "max" ? trainer.runFor(SLICE_S) : trainer.run(ticksDue(now, SPEED[sim]));
+  const logs = JSON.parse(json);
+  if (logs.length) pendingLogs.push(...logs);
+  if (trainer.finished || (stopAfterEpisode && trainer.episodesDone > before)) {
+    training = false;
+    stopAfterEpisode = false;
+    post({ type: "paused", finished: trainer.finished });
+  }
+}
+
+function drawingThisEpisode() {
+  if (mode !== "train" || sim !== "max" || !training) return true;
+  return trainer.episodesDone % drawEvery === 0;
+}
+
+function raceSlice(now) {
+  if (restartAt) {
+    if (now >= restartAt) startRace({ ...raceSpec, seed: raceSpec.seed + 1 });
+    return;
+  }
+  const n = ticksDue(now, 1);
+  for (let i = 0; i < n; i++) {
+    if (race.step(Float32Array.from(keys))) {
+      postFrame(now);
+      post({ type: "race-over", termination: race.termination, steps: race.steps,
+        rewards: Array.from({ length: race.numCars }, (_, c) => race.totalReward(c)) });
+      if (mode === "watch") restartAt = now + RESTART_PAUSE_MS;
+      else mode = "idle";
+      return;
+    }
+  }
+}
+
+function evalSlice(now) {
+  const end = now + EVAL_SLICE_MS;
+  while (!evaluator.finished && performance.now() < end) evaluator.run(200);
+  post({ type: "eval-progress", progress: evaluator.progress });
+  if (evaluator.finished) {
+    post({ type: "eval-done", report: JSON.parse(evaluator.reportJson()) });
+    evaluator.free();
+    evaluator = null;
+  }
+}
+
+let scheduled = false;
+const channel = new MessageChannel();
+channel.port1.onmessage = loop;
+
+/** Runs again at once when there is work at full speed, else on the next ~frame. */
+function schedule() {
+  if (scheduled) return;
+  scheduled = true;
+  const busy = evaluator || (mode === "train" && training && sim === "max");
+  if (busy) channel.port2.postMessage(0);
+  else setTimeout(loop, 8);
+}
+
+function loop() {
+  scheduled = false;
+  const now = performance.now();
+  try {
+    if (evaluator) evalSlice(now);
+    else if (mode === "train" && training) trainSlice(now);
+    else if (race && (mode === "watch" || mode === "race" || mode === "drive")) raceSlice(now);
+    if (now - lastFrame >= FRAME_MS && mode !== "idle" && drawingThisEpisode()) postFrame(now);
+    flushLogs(now, !training);
+    postStats(now);
+  } catch (err) {
+    reportError(err, mode);
+    training = false;
+    if (mode !== "train") mode = "idle";
+    if (err instanceof WebAssembly.RuntimeError) return; // the page restarts the worker
+  }
+  if (evaluator || mode !== "idle") schedule();
+}
+
+function startRace(spec) {
+  const next = new WasmRace(spec.grassEnds, spec.maxSteps);
+  try {
+    for (const car of spec.cars) {
+      if (car.kind === "human") next.addHuman();
+      else if (car.kind === "trainer") next.addTrainerAgent(trainer);
+      else next.addAgent(car.json);
+    }
+    next.start(spec.seed);
+  } catch (err) {
+    next.free();
+    throw err;
+  }
+  race?.free();
+  race = next;
+  raceSpec = { ...spec, serial: (raceSpec?.serial ?? 0) + 1 };
+  restartAt = 0;
+  lastTick = performance.now();
+  tickDebt = 0;
+}
+
+const handlers = {
+  /** { config }: a fresh trainer (replacing any) and start training. */
+  train({ config, resume }) {
+    if (!trainer || !resume) {
+      const next = new WasmTrainer(JSON.stringify(config));
+      trainer?.free();
+      trainer = next;
+      stats = { t: performance.now(), episodes: 0, steps: 0 };
+      post({ type: "trainer", config: JSON.parse(trainer.configJson()) });
+    }
+    mode = "train";
+    training = true;
+    lastTick = performance.now();
+    tickDebt = 0;
+  },
+  pause() {
+    training = false;
+  },
+  stepEpisode({ config }) {
+    handlers.train({ config, resume: true });
+    stopAfterEpisode = true;
+  },
+  reset() {
+    trainer?.free();
+    trainer = null;
+    training = false;
+    pendingLogs = [];
+    if (mode === "train") mode = "idle";
+    post({ type: "trainer", config: null });
+  },
+  /** { stages }: new rewards / caps / switch for the running trainer, from the next tick. */
+  stages({ stages }) {
+    if (trainer) trainer.setStages(JSON.stringify(stages));
+  },
+  settings(msg) {
+    if (msg.sim) sim = msg.sim;
+    if (msg.drawEvery) drawEvery = msg.drawEvery;
+    if (msg.wantScene !== undefined) wantScene = msg.wantScene;
+  },
+  /** { cars: [{ kind: "agent", json, name } | { kind: "trainer" } | { kind: "human" }], seed, watch } */
+  race({ cars, seed, grassEnds, kind }) {
+    if (cars.some((c) => c.kind === "trainer") && !trainer) {
+      throw new Error("train an agent first (or pick a pretrained one)");
+    }
+    training = false;
+    const maxSteps = kind === "drive" ? DRIVE_MAX_STEPS : WATCH_MAX_STEPS;
+    startRace({ cars, seed, grassEnds, maxSteps });
+    mode = kind;
+  },
+  stop() {
+    if (mode !== "train") mode = "idle";
+    training = false;
+  },
+  keys({ action }) {
+    keys = action;
+  },
+  evaluate({ source, json, episodes, seedStart }) {
+    evaluator?.free();
+    evaluator = source === "trainer"
+      ? WasmEvaluator.forTrainer(trainer, episodes, seedStart)
+      : WasmEvaluator.forAgent(json, episodes, seedStart);
+  },
+  save({ purpose }) {
+    if (!trainer) throw new Error("nothing trained yet");
+    post({ type: "agent", purpose, json: trainer.agentJson() });
+  },
+  /** { json, name }: checks an agent file; replies with its summary or an error. */
+  inspect({ json, name, purpose }) {
+    post({ type: "inspected", name, purpose, json, info: JSON.parse(agentInfo(json)) });
+  },
+  geometry({ seed }) {
+    post(geometryMessage(trackGeometry(seed), `seed-${seed}`));
+  },
+};
+
+self.onmessage = (event) => {
+  const msg = event.data;
+  try {
+    handlers[msg.type](msg);
+  } catch (err) {
+    reportError(err, msg.type);
+  }
+  schedule();
+};
+
+try {
+  wasm = await init();
+  const presets = Object.fromEntries(["sensor", "bootstrap", "multistage", "ensemble", "cnn"]
+    .map((m) => [m, JSON.parse(presetConfig(m))]));
+  const fields = Object.fromEntries(carViewFields().map((name, i) => [name, i]));
+  post({ type: "ready", presets, shape: carShape(), fields });
+} catch (err) {
+  post({ type: "error", context: "start", message: `could not start the simulation: ${err.message}`, fatal: true });
+}
