@@ -29,6 +29,7 @@ let sim = "max";
 let drawEvery = 10;
 let wantScene = false;
 let keys = [0, 0, 0];
+let armed = true; // driving yourself: the clock starts with the first key, as in gym's play loop
 let raceSpec = null; // how to rebuild the race for the next episode of watch mode
 let pendingLogs = [];
 let lastFlush = 0;
@@ -69,13 +70,16 @@ function postFrame(now) {
     post(geometryMessage(mode === "train" ? trainer.geometry() : race.geometry(), key));
     sentTrack = key;
   }
-  const views = new Float64Array(wasm.memory.buffer, source.viewPtr(), source.viewLen()).slice();
+  // Each pointer is taken before `memory.buffer` is read: producing it may grow the memory,
+  // which detaches earlier views.
+  const viewPtr = source.viewPtr();
+  const views = new Float64Array(wasm.memory.buffer, viewPtr, source.viewLen()).slice();
   const touchedPtr = source.touchedPtr();
   const touched = new Uint8Array(wasm.memory.buffer, touchedPtr, source.touchedLen()).slice();
   let scene = null;
   if (wantScene) {
-    const ptr = mode === "train" ? trainer.scenePtr() : race.scenePtr(0);
-    scene = new Uint8Array(wasm.memory.buffer, ptr, 84 * 96 * 3).slice();
+    const scenePtr = mode === "train" ? trainer.scenePtr() : race.scenePtr(0);
+    scene = new Uint8Array(wasm.memory.buffer, scenePtr, 84 * 96 * 3).slice();
   }
   const frame = {
     type: "frame", mode, key, views, touched, scene,
@@ -142,7 +146,12 @@ function raceSlice(now) {
     if (now >= restartAt) startRace({ ...raceSpec, seed: raceSpec.seed + 1 });
     return;
   }
-  const n = ticksDue(now, 1);
+  if (!armed) {
+    lastTick = now;
+    return;
+  }
+  // Watching honours the 4× setting; racing and driving stay in real time for the human.
+  const n = ticksDue(now, mode === "watch" ? SPEED[sim] ?? 1 : 1);
   for (let i = 0; i < n; i++) {
     if (race.step(Float32Array.from(keys))) {
       postFrame(now);
@@ -267,6 +276,7 @@ const handlers = {
     const maxSteps = kind === "drive" ? DRIVE_MAX_STEPS : WATCH_MAX_STEPS;
     startRace({ cars, seed, grassEnds, maxSteps });
     mode = kind;
+    armed = kind !== "drive";
   },
   stop() {
     if (mode !== "train") mode = "idle";
@@ -274,6 +284,7 @@ const handlers = {
   },
   keys({ action }) {
     keys = action;
+    if (action.some((a) => a !== 0)) armed = true;
   },
   evaluate({ source, json, episodes, seedStart }) {
     evaluator?.free();

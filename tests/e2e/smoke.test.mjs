@@ -1,5 +1,6 @@
 // The page in headless Chromium: it loads without a single console or page error, draws the track
-// in gym's colours, and turns a bad seed into a message on the page rather than a crash.
+// in gym's colours, turns a bad seed into a message on the page rather than a crash, and the
+// keyboard drives the car in "Drive yourself".
 import assert from "node:assert/strict";
 import { after, before, test } from "node:test";
 import { countColours, screenshot, startBrowser, startServer } from "./harness.mjs";
@@ -36,14 +37,14 @@ test("the server sends wasm and modules with the MIME types browsers require", a
 test("the track is drawn: road, grass and kerbs cover the canvas, no errors", async () => {
   const page = await browser.newPage();
   await page.goto(`${server.url}#seed=7`);
-  await page.waitForSelector("html[data-ready=track]", { timeout: 15_000 });
+  await page.waitForSelector(".er-root[data-ready=track]", { timeout: 15_000 });
   const path = await screenshot(page, "track-seed-7");
-  const { counts, total } = await countColours(page, "#track", COLOURS, TOLERANCE);
+  const { counts, total } = await countColours(page, ".er-track", COLOURS, TOLERANCE);
   console.log(`seed 7: ${JSON.stringify(counts)} of ${total} pixels; screenshot ${path}`);
   assert.ok(counts.road > 0.03 * total, `road covers too little: ${counts.road} of ${total}`);
   assert.ok(counts.grass + counts.grassLight > 0.3 * total, `grass covers too little: ${JSON.stringify(counts)}`);
   assert.ok(counts.kerbRed > 50, `no red kerbs drawn: ${counts.kerbRed}`);
-  assert.match(await page.textContent("#track-info"), /^\d+ tiles · \d+ m · \d+ attempts?$/);
+  assert.match(await page.textContent("[data-out=track-info]"), /^\d+ tiles · \d+ m · \d+ attempts?$/);
   assert.deepEqual(browser.errors, []);
   await page.close();
 });
@@ -52,11 +53,11 @@ test("another seed draws another track", async () => {
   const page = await browser.newPage();
   await page.goto(`${server.url}#seed=7`);
   await page.waitForSelector("canvas[data-seed='7']");
-  const first = await page.evaluate(() => document.getElementById("track").toDataURL());
-  await page.fill("#seed", "8");
-  await page.dispatchEvent("#seed", "change");
+  const first = await page.evaluate(() => document.querySelector(".er-track").toDataURL());
+  await page.fill("input[data-key=seed]", "8");
+  await page.dispatchEvent("input[data-key=seed]", "change");
   await page.waitForSelector("canvas[data-seed='8']");
-  const second = await page.evaluate(() => document.getElementById("track").toDataURL());
+  const second = await page.evaluate(() => document.querySelector(".er-track").toDataURL());
   assert.notEqual(first, second);
   assert.equal(new URL(page.url()).hash, "#seed=8");
   assert.deepEqual(browser.errors, []);
@@ -66,8 +67,8 @@ test("another seed draws another track", async () => {
 test("a bad seed is reported on the page, not thrown", async () => {
   const page = await browser.newPage();
   await page.goto(`${server.url}#seed=-1`);
-  await page.waitForSelector("#error:not([hidden])");
-  assert.match(await page.textContent("#error"), /seed must be a whole number/);
+  await page.waitForSelector(".er-error:not([hidden])");
+  assert.match(await page.textContent(".er-error"), /seed must be a whole number/);
   assert.deepEqual(browser.errors, []);
   await page.close();
 });
@@ -75,14 +76,16 @@ test("a bad seed is reported on the page, not thrown", async () => {
 test("arrow keys drive the car: gas moves it forward, left turns it", async () => {
   const page = await browser.newPage();
   await page.goto(`${server.url}#seed=7`);
-  await page.waitForSelector("#telemetry[data-steps='0']");
-  const read = async () => page.$eval("#telemetry", (el) => ({
+  await page.waitForSelector(".er-root[data-ready=track]");
+  await page.click("[data-action=drive]");
+  await page.waitForSelector("[data-out=telemetry][data-mode=drive][data-steps='0']");
+  const read = async () => page.$eval("[data-out=telemetry]", (el) => ({
     x: Number(el.dataset.x), y: Number(el.dataset.y), angle: Number(el.dataset.angle),
     speed: Number(el.dataset.speed), steps: Number(el.dataset.steps),
   }));
   const start = await read();
   await page.keyboard.down("ArrowUp");
-  await page.waitForFunction(() => Number(document.getElementById("telemetry").dataset.steps) >= 50);
+  await page.waitForFunction(() => Number(document.querySelector("[data-out=telemetry]").dataset.steps) >= 50);
   await page.keyboard.up("ArrowUp");
   const straight = await read();
   const moved = Math.hypot(straight.x - start.x, straight.y - start.y);
@@ -92,7 +95,7 @@ test("arrow keys drive the car: gas moves it forward, left turns it", async () =
 
   await page.keyboard.down("ArrowLeft");
   await page.waitForFunction((s) =>
-    Number(document.getElementById("telemetry").dataset.steps) >= s + 50, straight.steps);
+    Number(document.querySelector("[data-out=telemetry]").dataset.steps) >= s + 50, straight.steps);
   await page.keyboard.up("ArrowLeft");
   const turned = await read();
   assert.ok(turned.angle - straight.angle > 0.05,

@@ -1,0 +1,179 @@
+// The playground in headless Chromium: training in the worker moves the counter and the charts,
+// the speed cap reaches the worker, the pretrained agent drives most of a lap, settings survive a
+// reload through the hash, drawing keeps ≥ 30 FPS while the worker trains flat out, the embed
+// mounts, and bad input (numbers out of range, files that are not agents) is refused on the page.
+import assert from "node:assert/strict";
+import { readFileSync } from "node:fs";
+import { join } from "node:path";
+import { after, before, test } from "node:test";
+import { ROOT, screenshot, startBrowser, startServer } from "./harness.mjs";
+
+let server;
+let browser;
+
+before(async () => {
+  server = await startServer();
+  browser = await startBrowser();
+});
+
+after(async () => {
+  await browser?.close();
+  server?.close();
+});
+
+async function open(hash, viewport) {
+  const page = await browser.newPage();
+  if (viewport) await page.setViewportSize(viewport);
+  await page.goto(`${server.url}${hash}`);
+  await page.waitForSelector(".er-root[data-ready=track]", { timeout: 20_000 });
+  return page;
+}
+
+const dataOf = (page, name) => page.$eval(`[data-out=${name}]`, (el) => ({ ...el.dataset, text: el.textContent }));
+
+/** Pixels of the charts' moving-average red in `selector`. */
+function redPixels(page, selector) {
+  return page.$eval(selector, (canvas) => {
+    const d = canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) if (d[i] > 150 && d[i + 1] < 80 && d[i + 2] < 80) n++;
+    return n;
+  });
+}
+
+test("Train advances the episode counter and the charts within 10 s", async () => {
+  const page = await open("#method=sensor&seed=3");
+  assert.equal(await redPixels(page, ".er-curves"), 0);
+  await page.click("[data-action=train]");
+  await page.waitForFunction(() =>
+    Number(document.querySelector("[data-out=episodes]").dataset.episodes) >= 3, null, { timeout: 10_000 });
+  assert.ok(await redPixels(page, ".er-curves") > 20, "the moving average is drawn");
+  await page.waitForSelector("[data-out=rate][data-episodes-per-s]", { timeout: 5_000 });
+  const rate = await dataOf(page, "rate");
+  console.log(`worker: ${rate.text}`);
+  await screenshot(page, "training");
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
+
+test("moving the speed cap changes the cap the worker reports", async () => {
+  const page = await open("#method=bootstrap&sim=realtime");
+  await page.click("[data-action=train]");
+  await page.waitForSelector("[data-out=cap][data-cap='60']", { timeout: 10_000 });
+  await page.$eval("input[data-key=speedCap]", (el) => {
+    el.value = "35";
+    el.dispatchEvent(new Event("input", { bubbles: true }));
+  });
+  await page.waitForSelector("[data-out=cap][data-cap='35']", { timeout: 5_000 });
+  assert.match(new URL(page.url()).hash, /speedCap=35/);
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
+
+test("the pretrained sensor agent visits more than half the tiles when watched", async () => {
+  // Track 1, 4× speed; grass does not end the episode so a slip is not the end of the lap.
+  const page = await open("#seed=1&sim=4x&grassEnds=0");
+  await page.selectOption("select[data-key=agent]", "pretrained-sensor");
+  await page.click("[data-action=watch]");
+  await page.waitForSelector(".er-badge[data-kind=pretrained]");
+  await page.waitForFunction(() => {
+    const el = document.querySelector("[data-out=visited]");
+    return Number(el.dataset.visited) > Number(el.dataset.tiles) / 2;
+  }, null, { timeout: 30_000 });
+  const visited = await dataOf(page, "visited");
+  console.log(`pretrained sensor agent: ${visited.text}`);
+  await screenshot(page, "watch-pretrained");
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
+
+test("settings survive a reload through the URL hash; out-of-range values are refused", async () => {
+  const page = await open("#method=multistage&seed=5");
+  await page.fill("input[data-key=f1Speed]", "7");
+  await page.dispatchEvent("input[data-key=f1Speed]", "change");
+  await page.click("summary:has-text('Method options')");
+  await page.selectOption("select[data-key=backbone]", "td3");
+  await page.fill("input[data-key=members]", "20");
+  await page.dispatchEvent("input[data-key=members]", "change");
+  const hint = await page.$eval("input[data-key=members]", (el) => el.parentElement.querySelector(".hint").textContent);
+  assert.match(hint, /out of range \(1 to 8\)/);
+  const hash = new URL(page.url()).hash;
+  assert.match(hash, /method=multistage/);
+  assert.match(hash, /f1Speed=7/);
+  assert.match(hash, /backbone=td3/);
+  assert.doesNotMatch(hash, /members/);
+  await page.reload();
+  await page.waitForSelector(".er-root[data-ready=track]");
+  assert.equal(await page.inputValue("input[data-key=f1Speed]"), "7");
+  assert.equal(await page.inputValue("select[data-key=backbone]"), "td3");
+  assert.equal(await page.inputValue("select[data-key=method]"), "multistage");
+  assert.equal(await page.inputValue("input[data-key=seed]"), "5");
+  assert.match(await page.textContent("[data-out=f1]"), /f1 = 7·v/);
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
+
+test("while training at maximum speed the page still draws at least 30 frames per second", async () => {
+  const page = await open("#method=ensemble&sim=max&drawEvery=1");
+  await page.click("[data-action=train]");
+  await page.waitForSelector(".er-badge[data-kind=live]", { timeout: 10_000 });
+  const fps = await page.evaluate(() => new Promise((resolve) => {
+    let frames = 0;
+    const start = performance.now();
+    const tick = () => {
+      frames++;
+      if (performance.now() - start < 2000) requestAnimationFrame(tick);
+      else resolve(frames / ((performance.now() - start) / 1000));
+    };
+    requestAnimationFrame(tick);
+  }));
+  console.log(`frames per second while training the ensemble at maximum speed: ${fps.toFixed(1)}`);
+  await screenshot(page, "training-ensemble");
+  assert.ok(fps >= 30, `only ${fps.toFixed(1)} FPS`);
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
+
+test("the embed page mounts the playground without its controls", async () => {
+  const page = await browser.newPage();
+  await page.goto(`${server.url}embed.html`);
+  await page.waitForSelector(".er-root[data-ready=track]", { timeout: 20_000 });
+  assert.equal(await page.isVisible(".er-panel"), false);
+  assert.equal(await page.isVisible(".er-track"), true);
+  await screenshot(page, "embed");
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
+
+test("an uploaded file that is not an agent shows a message and changes nothing", async () => {
+  const page = await open("#seed=2");
+  const before = await page.$$eval("select[data-key=agent] option", (os) => os.map((o) => o.value));
+  await page.setInputFiles("[data-action=upload]", {
+    name: "notes.json", mimeType: "application/json", buffer: Buffer.from('{"hello": "world"}'),
+  });
+  await page.waitForSelector(".er-error:not([hidden])");
+  assert.match(await page.textContent(".er-error"), /Could not load the agent file: agent file: not an ensemble-racer agent/);
+  await screenshot(page, "upload-error");
+
+  const agent = readFileSync(join(ROOT, "www", "agents", "sensor.json"), "utf8").replace('"version":1', '"version":99');
+  await page.setInputFiles("[data-action=upload]", {
+    name: "future.json", mimeType: "application/json", buffer: Buffer.from(agent),
+  });
+  await page.waitForFunction(() => /version 99 is not supported/.test(document.querySelector(".er-error").textContent));
+  const afterUpload = await page.$$eval("select[data-key=agent] option", (os) => os.map((o) => o.value));
+  assert.deepEqual(afterUpload, before);
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
+
+test("at phone width every control is still reachable and labelled", async () => {
+  const page = await open("#seed=4", { width: 390, height: 844 });
+  const unlabelled = await page.$$eval(".er-panel input, .er-panel select", (els) =>
+    els.filter((el) => !(el.labels?.length || el.getAttribute("aria-label"))).map((el) => el.outerHTML));
+  assert.deepEqual(unlabelled, []);
+  const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+  assert.ok(overflow <= 1, `the page scrolls sideways by ${overflow}px`);
+  await screenshot(page, "phone");
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
