@@ -93,3 +93,81 @@ fn env_rejects_bad_options_and_actions_with_messages() {
     assert!(rejection(env.step(&[0.0, f32::NAN, 0.0, 0.0, 0.0, 0.0])).contains("gas is NaN"));
     assert!(rejection(env.reset(-3.0)).contains("seed must be a whole number"));
 }
+
+// ---------------------------------------------------------------------------------------------
+// The playground's facade: trainer, race, evaluator, agent checks.
+
+use ensemble_racer::web::{agent_info, car_view_fields, preset_config, WasmEvaluator, WasmRace, WasmTrainer, CAR_VIEW_LEN};
+
+/// The sensor preset with a replay buffer small enough for a test.
+fn small_config(method: &str) -> String {
+    let mut cfg: serde_json::Value =
+        serde_json::from_str(&preset_config(method).expect("known method")).expect("JSON");
+    cfg["policy"]["net"]["buffer_capacity"] = 2000.into();
+    cfg["warmup_steps"] = 100.into();
+    cfg.to_string()
+}
+
+#[wasm_bindgen_test]
+fn bad_training_configs_are_errors_with_messages() {
+    assert!(rejection(WasmTrainer::new("not json")).contains("bad training configuration"));
+    assert!(rejection(WasmTrainer::new(r#"{"episodes": "many"}"#)).contains("bad training configuration"));
+    assert!(rejection(WasmTrainer::new(r#"{"episodes": 0}"#)).contains("episodes must be at least 1"));
+    assert!(rejection(WasmTrainer::new(r#"{"policy": {"ensemble_size": 12}}"#)).contains("ensemble size"));
+    assert!(rejection(preset_config("pixels")).contains("unknown method"));
+}
+
+#[wasm_bindgen_test]
+fn the_trainer_runs_reports_and_takes_new_stages() {
+    let mut t = WasmTrainer::new(&small_config("ensemble")).expect("valid");
+    let logs: Vec<serde_json::Value> = serde_json::from_str(&t.run(300).expect("runs")).expect("JSON");
+    assert!(t.total_steps() == 300.0 && logs.len() as u32 == t.episodes_done());
+    assert_eq!(t.speed_cap(), 40.0);
+    let mut stages: serde_json::Value =
+        serde_json::from_str(&t.config_json().expect("config")).expect("JSON");
+    stages = stages["stages"].take();
+    stages["speed_cap"] = 35.0.into();
+    t.set_stages(&stages.to_string()).expect("valid stages");
+    assert_eq!(t.speed_cap(), 35.0);
+    stages["speed_cap"] = (-1.0).into();
+    assert!(rejection(t.set_stages(&stages.to_string())).contains("speed cap"));
+    assert!(rejection(t.set_stages("[]")).contains("bad stage configuration"));
+
+    t.view_ptr().expect("view");
+    assert_eq!(t.view_len(), CAR_VIEW_LEN);
+    assert_eq!(car_view_fields().len(), CAR_VIEW_LEN);
+    t.scene_ptr().expect("scene");
+    let json = t.agent_json().expect("agent");
+    assert!(agent_info(&json).expect("valid agent").contains("\"members\":5"));
+}
+
+#[wasm_bindgen_test]
+fn races_and_evaluations_refuse_what_is_not_an_agent() {
+    assert!(rejection(agent_info("{}")).contains("not an ensemble-racer agent"));
+    let other_version = r#"{"format": "ensemble-racer-agent", "version": 99}"#;
+    assert!(rejection(agent_info(other_version)).contains("version 99 is not supported"));
+    assert!(rejection(WasmEvaluator::for_agent("[1, 2]", 3, 0.0)).contains("agent file"));
+
+    let trainer = WasmTrainer::new(&small_config("sensor")).expect("valid");
+    let mut race = WasmRace::new(false, 200).expect("race");
+    assert!(rejection(race.add_agent("{\"format\": 1}")).contains("not an ensemble-racer agent"));
+    assert!(rejection(race.start(1.0)).contains("add at least one car"));
+    race.add_trainer_agent(&trainer).expect("agent");
+    race.add_human().expect("human");
+    assert!(rejection(race.start(-1.0)).contains("seed must be a whole number"));
+    race.start(1.0).expect("starts");
+    assert!(rejection(race.add_human()).contains("before start"));
+    for _ in 0..20 {
+        race.step(&[0.0, 1.0, 0.0]).expect("steps");
+    }
+    assert!(rejection(race.step(&[0.0])).contains("[steer, gas, brake]"));
+    race.view_ptr().expect("view");
+    assert_eq!(race.view_len(), 2 * CAR_VIEW_LEN);
+    assert!(race.is_agent(0) && !race.is_agent(1));
+
+    let mut eval = WasmEvaluator::for_trainer(&trainer, 1, 0.0).expect("evaluator");
+    while !eval.finished() {
+        eval.run(500).expect("evaluates");
+    }
+    assert!(eval.report_json().expect("report").contains("avg_length"));
+}

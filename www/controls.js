@@ -45,7 +45,8 @@ export function numberField(store, key, { slider = false, compact = false } = {}
   if (!slider) input.setAttribute("inputmode", spec.int ? "numeric" : "decimal");
   const hint = el("span", { class: "hint", role: "status", "aria-live": "polite" });
   const readout = el("output", { class: "readout", for: input.id });
-  const label = el("label", { for: input.id, text: spec.label + (spec.unit && !slider ? ` (${spec.unit})` : "") });
+  const unit = spec.unit && !slider ? ` (${spec.unit}${spec.optional ? ", 0 = off" : ""})` : spec.optional && !slider ? " (0 = off)" : "";
+  const label = el("label", { for: input.id, text: spec.label + unit });
   const wrap = el("div", { class: `field${compact ? " compact" : ""}` }, label, input);
   if (slider) wrap.append(readout);
   hintText.hidden = compact;

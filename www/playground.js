@@ -5,7 +5,8 @@
 // options:
 //   hash      keep the state in location.hash (default true on the page, false when embedded)
 //   state     initial settings as a hash string, e.g. "#method=bootstrap&controls=0"
-//   base      URL of the folder holding worker.js, pkg/ and agents/ (default: this module's)
+//   base      URL of the folder holding worker.js and pkg/ (default: this module's folder)
+//   agents    URL of the folder holding index.json and the agent files (default: base + "agents/")
 //   storage   keep the last agent and settings in localStorage (default true)
 //   autoplay  watch the best pretrained agent at once (default true)
 // Returns { store, destroy() }.
@@ -54,6 +55,7 @@ function layout() {
 /** Mounts the playground into `element`; see the options above. */
 export function mountPlayground(element, options = {}) {
   const base = new URL(options.base ?? ".", import.meta.url);
+  const agentsBase = new URL(options.agents ?? "agents/", base);
   const useHash = options.hash ?? false;
   const storage = options.storage ?? true;
   const { root } = layout();
@@ -231,8 +233,8 @@ export function mountPlayground(element, options = {}) {
     const agent = agents.get(name);
     if (!agent) throw new Error(`no agent named ${name}`);
     if (!agent.json) {
-      const response = await fetch(new URL(`agents/${agent.file}`, base));
-      if (!response.ok) throw new Error(`agents/${agent.file}: HTTP ${response.status}`);
+      const response = await fetch(new URL(agent.file, agentsBase));
+      if (!response.ok) throw new Error(`${agent.file}: HTTP ${response.status}`);
       agent.json = await response.text();
     }
     return agent.json;
@@ -245,7 +247,7 @@ export function mountPlayground(element, options = {}) {
   }
   async function loadManifest() {
     try {
-      const response = await fetch(new URL("agents/index.json", base));
+      const response = await fetch(new URL("index.json", agentsBase));
       if (!response.ok) return [];
       const manifest = await response.json();
       for (const entry of manifest.agents ?? []) {
