@@ -32,8 +32,8 @@ export const METHODS = {
   },
   cnn: {
     label: "CNN (pixels)",
-    text: "The pixel baseline: the agent sees the 84 × 96 picture shown under the track (the " +
-      "96 × 96 observation without its dashboard). Learning from pixels is far slower, which is " +
+    text: "The pixel baseline: the agent sees the 84 × 96 picture in the corner of the track view " +
+      "(the 96 × 96 observation without its dashboard). Learning from pixels is far slower, which is " +
       "why the paper turned to sensors.",
   },
 };

@@ -87,6 +87,20 @@ test("the pretrained sensor agent visits more than half the tiles when watched",
   await page.close();
 });
 
+test("Evaluate runs the Table V metrics in the worker and draws the Fig. 4 panels", async () => {
+  const page = await open("#seed=6&sim=realtime");
+  await page.selectOption("select[data-key=agent]", "pretrained-sensor");
+  assert.equal(await redPixels(page, ".er-insight"), 0);
+  await page.click("[data-action=evaluate]");
+  await page.waitForSelector("[data-out=report][data-avg-length]", { timeout: 60_000 });
+  assert.equal(await page.$eval(".er-eval progress", (p) => p.value), 1);
+  assert.match(await page.textContent("[data-out=report]"), /100 episodes · endings:/);
+  assert.ok(await redPixels(page, ".er-insight") > 50, "Fig. 4 curves are drawn");
+  await screenshot(page, "evaluation");
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
+
 test("settings survive a reload through the URL hash; out-of-range values are refused", async () => {
   const page = await open("#method=multistage&seed=5");
   await page.fill("input[data-key=f1Speed]", "7");
