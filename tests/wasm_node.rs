@@ -97,7 +97,9 @@ fn env_rejects_bad_options_and_actions_with_messages() {
 // ---------------------------------------------------------------------------------------------
 // The playground's facade: trainer, race, evaluator, agent checks.
 
-use ensemble_racer::web::{agent_info, car_view_fields, preset_config, WasmEvaluator, WasmRace, WasmTrainer, CAR_VIEW_LEN};
+use ensemble_racer::web::{
+    agent_info, car_view_fields, preset_config, WasmEvaluator, WasmRace, WasmTrainer, CAR_VIEW_LEN,
+};
 
 /// The sensor preset with a replay buffer small enough for a test.
 fn small_config(method: &str) -> String {
@@ -111,16 +113,23 @@ fn small_config(method: &str) -> String {
 #[wasm_bindgen_test]
 fn bad_training_configs_are_errors_with_messages() {
     assert!(rejection(WasmTrainer::new("not json")).contains("bad training configuration"));
-    assert!(rejection(WasmTrainer::new(r#"{"episodes": "many"}"#)).contains("bad training configuration"));
-    assert!(rejection(WasmTrainer::new(r#"{"episodes": 0}"#)).contains("episodes must be at least 1"));
-    assert!(rejection(WasmTrainer::new(r#"{"policy": {"ensemble_size": 12}}"#)).contains("ensemble size"));
+    assert!(rejection(WasmTrainer::new(r#"{"episodes": "many"}"#))
+        .contains("bad training configuration"));
+    assert!(
+        rejection(WasmTrainer::new(r#"{"episodes": 0}"#)).contains("episodes must be at least 1")
+    );
+    assert!(
+        rejection(WasmTrainer::new(r#"{"policy": {"ensemble_size": 12}}"#))
+            .contains("ensemble size")
+    );
     assert!(rejection(preset_config("pixels")).contains("unknown method"));
 }
 
 #[wasm_bindgen_test]
 fn the_trainer_runs_reports_and_takes_new_stages() {
     let mut t = WasmTrainer::new(&small_config("ensemble")).expect("valid");
-    let logs: Vec<serde_json::Value> = serde_json::from_str(&t.run(300).expect("runs")).expect("JSON");
+    let logs: Vec<serde_json::Value> =
+        serde_json::from_str(&t.run(300).expect("runs")).expect("JSON");
     assert!(t.total_steps() == 300.0 && logs.len() as u32 == t.episodes_done());
     assert_eq!(t.speed_cap(), 40.0);
     let mut stages: serde_json::Value =
@@ -131,14 +140,16 @@ fn the_trainer_runs_reports_and_takes_new_stages() {
     assert_eq!(t.speed_cap(), 35.0);
     stages["speed_cap"] = (-1.0).into();
     assert!(rejection(t.set_stages(&stages.to_string())).contains("speed cap"));
-    assert!(rejection(t.set_stages("[]")).contains("bad stage configuration"));
+    assert!(rejection(t.set_stages(r#"{"speed_cap": "fast"}"#)).contains("bad stage configuration"));
 
     t.view_ptr().expect("view");
     assert_eq!(t.view_len(), CAR_VIEW_LEN);
     assert_eq!(car_view_fields().len(), CAR_VIEW_LEN);
     t.scene_ptr().expect("scene");
     let json = t.agent_json().expect("agent");
-    assert!(agent_info(&json).expect("valid agent").contains("\"members\":5"));
+    assert!(agent_info(&json)
+        .expect("valid agent")
+        .contains("\"members\":5"));
 }
 
 #[wasm_bindgen_test]

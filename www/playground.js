@@ -116,9 +116,9 @@ export function mountPlayground(element, options = {}) {
       scene = { key: msg.key, geometry: msg, view, layer: trackLayer(canvas, view, msg) };
       outEl("track-info").textContent = `${msg.tileCount} tiles · ${msg.lengthM.toFixed(0)} m · ` +
         `${msg.attempts} attempt${msg.attempts === 1 ? "" : "s"}`;
-      canvas.dataset.seed = msg.key.startsWith("seed-") || msg.key.startsWith("race-") ? String(store.get().seed) : "";
-      if (!frame || !msg.key.startsWith("seed-")) return;
-      frame = null;
+      // Keys are "seed-<seed>", "race-<seed>-<serial>" or "train-<episode>".
+      const [kind, seed] = msg.key.split("-");
+      canvas.dataset.seed = kind === "train" ? "" : seed;
     },
     frame(msg) {
       frame = msg;

@@ -88,7 +88,9 @@ impl WasmEvaluator {
 
     /// Runs up to `ticks` env steps.
     pub fn run(&mut self, ticks: u32) -> Result<(), JsError> {
-        self.evaluator.run(&mut self.driver, ticks).map_err(js_error)
+        self.evaluator
+            .run(&mut self.driver, ticks)
+            .map_err(js_error)
     }
 
     /// Share of episodes done, 0–1.

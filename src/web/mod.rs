@@ -54,7 +54,10 @@ pub(crate) fn js_error(e: impl std::fmt::Display) -> JsError {
 }
 
 /// Parses the JSON text JavaScript sent; `what` names it in the message.
-pub(crate) fn from_json<T: serde::de::DeserializeOwned>(json: &str, what: &str) -> Result<T, JsError> {
+pub(crate) fn from_json<T: serde::de::DeserializeOwned>(
+    json: &str,
+    what: &str,
+) -> Result<T, JsError> {
     serde_json::from_str(json).map_err(|e| JsError::new(&format!("bad {what}: {e}")))
 }
 

@@ -51,7 +51,10 @@ impl WasmRace {
 
     /// Steps every car: agents act on the env, humans take `human` (steer, gas, brake).
     pub fn step_with(&mut self, human: Action) -> Result<bool, Box<dyn std::error::Error>> {
-        let env = self.env.as_mut().ok_or_else(|| BadInput("start() the race first".into()))?;
+        let env = self
+            .env
+            .as_mut()
+            .ok_or_else(|| BadInput("start() the race first".into()))?;
         for (i, seat) in self.seats.iter_mut().enumerate() {
             self.actions[i] = match seat {
                 Seat::Agent(driver) => driver.act(env, i)?.0,
@@ -128,7 +131,11 @@ impl WasmRace {
     pub fn step(&mut self, human: &[f32]) -> Result<bool, JsError> {
         let [steer, gas, brake] = match human {
             &[s, g, b] => [s, g, b].map(f64::from),
-            _ => return Err(JsError::new("step needs [steer, gas, brake] for keyboard cars")),
+            _ => {
+                return Err(JsError::new(
+                    "step needs [steer, gas, brake] for keyboard cars",
+                ))
+            }
         };
         self.step_with(Action { steer, gas, brake })
             .map_err(js_error)
@@ -177,7 +184,10 @@ impl WasmRace {
     /// its address (`f64`s, CAR_VIEW_LEN per car; `viewLen` of them).
     #[wasm_bindgen(js_name = viewPtr)]
     pub fn view_ptr(&mut self) -> Result<*const f64, JsError> {
-        let env = self.env.as_ref().ok_or_else(|| JsError::new("start() the race first"))?;
+        let env = self
+            .env
+            .as_ref()
+            .ok_or_else(|| JsError::new("start() the race first"))?;
         for (i, seat) in self.seats.iter_mut().enumerate() {
             let proposer = match seat {
                 Seat::Agent(d) => Some(Proposer {
@@ -214,7 +224,10 @@ impl WasmRace {
     /// Renders what car `car` sees, cropped to the CNN's 84 × 96; returns its address.
     #[wasm_bindgen(js_name = scenePtr)]
     pub fn scene_ptr(&mut self, car: usize) -> Result<*const u8, JsError> {
-        let env = self.env.as_ref().ok_or_else(|| JsError::new("start() the race first"))?;
+        let env = self
+            .env
+            .as_ref()
+            .ok_or_else(|| JsError::new("start() the race first"))?;
         env.check_car(car).map_err(js_error)?;
         self.view.write_scene(env, car).map_err(js_error)?;
         Ok(self.view.scene.as_ptr())
@@ -241,7 +254,10 @@ mod tests {
         };
         let t = trainer.trainer();
         let file = t.agent_file().expect("file");
-        race.seats.push(Seat::Agent(Box::new(Driver::from_file(&file, t.policy().clone()))));
+        race.seats.push(Seat::Agent(Box::new(Driver::from_file(
+            &file,
+            t.policy().clone(),
+        ))));
         race.seats.push(Seat::Human);
         race.actions = vec![Action::default(); 2];
         let mut env = Env::new(EnvConfig {

@@ -104,13 +104,17 @@ impl CarView {
         pr.normalisation.apply(&self.raw, &mut self.state);
         let k = pr.policy.members();
         let mut members = [0.0f32; 2 * MAX_ENSEMBLE];
-        pr.policy.member_actions(&self.state, &mut members[..2 * k])?;
+        pr.policy
+            .member_actions(&self.state, &mut members[..2 * k])?;
         let mean = pr.policy.combine(&members[..2 * k])?;
         out[6] = k as f64;
         out[7] = f64::from(mean[0]);
         out[8] = f64::from(mean[1]);
         out[9] = pr.speed_cap.unwrap_or(f64::NAN);
-        for (slot, m) in out[CAR_VIEW_FIELDS.len()..].iter_mut().zip(&members[..2 * k]) {
+        for (slot, m) in out[CAR_VIEW_FIELDS.len()..]
+            .iter_mut()
+            .zip(&members[..2 * k])
+        {
             *slot = f64::from(*m);
         }
         Ok(())
