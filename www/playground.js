@@ -44,7 +44,7 @@ function layout() {
       <canvas class="er-curves" aria-label="Learning curves"></canvas>
       <h2>Evaluation <small>(Table V metrics on ${EVAL_EPISODES} unseen tracks)</small></h2>
       <div class="er-eval" data-slot="eval"></div>
-      <canvas class="er-insight" aria-label="State to action plots (Fig. 4)"></canvas>
+      <canvas class="er-insight" aria-label="State to action plots (Fig. 4)" hidden></canvas>
     </section>
     <aside class="er-panel" aria-label="Controls" data-slot="panel"></aside>`;
   const status = root.querySelector("[data-slot=status]");
@@ -296,7 +296,6 @@ export function mountPlayground(element, options = {}) {
     }
     send({ type: "race", kind, cars, seed: state.seed, grassEnds: kind === "drive" ? false : state.grassEnds });
     setRunning(kind);
-    canvas.focus();
   }
   async function seatFor(name) {
     if (name === "current") return { kind: "trainer", name: "training live" };
@@ -332,6 +331,7 @@ export function mountPlayground(element, options = {}) {
     table.append(row);
     o.append(table, el("p", { class: "muted", text: `${r.episodes} episodes · endings: ${terms}` }));
     o.dataset.avgLength = String(r.avg_length);
+    insightCanvas.hidden = false;
     drawInsight(insightCanvas, r.insight);
   }
   function showCap(cap) {
