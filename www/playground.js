@@ -6,7 +6,8 @@
 //   hash      keep the state in location.hash (default true on the page, false when embedded)
 //   state     initial settings as a hash string, e.g. "#method=bootstrap&controls=0"
 //   base      URL of the folder holding worker.js and pkg/ (default: this module's folder)
-//   agents    URL of the folder holding index.json and the agent files (default: base + "agents/")
+//   agents    URL of the folder holding index.json and the agent files (default: base + "agents/";
+//             null: no pretrained agents)
 //   storage   keep the last agent and settings in localStorage (default true)
 //   autoplay  watch the best pretrained agent at once (default true)
 // Returns { store, destroy() }.
@@ -55,7 +56,7 @@ function layout() {
 /** Mounts the playground into `element`; see the options above. */
 export function mountPlayground(element, options = {}) {
   const base = new URL(options.base ?? ".", import.meta.url);
-  const agentsBase = new URL(options.agents ?? "agents/", base);
+  const agentsBase = options.agents === null ? null : new URL(options.agents ?? "agents/", base);
   const useHash = options.hash ?? false;
   const storage = options.storage ?? true;
   const { root } = layout();
@@ -246,6 +247,7 @@ export function mountPlayground(element, options = {}) {
       `${info.members} member${info.members === 1 ? "" : "s"}, ${info.summary.episodes} episodes${metrics}`;
   }
   async function loadManifest() {
+    if (!agentsBase) return [];
     try {
       const response = await fetch(new URL("index.json", agentsBase));
       if (!response.ok) return [];
