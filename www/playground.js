@@ -123,9 +123,6 @@ export function mountPlayground(element, options = {}) {
     },
     frame(msg) {
       frame = msg;
-      if (msg.mode === "train") {
-        outEl("episodes").textContent = `episode ${msg.episode + 1} · stage ${msg.stage}`;
-      }
     },
     logs(msg) {
       logs.push(...msg.logs);
@@ -498,7 +495,7 @@ export function mountPlayground(element, options = {}) {
     const pretrained = live.mode !== "train" && live.seats[0]?.startsWith("pretrained");
     badge.dataset.kind = live.mode === "train" ? "live" : pretrained ? "pretrained" : "";
     badge.textContent = live.mode === "train"
-      ? `training live · episode ${live.episode + 1}${live.training ? "" : " (paused)"}`
+      ? `training live · episode ${live.episode} · stage ${live.stage}${live.training ? "" : " (paused)"}`
       : live.seats.map((s, i) => `${i === 0 ? "" : "vs "}${s}`).join(" ");
     legend.hidden = !cars.some((c) => c.members.length);
     sceneFigure.hidden = !(live.scene);

@@ -84,7 +84,8 @@ function postFrame(now) {
   const frame = {
     type: "frame", mode, key, views, touched, scene,
     steps: mode === "train" ? trainer.episodeSteps : race.steps,
-    episode: trainer ? trainer.episodesDone : 0,
+    // 1-based number of the episode on screen (a finished one until the next begins).
+    episode: trainer ? trainer.episodesDone + (mode === "train" && trainer.termination !== "Running" ? 0 : 1) : 0,
     training: mode === "train" && training,
     speedCap: trainer ? trainer.speedCap() : NaN,
     stage: trainer ? trainer.stage() : 1,
@@ -126,8 +127,17 @@ function ticksDue(now, speed) {
 
 function trainSlice(now) {
   const before = trainer.episodesDone;
-  const json = sim === "max" ? trainer.runFor(SLICE_S) : trainer.run(ticksDue(now, SPEED[sim]));
-  const logs = JSON.parse(json);
+  let logs;
+  if (stopAfterEpisode) {
+    // One tick at a time, so that training stops exactly at the end of the episode.
+    logs = [];
+    const end = now + SLICE_S * 1000;
+    while (trainer.episodesDone === before && !trainer.finished && performance.now() < end) {
+      logs.push(...JSON.parse(trainer.run(1)));
+    }
+  } else {
+    logs = JSON.parse(sim === "max" ? trainer.runFor(SLICE_S) : trainer.run(ticksDue(now, SPEED[sim])));
+  }
   if (logs.length) pendingLogs.push(...logs);
   if (trainer.finished || (stopAfterEpisode && trainer.episodesDone > before)) {
     training = false;

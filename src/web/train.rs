@@ -130,6 +130,13 @@ impl WasmTrainer {
         self.trainer.env().steps()
     }
 
+    /// How the episode on screen ended, or "Running" while it is under way (between the end of
+    /// one episode and the first tick of the next, the env still holds the finished one).
+    #[wasm_bindgen(getter)]
+    pub fn termination(&self) -> String {
+        format!("{:?}", self.trainer.env().termination())
+    }
+
     /// True once every configured episode has run.
     #[wasm_bindgen(getter)]
     pub fn finished(&self) -> bool {

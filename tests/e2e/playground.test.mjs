@@ -56,6 +56,21 @@ test("Train advances the episode counter and the charts within 10 s", async () =
   await page.close();
 });
 
+test("Step one episode trains one episode and pauses; Save downloads the agent, kept for Watch", async () => {
+  const page = await open("#method=sensor&seed=3&sim=max");
+  await page.click("[data-action=step]");
+  await page.waitForSelector(".er-root[data-running=idle] [data-out=episodes][data-episodes='1']", { timeout: 10_000 });
+  await page.click("[data-action=step]");
+  await page.waitForSelector(".er-root[data-running=idle] [data-out=episodes][data-episodes='2']", { timeout: 10_000 });
+  const [download] = await Promise.all([page.waitForEvent("download"), page.click("[data-action=save]")]);
+  const saved = readFileSync(await download.path(), "utf8");
+  assert.match(saved, /"format":"ensemble-racer-agent"/);
+  await page.waitForSelector("select[data-key=agent] option[value=last-trained]", { state: "attached" });
+  assert.ok((await page.evaluate(() => localStorage.getItem("ensemble-racer:agent")))?.length > 1000);
+  assert.deepEqual(browser.errors, []);
+  await page.close();
+});
+
 test("moving the speed cap changes the cap the worker reports", async () => {
   const page = await open("#method=bootstrap&sim=realtime");
   await page.click("[data-action=train]");
