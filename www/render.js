@@ -23,7 +23,7 @@ const CAR_OVERVIEW_ZOOM = 3;
 const CHASE_SCALE = 7;
 const CHASE_CAR_AT = 0.7;
 // Arrow of a proposed action: length at full gas and the angle of full steer, in the car frame.
-const ARROW_M = 9;
+const ARROW_M = 12;
 const ARROW_STEER_RAD = Math.PI / 4;
 
 /** gym tints every third tile slightly lighter: road_color + 0.01 * (i % 3) * 255. */
@@ -168,9 +168,9 @@ function drawCar(ctx, shape, car, zoom) {
   ctx.rotate(car.angle);
   ctx.scale(zoom, zoom);
   if (car.members.length) {
-    const thin = 0.35;
-    car.members.forEach(([s, a], k) => actionArrow(ctx, s, a, MEMBER_COLOURS[k % MEMBER_COLOURS.length], thin));
-    actionArrow(ctx, car.mean[0], car.mean[1], "rgba(255, 255, 255, 0.95)", 0.7);
+    // The mean underneath, wide and pale, so that members agreeing with it stay visible on top.
+    actionArrow(ctx, car.mean[0], car.mean[1], "rgba(255, 255, 255, 0.85)", 0.9);
+    car.members.forEach(([s, a], k) => actionArrow(ctx, s, a, MEMBER_COLOURS[k % MEMBER_COLOURS.length], 0.3));
   }
   ctx.fillStyle = WHEEL;
   shape.wheels.forEach((wheel, i) => {
@@ -222,6 +222,45 @@ export function drawFrame(canvas, scene, shape, cars, { camera, touched }) {
   const zoom = camera === "chase" ? 1 : CAR_OVERVIEW_ZOOM;
   for (let i = cars.length - 1; i >= 0; i--) drawCar(ctx, shape, cars[i], zoom);
   ctx.setTransform(1, 0, 0, 1, 0, 0);
+  const ensemble = cars.find((c) => c.members.length);
+  if (ensemble) drawMemberBars(ctx, canvas, ensemble);
+}
+
+/**
+ * Each member's proposal as two bars (steer, gas/brake axis; both −1…1 around a centre line) in
+ * the top-right corner, the executed mean last: the arrows overlap when the members agree.
+ */
+function drawMemberBars(ctx, canvas, car) {
+  const rows = [...car.members.map((m, k) => [`member ${k + 1}`, m, MEMBER_COLOURS[k % MEMBER_COLOURS.length]]),
+    ["mean", car.mean, "#ffffff"]];
+  const rowH = 22;
+  const barW = 90;
+  const w = 90 + 2 * barW + 30;
+  const h = 26 + rows.length * rowH;
+  const x0 = canvas.width - w - 12;
+  const y0 = 12;
+  ctx.fillStyle = "rgba(0, 0, 0, 0.6)";
+  ctx.fillRect(x0, y0, w, h);
+  ctx.font = "600 15px system-ui, sans-serif";
+  ctx.fillStyle = "#fff";
+  ctx.textBaseline = "middle";
+  ctx.fillText("steer", x0 + 90 + barW / 2 - 18, y0 + 13);
+  ctx.fillText("gas / brake", x0 + 100 + barW + barW / 2 - 38, y0 + 13);
+  rows.forEach(([name, [steer, axis], colour], r) => {
+    const y = y0 + 26 + r * rowH + rowH / 2;
+    ctx.fillStyle = colour;
+    ctx.font = "14px system-ui, sans-serif";
+    ctx.fillText(name, x0 + 8, y);
+    [[steer, x0 + 90], [axis, x0 + 100 + barW]].forEach(([v, bx]) => {
+      const mid = bx + barW / 2;
+      ctx.fillStyle = "rgba(255, 255, 255, 0.25)";
+      ctx.fillRect(bx, y - 1, barW, 2);
+      ctx.fillStyle = colour;
+      ctx.fillRect(Math.min(mid, mid + (v * barW) / 2), y - 6, Math.abs((v * barW) / 2), 12);
+      ctx.fillStyle = "#fff";
+      ctx.fillRect(mid, y - 8, 1, 16);
+    });
+  });
 }
 
 /**
