@@ -188,13 +188,14 @@ export function mountPlayground(element, options = {}) {
     },
     inspected(msg) {
       clearError();
-      addAgent(msg.name, { label: `${msg.name} (uploaded)`, json: msg.json, source: "uploaded", info: msg.info });
-      agentSelect().value = msg.name;
+      addAgent(`upload-${msg.name}`, { label: `${msg.name} (uploaded)`, json: msg.json, source: "uploaded", info: msg.info });
+      agentSelect().value = `upload-${msg.name}`;
       showAgentInfo(msg.info, "uploaded");
     },
     error(msg) {
       const what = { inspect: "Could not load the agent file", train: "Could not start training",
-        race: "Could not start", evaluate: "Could not evaluate", start: "Simulation" }[msg.context] ?? "Error";
+        stages: "The worker refused the reward settings", race: "Could not start",
+        evaluate: "Could not evaluate", start: "Simulation" }[msg.context] ?? "Error";
       showError(`${what}: ${msg.message}`);
       if (msg.context === "train" || msg.context === "stepEpisode") running = "idle";
       if (msg.context === "evaluate") $("[data-action=evaluate]").disabled = false;

@@ -270,7 +270,9 @@ const handlers = {
   },
   /** { stages }: new rewards / caps / switch for the running trainer, from the next tick. */
   stages({ stages }) {
-    if (trainer) trainer.setStages(JSON.stringify(stages));
+    if (!trainer) return;
+    trainer.setStages(JSON.stringify(stages));
+    post({ type: "cap", speedCap: trainer.speedCap() });
   },
   settings(msg) {
     if (msg.sim) sim = msg.sim;

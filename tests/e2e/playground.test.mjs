@@ -191,6 +191,12 @@ test("an uploaded file that is not an agent shows a message and changes nothing"
   await page.waitForFunction(() => /version 99 is not supported/.test(document.querySelector(".er-error").textContent));
   const afterUpload = await page.$$eval("select[data-key=agent] option", (os) => os.map((o) => o.value));
   assert.deepEqual(afterUpload, before);
+
+  // A real agent file is accepted, described and selected.
+  await page.setInputFiles("[data-action=upload]", join(ROOT, "www", "agents", "sensor.json"));
+  await page.waitForSelector(".er-error", { state: "hidden" });
+  assert.equal(await page.inputValue("select[data-key=agent]"), "upload-sensor.json");
+  assert.match(await page.textContent("[data-out=agent-info]"), /uploaded: Sensor DDPG, 1 member/);
   assert.deepEqual(browser.errors, []);
   await page.close();
 });
