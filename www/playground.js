@@ -294,13 +294,15 @@ export function mountPlayground(element, options = {}) {
       showError("Pick at least one car for the race (at most 4).");
       return;
     }
-    send({ type: "race", kind, cars, seed: state.seed, grassEnds: kind === "drive" ? false : state.grassEnds });
+    send({ type: "race", kind, cars, seed: state.seed, grassEnds: kind === "drive" ? false : state.grassEnds,
+      scene: cars[0].method === "cnn" });
     setRunning(kind);
   }
   async function seatFor(name) {
-    if (name === "current") return { kind: "trainer", name: "training live" };
+    if (name === "current") return { kind: "trainer", name: "training live", method: trainerConfig?.method };
     const agent = agents.get(name);
-    return { kind: "agent", json: await agentJson(name), name: agent.label, source: agent.source };
+    return { kind: "agent", json: await agentJson(name), name: agent.label, source: agent.source,
+      method: agent.method ?? agent.info?.method };
   }
   async function raceCars() {
     const picks = [...root.querySelectorAll("[data-race] input:checked")].map((i) => i.value);

@@ -27,7 +27,8 @@ let training = false; // the trainer runs when mode is train and this is set
 let stopAfterEpisode = false;
 let sim = "max";
 let drawEvery = 10;
-let wantScene = false;
+let wantScene = false; // draw the agent's-eye picture while training (the CNN method)
+let raceScene = false; // … and of car 0 in a race (a CNN agent drives it)
 let keys = [0, 0, 0];
 let armed = true; // driving yourself: the clock starts with the first key, as in gym's play loop
 let raceSpec = null; // how to rebuild the race for the next episode of watch mode
@@ -77,7 +78,7 @@ function postFrame(now) {
   const touchedPtr = source.touchedPtr();
   const touched = new Uint8Array(wasm.memory.buffer, touchedPtr, source.touchedLen()).slice();
   let scene = null;
-  if (wantScene) {
+  if (mode === "train" ? wantScene : raceScene) {
     const scenePtr = mode === "train" ? trainer.scenePtr() : race.scenePtr(0);
     scene = new Uint8Array(wasm.memory.buffer, scenePtr, 84 * 96 * 3).slice();
   }
@@ -280,7 +281,7 @@ const handlers = {
     if (msg.wantScene !== undefined) wantScene = msg.wantScene;
   },
   /** { cars: [{ kind: "agent", json, name } | { kind: "trainer" } | { kind: "human" }], seed, watch } */
-  race({ cars, seed, grassEnds, kind }) {
+  race({ cars, seed, grassEnds, kind, scene }) {
     if (cars.some((c) => c.kind === "trainer") && !trainer) {
       throw new Error("train an agent first (or pick a pretrained one)");
     }
@@ -289,6 +290,7 @@ const handlers = {
     startRace({ cars, seed, grassEnds, maxSteps });
     mode = kind;
     armed = kind !== "drive";
+    raceScene = Boolean(scene);
   },
   stop() {
     if (mode !== "train") mode = "idle";
