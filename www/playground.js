@@ -31,7 +31,7 @@ function layout() {
   root.innerHTML = `
     <section class="er-stage" aria-label="Track and learning curves">
       <div class="er-view">
-        <canvas class="er-track" width="1200" height="760" aria-label="Track"></canvas>
+        <canvas class="er-track" width="1200" height="680" aria-label="Track"></canvas>
         <p class="er-badge" data-out="badge"></p>
         <figure class="er-scene" hidden>
           <canvas width="96" height="84" aria-label="What the CNN agent sees"></canvas>
@@ -80,6 +80,7 @@ export function mountPlayground(element, options = {}) {
   let curvesDirty = true;
   let trainerConfig = null; // the config the worker's trainer was built with, or null
   let running = "idle";
+  let evalLabel = ""; // which agent the evaluation in progress is of
   const agents = new Map(); // name → { label, json?, file?, source, info }
   let destroyed = false;
 
@@ -331,7 +332,7 @@ export function mountPlayground(element, options = {}) {
     for (const v of [r.avg_reward.toFixed(0), r.avg_length.toFixed(1), `${r.avg_speed.toFixed(1)} m/s`,
       r.avg_gym_score.toFixed(1), `${(100 * r.laps_completed).toFixed(0)}%`]) row.append(el("td", { text: v }));
     table.append(row);
-    o.append(table, el("p", { class: "muted", text: `${r.episodes} episodes · endings: ${terms}` }));
+    o.append(table, el("p", { class: "muted", text: `${evalLabel}: ${r.episodes} episodes · endings: ${terms}` }));
     o.dataset.avgLength = String(r.avg_length);
     insightCanvas.hidden = false;
     drawInsight(insightCanvas, r.insight);
@@ -432,6 +433,7 @@ export function mountPlayground(element, options = {}) {
     const evalButton = button("evaluate", "Evaluate", `Run the chosen agent on ${EVAL_EPISODES} unseen tracks without noise (in the worker).`, async () => {
       clearError();
       const name = agentPick.value;
+      evalLabel = agentPick.selectedOptions[0].textContent;
       evalButton.button.disabled = true;
       try {
         const msg = name === "current"
