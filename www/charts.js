@@ -63,7 +63,7 @@ function context(canvas) {
  * One panel: axes, title, and series [{ xs, ys, colour, width, dots }] in a box of the canvas.
  * `xRange`/`yRange` fix the axes (else fitted to the data).
  */
-function panel(ctx, box, title, series, { xRange, yRange, zeroLine } = {}) {
+function panel(ctx, box, title, series, { xRange, yRange, zeroLine, empty } = {}) {
   const { x, y, w, h } = box;
   const left = x + 38;
   const right = x + w - 6;
@@ -99,6 +99,13 @@ function panel(ctx, box, title, series, { xRange, yRange, zeroLine } = {}) {
     ctx.moveTo(left, py(0));
     ctx.lineTo(right, py(0));
     ctx.stroke();
+  }
+  if (empty) {
+    ctx.fillStyle = MUTED;
+    ctx.textAlign = "center";
+    ctx.fillText(empty, (left + right) / 2, (top + bottom) / 2);
+    ctx.textAlign = "left";
+    return;
   }
   ctx.save();
   ctx.beginPath();
@@ -152,7 +159,8 @@ export function drawCurves(canvas, logs) {
       ? [{ xs, ys, colour: RAW, dots: logs.length > 60, width: 1 },
         { xs, ys: movingAverage(ys), colour: AVG, width: 2 }]
       : [{ xs: [0, 1], ys: [NaN, NaN], colour: RAW }];
-    panel(ctx, boxes[i], curve.title, series, { zeroLine: true, xRange: logs.length ? undefined : [0, 1] });
+    panel(ctx, boxes[i], curve.title, series,
+      { zeroLine: true, xRange: logs.length ? undefined : [0, 1], empty: logs.length ? "" : "press Train" });
   });
 }
 
