@@ -49,7 +49,8 @@ function layout() {
     </section>
     <aside class="er-panel" aria-label="Controls" data-slot="panel"></aside>`;
   const status = root.querySelector("[data-slot=status]");
-  status.append(out("episodes", "no training yet"), out("visited"), out("cap"), out("rate"), out("telemetry"), out("track-info"));
+  status.append(out("episodes", "no training yet"), out("visited"), out("cap"), out("rate"), out("telemetry"),
+    out("track-info"), out("race-result"));
   return { root, out };
 }
 
@@ -162,6 +163,11 @@ export function mountPlayground(element, options = {}) {
     "race-over"(msg) {
       const o = outEl("telemetry");
       o.dataset.termination = msg.termination;
+      if (frame?.seats?.length > 1) {
+        const board = frame.seats.map((name, i) => [name, msg.rewards[i]]).sort((a, b) => b[1] - a[1]);
+        $("[data-out=race-result]").textContent = `Race over (${msg.termination}, ${msg.steps} ticks): ` +
+          board.map(([name, r], i) => `${i + 1}. ${name} ${r.toFixed(0)}`).join(" · ");
+      }
       if (running === "race" || running === "drive") {
         running = "idle";
         updateButtons();
@@ -295,6 +301,7 @@ export function mountPlayground(element, options = {}) {
       showError("Pick at least one car for the race (at most 4).");
       return;
     }
+    $("[data-out=race-result]").textContent = "";
     send({ type: "race", kind, cars, seed: state.seed, grassEnds: kind === "drive" ? false : state.grassEnds,
       scene: cars[0].method === "cnn" });
     setRunning(kind);

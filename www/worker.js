@@ -255,7 +255,9 @@ const handlers = {
     tickDebt = 0;
   },
   pause() {
+    if (!training) return;
     training = false;
+    post({ type: "paused", finished: trainer.finished });
   },
   stepEpisode({ config }) {
     handlers.train({ config, resume: true });

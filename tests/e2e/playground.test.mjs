@@ -201,6 +201,25 @@ test("an uploaded file that is not an agent shows a message and changes nothing"
   await page.close();
 });
 
+// Pause and Stop are disabled while nothing runs, so Tab rightly skips them.
+test("every control can be reached with the keyboard", async () => {
+  const page = await open("#seed=4");
+  const reached = new Set();
+  for (let i = 0; i < 80; i++) {
+    await page.keyboard.press("Tab");
+    const key = await page.evaluate(() => {
+      const el = document.activeElement;
+      return el?.dataset.action ?? el?.dataset.key ?? el?.id ?? "";
+    });
+    reached.add(key);
+  }
+  for (const control of ["method", "train", "step", "reset", "speedCap", "sim", "f1Speed", "f2Grass",
+    "stageSwitch", "agent", "seed", "camera", "watch", "race", "drive", "upload", "evaluate"]) {
+    assert.ok(reached.has(control), `Tab never reaches ${control}: ${[...reached].join(", ")}`);
+  }
+  await page.close();
+});
+
 test("at phone width every control is still reachable and labelled", async () => {
   const page = await open("#seed=4", { width: 390, height: 844 });
   const unlabelled = await page.$$eval(".er-panel input, .er-panel select", (els) =>
