@@ -96,6 +96,19 @@ impl Training {
         }
     }
 
+    /// Episodes finished so far.
+    pub fn episodes_done(&self) -> u32 {
+        match self {
+            Training::Vector(t) => t.episodes_done(),
+            Training::Pixels(t) => t.episodes_done(),
+        }
+    }
+
+    /// True for the CNN baseline, whose policy acts on frames.
+    pub fn is_pixels(&self) -> bool {
+        matches!(self, Training::Pixels(_))
+    }
+
     /// Env steps so far.
     pub fn total_steps(&self) -> u64 {
         match self {
