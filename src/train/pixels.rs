@@ -15,12 +15,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::stages::{StageConfig, StageReward};
-use super::trainer::{train_track_seed, EpisodeLog, TrainConfig};
+use super::stages::StageConfig;
+use super::trainer::{train_track_seed, EpisodeLog, EpisodeSums, TrainConfig};
 use super::{agent::Backbone, features::to_env_action, Method, TrainError};
 use crate::env::consts::{STATE_H, STATE_W};
 use crate::env::raster::crop_scene;
-use crate::env::reward::{f1, f2};
 use crate::env::{Env, EnvConfig, EnvError, Termination};
 use crate::nn::cnn::FRAME_LEN;
 use crate::rl::cnn_ddpg::{CnnDdpg, CnnDdpgWeights};
@@ -93,16 +92,6 @@ impl PixelObserver {
     pub fn frame(&self) -> &[u8] {
         &self.frame
     }
-}
-
-/// Per-episode running sums.
-#[derive(Clone, Debug, Default)]
-struct EpisodeSums {
-    stage_reward: f64,
-    f1_terms: [f64; 4],
-    gym_score: f64,
-    speed: f64,
-    length: u32,
 }
 
 /// Where the episode in progress stands in the replay: the frames and action the next
@@ -299,24 +288,12 @@ impl PixelTrainer {
         let outcome = self
             .env
             .step(&[to_env_action(action, speed, stage.speed_cap)])?;
-        let sensors = self.env.sensors(0);
-        let f1 = f1(sensors, &self.cfg.stages.f1);
-        let stage_reward = match stage.reward {
-            StageReward::F1 => f1.total,
-            StageReward::F2 => f2(sensors, &self.cfg.stages.f2).total,
-        };
-        let s = &mut self.sums;
-        s.stage_reward += stage_reward;
-        for (acc, t) in s
-            .f1_terms
-            .iter_mut()
-            .zip([f1.speed, f1.angle, f1.margin, f1.grass])
-        {
-            *acc += t;
-        }
-        s.gym_score += outcome.rewards[0];
-        s.speed += sensors.speed;
-        s.length += 1;
+        let stage_reward = self.sums.record(
+            &self.env,
+            &self.cfg.stages,
+            stage.reward,
+            outcome.rewards[0],
+        );
         self.total_steps += 1;
 
         let next_frame = self
@@ -392,21 +369,14 @@ impl PixelTrainer {
     }
 
     fn end_episode(&mut self, stage: u8, speed_cap: Option<f64>, why: Termination) -> EpisodeLog {
-        let s = &self.sums;
-        let n = self.env.track().len().max(1);
-        let log = EpisodeLog {
-            episode: self.episode,
+        let log = self.sums.log(
+            self.episode,
             stage,
-            stage_reward: s.stage_reward,
-            f1_terms: s.f1_terms,
-            gym_score: s.gym_score,
-            length: s.length,
-            mean_speed: s.speed / s.length.max(1) as f64,
-            tiles_fraction: self.env.visited_count(0) as f64 / n as f64,
-            termination: why,
+            &self.env,
+            why,
             speed_cap,
-            noise_sigma: self.noise.sigma(),
-        };
+            self.noise.sigma(),
+        );
         self.noise.end_episode();
         self.history.push(log.clone());
         self.episode += 1;

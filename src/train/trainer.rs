@@ -172,14 +172,71 @@ pub struct EpisodeLog {
     pub noise_sigma: f64,
 }
 
-/// Per-episode running sums.
+/// Per-episode running sums, shared by the vector and the pixel trainer.
 #[derive(Clone, Debug, Default)]
-struct EpisodeSums {
+pub(crate) struct EpisodeSums {
     stage_reward: f64,
     f1_terms: [f64; 4],
     gym_score: f64,
     speed: f64,
-    length: u32,
+    /// Ticks so far.
+    pub(crate) length: u32,
+}
+
+impl EpisodeSums {
+    /// Pays the stage's shaped reward on car 0's post-step sensors, adds the tick to the sums
+    /// (f1 terms, the env's own `step_reward`, speed) and returns the stage reward.
+    pub(crate) fn record(
+        &mut self,
+        env: &Env,
+        stages: &StageConfig,
+        reward: StageReward,
+        step_reward: f64,
+    ) -> f64 {
+        let sensors = env.sensors(0);
+        let f1 = f1(sensors, &stages.f1);
+        let stage_reward = match reward {
+            StageReward::F1 => f1.total,
+            StageReward::F2 => f2(sensors, &stages.f2).total,
+        };
+        self.stage_reward += stage_reward;
+        for (acc, t) in self
+            .f1_terms
+            .iter_mut()
+            .zip([f1.speed, f1.angle, f1.margin, f1.grass])
+        {
+            *acc += t;
+        }
+        self.gym_score += step_reward;
+        self.speed += sensors.speed;
+        self.length += 1;
+        stage_reward
+    }
+
+    /// The finished episode's log.
+    pub(crate) fn log(
+        &self,
+        episode: u32,
+        stage: u8,
+        env: &Env,
+        termination: Termination,
+        speed_cap: Option<f64>,
+        noise_sigma: f64,
+    ) -> EpisodeLog {
+        EpisodeLog {
+            episode,
+            stage,
+            stage_reward: self.stage_reward,
+            f1_terms: self.f1_terms,
+            gym_score: self.gym_score,
+            length: self.length,
+            mean_speed: self.speed / self.length.max(1) as f64,
+            tiles_fraction: env.visited_count(0) as f64 / env.track().len().max(1) as f64,
+            termination,
+            speed_cap,
+            noise_sigma,
+        }
+    }
 }
 
 /// A training run in progress.
@@ -355,24 +412,12 @@ impl Trainer {
         let speed = self.env.sensors(0).speed;
         let action = to_env_action(out, speed, stage.speed_cap);
         let outcome = self.env.step(&[action])?;
-        let sensors = self.env.sensors(0);
-        let f1 = f1(sensors, &self.cfg.stages.f1);
-        let stage_reward = match stage.reward {
-            StageReward::F1 => f1.total,
-            StageReward::F2 => f2(sensors, &self.cfg.stages.f2).total,
-        };
-        let s = &mut self.sums;
-        s.stage_reward += stage_reward;
-        for (acc, t) in s
-            .f1_terms
-            .iter_mut()
-            .zip([f1.speed, f1.angle, f1.margin, f1.grass])
-        {
-            *acc += t;
-        }
-        s.gym_score += outcome.rewards[0];
-        s.speed += sensors.speed;
-        s.length += 1;
+        let stage_reward = self.sums.record(
+            &self.env,
+            &self.cfg.stages,
+            stage.reward,
+            outcome.rewards[0],
+        );
         self.total_steps += 1;
 
         observe(&self.env, 0, self.cfg.features, &mut self.raw);
@@ -423,21 +468,10 @@ impl Trainer {
     }
 
     fn end_episode(&mut self, stage: u8, speed_cap: Option<f64>, why: Termination) -> EpisodeLog {
-        let s = &self.sums;
-        let n = self.env.track().len().max(1);
-        let log = EpisodeLog {
-            episode: self.episode,
-            stage,
-            stage_reward: s.stage_reward,
-            f1_terms: s.f1_terms,
-            gym_score: s.gym_score,
-            length: s.length,
-            mean_speed: s.speed / s.length.max(1) as f64,
-            tiles_fraction: self.env.visited_count(0) as f64 / n as f64,
-            termination: why,
-            speed_cap,
-            noise_sigma: self.noise.first().map_or(0.0, |n| n.sigma()),
-        };
+        let sigma = self.noise.first().map_or(0.0, |n| n.sigma());
+        let log = self
+            .sums
+            .log(self.episode, stage, &self.env, why, speed_cap, sigma);
         for n in &mut self.noise {
             n.end_episode();
         }
