@@ -25,7 +25,13 @@ impl Activation {
     fn apply(self, y: &mut [f32]) {
         match self {
             Activation::Identity => {}
-            Activation::Relu => y.iter_mut().for_each(|v| *v = v.max(0.0)),
+            // A compare-and-select, not `f32::max`: wasm has no instruction with max's NaN
+            // rule and calls libm's fmaxf per element (a sixth of a wasm update). Both give 0
+            // for NaN and for −0 (as +0 here); a zero input is skipped by the next product
+            // whatever its sign, so results do not change.
+            Activation::Relu => y
+                .iter_mut()
+                .for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 }),
             Activation::Tanh => y.iter_mut().for_each(|v| *v = libm::tanhf(*v)),
         }
     }

@@ -1,69 +1,19 @@
-//! The matrix products a dense layer needs, written so LLVM vectorises them: a 4-row × 16-column
-//! tile of the output is kept in registers while the shared dimension is walked.
+//! The matrix products a dense layer needs, `c += A·b` with `A` either `a` or `aᵀ`.
 //!
-//! Every output element is accumulated in the same order (shared index ascending, starting from
-//! the value already in `c`) whatever the tiling or vector width, and no fused multiply-add is
-//! used, so results are bit-identical between the scalar, SSE, AVX2 and wasm builds. On x86_64
-//! the same code is compiled a second time with AVX2 enabled and picked at run time
-//! ([`multiversion`]).
-
-const COLS: usize = 16;
-
-/// `c[m×n] += a[m×k] · b[k×n]`, all row-major. Slices must be at least the stated sizes.
-pub fn gemm_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    dispatch::<false>(m, k, n, a, b, c)
-}
-
-/// `c[m×n] += aᵀ · b` where `a` is stored row-major as `[k×m]` (so `aᵀ` is `[m×k]`) and `b` is
-/// `[k×n]`. This is the weight-gradient product `dW += xᵀ · δ` without transposing `x`.
-pub fn gemm_tn_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    dispatch::<true>(m, k, n, a, b, c)
-}
-
-fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU was just checked to support AVX-512F.
-            unsafe { gemm_avx512::<TA>(m, k, n, a, b, c) };
-            return;
-        }
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU was just checked to support AVX2.
-            unsafe { gemm_avx2::<TA>(m, k, n, a, b, c) };
-            return;
-        }
-    }
-    gemm_generic::<TA, 4>(m, k, n, a, b, c)
-}
-
-/// With 16 vector registers, 4 rows × 2 ymm of accumulators leave room for operands.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn gemm_avx2<const TA: bool>(
-    m: usize,
-    k: usize,
-    n: usize,
-    a: &[f32],
-    b: &[f32],
-    c: &mut [f32],
-) {
-    gemm_generic::<TA, 4>(m, k, n, a, b, c)
-}
-
-/// A 16-column tile row is one zmm; 8 rows keep 8 independent additions in flight.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn gemm_avx512<const TA: bool>(
-    m: usize,
-    k: usize,
-    n: usize,
-    a: &[f32],
-    b: &[f32],
-    c: &mut [f32],
-) {
-    gemm_generic::<TA, 8>(m, k, n, a, b, c)
-}
+//! Semantics, identical in every build: each output element is accumulated in one fixed order —
+//! shared index `p` ascending, starting from the value already in `c`, one rounded multiply and
+//! one rounded add per term, no fused multiply-add — and **a term whose `A(i, p)` is exactly zero
+//! is skipped**. Skipping changes no value (`x + 0·b = x` for finite `b`; the nets' weights are
+//! checked finite after every update) except that an accumulator holding exactly −0 keeps its
+//! sign. It is what makes these products fast: the inputs of most layers are ReLU outputs, and the
+//! gradients flowing back through a ReLU are zero wherever it was off, so about half of all terms
+//! vanish. Results are therefore bit-identical between the reference loop, AVX-512 and wasm
+//! simd128, natively and in the browser (the tests compare them).
+//!
+//! The vector kernels take one output row at a time: the row's nonzero shared indices become a
+//! bit mask, and the row's columns (up to 64 at once) stay in vector registers while the set bits
+//! are walked. Products with at most [`NARROW`] columns (the 1- and 2-wide output layers) put 16
+//! rows in the vector lanes instead, with a lane mask doing the skipping.
 
 /// Defines `fn $name(args)` whose body is compiled twice, plain and with AVX2 (x86_64 only),
 /// the AVX2 copy being picked at run time. AVX2 without FMA only widens vectors; each lane
@@ -90,6 +40,499 @@ macro_rules! multiversion {
     };
 }
 pub(crate) use multiversion;
+
+/// Products with at most this many output columns use the rows-in-lanes kernel.
+const NARROW: usize = 4;
+
+/// Shared indices handled per bit mask.
+const CHUNK: usize = 64;
+
+/// `c[m×n] += a[m×k] · b[k×n]`, all row-major; terms with `a[i][p] == 0` are skipped.
+///
+/// # Panics
+/// If a slice is shorter than its stated size (the callers check shapes first).
+pub fn gemm_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    dispatch::<false>(m, k, n, a, b, c)
+}
+
+/// `c[m×n] += aᵀ · b` where `a` is stored row-major as `[k×m]` (so `aᵀ` is `[m×k]`) and `b` is
+/// `[k×n]`; terms with `a[p][i] == 0` are skipped. This is the weight-gradient product
+/// `dW += xᵀ · δ` without transposing `x`.
+///
+/// # Panics
+/// If a slice is shorter than its stated size (the callers check shapes first).
+pub fn gemm_tn_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    dispatch::<true>(m, k, n, a, b, c)
+}
+
+fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    // The vector kernels index through raw pointers: these checks are what makes that sound.
+    assert!(
+        a.len() >= m * k && b.len() >= k * n && c.len() >= m * n,
+        "gemm {m}×{k}×{n}: operands of {}, {} and {} values",
+        a.len(),
+        b.len(),
+        c.len()
+    );
+    if m == 0 || n == 0 || k == 0 {
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F and the slices hold the stated sizes.
+            unsafe { avx512::gemm::<TA>(m, k, n, a, b, c) };
+            return;
+        }
+    }
+    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+    {
+        // SAFETY: the slices hold the stated sizes.
+        unsafe { simd128::gemm::<TA>(m, k, n, a, b, c) };
+        return;
+    }
+    #[allow(unreachable_code)]
+    reference::<TA>(m, k, n, a, b, c)
+}
+
+/// `A(i, p)`: `a[i][p]`, or `a[p][i]` when `a` is stored transposed.
+#[inline(always)]
+fn a_index<const TA: bool>(i: usize, p: usize, m: usize, k: usize) -> usize {
+    if TA {
+        p * m + i
+    } else {
+        i * k + p
+    }
+}
+
+multiversion! {
+    /// The semantics written plainly (compiled with AVX2 where available, which only widens the
+    /// loop over columns): the build for CPUs without AVX-512 and the tests' reference.
+    fn reference_mv(ta: bool, m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+        for i in 0..m {
+            let row = &mut c[i * n..][..n];
+            for p in 0..k {
+                let av = a[if ta { p * m + i } else { i * k + p }];
+                if av != 0.0 {
+                    for (cq, &bq) in row.iter_mut().zip(&b[p * n..][..n]) {
+                        *cq += av * bq;
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn reference<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    reference_mv(TA, m, k, n, a, b, c)
+}
+
+/// Bit `p − p0` of `masks[r]` is set where `A(i0 + r, p) ≠ 0`, for `p0 ≤ p < p1` (at most
+/// [`CHUNK`] indices) and `r < rows`. Written as plain loops over contiguous memory so each
+/// kernel's target features vectorise them.
+///
+/// # Safety
+/// `a` holds the `A` operand of a product with `m` rows and shared dimension `k`;
+/// `i0 + rows ≤ m`, `p1 ≤ k`, `rows ≤ masks.len()`.
+#[allow(clippy::too_many_arguments, dead_code)]
+#[inline(always)]
+unsafe fn nonzero_masks<const TA: bool>(
+    a: *const f32,
+    i0: usize,
+    rows: usize,
+    p0: usize,
+    p1: usize,
+    m: usize,
+    k: usize,
+    masks: &mut [u64],
+) {
+    let masks = &mut masks[..rows];
+    masks.fill(0);
+    // SAFETY: the slices built here lie inside `a` by the caller's contract.
+    unsafe {
+        if TA {
+            for p in p0..p1 {
+                let row = std::slice::from_raw_parts(a.add(p * m + i0), rows);
+                let bit = 1u64 << (p - p0);
+                for (mask, &v) in masks.iter_mut().zip(row) {
+                    *mask |= if v != 0.0 { bit } else { 0 };
+                }
+            }
+        } else {
+            for (r, mask) in masks.iter_mut().enumerate() {
+                let row = std::slice::from_raw_parts(a.add((i0 + r) * k + p0), p1 - p0);
+                let mut bits = 0u64;
+                for (q, &v) in row.iter().enumerate() {
+                    bits |= ((v != 0.0) as u64) << q;
+                }
+                *mask = bits;
+            }
+        }
+    }
+}
+
+/// AVX-512: a row's columns in up to four zmm (64 columns) per walk over its nonzero terms;
+/// the last zmm of a row is masked. Narrow products put 16 rows in the lanes.
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::{a_index, nonzero_masks, CHUNK, NARROW};
+    use std::arch::x86_64::{
+        __m512, __mmask16, _mm512_add_ps, _mm512_cmp_ps_mask, _mm512_loadu_ps, _mm512_mask_add_ps,
+        _mm512_mask_i32gather_ps, _mm512_mask_storeu_ps, _mm512_maskz_loadu_ps, _mm512_mul_ps,
+        _mm512_mullo_epi32, _mm512_set1_epi32, _mm512_set1_ps, _mm512_setr_epi32,
+        _mm512_setzero_ps, _CMP_NEQ_UQ,
+    };
+
+    /// Rows whose masks are built at once.
+    const ROWS: usize = 64;
+
+    /// The lanes of a zmm that hold columns `< width` (of 16).
+    fn lanes(width: usize) -> __mmask16 {
+        if width >= 16 {
+            0xffff
+        } else {
+            (1u16 << width) - 1
+        }
+    }
+
+    /// # Safety
+    /// The CPU supports AVX-512F; `a`, `b`, `c` hold at least `m·k`, `k·n`, `m·n` values.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn gemm<const TA: bool>(
+        m: usize,
+        k: usize,
+        n: usize,
+        a: &[f32],
+        b: &[f32],
+        c: &mut [f32],
+    ) {
+        let (a, b, c) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
+        // SAFETY (whole body): every block below stays inside the operands.
+        unsafe {
+            if n <= NARROW {
+                match n {
+                    1 => narrow::<TA, 1>(m, k, a, b, c),
+                    2 => narrow::<TA, 2>(m, k, a, b, c),
+                    3 => narrow::<TA, 3>(m, k, a, b, c),
+                    _ => narrow::<TA, 4>(m, k, a, b, c),
+                }
+                return;
+            }
+            let mut masks = [0u64; ROWS];
+            let mut p0 = 0;
+            while p0 < k {
+                let p1 = (p0 + CHUNK).min(k);
+                let mut i0 = 0;
+                while i0 < m {
+                    let rows = (m - i0).min(ROWS);
+                    nonzero_masks::<TA>(a, i0, rows, p0, p1, m, k, &mut masks);
+                    for (r, &bits) in masks[..rows].iter().enumerate() {
+                        if bits == 0 {
+                            continue;
+                        }
+                        let i = i0 + r;
+                        let mut j0 = 0;
+                        while j0 < n {
+                            let w = (n - j0).min(64);
+                            match w.div_ceil(16) {
+                                4 => row::<TA, 4>(i, j0, w, bits, p0, m, k, n, a, b, c),
+                                3 => row::<TA, 3>(i, j0, w, bits, p0, m, k, n, a, b, c),
+                                2 => row::<TA, 2>(i, j0, w, bits, p0, m, k, n, a, b, c),
+                                _ => row::<TA, 1>(i, j0, w, bits, p0, m, k, n, a, b, c),
+                            }
+                            j0 += 64;
+                        }
+                    }
+                    i0 += rows;
+                }
+                p0 = p1;
+            }
+        }
+    }
+
+    /// Columns `j0..j0 + width` of row `i` (`width ≤ 16·W`): the terms `p0 + bit` for the set
+    /// bits of `bits`.
+    ///
+    /// # Safety
+    /// As [`gemm`], with the row and columns inside `c`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn row<const TA: bool, const W: usize>(
+        i: usize,
+        j0: usize,
+        width: usize,
+        mut bits: u64,
+        p0: usize,
+        m: usize,
+        k: usize,
+        n: usize,
+        a: *const f32,
+        b: *const f32,
+        c: *mut f32,
+    ) {
+        // SAFETY (whole body): offsets stay inside the operands by the caller's contract;
+        // masked-off lanes are neither read nor written.
+        unsafe {
+            let mask: [__mmask16; W] = std::array::from_fn(|g| lanes(width.saturating_sub(16 * g)));
+            let cp = c.add(i * n + j0);
+            let mut acc: [__m512; W] =
+                std::array::from_fn(|g| _mm512_maskz_loadu_ps(mask[g], cp.add(16 * g)));
+            while bits != 0 {
+                let p = p0 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let av = _mm512_set1_ps(*a.add(a_index::<TA>(i, p, m, k)));
+                let bp = b.add(p * n + j0);
+                for (g, acc) in acc.iter_mut().enumerate() {
+                    let bv = _mm512_maskz_loadu_ps(mask[g], bp.add(16 * g));
+                    *acc = _mm512_add_ps(*acc, _mm512_mul_ps(av, bv));
+                }
+            }
+            for (g, acc) in acc.iter().enumerate() {
+                _mm512_mask_storeu_ps(cp.add(16 * g), mask[g], *acc);
+            }
+        }
+    }
+
+    /// `N ≤ 4` output columns: 16 rows in the lanes, one zmm per column; a lane whose `A` is
+    /// zero keeps its accumulator (a masked add).
+    ///
+    /// # Safety
+    /// As [`gemm`] with `n == N`.
+    #[target_feature(enable = "avx512f")]
+    unsafe fn narrow<const TA: bool, const N: usize>(
+        m: usize,
+        k: usize,
+        a: *const f32,
+        b: *const f32,
+        c: *mut f32,
+    ) {
+        // SAFETY (whole body): lanes past `m` are masked off in every load, gather and store.
+        unsafe {
+            let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+            // Offsets of rows i0..i0+16 within a column of non-transposed `a` (row stride k).
+            // k·15 fits i32: the dispatcher only runs products whose operands exist in memory,
+            // and a row stride of 2^27 floats would be half a gigabyte per row.
+            let stride = _mm512_mullo_epi32(lane, _mm512_set1_epi32(k as i32));
+            let mut i0 = 0;
+            while i0 < m {
+                let live = super::avx512::lanes(m - i0);
+                let mut acc = [_mm512_setzero_ps(); N];
+                for (q, acc) in acc.iter_mut().enumerate() {
+                    let mut col = [0f32; 16];
+                    for (r, v) in col.iter_mut().enumerate().take(m - i0) {
+                        *v = *c.add((i0 + r) * N + q);
+                    }
+                    *acc = _mm512_loadu_ps(col.as_ptr());
+                }
+                for p in 0..k {
+                    let av = if TA {
+                        _mm512_maskz_loadu_ps(live, a.add(p * m + i0))
+                    } else {
+                        _mm512_mask_i32gather_ps::<4>(
+                            _mm512_setzero_ps(),
+                            live,
+                            stride,
+                            a.add(i0 * k + p),
+                        )
+                    };
+                    let nz = _mm512_cmp_ps_mask::<_CMP_NEQ_UQ>(av, _mm512_setzero_ps());
+                    for (q, acc) in acc.iter_mut().enumerate() {
+                        let prod = _mm512_mul_ps(av, _mm512_set1_ps(*b.add(p * N + q)));
+                        *acc = _mm512_mask_add_ps(*acc, nz, *acc, prod);
+                    }
+                }
+                for (q, acc) in acc.iter().enumerate() {
+                    let mut col = [0f32; 16];
+                    _mm512_mask_storeu_ps(col.as_mut_ptr(), 0xffff, *acc);
+                    for (r, &v) in col.iter().enumerate().take(m - i0) {
+                        *c.add((i0 + r) * N + q) = v;
+                    }
+                }
+                i0 += 16;
+            }
+        }
+    }
+}
+
+/// wasm simd128: a row's columns in up to six v128 (24 columns) per walk over its nonzero
+/// terms, columns past a multiple of 4 one at a time; narrow products put 4 rows in the lanes.
+/// Engines map v128 to the host's 16 xmm registers and keep some for themselves: with eight
+/// accumulators V8 spilled two to the stack, six stay in registers (64³: 56 → 36 µs on node).
+#[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+mod simd128 {
+    use super::{a_index, nonzero_masks, CHUNK, NARROW};
+    use std::arch::wasm32::{
+        f32x4, f32x4_add, f32x4_mul, f32x4_ne, f32x4_splat, v128, v128_bitselect, v128_load,
+        v128_store,
+    };
+
+    /// Rows whose masks are built at once.
+    const ROWS: usize = 64;
+
+    /// # Safety
+    /// `a`, `b`, `c` hold at least `m·k`, `k·n`, `m·n` values.
+    pub(super) unsafe fn gemm<const TA: bool>(
+        m: usize,
+        k: usize,
+        n: usize,
+        a: &[f32],
+        b: &[f32],
+        c: &mut [f32],
+    ) {
+        let (a, b, c) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
+        // SAFETY (whole body): every block below stays inside the operands.
+        unsafe {
+            if n <= NARROW {
+                match n {
+                    1 => narrow::<TA, 1>(m, k, a, b, c),
+                    2 => narrow::<TA, 2>(m, k, a, b, c),
+                    3 => narrow::<TA, 3>(m, k, a, b, c),
+                    _ => narrow::<TA, 4>(m, k, a, b, c),
+                }
+                return;
+            }
+            let vec_cols = n - n % 4;
+            let mut masks = [0u64; ROWS];
+            let mut p0 = 0;
+            while p0 < k {
+                let p1 = (p0 + CHUNK).min(k);
+                let mut i0 = 0;
+                while i0 < m {
+                    let rows = (m - i0).min(ROWS);
+                    nonzero_masks::<TA>(a, i0, rows, p0, p1, m, k, &mut masks);
+                    for (r, &bits) in masks[..rows].iter().enumerate() {
+                        if bits == 0 {
+                            continue;
+                        }
+                        let i = i0 + r;
+                        let mut j0 = 0;
+                        while j0 + 24 <= vec_cols {
+                            row::<TA, 6>(i, j0, bits, p0, m, k, n, a, b, c);
+                            j0 += 24;
+                        }
+                        for (w, cols) in [(4, 16), (2, 8), (1, 4)] {
+                            if j0 + cols <= vec_cols {
+                                match w {
+                                    4 => row::<TA, 4>(i, j0, bits, p0, m, k, n, a, b, c),
+                                    2 => row::<TA, 2>(i, j0, bits, p0, m, k, n, a, b, c),
+                                    _ => row::<TA, 1>(i, j0, bits, p0, m, k, n, a, b, c),
+                                }
+                                j0 += cols;
+                            }
+                        }
+                        for j in vec_cols..n {
+                            let mut acc = *c.add(i * n + j);
+                            let mut rest = bits;
+                            while rest != 0 {
+                                let p = p0 + rest.trailing_zeros() as usize;
+                                rest &= rest - 1;
+                                acc += *a.add(a_index::<TA>(i, p, m, k)) * *b.add(p * n + j);
+                            }
+                            *c.add(i * n + j) = acc;
+                        }
+                    }
+                    i0 += rows;
+                }
+                p0 = p1;
+            }
+        }
+    }
+
+    /// Columns `j0..j0 + 4·W` of row `i`: the terms `p0 + bit` for the set bits of `bits`.
+    ///
+    /// # Safety
+    /// As [`gemm`], with the row and columns inside `c`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    unsafe fn row<const TA: bool, const W: usize>(
+        i: usize,
+        j0: usize,
+        mut bits: u64,
+        p0: usize,
+        m: usize,
+        k: usize,
+        n: usize,
+        a: *const f32,
+        b: *const f32,
+        c: *mut f32,
+    ) {
+        // SAFETY (whole body): offsets stay inside the operands by the caller's contract;
+        // v128 loads and stores need no alignment.
+        unsafe {
+            let cp = c.add(i * n + j0);
+            let mut acc: [v128; W] =
+                std::array::from_fn(|g| v128_load(cp.add(4 * g) as *const v128));
+            while bits != 0 {
+                let p = p0 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let av = f32x4_splat(*a.add(a_index::<TA>(i, p, m, k)));
+                let bp = b.add(p * n + j0);
+                for (g, acc) in acc.iter_mut().enumerate() {
+                    let bv = v128_load(bp.add(4 * g) as *const v128);
+                    *acc = f32x4_add(*acc, f32x4_mul(av, bv));
+                }
+            }
+            for (g, acc) in acc.iter().enumerate() {
+                v128_store(cp.add(4 * g) as *mut v128, *acc);
+            }
+        }
+    }
+
+    /// `N ≤ 4` output columns: 4 rows in the lanes, one v128 per column; a lane whose `A` is
+    /// zero keeps its accumulator (a bit select).
+    ///
+    /// # Safety
+    /// As [`gemm`] with `n == N`.
+    unsafe fn narrow<const TA: bool, const N: usize>(
+        m: usize,
+        k: usize,
+        a: *const f32,
+        b: *const f32,
+        c: *mut f32,
+    ) {
+        // SAFETY (whole body): rows past `m` read and write nothing (their lanes hold 0).
+        unsafe {
+            let mut i0 = 0;
+            while i0 < m {
+                let live = (m - i0).min(4);
+                let at = |r: usize, p: usize| {
+                    if r < live {
+                        *a.add(a_index::<TA>(i0 + r, p, m, k))
+                    } else {
+                        0.0
+                    }
+                };
+                let mut acc: [v128; N] = std::array::from_fn(|q| {
+                    let cv = |r: usize| {
+                        if r < live {
+                            *c.add((i0 + r) * N + q)
+                        } else {
+                            0.0
+                        }
+                    };
+                    f32x4(cv(0), cv(1), cv(2), cv(3))
+                });
+                for p in 0..k {
+                    let av = f32x4(at(0, p), at(1, p), at(2, p), at(3, p));
+                    let nz = f32x4_ne(av, f32x4_splat(0.0));
+                    for (q, acc) in acc.iter_mut().enumerate() {
+                        let prod = f32x4_mul(av, f32x4_splat(*b.add(p * N + q)));
+                        *acc = v128_bitselect(f32x4_add(*acc, prod), *acc, nz);
+                    }
+                }
+                for (q, acc) in acc.iter().enumerate() {
+                    let mut col = [0f32; 4];
+                    v128_store(col.as_mut_ptr() as *mut v128, *acc);
+                    for (r, &v) in col.iter().enumerate().take(live) {
+                        *c.add((i0 + r) * N + q) = v;
+                    }
+                }
+                i0 += 4;
+            }
+        }
+    }
+}
 
 multiversion! {
     /// `dst[cols×rows] = srcᵀ` for `src` stored `[rows×cols]`: the backward pass transposes
@@ -129,208 +572,148 @@ multiversion! {
     }
 }
 
-/// Row blocks of `R` rows by 16-column tiles; leftover columns (fewer than 16, e.g. the 1- and
-/// 2-wide output layers) go through [`narrow`], which vectorises along rows instead.
-#[inline(always)]
-fn gemm_generic<const TA: bool, const R: usize>(
-    m: usize,
-    k: usize,
-    n: usize,
-    a: &[f32],
-    b: &[f32],
-    c: &mut [f32],
-) {
-    // Columns 0..full16 in 16-wide tiles, then at most one 8-wide tile (the ensemble critic's
-    // 10 action inputs), then the rest narrow.
-    let full16 = n - n % COLS;
-    let full = if n - full16 >= COLS / 2 {
-        full16 + COLS / 2
-    } else {
-        full16
-    };
-    let mut i0 = 0;
-    while i0 + R <= m {
-        tiles::<TA, R, COLS>(i0, 0, full16, m, k, n, a, b, c);
-        tiles::<TA, R, { COLS / 2 }>(i0, full16, full, m, k, n, a, b, c);
-        i0 += R;
-    }
-    while i0 < m {
-        tiles::<TA, 1, COLS>(i0, 0, full16, m, k, n, a, b, c);
-        tiles::<TA, 1, { COLS / 2 }>(i0, full16, full, m, k, n, a, b, c);
-        i0 += 1;
-    }
-    let mut j0 = full;
-    while j0 + 2 <= n {
-        narrow::<TA, 2>(j0, m, k, n, a, b, c);
-        j0 += 2;
-    }
-    if j0 < n {
-        narrow::<TA, 1>(j0, m, k, n, a, b, c);
-    }
-}
-
-/// Rows `i0..i0 + R`, columns `j_begin..j_end` (a multiple of `C` wide) of `c`, in tiles of
-/// `R × C` held in registers.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn tiles<const TA: bool, const R: usize, const C: usize>(
-    i0: usize,
-    j_begin: usize,
-    j_end: usize,
-    m: usize,
-    k: usize,
-    n: usize,
-    a: &[f32],
-    b: &[f32],
-    c: &mut [f32],
-) {
-    let mut j0 = j_begin;
-    while j0 < j_end {
-        let mut acc = [[0f32; C]; R];
-        for (r, row) in acc.iter_mut().enumerate() {
-            row.copy_from_slice(&c[(i0 + r) * n + j0..][..C]);
-        }
-        if TA {
-            for p in 0..k {
-                let brow = &b[p * n + j0..][..C];
-                for (r, row) in acc.iter_mut().enumerate() {
-                    let ar = a[p * m + i0 + r];
-                    for (cq, &bq) in row.iter_mut().zip(brow.iter()) {
-                        *cq += ar * bq;
-                    }
-                }
-            }
-        } else {
-            // One slice per row, each known to hold k values, so the loop over p needs no
-            // bounds checks (eight per step otherwise).
-            let rows: [&[f32]; R] = std::array::from_fn(|r| &a[(i0 + r) * k..][..k]);
-            for p in 0..k {
-                let brow = &b[p * n + j0..][..C];
-                for (row, ar) in acc.iter_mut().zip(rows.iter()) {
-                    let ar = ar[p];
-                    for (cq, &bq) in row.iter_mut().zip(brow.iter()) {
-                        *cq += ar * bq;
-                    }
-                }
-            }
-        }
-        for (r, row) in acc.iter().enumerate() {
-            c[(i0 + r) * n + j0..][..C].copy_from_slice(row);
-        }
-        j0 += C;
-    }
-}
-
-/// Columns `j0..j0 + W` of `c`, 16 rows at a time held as one vector per column.
-#[inline(always)]
-fn narrow<const TA: bool, const W: usize>(
-    j0: usize,
-    m: usize,
-    k: usize,
-    n: usize,
-    a: &[f32],
-    b: &[f32],
-    c: &mut [f32],
-) {
-    const RB: usize = 16;
-    let mut i0 = 0;
-    while i0 < m {
-        let rows = RB.min(m - i0);
-        let mut acc = [[0f32; RB]; W];
-        for (q, col) in acc.iter_mut().enumerate() {
-            for (r, v) in col[..rows].iter_mut().enumerate() {
-                *v = c[(i0 + r) * n + j0 + q];
-            }
-        }
-        // Rows past the end repeat the last row; their results are never stored.
-        let row_slices: [&[f32]; RB] = std::array::from_fn(|r| {
-            let i = i0 + r.min(rows - 1);
-            if TA {
-                &a[..0]
-            } else {
-                &a[i * k..][..k]
-            }
-        });
-        for p in 0..k {
-            let bp = &b[p * n + j0..][..W];
-            let mut av = [0f32; RB];
-            if TA {
-                for (r, v) in av[..rows].iter_mut().enumerate() {
-                    *v = a[p * m + i0 + r];
-                }
-            } else {
-                for (v, row) in av.iter_mut().zip(row_slices.iter()) {
-                    *v = row[p];
-                }
-            }
-            for (col, &bq) in acc.iter_mut().zip(bp.iter()) {
-                for (cv, &ar) in col.iter_mut().zip(av.iter()) {
-                    *cv += ar * bq;
-                }
-            }
-        }
-        for (q, col) in acc.iter().enumerate() {
-            for (r, &v) in col[..rows].iter().enumerate() {
-                c[(i0 + r) * n + j0 + q] = v;
-            }
-        }
-        i0 += RB;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::rng::Rng;
 
-    fn naive(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    /// Every term, in order, no skipping.
+    fn naive<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
         for i in 0..m {
             for j in 0..n {
                 let mut s = c[i * n + j];
                 for p in 0..k {
-                    s += a[i * k + p] * b[p * n + j];
+                    s += a[a_index::<TA>(i, p, m, k)] * b[p * n + j];
                 }
                 c[i * n + j] = s;
             }
         }
     }
 
-    #[test]
-    fn tiled_products_are_bit_identical_to_the_naive_loop() {
-        let mut rng = Rng::new(5);
-        for &(m, k, n) in &[
-            (64, 7, 64),
-            (5, 66, 33),
-            (3, 2, 1),
-            (64, 64, 32),
-            (9, 17, 66),
-            (13, 9, 10),
-            (6, 5, 26),
-        ] {
-            let a: Vec<f32> = (0..m * k).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
+    /// Shapes of the paper's nets plus every edge of the kernels: narrow widths 1–4, widths
+    /// that are not multiples of the vector width, more than 64 columns or shared indices, row
+    /// counts that are not multiples of 16.
+    const SHAPES: [(usize, usize, usize); 16] = [
+        (64, 7, 64),
+        (64, 64, 64),
+        (64, 64, 2),
+        (64, 32, 1),
+        (74, 64, 64),
+        (5, 66, 33),
+        (3, 2, 1),
+        (9, 17, 66),
+        (13, 9, 10),
+        (6, 5, 26),
+        (17, 200, 19),
+        (8, 129, 16),
+        (1, 1, 1),
+        (20, 70, 3),
+        (19, 3, 4),
+        (7, 130, 150),
+    ];
+
+    /// Runs every kernel this build has on `a` (as `A`, or stored transposed when `TA`) and
+    /// returns their results with names.
+    fn all_kernels<const TA: bool>(
+        m: usize,
+        k: usize,
+        n: usize,
+        a: &[f32],
+        b: &[f32],
+        c0: &[f32],
+    ) -> Vec<(&'static str, Vec<f32>)> {
+        let mut out = Vec::new();
+        let mut c = c0.to_vec();
+        dispatch::<TA>(m, k, n, a, b, &mut c);
+        out.push(("dispatch", c));
+        let mut c = c0.to_vec();
+        reference::<TA>(m, k, n, a, b, &mut c);
+        out.push(("reference", c));
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx512f") {
+            let mut c = c0.to_vec();
+            // SAFETY: AVX-512F is supported and the slices hold the stated sizes.
+            unsafe { avx512::gemm::<TA>(m, k, n, a, b, &mut c) };
+            out.push(("avx512", c));
+        }
+        out
+    }
+
+    fn check<const TA: bool>(zeros: f32, seed: u64) {
+        let mut rng = Rng::new(seed);
+        for &(m, k, n) in &SHAPES {
+            // A with a share of exact zeros (ReLU outputs and gradients have about half).
+            let a: Vec<f32> = (0..m * k)
+                .map(|_| {
+                    if rng.uniform_f32(0.0, 1.0) < zeros {
+                        0.0
+                    } else {
+                        rng.uniform_f32(-1.0, 1.0)
+                    }
+                })
+                .collect();
             let b: Vec<f32> = (0..k * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
             let c0: Vec<f32> = (0..m * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
             let mut want = c0.clone();
-            naive(m, k, n, &a, &b, &mut want);
-            let mut got = c0.clone();
-            gemm_acc(m, k, n, &a, &b, &mut got);
-            assert_eq!(got, want, "gemm_acc {m}×{k}×{n}");
-            let mut generic = c0.clone();
-            gemm_generic::<false, 4>(m, k, n, &a, &b, &mut generic);
-            assert_eq!(generic, want, "generic {m}×{k}×{n}");
-            // aᵀ stored as [k×m]
-            let mut at = vec![0.0; m * k];
+            naive::<TA>(m, k, n, &a, &b, &mut want);
+            let want_bits: Vec<u32> = want.iter().map(|v| v.to_bits()).collect();
+            for (name, got) in all_kernels::<TA>(m, k, n, &a, &b, &c0) {
+                let got_bits: Vec<u32> = got.iter().map(|v| v.to_bits()).collect();
+                assert_eq!(
+                    got_bits, want_bits,
+                    "{name} ta={TA} {m}×{k}×{n} zeros={zeros}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn every_kernel_is_bit_identical_to_the_naive_loop() {
+        check::<false>(0.0, 5);
+        check::<true>(0.0, 6);
+    }
+
+    #[test]
+    fn skipping_zero_terms_changes_no_result() {
+        check::<false>(0.5, 7);
+        check::<true>(0.5, 8);
+        check::<false>(0.97, 9);
+        check::<true>(1.0, 10);
+    }
+
+    #[test]
+    fn a_nan_in_a_still_reaches_the_output() {
+        for &(m, k, n) in &SHAPES {
+            let mut a = vec![0.0f32; m * k];
+            a[(m - 1) * k] = f32::NAN; // A(m − 1, 0), not transposed
+            let b = vec![1.0f32; k * n];
+            for (name, got) in all_kernels::<false>(m, k, n, &a, &b, &vec![0.0; m * n]) {
+                assert!(
+                    got[(m - 1) * n..].iter().all(|v| v.is_nan()),
+                    "{name} {m}×{k}×{n}"
+                );
+                assert!(
+                    got[..(m - 1) * n].iter().all(|&v| v == 0.0),
+                    "{name} {m}×{k}×{n}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn transpose_matches_the_index_swap() {
+        let mut rng = Rng::new(11);
+        for &(m, k, _) in &SHAPES {
+            let a: Vec<f32> = (0..m * k).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
+            let mut want = vec![0.0; m * k];
             for i in 0..m {
                 for p in 0..k {
-                    at[p * m + i] = a[i * k + p];
+                    want[p * m + i] = a[i * k + p];
                 }
             }
-            let mut at2 = vec![0.0; m * k];
-            transpose(m, k, &a, &mut at2);
-            assert_eq!(at2, at, "transpose {m}×{k}");
-            let mut got_t = c0.clone();
-            gemm_tn_acc(m, k, n, &at, &b, &mut got_t);
-            assert_eq!(got_t, want, "gemm_tn_acc {m}×{k}×{n}");
+            let mut got = vec![0.0; m * k];
+            transpose(m, k, &a, &mut got);
+            assert_eq!(got, want, "transpose {m}×{k}");
         }
     }
 }

@@ -1,0 +1,69 @@
+//! The simd128 matrix kernels against the semantics they implement (every term in order, a
+//! term whose `A` is exactly zero skipped), run as wasm on node. The native tests hold the
+//! x86 kernels to the same loop, so native and wasm products are bit-identical.
+#![cfg(target_arch = "wasm32")]
+
+use ensemble_racer::nn::matmul::{gemm_acc, gemm_tn_acc};
+use ensemble_racer::rng::Rng;
+use wasm_bindgen_test::wasm_bindgen_test;
+
+/// `c += A·b` term by term; `A(i, p)` is `a[i·k + p]`, or `a[p·m + i]` when `ta`.
+fn naive(ta: bool, m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    for i in 0..m {
+        for j in 0..n {
+            let mut s = c[i * n + j];
+            for p in 0..k {
+                let av = a[if ta { p * m + i } else { i * k + p }];
+                if av != 0.0 {
+                    s += av * b[p * n + j];
+                }
+            }
+            c[i * n + j] = s;
+        }
+    }
+}
+
+#[wasm_bindgen_test]
+fn simd128_products_are_bit_identical_to_the_term_by_term_loop() {
+    let mut rng = Rng::new(21);
+    let shapes = [
+        (64, 7, 64),
+        (64, 64, 64),
+        (64, 64, 32),
+        (64, 64, 2),
+        (64, 32, 1),
+        (74, 64, 64),
+        (9, 17, 66),
+        (13, 9, 10),
+        (7, 130, 150),
+        (5, 3, 3),
+        (3, 70, 27),
+    ];
+    for &(m, k, n) in &shapes {
+        for zeros in [0.0f32, 0.5, 1.0] {
+            let a: Vec<f32> = (0..m * k)
+                .map(|_| {
+                    if rng.uniform_f32(0.0, 1.0) < zeros {
+                        0.0
+                    } else {
+                        rng.uniform_f32(-1.0, 1.0)
+                    }
+                })
+                .collect();
+            let b: Vec<f32> = (0..k * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
+            let c0: Vec<f32> = (0..m * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
+            for ta in [false, true] {
+                let mut want = c0.clone();
+                naive(ta, m, k, n, &a, &b, &mut want);
+                let mut got = c0.clone();
+                if ta {
+                    gemm_tn_acc(m, k, n, &a, &b, &mut got);
+                } else {
+                    gemm_acc(m, k, n, &a, &b, &mut got);
+                }
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&got), bits(&want), "ta={ta} {m}×{k}×{n} zeros={zeros}");
+            }
+        }
+    }
+}
