@@ -78,7 +78,9 @@ const ACTOR_ARCH: Arch = Arch {
         conv(6, 7, 32, 32, 3, 3),
     ],
     extra: 0,
-    dense: &[(64, Activation::Relu), (ACTION_DIM, Activation::Tanh)],
+    // The final tanh is applied by [`CnnActor`] itself, which keeps the pre-activations for the
+    // pre-tanh penalty of [`CnnActor::backward`].
+    dense: &[(64, Activation::Relu), (ACTION_DIM, Activation::Identity)],
 };
 
 /// Table II.
@@ -502,6 +504,12 @@ macro_rules! shared_net_methods {
 #[derive(Clone, Debug)]
 pub struct CnnActor {
     net: CnnNet,
+    /// The final layer's pre-tanh outputs of the last forward pass, `[batch × 2]`.
+    pre: Vec<f32>,
+    /// `tanh(pre)`: the actions of the last forward pass.
+    out: Vec<f32>,
+    /// `dL/d(pre)` being assembled by the backward pass.
+    grad_pre: Vec<f32>,
 }
 
 impl CnnActor {
@@ -509,19 +517,47 @@ impl CnnActor {
     pub fn new(rng: &mut Rng) -> Self {
         CnnActor {
             net: CnnNet::new(&ACTOR_ARCH, rng),
+            pre: Vec::new(),
+            out: Vec::new(),
+            grad_pre: Vec::new(),
         }
     }
 
     /// Actions for a batch of frames (`[batch × FRAME_LEN]` bytes, NHWC): `[batch × 2]`.
     pub fn forward(&mut self, frames: &[u8]) -> Result<&[f32], NnError> {
         let batch = batch_of("CnnActor frames", frames.len(), FRAME_LEN)?;
-        self.net.forward(frames, &[], batch)
+        let pre = self.net.forward(frames, &[], batch)?;
+        self.pre.clear();
+        self.pre.extend_from_slice(pre);
+        self.out.clear();
+        self.out.extend(pre.iter().map(|&v| libm::tanhf(v)));
+        Ok(&self.out)
     }
 
-    /// Backward pass for the last forward pass: `grad_actions` is `dL/d(action)`
-    /// (`[batch × 2]`); the parameter gradients are added to [`CnnActor::grads`].
-    pub fn backward(&mut self, grad_actions: &[f32]) -> Result<(), NnError> {
-        self.net.backward(grad_actions, Backprop::Full).map(|_| ())
+    /// The pre-tanh outputs of the last forward pass (`[batch × 2]`): how far into tanh's
+    /// flat tails the actor has pushed its actions.
+    pub fn pre_activations(&self) -> &[f32] {
+        &self.pre
+    }
+
+    /// Backward pass for the last forward pass of the loss `L + pre_l2 · Σ pre²`, where
+    /// `grad_actions` is `dL/d(action)` (`[batch × 2]`) and `pre` the pre-tanh outputs; the
+    /// parameter gradients are added to [`CnnActor::grads`].
+    ///
+    /// The penalty is why tanh lives here rather than in the last dense layer: at a saturated
+    /// output `1 − tanh²` is ~0, so `dL/d(action)` alone can no longer move the action, while
+    /// Adam, which divides by the gradient's own scale, keeps stepping outward for as long as
+    /// the sign holds. The penalty's gradient `2·pre_l2·pre` does not vanish there and pulls
+    /// the pre-activation back to where the critic's gradient acts.
+    pub fn backward(&mut self, grad_actions: &[f32], pre_l2: f32) -> Result<(), NnError> {
+        check_len("CnnActor action gradient", grad_actions, self.out.len())?;
+        self.grad_pre.clear();
+        let rows = grad_actions.iter().zip(&self.out).zip(&self.pre);
+        self.grad_pre
+            .extend(rows.map(|((&g, &y), &p)| g * (1.0 - y * y) + 2.0 * pre_l2 * p));
+        self.net
+            .backward(&self.grad_pre, Backprop::Full)
+            .map(|_| ())
     }
 
     shared_net_methods!();
@@ -686,7 +722,7 @@ mod tests {
         let f = frames(2, &mut rng);
         assert!(actor.forward(&f[1..]).is_err());
         actor.forward(&f).unwrap();
-        assert!(actor.backward(&[0.0; 3]).is_err());
+        assert!(actor.backward(&[0.0; 3], 0.0).is_err());
         let err = critic.forward(&f, &f[..FRAME_LEN], &[0.0; 8]).unwrap_err();
         assert!(err.0.contains("CnnCritic frames"), "{err}");
         assert!(critic.forward(&f, &f, &[0.0; 7]).is_err());
@@ -757,6 +793,7 @@ mod tests {
         params[n - final_len..].iter_mut().for_each(|v| *v *= 100.0);
     }
 
+    /// The loss is `Σ action·r + pre_l2·Σ pre²`, so the pre-tanh penalty is checked too.
     #[test]
     fn actor_gradients_match_finite_differences() {
         let mut rng = Rng::new(4);
@@ -764,10 +801,14 @@ mod tests {
         enlarge_final_layer(actor.borrow_mut().params_mut(), 130);
         let f = frames(2, &mut rng);
         let r = random(4, &mut rng);
+        let pre_l2 = 0.3f32;
         let out = actor.borrow_mut().forward(&f).unwrap().to_vec();
         assert_eq!(out.len(), 4);
+        let pre = actor.borrow().pre_activations().to_vec();
+        let tanh: Vec<f32> = pre.iter().map(|&p| p.tanh()).collect();
+        assert!(out.iter().zip(&tanh).all(|(a, b)| (a - b).abs() < 1e-6));
         actor.borrow_mut().zero_grad();
-        actor.borrow_mut().backward(&r).unwrap();
+        actor.borrow_mut().backward(&r, pre_l2).unwrap();
         let (base, grads) = {
             let a = actor.borrow();
             (a.params().to_vec(), a.grads().to_vec())
@@ -777,12 +818,41 @@ mod tests {
         let mut loss = || -> f64 {
             let mut a = actor.borrow_mut();
             let y = a.forward(&f).unwrap();
-            y.iter()
+            let q: f64 = y
+                .iter()
                 .zip(&r)
                 .map(|(&y, &r)| f64::from(y) * f64::from(r))
-                .sum()
+                .sum();
+            let sq: f64 = a
+                .pre_activations()
+                .iter()
+                .map(|&p| f64::from(p).powi(2))
+                .sum();
+            q + f64::from(pre_l2) * sq
         };
         check_params(&layers, 6, &mut rng, &mut set, &mut loss, &base, &grads);
+    }
+
+    #[test]
+    fn the_pre_tanh_penalty_pulls_a_saturated_output_back() {
+        let mut rng = Rng::new(12);
+        let mut actor = CnnActor::new(&mut rng);
+        let n = actor.param_count();
+        // A final bias of +12 saturates both outputs: tanh' is ~1e-10 there.
+        actor.params_mut()[n - 2..].fill(12.0);
+        let f = frames(1, &mut rng);
+        assert!(actor.forward(&f).unwrap().iter().all(|&a| a == 1.0));
+        let bias_grads = |actor: &mut CnnActor, pre_l2: f32| {
+            actor.zero_grad();
+            // dL/da < 0: the critic wants still larger actions.
+            actor.backward(&[-1.0, -1.0], pre_l2).unwrap();
+            actor.grads()[n - 2..].to_vec()
+        };
+        let without = bias_grads(&mut actor, 0.0);
+        assert!(without.iter().all(|g| g.abs() < 1e-6), "{without:?}");
+        let with = bias_grads(&mut actor, 0.01);
+        // d/dpre of 0.01·pre² at pre ≈ 12: about +0.24, a descent step lowers the bias.
+        assert!(with.iter().all(|&g| g > 0.1), "{with:?}");
     }
 
     #[test]

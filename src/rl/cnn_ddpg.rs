@@ -20,6 +20,9 @@
 //! 5. The architecture is fixed by Tables I–II: [`DdpgConfig`]'s hidden-width fields are not
 //!    used, nor is its `buffer_capacity` (a pixel replay of 10⁶ transitions would need 24 GB;
 //!    the trainer's `PixelConfig::replay_capacity` sets it).
+//! 6. The actor loss may carry a penalty λ·mean ‖pre‖² on its pre-tanh outputs
+//!    ([`CnnDdpg::set_pre_tanh_l2`]; the trainer's `PixelConfig::pre_tanh_l2`), which keeps the
+//!    actions out of tanh's flat tails, where DDPG's actor gradient vanishes.
 
 use super::pixel_replay::{PixelBatch, PixelReplay, PixelTransition};
 use super::{DdpgConfig, UpdateStats};
@@ -48,6 +51,8 @@ pub struct CnnDdpg {
     dq: Vec<f32>,
     /// dL/dμ(s) for the actor's backward pass, `[N × 2]`.
     da: Vec<f32>,
+    /// Weight of the actor's pre-tanh penalty (see [`CnnDdpg::set_pre_tanh_l2`]).
+    pre_tanh_l2: f32,
 }
 
 /// Everything needed to rebuild a trained pixel DDPG agent (the weights of an agent file).
@@ -97,8 +102,22 @@ impl CnnDdpg {
             y: vec![0.0; n],
             dq: vec![0.0; n],
             da: vec![0.0; n * ACTION_DIM],
+            pre_tanh_l2: 0.0,
             cfg,
         })
+    }
+
+    /// Sets λ of the actor loss `−mean Q(s, μ(s)) + λ·mean ‖pre‖²`, with `pre` the actor's
+    /// pre-tanh outputs (0 = plain DDPG). A training setting, not part of the weights. An
+    /// error unless λ is finite and ≥ 0.
+    pub fn set_pre_tanh_l2(&mut self, lambda: f32) -> Result<(), NnError> {
+        if !(lambda.is_finite() && lambda >= 0.0) {
+            return Err(NnError(format!(
+                "pre_tanh_l2 must be a finite number ≥ 0, got {lambda}"
+            )));
+        }
+        self.pre_tanh_l2 = lambda;
+        Ok(())
     }
 
     /// The configuration.
@@ -156,7 +175,7 @@ impl CnnDdpg {
         self.critic_opt.step(p, g)?;
 
         // Actor: ascend 1/N Σ ∇_a Q(s, a)|_{a=μ(s)} ∇_θ μ(s), i.e. minimise −mean Q(s, μ(s)),
-        // with the previous action as stored (only a_t is the actor's).
+        // with the previous action as stored (only a_t is the actor's), plus λ·mean ‖pre‖².
         let a_pi = self.actor.forward(&b.frames)?;
         pair_actions(q_actions, &b.prev_actions, a_pi);
         let q_pi = self.critic.forward(&b.prev_frames, &b.frames, q_actions)?;
@@ -169,7 +188,7 @@ impl CnnDdpg {
             g.copy_from_slice(&row[ACTION_DIM..]);
         }
         self.actor.zero_grad();
-        self.actor.backward(da)?;
+        self.actor.backward(da, self.pre_tanh_l2 / n as f32)?;
         let (p, g) = self.actor.params_and_grads();
         self.actor_opt.step(p, g)?;
 
@@ -367,6 +386,42 @@ mod tests {
             before[1],
             after[1]
         );
+    }
+
+    /// One-step episodes where more steer and gas always pay (reward = steer + gas): plain
+    /// DDPG drives both into tanh's flat tail, the pre-tanh penalty holds them where
+    /// `∂Q/∂a · (1 − tanh²) = 2λ·pre`.
+    #[test]
+    fn the_pre_tanh_penalty_keeps_actions_out_of_saturation() {
+        let mut rng = Rng::new(21);
+        let pool = vec![(true, half_lit(true, &mut rng))];
+        let run = |lambda: f32| {
+            let mut d = CnnDdpg::new(fast_cfg(4), 5).unwrap();
+            d.set_pre_tanh_l2(lambda).unwrap();
+            let mut rng = Rng::new(22);
+            let mut b = PixelBatch::new(4);
+            for _ in 0..300 {
+                fill_bandit(&mut b, &pool, &mut rng);
+                for (row, r) in b.rewards.iter_mut().enumerate() {
+                    *r = b.actions[2 * row] + b.actions[2 * row + 1];
+                }
+                d.update(&b).unwrap();
+            }
+            d.act(&pool[0].1).unwrap();
+            d.actor().pre_activations().to_vec()
+        };
+        let plain = run(0.0);
+        assert!(
+            plain.iter().all(|&p| p > 2.0),
+            "plain DDPG: pre-tanh {plain:?}"
+        );
+        let held = run(1.0);
+        assert!(
+            held.iter().all(|&p| p > 0.1 && p < 1.0),
+            "λ = 1: pre-tanh {held:?}"
+        );
+        let mut d = CnnDdpg::new(fast_cfg(4), 5).unwrap();
+        assert!(d.set_pre_tanh_l2(-1.0).is_err() && d.set_pre_tanh_l2(f32::NAN).is_err());
     }
 
     #[test]

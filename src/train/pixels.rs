@@ -38,6 +38,10 @@ pub struct PixelConfig {
     /// Env steps per round of updates (a CNN update is ~100× a sensor-net update; 4 keeps
     /// training at a pace a browser tab can follow).
     pub update_every: u32,
+    /// λ of the actor's pre-tanh penalty λ·mean ‖pre‖² (0 = plain DDPG; see
+    /// [`CnnDdpg::set_pre_tanh_l2`]). Without it the CNN actor drives steer and gas to +1
+    /// within ~100 updates and never recovers; 1.0 keeps both in tanh's working range.
+    pub pre_tanh_l2: f32,
 }
 
 impl Default for PixelConfig {
@@ -45,6 +49,7 @@ impl Default for PixelConfig {
         PixelConfig {
             replay_capacity: DEFAULT_PIXEL_REPLAY_CAPACITY,
             update_every: 4,
+            pre_tanh_l2: 1.0,
         }
     }
 }
@@ -132,9 +137,15 @@ impl PixelTrainer {
     }
 
     /// A run that continues from an existing learner (e.g. a loaded agent).
-    pub fn with_learner(cfg: TrainConfig, learner: CnnDdpg) -> Result<PixelTrainer, TrainError> {
+    pub fn with_learner(
+        cfg: TrainConfig,
+        mut learner: CnnDdpg,
+    ) -> Result<PixelTrainer, TrainError> {
         cfg.validate()?;
         cfg.pixels.validate()?;
+        learner
+            .set_pre_tanh_l2(cfg.pixels.pre_tanh_l2)
+            .map_err(|e| TrainError::Config(format!("pixels: {e}")))?;
         if cfg.method != Method::Cnn || cfg.policy.backbone != Backbone::Ddpg {
             return Err(TrainError::Config(format!(
                 "pixel training runs the cnn method on the ddpg backbone, not method {} on {:?}",
@@ -400,6 +411,7 @@ mod tests {
         cfg.pixels = PixelConfig {
             replay_capacity: 200,
             update_every: 4,
+            ..PixelConfig::default()
         };
         cfg
     }
@@ -458,10 +470,14 @@ mod tests {
         let mut td3 = cfg.clone();
         td3.policy.backbone = Backbone::Td3;
         assert!(PixelTrainer::new(td3).is_err());
-        let mut never = cfg;
+        let mut never = cfg.clone();
         never.pixels.update_every = 0;
         let err = PixelTrainer::new(never).err().unwrap();
         assert!(err.to_string().contains("update_every"), "{err}");
+        let mut negative = cfg;
+        negative.pixels.pre_tanh_l2 = -0.5;
+        let err = PixelTrainer::new(negative).err().unwrap();
+        assert!(err.to_string().contains("pre_tanh_l2"), "{err}");
     }
 
     #[test]
