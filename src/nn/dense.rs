@@ -5,7 +5,7 @@
 //! in one flat vector (so Adam, soft target updates and finiteness checks are one loop), and
 //! hands each layer its slice laid out as `W` (`[in×out]`, row-major) followed by `b` (`[out]`).
 
-use super::matmul::{gemm_acc, gemm_tn_acc, transpose};
+use super::matmul::{gemm_acc, gemm_tn_acc, multiversion, transpose};
 use super::{check_len, NnError};
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -29,9 +29,7 @@ impl Activation {
             // rule and calls libm's fmaxf per element (a sixth of a wasm update). Both give 0
             // for NaN and for −0 (as +0 here); a zero input is skipped by the next product
             // whatever its sign, so results do not change.
-            Activation::Relu => y
-                .iter_mut()
-                .for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 }),
+            Activation::Relu => relu(y),
             Activation::Tanh => y.iter_mut().for_each(|v| *v = libm::tanhf(*v)),
         }
     }
@@ -42,8 +40,33 @@ impl Activation {
         let it = delta.iter_mut().zip(y.iter().zip(grad_out));
         match self {
             Activation::Identity => it.for_each(|(d, (_, &g))| *d = g),
-            Activation::Relu => it.for_each(|(d, (&y, &g))| *d = if y > 0.0 { g } else { 0.0 }),
+            Activation::Relu => relu_backprop(y, grad_out, delta),
             Activation::Tanh => it.for_each(|(d, (&y, &g))| *d = g * (1.0 - y * y)),
+        }
+    }
+}
+
+multiversion! {
+    /// `y ← max(0, y)` in place.
+    fn relu(y: &mut [f32]) {
+        y.iter_mut().for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 });
+    }
+}
+
+multiversion! {
+    /// `delta = grad_out` where the ReLU was on (`y > 0`), 0 elsewhere.
+    fn relu_backprop(y: &[f32], grad_out: &[f32], delta: &mut [f32]) {
+        let it = delta.iter_mut().zip(y.iter().zip(grad_out));
+        it.for_each(|(d, (&y, &g))| *d = if y > 0.0 { g } else { 0.0 });
+    }
+}
+
+multiversion! {
+    /// `db += Σ_rows delta[row]`, rows of width `db.len()` (the bias gradient).
+    fn add_row_sums(delta: &[f32], db: &mut [f32]) {
+        let w = db.len();
+        for row in delta.chunks_exact(w) {
+            db.iter_mut().zip(row).for_each(|(d, &v)| *d += v);
         }
     }
 }
@@ -199,9 +222,7 @@ impl Dense {
             if e > 0 {
                 gemm_tn_acc(e, batch, out_dim, extra, delta, dw_extra);
             }
-            for row in delta.chunks_exact(out_dim) {
-                db.iter_mut().zip(row).for_each(|(d, &v)| *d += v);
-            }
+            add_row_sums(delta, db);
         }
         if let Some(cols) = grad_in_cols {
             if cols.start > cols.end || cols.end > in_dim {

@@ -176,10 +176,7 @@ impl Mlp {
 
     /// True if no parameter is NaN or infinite.
     pub fn all_finite(&self) -> bool {
-        // No early exit inside a chunk, so the check vectorises.
-        self.params
-            .chunks(16)
-            .all(|c| c.iter().fold(true, |ok, v| ok & v.is_finite()))
+        all_finite(&self.params)
     }
 
     /// Forward pass of `batch` rows: `x` is `[batch×input]`, `extra` is `[batch×extra]` (empty
@@ -360,6 +357,15 @@ impl Mlp {
             b.copy_from_slice(&lp.bias);
         }
         Ok(())
+    }
+}
+
+multiversion! {
+    /// True if no value is NaN or infinite. No early exit inside a chunk, so the check
+    /// vectorises (it runs on every parameter after every update).
+    fn all_finite(v: &[f32]) -> bool {
+        v.chunks(64)
+            .all(|c| c.iter().fold(true, |ok, x| ok & x.is_finite()))
     }
 }
 

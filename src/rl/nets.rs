@@ -86,9 +86,14 @@ impl Tracked {
         self.target.soft_update_from(&self.net, tau)
     }
 
+    /// True if no weight of θ or θ' is NaN or infinite.
+    pub fn is_finite(&self) -> bool {
+        self.net.all_finite() && self.target.all_finite()
+    }
+
     /// An error naming `name` if θ or θ' holds a NaN or infinity (training diverged).
     pub fn check_finite(&self, name: &str) -> Result<(), NnError> {
-        if self.net.all_finite() && self.target.all_finite() {
+        if self.is_finite() {
             Ok(())
         } else {
             Err(NnError(format!(

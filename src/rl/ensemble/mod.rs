@@ -419,9 +419,14 @@ impl Ensemble {
         }
 
         for (k, m) in self.members.iter().enumerate() {
-            m.actor.check_finite(&format!("member {k} actor"))?;
+            // Names are built only for the error (this runs after every update).
+            if !m.actor.is_finite() {
+                m.actor.check_finite(&format!("member {k} actor"))?;
+            }
             for c in &m.critics {
-                c.check_finite(&format!("member {k} critic"))?;
+                if !c.is_finite() {
+                    c.check_finite(&format!("member {k} critic"))?;
+                }
             }
         }
         if !self.logits.iter().all(|v| v.is_finite()) {
