@@ -174,20 +174,54 @@ unsafe fn nonzero_masks<const TA: bool>(
     }
 }
 
+/// Rows whose masks are built at once.
+const MASK_ROWS: usize = 64;
+
+/// The kernels' common walk: for each chunk of [`CHUNK`] shared indices (ascending) and each row
+/// of `A`, calls `row(i, bits, p0)` where bit `p − p0` of `bits` marks a nonzero `A(i, p)`; rows
+/// with no nonzero term in the chunk are not called.
+///
+/// # Safety
+/// `a` holds the `A` operand of a product with `m` rows and shared dimension `k`.
+#[allow(dead_code)]
+#[inline(always)]
+unsafe fn for_nonzero_rows<const TA: bool>(
+    a: *const f32,
+    m: usize,
+    k: usize,
+    mut row: impl FnMut(usize, u64, usize),
+) {
+    let mut masks = [0u64; MASK_ROWS];
+    let mut p0 = 0;
+    while p0 < k {
+        let p1 = (p0 + CHUNK).min(k);
+        let mut i0 = 0;
+        while i0 < m {
+            let rows = (m - i0).min(MASK_ROWS);
+            // SAFETY: rows i0..i0+rows and indices p0..p1 are inside `a`.
+            unsafe { nonzero_masks::<TA>(a, i0, rows, p0, p1, m, k, &mut masks) };
+            for (r, &bits) in masks[..rows].iter().enumerate() {
+                if bits != 0 {
+                    row(i0 + r, bits, p0);
+                }
+            }
+            i0 += rows;
+        }
+        p0 = p1;
+    }
+}
+
 /// AVX-512: a row's columns in up to four zmm (64 columns) per walk over its nonzero terms;
 /// the last zmm of a row is masked. Narrow products put 16 rows in the lanes.
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::{a_index, nonzero_masks, CHUNK, NARROW};
+    use super::{a_index, for_nonzero_rows, NARROW};
     use std::arch::x86_64::{
         __m512, __mmask16, _mm512_add_ps, _mm512_cmp_ps_mask, _mm512_loadu_ps, _mm512_mask_add_ps,
         _mm512_mask_i32gather_ps, _mm512_mask_storeu_ps, _mm512_maskz_loadu_ps, _mm512_mul_ps,
         _mm512_mullo_epi32, _mm512_set1_epi32, _mm512_set1_ps, _mm512_setr_epi32,
         _mm512_setzero_ps, _CMP_NEQ_UQ,
     };
-
-    /// Rows whose masks are built at once.
-    const ROWS: usize = 64;
 
     /// The lanes of a zmm that hold columns `< width` (of 16).
     fn lanes(width: usize) -> __mmask16 {
@@ -221,35 +255,19 @@ mod avx512 {
                 }
                 return;
             }
-            let mut masks = [0u64; ROWS];
-            let mut p0 = 0;
-            while p0 < k {
-                let p1 = (p0 + CHUNK).min(k);
-                let mut i0 = 0;
-                while i0 < m {
-                    let rows = (m - i0).min(ROWS);
-                    nonzero_masks::<TA>(a, i0, rows, p0, p1, m, k, &mut masks);
-                    for (r, &bits) in masks[..rows].iter().enumerate() {
-                        if bits == 0 {
-                            continue;
-                        }
-                        let i = i0 + r;
-                        let mut j0 = 0;
-                        while j0 < n {
-                            let w = (n - j0).min(64);
-                            match w.div_ceil(16) {
-                                4 => row::<TA, 4>(i, j0, w, bits, p0, m, k, n, a, b, c),
-                                3 => row::<TA, 3>(i, j0, w, bits, p0, m, k, n, a, b, c),
-                                2 => row::<TA, 2>(i, j0, w, bits, p0, m, k, n, a, b, c),
-                                _ => row::<TA, 1>(i, j0, w, bits, p0, m, k, n, a, b, c),
-                            }
-                            j0 += 64;
-                        }
+            for_nonzero_rows::<TA>(a, m, k, |i, bits, p0| {
+                let mut j0 = 0;
+                while j0 < n {
+                    let w = (n - j0).min(64);
+                    match w.div_ceil(16) {
+                        4 => row::<TA, 4>(i, j0, w, bits, p0, m, k, n, a, b, c),
+                        3 => row::<TA, 3>(i, j0, w, bits, p0, m, k, n, a, b, c),
+                        2 => row::<TA, 2>(i, j0, w, bits, p0, m, k, n, a, b, c),
+                        _ => row::<TA, 1>(i, j0, w, bits, p0, m, k, n, a, b, c),
                     }
-                    i0 += rows;
+                    j0 += 64;
                 }
-                p0 = p1;
-            }
+            });
         }
     }
 
@@ -364,14 +382,11 @@ mod avx512 {
 /// accumulators V8 spilled two to the stack, six stay in registers (64³: 56 → 36 µs on node).
 #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
 mod simd128 {
-    use super::{a_index, nonzero_masks, CHUNK, NARROW};
+    use super::{a_index, for_nonzero_rows, NARROW};
     use std::arch::wasm32::{
         f32x4, f32x4_add, f32x4_mul, f32x4_ne, f32x4_splat, v128, v128_bitselect, v128_load,
         v128_store,
     };
-
-    /// Rows whose masks are built at once.
-    const ROWS: usize = 64;
 
     /// # Safety
     /// `a`, `b`, `c` hold at least `m·k`, `k·n`, `m·n` values.
@@ -396,49 +411,33 @@ mod simd128 {
                 return;
             }
             let vec_cols = n - n % 4;
-            let mut masks = [0u64; ROWS];
-            let mut p0 = 0;
-            while p0 < k {
-                let p1 = (p0 + CHUNK).min(k);
-                let mut i0 = 0;
-                while i0 < m {
-                    let rows = (m - i0).min(ROWS);
-                    nonzero_masks::<TA>(a, i0, rows, p0, p1, m, k, &mut masks);
-                    for (r, &bits) in masks[..rows].iter().enumerate() {
-                        if bits == 0 {
-                            continue;
-                        }
-                        let i = i0 + r;
-                        let mut j0 = 0;
-                        while j0 + 24 <= vec_cols {
-                            row::<TA, 6>(i, j0, bits, p0, m, k, n, a, b, c);
-                            j0 += 24;
-                        }
-                        for (w, cols) in [(4, 16), (2, 8), (1, 4)] {
-                            if j0 + cols <= vec_cols {
-                                match w {
-                                    4 => row::<TA, 4>(i, j0, bits, p0, m, k, n, a, b, c),
-                                    2 => row::<TA, 2>(i, j0, bits, p0, m, k, n, a, b, c),
-                                    _ => row::<TA, 1>(i, j0, bits, p0, m, k, n, a, b, c),
-                                }
-                                j0 += cols;
-                            }
-                        }
-                        for j in vec_cols..n {
-                            let mut acc = *c.add(i * n + j);
-                            let mut rest = bits;
-                            while rest != 0 {
-                                let p = p0 + rest.trailing_zeros() as usize;
-                                rest &= rest - 1;
-                                acc += *a.add(a_index::<TA>(i, p, m, k)) * *b.add(p * n + j);
-                            }
-                            *c.add(i * n + j) = acc;
-                        }
-                    }
-                    i0 += rows;
+            for_nonzero_rows::<TA>(a, m, k, |i, bits, p0| {
+                let mut j0 = 0;
+                while j0 + 24 <= vec_cols {
+                    row::<TA, 6>(i, j0, bits, p0, m, k, n, a, b, c);
+                    j0 += 24;
                 }
-                p0 = p1;
-            }
+                for (w, cols) in [(4, 16), (2, 8), (1, 4)] {
+                    if j0 + cols <= vec_cols {
+                        match w {
+                            4 => row::<TA, 4>(i, j0, bits, p0, m, k, n, a, b, c),
+                            2 => row::<TA, 2>(i, j0, bits, p0, m, k, n, a, b, c),
+                            _ => row::<TA, 1>(i, j0, bits, p0, m, k, n, a, b, c),
+                        }
+                        j0 += cols;
+                    }
+                }
+                for j in vec_cols..n {
+                    let mut acc = *c.add(i * n + j);
+                    let mut rest = bits;
+                    while rest != 0 {
+                        let p = p0 + rest.trailing_zeros() as usize;
+                        rest &= rest - 1;
+                        acc += *a.add(a_index::<TA>(i, p, m, k)) * *b.add(p * n + j);
+                    }
+                    *c.add(i * n + j) = acc;
+                }
+            });
         }
     }
 
