@@ -16,7 +16,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::stages::StageConfig;
-use super::trainer::{train_track_seed, EpisodeLog, EpisodeSums, TrainConfig};
+use super::trainer::{run_seconds, run_steps, train_track_seed, EpisodeLog, EpisodeSums};
+use super::trainer::{Ticking, TrainConfig};
 use super::{agent::Backbone, features::to_env_action, Method, TrainError};
 use crate::env::consts::{STATE_H, STATE_W};
 use crate::env::raster::crop_scene;
@@ -127,6 +128,16 @@ pub struct PixelTrainer {
     history: Vec<EpisodeLog>,
 }
 
+impl Ticking for PixelTrainer {
+    fn is_finished(&self) -> bool {
+        self.finished()
+    }
+
+    fn step_once(&mut self) -> Result<Option<EpisodeLog>, TrainError> {
+        self.tick()
+    }
+}
+
 impl PixelTrainer {
     /// A fresh run of `cfg` (method `cnn`, DDPG backbone): nets initialised from `cfg.seed`,
     /// an empty replay of `cfg.pixels.replay_capacity` transitions.
@@ -228,26 +239,13 @@ impl PixelTrainer {
 
     /// Replaces the shaped rewards, stage switch and caps; takes effect on the next tick.
     pub fn set_stages(&mut self, stages: StageConfig) -> Result<(), TrainError> {
-        stages
-            .validate(self.cfg.episodes)
-            .map_err(TrainError::Config)?;
-        self.cfg.stages = stages;
-        Ok(())
+        self.cfg.replace_stages(stages)
     }
 
     /// Runs up to `max_steps` env steps (stopping early when training is finished) and returns
     /// the episodes that ended meanwhile.
     pub fn run(&mut self, max_steps: u32) -> Result<Vec<EpisodeLog>, TrainError> {
-        let mut done = Vec::new();
-        for _ in 0..max_steps {
-            if self.finished() {
-                break;
-            }
-            if let Some(log) = self.tick()? {
-                done.push(log);
-            }
-        }
-        Ok(done)
+        run_steps(self, max_steps)
     }
 
     /// Runs until `seconds` have passed on the caller's clock (`now` in seconds; passed in so
@@ -258,12 +256,7 @@ impl PixelTrainer {
         seconds: f64,
         now: &dyn Fn() -> f64,
     ) -> Result<Vec<EpisodeLog>, TrainError> {
-        let start = now();
-        let mut done = Vec::new();
-        while !self.finished() && now() - start < seconds {
-            done.extend(self.run(4)?);
-        }
-        Ok(done)
+        run_seconds(self, seconds, now, 4)
     }
 
     fn begin_episode(&mut self) -> Result<Cursor, TrainError> {

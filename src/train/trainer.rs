@@ -60,6 +60,47 @@ impl Default for TrainConfig {
     }
 }
 
+/// One env step at a time, the way both trainers (sensor vectors and pixels) advance; the
+/// chunked `run` / `run_for` loops are written once over it.
+pub(super) trait Ticking {
+    /// True once every episode has been trained.
+    fn is_finished(&self) -> bool;
+    /// One env step (with its updates); the episode's log if it ended.
+    fn step_once(&mut self) -> Result<Option<EpisodeLog>, TrainError>;
+}
+
+/// Up to `max_steps` steps, stopping early when training is finished; the episodes that ended.
+pub(super) fn run_steps(
+    t: &mut impl Ticking,
+    max_steps: u32,
+) -> Result<Vec<EpisodeLog>, TrainError> {
+    let mut done = Vec::new();
+    for _ in 0..max_steps {
+        if t.is_finished() {
+            break;
+        }
+        if let Some(log) = t.step_once()? {
+            done.push(log);
+        }
+    }
+    Ok(done)
+}
+
+/// Steps until `seconds` have passed on `now`, reading the clock every `steps_per_read` steps.
+pub(super) fn run_seconds(
+    t: &mut impl Ticking,
+    seconds: f64,
+    now: &dyn Fn() -> f64,
+    steps_per_read: u32,
+) -> Result<Vec<EpisodeLog>, TrainError> {
+    let start = now();
+    let mut done = Vec::new();
+    while !t.is_finished() && now() - start < seconds {
+        done.extend(run_steps(t, steps_per_read)?);
+    }
+    Ok(done)
+}
+
 /// Seeds of training tracks have the top bit set; evaluation seeds given on the command line
 /// must be below 2^63, so the two sets never meet.
 pub fn train_track_seed(track_seed: u64, episode: u32) -> u64 {
@@ -110,6 +151,14 @@ impl TrainConfig {
             }
         }
         cfg
+    }
+
+    /// Replaces the shaped rewards, stage switch and caps after validating them against the
+    /// episode count.
+    pub(super) fn replace_stages(&mut self, stages: StageConfig) -> Result<(), TrainError> {
+        stages.validate(self.episodes).map_err(TrainError::Config)?;
+        self.stages = stages;
+        Ok(())
     }
 
     /// Rejects what cannot train: zero episodes, bad rewards or caps, bad net settings.
@@ -261,6 +310,16 @@ pub struct Trainer {
     history: Vec<EpisodeLog>,
 }
 
+impl Ticking for Trainer {
+    fn is_finished(&self) -> bool {
+        self.finished()
+    }
+
+    fn step_once(&mut self) -> Result<Option<EpisodeLog>, TrainError> {
+        self.tick()
+    }
+}
+
 impl Trainer {
     /// A fresh run: nets initialised from `cfg.seed`, empty replay.
     pub fn new(cfg: TrainConfig) -> Result<Trainer, TrainError> {
@@ -348,41 +407,24 @@ impl Trainer {
 
     /// Replaces the shaped rewards, stage switch and caps; takes effect on the next tick.
     pub fn set_stages(&mut self, stages: StageConfig) -> Result<(), TrainError> {
-        stages
-            .validate(self.cfg.episodes)
-            .map_err(TrainError::Config)?;
-        self.cfg.stages = stages;
-        Ok(())
+        self.cfg.replace_stages(stages)
     }
 
     /// Runs up to `max_steps` env steps (stopping early when training is finished) and returns
     /// the episodes that ended meanwhile.
     pub fn run(&mut self, max_steps: u32) -> Result<Vec<EpisodeLog>, TrainError> {
-        let mut done = Vec::new();
-        for _ in 0..max_steps {
-            if self.finished() {
-                break;
-            }
-            if let Some(log) = self.tick()? {
-                done.push(log);
-            }
-        }
-        Ok(done)
+        run_steps(self, max_steps)
     }
 
     /// Runs until `seconds` have passed on the caller's clock (`now` in seconds; passed in so
-    /// that wasm, which has no std::time, can use `performance.now()`).
+    /// that wasm, which has no std::time, can use `performance.now()`). Checks the clock every
+    /// 64 steps.
     pub fn run_for(
         &mut self,
         seconds: f64,
         now: &dyn Fn() -> f64,
     ) -> Result<Vec<EpisodeLog>, TrainError> {
-        let start = now();
-        let mut done = Vec::new();
-        while !self.finished() && now() - start < seconds {
-            done.extend(self.run(64)?);
-        }
-        Ok(done)
+        run_seconds(self, seconds, now, 64)
     }
 
     fn begin_episode(&mut self) {
