@@ -5,6 +5,7 @@ import { mkdirSync, mkdtempSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { dirname, join } from "node:path";
 import { fileURLToPath } from "node:url";
+import { after, before } from "node:test";
 import { chromium } from "playwright-core";
 
 export const ROOT = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
@@ -105,4 +106,21 @@ export function countColours(page, selector, colours, tolerance) {
     }
     return { counts, total: data.length / 4 };
   }, { selector, colours, tolerance });
+}
+
+/**
+ * Starts the server and the browser before a test file's tests and closes both after them;
+ * returns an object whose `server` and `browser` are set once `before` has run.
+ */
+export function useServerAndBrowser() {
+  const ctx = { server: undefined, browser: undefined };
+  before(async () => {
+    ctx.server = await startServer();
+    ctx.browser = await startBrowser();
+  });
+  after(async () => {
+    await ctx.browser?.close();
+    ctx.server?.close();
+  });
+  return ctx;
 }

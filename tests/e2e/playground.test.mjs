@@ -5,26 +5,15 @@
 import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
 import { join } from "node:path";
-import { after, before, test } from "node:test";
-import { ROOT, screenshot, startBrowser, startServer } from "./harness.mjs";
+import { test } from "node:test";
+import { ROOT, screenshot, useServerAndBrowser } from "./harness.mjs";
 
-let server;
-let browser;
-
-before(async () => {
-  server = await startServer();
-  browser = await startBrowser();
-});
-
-after(async () => {
-  await browser?.close();
-  server?.close();
-});
+const ctx = useServerAndBrowser();
 
 async function open(hash, viewport) {
-  const page = await browser.newPage();
+  const page = await ctx.browser.newPage();
   if (viewport) await page.setViewportSize(viewport);
-  await page.goto(`${server.url}${hash}`);
+  await page.goto(`${ctx.server.url}${hash}`);
   await page.waitForSelector(".er-root[data-ready=track]", { timeout: 20_000 });
   return page;
 }
@@ -52,7 +41,7 @@ test("Train advances the episode counter and the charts within 10 s", async () =
   const rate = await dataOf(page, "rate");
   console.log(`worker: ${rate.text}`);
   await screenshot(page, "training");
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
 
@@ -67,7 +56,7 @@ test("Step one episode trains one episode and pauses; Save downloads the agent, 
   assert.match(saved, /"format":"ensemble-racer-agent"/);
   await page.waitForSelector("select[data-key=agent] option[value=last-trained]", { state: "attached" });
   assert.ok((await page.evaluate(() => localStorage.getItem("ensemble-racer:agent")))?.length > 1000);
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
 
@@ -81,7 +70,7 @@ test("moving the speed cap changes the cap the worker reports", async () => {
   });
   await page.waitForSelector("[data-out=cap][data-cap='35']", { timeout: 5_000 });
   assert.match(new URL(page.url()).hash, /speedCap=35/);
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
 
@@ -98,7 +87,7 @@ test("the pretrained sensor agent visits more than half the tiles when watched",
   const visited = await dataOf(page, "visited");
   console.log(`pretrained sensor agent: ${visited.text}`);
   await screenshot(page, "watch-pretrained");
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
 
@@ -112,7 +101,7 @@ test("Evaluate runs the Table V metrics in the worker and draws the Fig. 4 panel
   assert.match(await page.textContent("[data-out=report]"), /pretrained Sensor DDPG.*: 100 episodes · endings:/);
   assert.ok(await redPixels(page, ".er-insight") > 50, "Fig. 4 curves are drawn");
   await screenshot(page, "evaluation");
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
 
@@ -138,7 +127,7 @@ test("settings survive a reload through the URL hash; out-of-range values are re
   assert.equal(await page.inputValue("select[data-key=method]"), "multistage");
   assert.equal(await page.inputValue("input[data-key=seed]"), "5");
   assert.match(await page.textContent("[data-out=f1]"), /f1 = 7·v/);
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
 
@@ -159,18 +148,18 @@ test("while training at maximum speed the page still draws at least 30 frames pe
   console.log(`frames per second while training the ensemble at maximum speed: ${fps.toFixed(1)}`);
   await screenshot(page, "training-ensemble");
   assert.ok(fps >= 30, `only ${fps.toFixed(1)} FPS`);
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
 
 test("the embed page mounts the playground without its controls", async () => {
-  const page = await browser.newPage();
-  await page.goto(`${server.url}embed.html`);
+  const page = await ctx.browser.newPage();
+  await page.goto(`${ctx.server.url}embed.html`);
   await page.waitForSelector(".er-root[data-ready=track]", { timeout: 20_000 });
   assert.equal(await page.isVisible(".er-panel"), false);
   assert.equal(await page.isVisible(".er-track"), true);
   await screenshot(page, "embed");
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
 
@@ -197,7 +186,7 @@ test("an uploaded file that is not an agent shows a message and changes nothing"
   await page.waitForSelector(".er-error", { state: "hidden" });
   assert.equal(await page.inputValue("select[data-key=agent]"), "upload-sensor.json");
   assert.match(await page.textContent("[data-out=agent-info]"), /uploaded: Sensor DDPG, 1 member/);
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
 
@@ -228,6 +217,6 @@ test("at phone width every control is still reachable and labelled", async () =>
   const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
   assert.ok(overflow <= 1, `the page scrolls sideways by ${overflow}px`);
   await screenshot(page, "phone");
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });

@@ -2,8 +2,8 @@
 // in gym's colours, turns a bad seed into a message on the page rather than a crash, and the
 // keyboard drives the car in "Drive yourself".
 import assert from "node:assert/strict";
-import { after, before, test } from "node:test";
-import { countColours, screenshot, startBrowser, startServer } from "./harness.mjs";
+import { test } from "node:test";
+import { countColours, screenshot, useServerAndBrowser } from "./harness.mjs";
 
 const COLOURS = {
   road: [103, 103, 103], // gym road_color (102) plus its 0..5 tint per tile
@@ -13,30 +13,19 @@ const COLOURS = {
 };
 const TOLERANCE = 6;
 
-let server;
-let browser;
-
-before(async () => {
-  server = await startServer();
-  browser = await startBrowser();
-});
-
-after(async () => {
-  await browser?.close();
-  server?.close();
-});
+const ctx = useServerAndBrowser();
 
 test("the server sends wasm and modules with the MIME types browsers require", async () => {
-  const wasm = await fetch(new URL("pkg/ensemble_racer_bg.wasm", server.url));
+  const wasm = await fetch(new URL("pkg/ensemble_racer_bg.wasm", ctx.server.url));
   assert.equal(wasm.status, 200);
   assert.equal(wasm.headers.get("content-type"), "application/wasm");
-  const js = await fetch(new URL("main.js", server.url));
+  const js = await fetch(new URL("main.js", ctx.server.url));
   assert.match(js.headers.get("content-type"), /^(text|application)\/javascript/);
 });
 
 test("the track is drawn: road, grass and kerbs cover the canvas, no errors", async () => {
-  const page = await browser.newPage();
-  await page.goto(`${server.url}#seed=7`);
+  const page = await ctx.browser.newPage();
+  await page.goto(`${ctx.server.url}#seed=7`);
   await page.waitForSelector(".er-root[data-ready=track]", { timeout: 15_000 });
   const path = await screenshot(page, "track-seed-7");
   const { counts, total } = await countColours(page, ".er-track", COLOURS, TOLERANCE);
@@ -45,13 +34,13 @@ test("the track is drawn: road, grass and kerbs cover the canvas, no errors", as
   assert.ok(counts.grass + counts.grassLight > 0.3 * total, `grass covers too little: ${JSON.stringify(counts)}`);
   assert.ok(counts.kerbRed > 50, `no red kerbs drawn: ${counts.kerbRed}`);
   assert.match(await page.textContent("[data-out=track-info]"), /^\d+ tiles · \d+ m · \d+ attempts?$/);
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
 
 test("another seed draws another track", async () => {
-  const page = await browser.newPage();
-  await page.goto(`${server.url}#seed=7`);
+  const page = await ctx.browser.newPage();
+  await page.goto(`${ctx.server.url}#seed=7`);
   await page.waitForSelector("canvas[data-seed='7']");
   const first = await page.evaluate(() => document.querySelector(".er-track").toDataURL());
   await page.fill("input[data-key=seed]", "8");
@@ -60,22 +49,22 @@ test("another seed draws another track", async () => {
   const second = await page.evaluate(() => document.querySelector(".er-track").toDataURL());
   assert.notEqual(first, second);
   assert.equal(new URL(page.url()).hash, "#seed=8");
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
 
 test("a bad seed is reported on the page, not thrown", async () => {
-  const page = await browser.newPage();
-  await page.goto(`${server.url}#seed=-1`);
+  const page = await ctx.browser.newPage();
+  await page.goto(`${ctx.server.url}#seed=-1`);
   await page.waitForSelector(".er-error:not([hidden])");
   assert.match(await page.textContent(".er-error"), /seed must be a whole number/);
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
 
 test("arrow keys drive the car: gas moves it forward, left turns it", async () => {
-  const page = await browser.newPage();
-  await page.goto(`${server.url}#seed=7`);
+  const page = await ctx.browser.newPage();
+  await page.goto(`${ctx.server.url}#seed=7`);
   await page.waitForSelector(".er-root[data-ready=track]");
   await page.click("[data-action=drive]");
   await page.waitForSelector("[data-out=telemetry][data-mode=drive][data-steps='0']");
@@ -101,6 +90,6 @@ test("arrow keys drive the car: gas moves it forward, left turns it", async () =
   assert.ok(turned.angle - straight.angle > 0.05,
     `steering left must turn the car counter-clockwise: ${straight.angle} → ${turned.angle}`);
   await screenshot(page, "driving-seed-7");
-  assert.deepEqual(browser.errors, []);
+  assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
