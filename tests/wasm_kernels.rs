@@ -50,7 +50,16 @@ fn simd128_products_are_bit_identical_to_the_term_by_term_loop() {
                     }
                 })
                 .collect();
-            let b: Vec<f32> = (0..k * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
+            // With every `A` zero, `b` is all NaN: a term not skipped would show as a NaN.
+            let b: Vec<f32> = (0..k * n)
+                .map(|_| {
+                    if zeros == 1.0 {
+                        f32::NAN
+                    } else {
+                        rng.uniform_f32(-1.0, 1.0)
+                    }
+                })
+                .collect();
             let c0: Vec<f32> = (0..m * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
             for ta in [false, true] {
                 let mut want = c0.clone();

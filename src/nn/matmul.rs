@@ -164,14 +164,38 @@ unsafe fn nonzero_masks<const TA: bool>(
         } else {
             for (r, mask) in masks.iter_mut().enumerate() {
                 let row = std::slice::from_raw_parts(a.add((i0 + r) * k + p0), p1 - p0);
-                let mut bits = 0u64;
-                for (q, &v) in row.iter().enumerate() {
-                    bits |= ((v != 0.0) as u64) << q;
-                }
-                *mask = bits;
+                *mask = row_bits(row);
             }
         }
     }
+}
+
+/// Bit `q` is set where `row[q] ≠ 0` (`row.len() ≤ 64`).
+#[inline(always)]
+fn row_bits(row: &[f32]) -> u64 {
+    let mut bits = 0u64;
+    #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
+    for (q, &v) in row.iter().enumerate() {
+        bits |= ((v != 0.0) as u64) << q;
+    }
+    // For wasm, LLVM vectorises the loop above two values at a time through i64 lanes and lane
+    // extracts; a compare and a `bitmask` take four at once (the products whose `A` is not
+    // transposed: 12–25% faster on node).
+    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+    {
+        use std::arch::wasm32::{f32x4_ne, f32x4_splat, i32x4_bitmask, v128, v128_load};
+        let mut quads = row.chunks_exact(4);
+        for (g, quad) in quads.by_ref().enumerate() {
+            // SAFETY: `quad` holds 4 values; v128 loads need no alignment.
+            let v = unsafe { v128_load(quad.as_ptr() as *const v128) };
+            bits |= u64::from(i32x4_bitmask(f32x4_ne(v, f32x4_splat(0.0)))) << (4 * g);
+        }
+        let done = row.len() - quads.remainder().len();
+        for (q, &v) in quads.remainder().iter().enumerate() {
+            bits |= ((v != 0.0) as u64) << (done + q);
+        }
+    }
+    bits
 }
 
 /// Rows whose masks are built at once.
