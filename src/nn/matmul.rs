@@ -132,7 +132,7 @@ fn reference<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32],
 
 /// Bit `p − p0` of `masks[r]` is set where `A(i0 + r, p) ≠ 0`, for `p0 ≤ p < p1` (at most
 /// [`CHUNK`] indices) and `r < rows`. Written as plain loops over contiguous memory so each
-/// kernel's target features vectorise them.
+/// kernel's target features vectorise them, except wasm's non-transposed rows ([`row_bits`]).
 ///
 /// # Safety
 /// `a` holds the `A` operand of a product with `m` rows and shared dimension `k`;
