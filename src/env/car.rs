@@ -109,7 +109,7 @@ fn wheel_local(i: usize) -> DVec2 {
 
 impl Car {
     /// A car at rest whose hull origin is at `position` with hull angle `angle` (gym builds the
-    /// hull at track[0] with angle track[0].beta, §4.1). Its wheels touch no tile until the first
+    /// hull at `track[0]` with angle `track[0].beta`, §4.1). Its wheels touch no tile until the first
     /// physics step updates the contacts, exactly like a freshly created Box2D body.
     pub fn new(position: DVec2, angle: f64) -> Car {
         let (sin, cos) = libm::sincos(angle);

@@ -1,4 +1,4 @@
-//! Several cars on one track (spec §8, [MCR]): the start grid, and solid contacts between cars
+//! Several cars on one track (spec §8, \[MCR\]): the start grid, and solid contacts between cars
 //! (in Box2D hull vs hull and wheel vs another car's hull, §4.2).
 //!
 //! Box2D solves those contacts inside its iterative solver; here each touching pair is pushed
@@ -26,11 +26,11 @@ const CONTACT_PASSES: usize = 3;
 
 /// Start poses (hull origin, hull angle) of `num_cars` cars.
 ///
-/// One car starts exactly where CarRacing-v0 puts it: track[0] with its beta (§4.1). Two or more
-/// use [MCR]'s grid (§8): a permutation of slots drawn from `rng` (the env's seeded generator,
-/// where [MCR] used numpy's unseeded global one); slot o is in row ⌊o/2⌋, anchored at track point
+/// One car starts exactly where CarRacing-v0 puts it: `track[0]` with its beta (§4.1). Two or more
+/// use \[MCR\]'s grid (§8): a permutation of slots drawn from `rng` (the env's seeded generator,
+/// where \[MCR\] used numpy's unseeded global one); slot o is in row ⌊o/2⌋, anchored at track point
 /// −5·row, and offset by 3·side·(−cos β, sin β) with side = 2·(o mod 2) − 1. That offset is
-/// [MCR]'s, perpendicular to the road only when β is a multiple of π/2 — reproduced as is.
+/// \[MCR\]'s, perpendicular to the road only when β is a multiple of π/2 — reproduced as is.
 /// Counter-clockwise only (no CW mode).
 pub fn start_grid(track: &Track, num_cars: usize, rng: &mut Rng) -> Vec<(DVec2, f64)> {
     let n = track.len();

@@ -14,7 +14,7 @@ const TAU: f64 = 2.0 * PI;
 /// How close to a tile, m, the hull origin must be to count as on the road although it is not
 /// strictly inside any road polygon. The spec's test is shapely's strict `within` (§9), and in
 /// f64 the start pose sits exactly on the edge that tiles 0 and 1 share, so a car that has not
-/// moved yet would read as "on grass" (with `grass_terminates`, a dead episode). In [MCR] the
+/// moved yet would read as "on grass" (with `grass_terminates`, a dead episode). In \[MCR\] the
 /// position is Box2D's float32, ~1e-5 m off that edge, so it reads as road; this tolerance keeps
 /// that behaviour and differs from the strict test only within 1 µm of a tile.
 pub const EDGE_TOLERANCE_M: f64 = 1e-6;
@@ -60,9 +60,9 @@ pub fn on_grass(track: &Track, p: DVec2) -> bool {
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Sensors {
     /// s1, global heading ψ, rad in [0, 2π), 0 = north, CCW: the COM velocity's direction above
-    /// 0.5 m/s, else the hull angle (as [MCR]).
+    /// 0.5 m/s, else the hull angle (as \[MCR\]).
     pub car_angle: f64,
-    /// s2, ψ − track[nearest].beta wrapped into (−π, π]; positive = pointing left of the road.
+    /// s2, ψ − `track[nearest].beta` wrapped into (−π, π]; positive = pointing left of the road.
     pub angle_difference: f64,
     /// s3, the hull origin is not strictly inside any tile or kerb quad (kerbs count as road),
     /// nor within [`EDGE_TOLERANCE_M`] of a tile.

@@ -12,7 +12,7 @@
 //!
 //! The vector kernels take one output row at a time: the row's nonzero shared indices become a
 //! bit mask, and the row's columns (up to 64 at once) stay in vector registers while the set bits
-//! are walked. Products with at most [`NARROW`] columns (the 1- and 2-wide output layers) put 16
+//! are walked. Products with at most `NARROW` (4) columns (the 1- and 2-wide output layers) put 16
 //! rows in the vector lanes instead, with a lane mask doing the skipping.
 
 /// Defines `fn $name(args)` whose body is compiled twice, plain and with AVX2 (x86_64 only),

@@ -33,7 +33,7 @@ fn nice_step(raw: f64) -> f64 {
 
 /// Round tick values spaced evenly that cover `[min, max]`: the first is ≤ `min`, the last is ≥
 /// `max`, and there are about `target` of them (at least 2). The chart's axis runs from the first
-/// tick to the last. Bad input (NaN, infinite, equal bounds) is repaired by [`sane_range`].
+/// tick to the last. Bad input (NaN, infinite, equal bounds) is repaired by `sane_range`.
 pub fn nice_ticks(min: f64, max: f64, target: usize) -> Vec<f64> {
     let (lo, hi) = sane_range(min, max);
     let intervals = target.clamp(2, 50) - 1;
