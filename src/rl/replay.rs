@@ -185,13 +185,45 @@ impl ReplayBuffer {
         let (sd, ad) = (self.state_dim, self.action_dim);
         for row in 0..batch.len {
             let i = rng.below(self.len);
-            batch.s[row * sd..][..sd].copy_from_slice(&self.s[i * sd..][..sd]);
-            batch.a[row * ad..][..ad].copy_from_slice(&self.a[i * ad..][..ad]);
+            copy_row(&mut batch.s[row * sd..][..sd], &self.s[i * sd..][..sd]);
+            copy_row(&mut batch.a[row * ad..][..ad], &self.a[i * ad..][..ad]);
             batch.r[row] = self.r[i];
-            batch.s2[row * sd..][..sd].copy_from_slice(&self.s2[i * sd..][..sd]);
+            copy_row(&mut batch.s2[row * sd..][..sd], &self.s2[i * sd..][..sd]);
             batch.done[row] = self.done[i];
         }
         Ok(())
+    }
+}
+
+/// `dst.copy_from_slice(src)` for the few values of one sampled row. In wasm a
+/// `copy_from_slice` of run-time length becomes `memory.copy`, which V8 runs as an out-of-line
+/// call (three per row were 3.7% of a wasm DDPG update); four-value vector moves avoid it.
+#[inline(always)]
+fn copy_row(dst: &mut [f32], src: &[f32]) {
+    #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
+    dst.copy_from_slice(src);
+    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+    {
+        use std::arch::wasm32::{v128, v128_load, v128_store};
+        debug_assert_eq!(dst.len(), src.len());
+        let mut d = dst.chunks_exact_mut(4);
+        let mut s = src.chunks_exact(4);
+        for (dq, sq) in d.by_ref().zip(s.by_ref()) {
+            // SAFETY: both chunks hold 4 values; v128 loads and stores need no alignment.
+            unsafe {
+                v128_store(
+                    dq.as_mut_ptr() as *mut v128,
+                    v128_load(sq.as_ptr() as *const v128),
+                )
+            };
+        }
+        // At most three values: unrolled, so LLVM does not turn it back into `memory.copy`.
+        match (d.into_remainder(), s.remainder()) {
+            ([d0], [s0]) => *d0 = *s0,
+            ([d0, d1], [s0, s1]) => (*d0, *d1) = (*s0, *s1),
+            ([d0, d1, d2], [s0, s1, s2]) => (*d0, *d1, *d2) = (*s0, *s1, *s2),
+            _ => {}
+        }
     }
 }
 
