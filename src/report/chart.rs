@@ -7,13 +7,17 @@ use super::canvas::{Canvas, Rgb};
 use super::plot::Plot;
 
 /// Distinct, colour-blind-tolerant series colours (the "tab10" set), in the order to use them.
-pub const PALETTE: [Rgb; 6] = [
+pub const PALETTE: [Rgb; 10] = [
     [31, 119, 180],
     [255, 127, 14],
     [44, 160, 44],
     [214, 39, 40],
     [148, 103, 189],
     [140, 86, 75],
+    [227, 119, 194],
+    [127, 127, 127],
+    [188, 189, 34],
+    [23, 190, 207],
 ];
 
 /// One named, coloured data series: a learning curve, or one action's mean per state bin.
