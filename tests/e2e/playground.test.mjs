@@ -131,7 +131,7 @@ test("settings survive a reload through the URL hash; out-of-range values are re
   await page.close();
 });
 
-test("while training at maximum speed the page still draws at least 30 frames per second", async () => {
+test("while training at maximum speed the page still draws 30 frames per second (60% of its idle rate on a host too slowed to draw 50 idle)", async () => {
   const page = await open("#method=ensemble&sim=max&drawEvery=1");
   const measureFps = () => page.evaluate(() => new Promise((resolve) => {
     let frames = 0;
