@@ -155,6 +155,25 @@ fn bad_training_input_is_refused() {
         "speed cap",
     );
     fails_with(
+        &[&base[..], &["--method", "sensor", "--keep-best", "0"]].concat(),
+        "",
+        "--keep-best",
+    );
+    fails_with(
+        &[&base[..], &["--method", "sensor", "--validate-seed", "5"]].concat(),
+        "",
+        "need --keep-best",
+    );
+    fails_with(
+        &[
+            &base[..],
+            &["--method", "sensor", "--keep-best", "1", "--validate-episodes", "0"],
+        ]
+        .concat(),
+        "",
+        "--validate-episodes",
+    );
+    fails_with(
         &[&base[..], &["--method", "sensor", "--bogus", "1"]].concat(),
         "",
         "unknown option",

@@ -8,6 +8,7 @@ use std::io::{BufRead, Write};
 
 use ensemble_racer::env::track::Track;
 use ensemble_racer::env::{Action, Env, EnvConfig};
+use ensemble_racer::train::checkpoint::{BestKeeper, DEFAULT_VALIDATION_SEED};
 use ensemble_racer::train::{
     evaluate, AgentFile, Driver, EpisodeLog, EvalConfig, Method, TrainConfig, Training,
 };
@@ -20,7 +21,10 @@ commands:
   train    --method M --episodes N --seed S --out FILE [--config FILE] [--log FILE.jsonl] [--init AGENT]
            [--backbone ddpg|td3] [--ensemble-size K] [--ensemble-weights mean|learned]
            [--features paper|lookahead] [--speed-cap V] [--stage-switch E] [--track-seed T]
-                                         methods: sensor, bootstrap, multistage, ensemble, cnn
+           [--keep-best E [--validate-episodes 20] [--validate-seed 1000000]]
+                                         methods: sensor, bootstrap, multistage, ensemble, cnn;
+                                         --keep-best: drive the validation tracks every E episodes
+                                         (no grass termination) and write the best agent to --out
   eval     --agent FILE [--episodes 100] [--seed S] [--json] [--no-grass-termination]
   bench    env|learn [--json] [--seconds T]
   table5   [--seeds 3] [--extension-seeds 1] [--episodes 400] [--eval-episodes 100]
@@ -353,6 +357,9 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
         "stage-switch",
         "track-seed",
         "init",
+        "keep-best",
+        "validate-episodes",
+        "validate-seed",
     ])?;
     let out_path: String = opts.required("out")?;
     let cfg = train_config(opts)?;
@@ -372,12 +379,51 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
         }
         None => Training::new(cfg)?,
     };
+    let mut keeper = match opts.str("keep-best") {
+        Some(_) => {
+            let every: i64 = opts.required("keep-best")?;
+            let episodes: i64 = opts.get("validate-episodes", 20)?;
+            if every <= 0 || every > total as i64 {
+                return Err(UsageError(format!(
+                    "--keep-best must be 1..={total} episodes, got {every}"
+                )));
+            }
+            if episodes <= 0 || episodes > 10_000 {
+                return Err(UsageError(format!(
+                    "--validate-episodes must be 1..=10000, got {episodes}"
+                )));
+            }
+            let seed = opts.get("validate-seed", DEFAULT_VALIDATION_SEED)?;
+            Some(BestKeeper::new(every as u32, episodes as u32, seed)?)
+        }
+        None => {
+            if opts.str("validate-episodes").is_some() || opts.str("validate-seed").is_some() {
+                return Err(UsageError(
+                    "--validate-episodes and --validate-seed need --keep-best E".into(),
+                ));
+            }
+            None
+        }
+    };
     let start = now_s();
+    // With validation, the run stops at every episode's end so the learner is validated exactly
+    // as that episode left it (the chunk size changes nothing else).
+    let chunk = if keeper.is_some() { 1 } else { 1000 };
     while !trainer.finished() {
-        for log in trainer.run(1000)? {
+        for log in trainer.run(chunk)? {
             progress(&log, trainer.history(), total, now_s() - start);
             if let Some(f) = log_file.as_mut() {
                 writeln!(f, "{}", serde_json::to_string(&log)?)?;
+            }
+            if let Some(k) = keeper.as_mut() {
+                if let Some(p) = k.episode_ended(&trainer)? {
+                    eprintln!(
+                        "\nvalidation after {} episodes: gym score {:.1}, laps {:.0}%",
+                        p.episodes,
+                        p.gym_score,
+                        p.laps_completed * 100.0
+                    );
+                }
             }
         }
     }
@@ -385,7 +431,19 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
     if let Some(mut f) = log_file {
         f.flush()?;
     }
-    let file = trainer.agent_file()?;
+    let file = match keeper.as_ref().and_then(|k| k.best()) {
+        Some((p, file)) => {
+            eprintln!(
+                "keeping the agent after {} episodes: validation gym score {:.1} on {} tracks from seed {}",
+                p.episodes,
+                p.gym_score,
+                keeper.as_ref().map_or(0, |k| k.eval_config().episodes),
+                keeper.as_ref().map_or(0, |k| k.eval_config().seed_start)
+            );
+            file.clone()
+        }
+        None => trainer.agent_file()?,
+    };
     std::fs::write(&out_path, file.to_json()?)
         .map_err(|e| UsageError(format!("--out {out_path}: {e}")))?;
     eprintln!(

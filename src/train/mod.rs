@@ -3,6 +3,7 @@
 
 pub mod agent;
 pub mod bootstrap;
+pub mod checkpoint;
 pub mod eval;
 pub mod features;
 pub mod insight;
