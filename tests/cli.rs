@@ -167,7 +167,14 @@ fn bad_training_input_is_refused() {
     fails_with(
         &[
             &base[..],
-            &["--method", "sensor", "--keep-best", "1", "--validate-episodes", "0"],
+            &[
+                "--method",
+                "sensor",
+                "--keep-best",
+                "1",
+                "--validate-episodes",
+                "0",
+            ],
         ]
         .concat(),
         "",

@@ -405,6 +405,14 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
             None
         }
     };
+    if let (Some(k), Some(_)) = (keeper.as_mut(), opts.str("init")) {
+        let p = k.validate(&trainer)?;
+        eprintln!(
+            "validation of the --init agent: gym score {:.1}, laps {:.0}%",
+            p.gym_score,
+            p.laps_completed * 100.0
+        );
+    }
     let start = now_s();
     // With validation, the run stops at every episode's end so the learner is validated exactly
     // as that episode left it (the chunk size changes nothing else).

@@ -65,10 +65,18 @@ impl BestKeeper {
         training: &Training,
     ) -> Result<Option<&ValidationPoint>, TrainError> {
         let done = training.episodes_done();
-        let due = done % self.every == 0 || training.finished();
+        let due = done.is_multiple_of(self.every) || training.finished();
         if !due || self.points.last().is_some_and(|p| p.episodes == done) {
             return Ok(None);
         }
+        self.validate(training).map(Some)
+    }
+
+    /// Validates the learner as it is now, whatever the episode count: before training, this
+    /// makes a run that continues an agent (`--init`) keep the agent it started from unless
+    /// training beats it.
+    pub fn validate(&mut self, training: &Training) -> Result<&ValidationPoint, TrainError> {
+        let done = training.episodes_done();
         let mut driver = training.driver()?;
         let report = evaluate(&mut driver, &self.eval)?;
         self.points.push(ValidationPoint {
@@ -85,7 +93,7 @@ impl BestKeeper {
         if better {
             self.best = Some((idx, training.agent_file()?));
         }
-        Ok(self.points.last())
+        Ok(&self.points[idx])
     }
 
     /// Every validation so far, in order.
@@ -166,6 +174,25 @@ mod tests {
             plain.agent_file().unwrap().to_json().unwrap(),
             validated.agent_file().unwrap().to_json().unwrap()
         );
+    }
+
+    #[test]
+    fn a_validation_before_training_counts_as_a_candidate() {
+        let mut t = short_run(2);
+        let mut keeper = BestKeeper::new(1, 2, DEFAULT_VALIDATION_SEED).unwrap();
+        let start = keeper.validate(&t).unwrap().clone();
+        assert_eq!(start.episodes, 0);
+        train_with(&mut t, &mut keeper);
+        let at: Vec<u32> = keeper.points().iter().map(|p| p.episodes).collect();
+        assert_eq!(at, vec![0, 1, 2]);
+        let (best, file) = keeper.best().unwrap();
+        let top = keeper
+            .points()
+            .iter()
+            .map(|p| p.gym_score)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(best.gym_score, top);
+        assert_eq!(file.summary.episodes, best.episodes);
     }
 
     #[test]
