@@ -23,7 +23,7 @@ const STORAGE_SETTINGS = "ensemble-racer:settings";
 const EVAL_EPISODES = 100;
 // Evaluation tracks: seeds from here on, never used in training (those live above 2^63).
 const EVAL_SEED_START = 1_000_000;
-const AUTOPLAY_ORDER = ["ensemble", "multistage", "bootstrap", "sensor", "cnn"];
+const AUTOPLAY_ORDER = ["gym-best", "ensemble", "multistage", "bootstrap", "sensor", "cnn"];
 
 function layout() {
   const out = (name, text = "") => el("output", { "data-out": name, "aria-live": "polite", text });
@@ -260,8 +260,9 @@ export function mountPlayground(element, options = {}) {
       for (const entry of manifest.agents ?? []) {
         const metrics = entry.metrics
           ? ` — length ${Math.round(entry.metrics.avg_length)}, gym ${Math.round(entry.metrics.avg_gym_score)}` : "";
-        addAgent(`pretrained-${entry.method}`, {
-          label: `pretrained ${METHODS[entry.method]?.label ?? entry.method}${metrics}`,
+        // `key` tells apart two agents of one method (default: the method).
+        addAgent(`pretrained-${entry.key ?? entry.method}`, {
+          label: `pretrained ${entry.label ?? METHODS[entry.method]?.label ?? entry.method}${metrics}`,
           file: entry.file, source: "pretrained", method: entry.method,
         });
       }
@@ -578,10 +579,10 @@ export function mountPlayground(element, options = {}) {
     const stored = storage ? localStorage.getItem(STORAGE_AGENT) : null;
     const manifest = await loadManifest();
     if (stored) addAgent("last-trained", { label: "last trained here (saved)", json: stored, source: "trained" });
-    const pick = AUTOPLAY_ORDER.map((m) => manifest.find((a) => a.method === m)).find(Boolean);
+    const pick = AUTOPLAY_ORDER.map((k) => manifest.find((a) => (a.key ?? a.method) === k)).find(Boolean);
     send({ type: "geometry", seed: store.get().seed });
     if (pick) {
-      agentSelect().value = `pretrained-${pick.method}`;
+      agentSelect().value = `pretrained-${pick.key ?? pick.method}`;
       if (options.autoplay ?? true) race("watch");
     }
     updateButtons();
