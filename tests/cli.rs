@@ -291,3 +291,44 @@ fn train_then_eval_round_trip_and_method_mismatch_is_refused() {
         "episodes",
     );
 }
+
+#[test]
+fn keep_best_writes_the_agent_it_names_and_validates_every_e_episodes() {
+    let agent = std::env::temp_dir().join("racer-cli-test-keep-best.json");
+    let agent = agent.to_str().unwrap();
+    let out = racer(
+        &[
+            "train",
+            "--method",
+            "sensor",
+            "--episodes",
+            "4",
+            "--seed",
+            "2",
+            "--out",
+            agent,
+            "--keep-best",
+            "2",
+            "--validate-episodes",
+            "2",
+        ],
+        "",
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let validated: Vec<&str> = err
+        .lines()
+        .filter_map(|l| l.strip_prefix("validation after "))
+        .map(|l| l.split(' ').next().unwrap())
+        .collect();
+    assert_eq!(validated, ["2", "4"], "{err}");
+    let kept: u32 = err
+        .lines()
+        .find_map(|l| l.strip_prefix("keeping the agent after "))
+        .and_then(|l| l.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no 'keeping' line in: {err}"));
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(agent).unwrap()).unwrap();
+    assert_eq!(file["summary"]["episodes"], kept, "{err}");
+}

@@ -439,14 +439,14 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
     if let Some(mut f) = log_file {
         f.flush()?;
     }
-    let file = match keeper.as_ref().and_then(|k| k.best()) {
-        Some((p, file)) => {
+    let file = match keeper
+        .as_ref()
+        .and_then(|k| Some((k.best()?, k.eval_config())))
+    {
+        Some(((p, file), val)) => {
             eprintln!(
                 "keeping the agent after {} episodes: validation gym score {:.1} on {} tracks from seed {}",
-                p.episodes,
-                p.gym_score,
-                keeper.as_ref().map_or(0, |k| k.eval_config().episodes),
-                keeper.as_ref().map_or(0, |k| k.eval_config().seed_start)
+                p.episodes, p.gym_score, val.episodes, val.seed_start
             );
             file.clone()
         }
