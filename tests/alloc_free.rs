@@ -110,16 +110,26 @@ fn updates_and_steps_inside_an_episode_allocate_nothing() {
 
     // Whole training steps (act, env step, replay push, update): only the step that resets the
     // environment (a new track) and the one that ends an episode (its log) may allocate.
-    for method in [Method::Sensor, Method::Ensemble] {
+    // The CNN's steps render the 96×96 observation every tick; its updates are slow, so it runs
+    // fewer steps with a smaller batch (the same code path).
+    for (method, steps) in [
+        (Method::Sensor, 1500),
+        (Method::Ensemble, 1500),
+        (Method::Cnn, 100),
+    ] {
         let mut cfg = TrainConfig::preset(method);
         cfg.episodes = 50;
-        cfg.warmup_steps = 300;
+        cfg.warmup_steps = 50;
+        if method == Method::Cnn {
+            cfg.policy.net.batch_size = 8;
+            cfg.pixels.replay_capacity = 500;
+        }
         let mut t = Training::new(cfg).unwrap();
-        for _ in 0..1500 {
+        for _ in 0..steps {
             t.run(1).unwrap();
         }
         let (episodes_before, mut allocating_steps) = (t.episodes_done(), 0u32);
-        for _ in 0..1500 {
+        for _ in 0..steps {
             let before = allocations();
             let ended = !t.run(1).unwrap().is_empty();
             if !ended && allocations() > before {

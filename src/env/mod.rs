@@ -556,14 +556,15 @@ impl Env {
     /// drawn; tiles any car touched are drawn in plain road grey.
     pub fn observation(&self, car: usize, out: &mut [u8]) -> Result<(), EnvError> {
         self.check_car(car)?;
-        let mut cars = [None; MAX_CARS];
-        for (slot, (i, c)) in cars.iter_mut().zip(self.cars.iter().enumerate()) {
+        let n = self.cars.len().min(MAX_CARS);
+        let render_car = |i: usize| {
+            let c = &self.cars[i];
             let rgb = if i == 0 {
                 [204, 0, 0]
             } else {
                 CAR_COLORS[i % CAR_COLORS.len()].map(|v| (v * 255.0).round() as u8)
             };
-            *slot = Some(raster::RenderCar {
+            raster::RenderCar {
                 position: c.position(),
                 angle: c.angle(),
                 velocity: c.velocity(),
@@ -572,10 +573,21 @@ impl Env {
                 wheel_omega: c.wheel_omega(),
                 wheel_phase: c.wheel_phase(),
                 color: rgb,
-            });
-        }
-        let list: Vec<raster::RenderCar> = cars.iter().flatten().copied().collect();
-        raster::render_state(&self.track, &self.touched, &list, car, self.time_s(), out)
-            .map_err(EnvError::Render)
+            }
+        };
+        // A fixed array, not a Vec: this runs every tick of pixel training. Slots past the
+        // cars (`n ≥ 1`, `car` was checked) hold a copy of car 0 and are not passed on.
+        let first = render_car(0);
+        let list: [raster::RenderCar; MAX_CARS] =
+            std::array::from_fn(|i| if i > 0 && i < n { render_car(i) } else { first });
+        raster::render_state(
+            &self.track,
+            &self.touched,
+            &list[..n],
+            car,
+            self.time_s(),
+            out,
+        )
+        .map_err(EnvError::Render)
     }
 }

@@ -251,3 +251,60 @@ mod tests {
         assert!(cars[0].position().y < cars[1].position().y);
     }
 }
+
+#[cfg(test)]
+mod observation_tests {
+    use crate::env::consts::CAR_COLORS;
+    use crate::env::{Action, Env, EnvConfig};
+
+    /// Hull colour of car `i` as the raster draws it.
+    fn colour(i: usize) -> [u8; 3] {
+        if i == 0 {
+            [204, 0, 0]
+        } else {
+            CAR_COLORS[i].map(|v| (v * 255.0).round() as u8)
+        }
+    }
+
+    /// Pixels of each of the first three cars' colours in `ego`'s view, one second after a
+    /// reset of track 4 with `cars` cars standing still (the view has zoomed in by then).
+    fn car_pixels(cars: usize, ego: usize) -> Vec<usize> {
+        let mut env = Env::new(EnvConfig {
+            num_cars: cars,
+            grass_terminates: false,
+            max_steps: 1000,
+        })
+        .unwrap();
+        env.reset(4);
+        let idle = vec![
+            Action {
+                steer: 0.0,
+                gas: 0.0,
+                brake: 0.0
+            };
+            cars
+        ];
+        for _ in 0..60 {
+            env.step(&idle).unwrap();
+        }
+        let mut frame = vec![0u8; 96 * 96 * 3];
+        env.observation(ego, &mut frame).unwrap();
+        (0..3)
+            .map(|i| frame.chunks_exact(3).filter(|p| **p == colour(i)).count())
+            .collect()
+    }
+
+    #[test]
+    fn an_observation_draws_every_car_in_its_own_colour() {
+        // On the start grid cars 1 and 2 stand beside and behind car 0, inside its view.
+        let three = car_pixels(3, 0);
+        assert!(three.iter().all(|&n| n > 0), "car 0 sees {three:?}");
+        // In car 1's own view its hull has its own colour.
+        assert!(car_pixels(3, 1)[1] > 0, "car 1 is drawn in its colour");
+        let alone = car_pixels(1, 0);
+        assert!(
+            alone[0] > 0 && alone[1] == 0 && alone[2] == 0,
+            "alone: {alone:?}"
+        );
+    }
+}
