@@ -138,14 +138,14 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_kept_agent_is_the_best_validated_one_and_drives_to_its_score() {
-        let mut t = short_run(5);
-        let mut keeper = BestKeeper::new(2, 3, DEFAULT_VALIDATION_SEED).unwrap();
-        train_with(&mut t, &mut keeper);
-        // Every second episode, plus the end of training.
-        let at: Vec<u32> = keeper.points().iter().map(|p| p.episodes).collect();
-        assert_eq!(at, vec![2, 4, 5]);
+    /// After how many episodes each validation ran.
+    fn validated_at(keeper: &BestKeeper) -> Vec<u32> {
+        keeper.points().iter().map(|p| p.episodes).collect()
+    }
+
+    /// The kept agent: asserts it has the highest score of every validation and the episode
+    /// count of its own.
+    fn kept(keeper: &BestKeeper) -> (&ValidationPoint, &AgentFile) {
         let (best, file) = keeper.best().unwrap();
         let top = keeper
             .points()
@@ -153,6 +153,18 @@ mod tests {
             .map(|p| p.gym_score)
             .fold(f64::NEG_INFINITY, f64::max);
         assert_eq!(best.gym_score, top);
+        assert_eq!(file.summary.episodes, best.episodes);
+        (best, file)
+    }
+
+    #[test]
+    fn the_kept_agent_is_the_best_validated_one_and_drives_to_its_score() {
+        let mut t = short_run(5);
+        let mut keeper = BestKeeper::new(2, 3, DEFAULT_VALIDATION_SEED).unwrap();
+        train_with(&mut t, &mut keeper);
+        // Every second episode, plus the end of training.
+        assert_eq!(validated_at(&keeper), vec![2, 4, 5]);
+        let (best, file) = kept(&keeper);
         // The kept file, reloaded, drives the validation tracks to exactly the recorded score.
         let (file, policy) = AgentFile::from_json(&file.to_json().unwrap()).unwrap();
         let again = evaluate(&mut Driver::from_file(&file, policy), keeper.eval_config()).unwrap();
@@ -183,16 +195,8 @@ mod tests {
         let start = keeper.validate(&t).unwrap().clone();
         assert_eq!(start.episodes, 0);
         train_with(&mut t, &mut keeper);
-        let at: Vec<u32> = keeper.points().iter().map(|p| p.episodes).collect();
-        assert_eq!(at, vec![0, 1, 2]);
-        let (best, file) = keeper.best().unwrap();
-        let top = keeper
-            .points()
-            .iter()
-            .map(|p| p.gym_score)
-            .fold(f64::NEG_INFINITY, f64::max);
-        assert_eq!(best.gym_score, top);
-        assert_eq!(file.summary.episodes, best.episodes);
+        assert_eq!(validated_at(&keeper), vec![0, 1, 2]);
+        kept(&keeper);
     }
 
     #[test]
