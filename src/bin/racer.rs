@@ -8,7 +8,7 @@ use std::io::{BufRead, Write};
 
 use ensemble_racer::env::track::Track;
 use ensemble_racer::env::{Action, Env, EnvConfig};
-use ensemble_racer::train::checkpoint::{BestKeeper, DEFAULT_VALIDATION_SEED};
+use ensemble_racer::train::checkpoint::{BestKeeper, ValidationPoint, DEFAULT_VALIDATION_SEED};
 use ensemble_racer::train::{
     evaluate, AgentFile, Driver, EpisodeLog, EvalConfig, Method, TrainConfig, Training,
 };
@@ -341,6 +341,15 @@ fn progress(log: &EpisodeLog, history: &[EpisodeLog], total: u32, elapsed_s: f64
     );
 }
 
+/// A validation's result as the progress output prints it.
+fn scores(p: &ValidationPoint) -> String {
+    format!(
+        "gym score {:.1}, laps {:.0}%",
+        p.gym_score,
+        p.laps_completed * 100.0
+    )
+}
+
 fn cmd_train(opts: &Options) -> Result<(), UsageError> {
     opts.only(&[
         "method",
@@ -407,11 +416,7 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
     };
     if let (Some(k), Some(_)) = (keeper.as_mut(), opts.str("init")) {
         let p = k.validate(&trainer)?;
-        eprintln!(
-            "validation of the --init agent: gym score {:.1}, laps {:.0}%",
-            p.gym_score,
-            p.laps_completed * 100.0
-        );
+        eprintln!("validation of the --init agent: {}", scores(p));
     }
     let start = now_s();
     // With validation, the run stops at every episode's end so the learner is validated exactly
@@ -425,12 +430,7 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
             }
             if let Some(k) = keeper.as_mut() {
                 if let Some(p) = k.episode_ended(&trainer)? {
-                    eprintln!(
-                        "\nvalidation after {} episodes: gym score {:.1}, laps {:.0}%",
-                        p.episodes,
-                        p.gym_score,
-                        p.laps_completed * 100.0
-                    );
+                    eprintln!("\nvalidation after {} episodes: {}", p.episodes, scores(p));
                 }
             }
         }
