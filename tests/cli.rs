@@ -96,11 +96,6 @@ fn bad_training_input_is_refused() {
     let out = out.to_str().unwrap();
     let base = ["train", "--episodes", "3", "--seed", "1", "--out", out];
     fails_with(
-        &[&base[..], &["--method", "genetic"]].concat(),
-        "",
-        "unknown method",
-    );
-    fails_with(
         &[
             "train",
             "--method",
@@ -130,43 +125,28 @@ fn bad_training_input_is_refused() {
         "",
         "episodes",
     );
-    fails_with(
-        &[&base[..], &["--method", "ensemble", "--ensemble-size", "9"]].concat(),
-        "",
-        "ensemble size",
-    );
-    fails_with(
-        &[&base[..], &["--method", "ensemble", "--ensemble-size", "0"]].concat(),
-        "",
-        "ensemble size",
-    );
-    fails_with(
-        &[
-            &base[..],
+    // Each case: the arguments added to `base`, and what the message must name.
+    let cases: [(&[&str], &str); 9] = [
+        (&["--method", "genetic"], "unknown method"),
+        (
+            &["--method", "ensemble", "--ensemble-size", "9"],
+            "ensemble size",
+        ),
+        (
+            &["--method", "ensemble", "--ensemble-size", "0"],
+            "ensemble size",
+        ),
+        (
             &["--method", "multistage", "--stage-switch", "7"],
-        ]
-        .concat(),
-        "",
-        "stage switch",
-    );
-    fails_with(
-        &[&base[..], &["--method", "bootstrap", "--speed-cap", "0"]].concat(),
-        "",
-        "speed cap",
-    );
-    fails_with(
-        &[&base[..], &["--method", "sensor", "--keep-best", "0"]].concat(),
-        "",
-        "--keep-best",
-    );
-    fails_with(
-        &[&base[..], &["--method", "sensor", "--validate-seed", "5"]].concat(),
-        "",
-        "need --keep-best",
-    );
-    fails_with(
-        &[
-            &base[..],
+            "stage switch",
+        ),
+        (&["--method", "bootstrap", "--speed-cap", "0"], "speed cap"),
+        (&["--method", "sensor", "--keep-best", "0"], "--keep-best"),
+        (
+            &["--method", "sensor", "--validate-seed", "5"],
+            "need --keep-best",
+        ),
+        (
             &[
                 "--method",
                 "sensor",
@@ -175,16 +155,13 @@ fn bad_training_input_is_refused() {
                 "--validate-episodes",
                 "0",
             ],
-        ]
-        .concat(),
-        "",
-        "--validate-episodes",
-    );
-    fails_with(
-        &[&base[..], &["--method", "sensor", "--bogus", "1"]].concat(),
-        "",
-        "unknown option",
-    );
+            "--validate-episodes",
+        ),
+        (&["--method", "sensor", "--bogus", "1"], "unknown option"),
+    ];
+    for (extra, needle) in cases {
+        fails_with(&[&base[..], extra].concat(), "", needle);
+    }
     let cfg = std::env::temp_dir().join("racer-cli-test-config.json");
     std::fs::write(&cfg, r#"{"policy": {"net": {"actor_lr": -1.0}}}"#).unwrap();
     fails_with(
