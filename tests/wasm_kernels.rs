@@ -3,7 +3,7 @@
 //! x86 kernels to the same loop, so native and wasm products are bit-identical.
 #![cfg(target_arch = "wasm32")]
 
-use ensemble_racer::nn::matmul::{gemm_acc, gemm_tn_acc};
+use ensemble_racer::nn::matmul::{gemm_acc, gemm_tn_acc, transpose};
 use ensemble_racer::rng::Rng;
 use wasm_bindgen_test::wasm_bindgen_test;
 
@@ -38,6 +38,8 @@ fn simd128_products_are_bit_identical_to_the_term_by_term_loop() {
         (7, 130, 150),
         (5, 3, 3),
         (3, 70, 27),
+        (70, 130, 4),
+        (66, 70, 1),
     ];
     for &(m, k, n) in &shapes {
         for zeros in [0.0f32, 0.5, 1.0] {
@@ -72,6 +74,35 @@ fn simd128_products_are_bit_identical_to_the_term_by_term_loop() {
                 }
                 let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&got), bits(&want), "ta={ta} {m}×{k}×{n} zeros={zeros}");
+            }
+        }
+    }
+}
+
+#[wasm_bindgen_test]
+fn simd128_transpose_swaps_the_indices() {
+    let mut rng = Rng::new(22);
+    for &(rows, cols) in &[
+        (64, 64),
+        (64, 32),
+        (10, 64),
+        (64, 2),
+        (32, 1),
+        (7, 9),
+        (1, 5),
+    ] {
+        let src: Vec<f32> = (0..rows * cols)
+            .map(|_| rng.uniform_f32(-1.0, 1.0))
+            .collect();
+        let mut got = vec![f32::NAN; rows * cols];
+        transpose(rows, cols, &src, &mut got);
+        for i in 0..rows {
+            for j in 0..cols {
+                assert_eq!(
+                    got[j * rows + i].to_bits(),
+                    src[i * cols + j].to_bits(),
+                    "{rows}×{cols} at ({i}, {j})"
+                );
             }
         }
     }

@@ -100,6 +100,7 @@ fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], 
 
 /// `A(i, p)`: `a[i][p]`, or `a[p][i]` when `a` is stored transposed.
 #[inline(always)]
+#[cfg_attr(target_arch = "wasm32", allow(dead_code))]
 fn a_index<const TA: bool>(i: usize, p: usize, m: usize, k: usize) -> usize {
     if TA {
         p * m + i
@@ -434,11 +435,14 @@ mod avx512 {
 /// accumulators V8 spilled two to the stack, six stay in registers (64³: 56 → 36 µs on node).
 #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
 mod simd128 {
-    use super::{a_index, for_nonzero_rows, NARROW};
+    use super::{for_nonzero_rows, row_bits, CHUNK, NARROW};
     use std::arch::wasm32::{
-        f32x4, f32x4_add, f32x4_mul, f32x4_ne, f32x4_splat, v128, v128_bitselect, v128_load,
-        v128_store,
+        f32x4, f32x4_add, f32x4_mul, f32x4_ne, f32x4_splat, i32x4_shuffle, v128, v128_bitselect,
+        v128_load, v128_store,
     };
+
+    /// Rows of `A` transposed into one stack tile at a time.
+    const TILE_ROWS: usize = 64;
 
     /// # Safety
     /// `a`, `b`, `c` hold at least `m·k`, `k·n`, `m·n` values.
@@ -460,50 +464,24 @@ mod simd128 {
                     3 => narrow::<TA, 3>(m, k, a, b, c),
                     _ => narrow::<TA, 4>(m, k, a, b, c),
                 }
-                return;
+            } else if TA {
+                gemm_ta_rows(m, k, n, a, b, c);
+            } else {
+                for_nonzero_rows::<false>(a, m, k, |i, bits, p0| {
+                    row_all(bits, a.add(i * k + p0), n, b.add(p0 * n), c.add(i * n));
+                });
             }
-            let vec_cols = n - n % 4;
-            for_nonzero_rows::<TA>(a, m, k, |i, bits, p0| {
-                let mut j0 = 0;
-                while j0 + 24 <= vec_cols {
-                    row::<TA, 6>(i, j0, bits, p0, m, k, n, a, b, c);
-                    j0 += 24;
-                }
-                for (w, cols) in [(4, 16), (2, 8), (1, 4)] {
-                    if j0 + cols <= vec_cols {
-                        match w {
-                            4 => row::<TA, 4>(i, j0, bits, p0, m, k, n, a, b, c),
-                            2 => row::<TA, 2>(i, j0, bits, p0, m, k, n, a, b, c),
-                            _ => row::<TA, 1>(i, j0, bits, p0, m, k, n, a, b, c),
-                        }
-                        j0 += cols;
-                    }
-                }
-                for j in vec_cols..n {
-                    let mut acc = *c.add(i * n + j);
-                    let mut rest = bits;
-                    while rest != 0 {
-                        let p = p0 + rest.trailing_zeros() as usize;
-                        rest &= rest - 1;
-                        acc += *a.add(a_index::<TA>(i, p, m, k)) * *b.add(p * n + j);
-                    }
-                    *c.add(i * n + j) = acc;
-                }
-            });
         }
     }
 
-    /// Columns `j0..j0 + 4·W` of row `i`: the terms `p0 + bit` for the set bits of `bits`.
+    /// The row kernels for `aᵀ`: each block of `A` (`TILE_ROWS` rows × `CHUNK` shared
+    /// indices) is first transposed into a stack tile with v128 shuffles. Reading the masks and
+    /// values of `aᵀ` with a stride instead made these products ~1.5× slower than the others.
     ///
     /// # Safety
-    /// As [`gemm`], with the row and columns inside `c`.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    unsafe fn row<const TA: bool, const W: usize>(
-        i: usize,
-        j0: usize,
-        mut bits: u64,
-        p0: usize,
+    /// As [`gemm`]; `a` is `[k×m]`.
+    #[inline(never)]
+    unsafe fn gemm_ta_rows(
         m: usize,
         k: usize,
         n: usize,
@@ -511,30 +489,109 @@ mod simd128 {
         b: *const f32,
         c: *mut f32,
     ) {
+        // Uninitialised: zeroing 16 KiB would cost more than a small product; only values just
+        // written are read.
+        let mut tile = std::mem::MaybeUninit::<[f32; TILE_ROWS * CHUNK]>::uninit();
+        let t = tile.as_mut_ptr() as *mut f32;
+        // SAFETY (whole body): every block below stays inside the operands and the tile.
+        unsafe {
+            // Shared indices in chunks (ascending), rows in blocks: each output element still
+            // takes its terms in ascending order.
+            let mut p0 = 0;
+            while p0 < k {
+                let kk = (k - p0).min(CHUNK);
+                let mut i0 = 0;
+                while i0 < m {
+                    let rows = (m - i0).min(TILE_ROWS);
+                    transpose_strided(a.add(p0 * m + i0), m, kk, rows, t, kk);
+                    for r in 0..rows {
+                        let arow = t.add(r * kk);
+                        let bits = row_bits(std::slice::from_raw_parts(arow, kk));
+                        if bits != 0 {
+                            row_all(bits, arow, n, b.add(p0 * n), c.add((i0 + r) * n));
+                        }
+                    }
+                    i0 += rows;
+                }
+                p0 += kk;
+            }
+        }
+    }
+
+    /// One output row `c[..n] += Σ A(p)·b[p][..n]` over the set bits `p` of `bits`, where
+    /// `arow[p]` is `A(p)` and `b` row `p` starts at `b + p·n`.
+    ///
+    /// # Safety
+    /// `arow` holds a value at every set bit, `b` those rows, `c` `n` values.
+    #[inline(always)]
+    unsafe fn row_all(bits: u64, arow: *const f32, n: usize, b: *const f32, c: *mut f32) {
+        // SAFETY (whole body): by the caller's contract.
+        unsafe {
+            let vec_cols = n - n % 4;
+            let mut j0 = 0;
+            while j0 + 24 <= vec_cols {
+                row::<6>(bits, arow, n, b.add(j0), c.add(j0));
+                j0 += 24;
+            }
+            for (w, cols) in [(4, 16), (2, 8), (1, 4)] {
+                if j0 + cols <= vec_cols {
+                    match w {
+                        4 => row::<4>(bits, arow, n, b.add(j0), c.add(j0)),
+                        2 => row::<2>(bits, arow, n, b.add(j0), c.add(j0)),
+                        _ => row::<1>(bits, arow, n, b.add(j0), c.add(j0)),
+                    }
+                    j0 += cols;
+                }
+            }
+            for j in vec_cols..n {
+                let mut acc = *c.add(j);
+                let mut rest = bits;
+                while rest != 0 {
+                    let p = rest.trailing_zeros() as usize;
+                    rest &= rest - 1;
+                    acc += *arow.add(p) * *b.add(p * n + j);
+                }
+                *c.add(j) = acc;
+            }
+        }
+    }
+
+    /// `4·W` columns of one output row (`c`, and `b` row 0, start at its first column): the
+    /// terms for the set bits of `bits`, in ascending order.
+    ///
+    /// # Safety
+    /// As [`row_all`], with the columns inside `c` and every `b` row.
+    #[inline(always)]
+    unsafe fn row<const W: usize>(
+        mut bits: u64,
+        arow: *const f32,
+        n: usize,
+        b: *const f32,
+        c: *mut f32,
+    ) {
         // SAFETY (whole body): offsets stay inside the operands by the caller's contract;
         // v128 loads and stores need no alignment.
         unsafe {
-            let cp = c.add(i * n + j0);
             let mut acc: [v128; W] =
-                std::array::from_fn(|g| v128_load(cp.add(4 * g) as *const v128));
+                std::array::from_fn(|g| v128_load(c.add(4 * g) as *const v128));
             while bits != 0 {
-                let p = p0 + bits.trailing_zeros() as usize;
+                let p = bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                let av = f32x4_splat(*a.add(a_index::<TA>(i, p, m, k)));
-                let bp = b.add(p * n + j0);
+                let av = f32x4_splat(*arow.add(p));
+                let bp = b.add(p * n);
                 for (g, acc) in acc.iter_mut().enumerate() {
                     let bv = v128_load(bp.add(4 * g) as *const v128);
                     *acc = f32x4_add(*acc, f32x4_mul(av, bv));
                 }
             }
             for (g, acc) in acc.iter().enumerate() {
-                v128_store(cp.add(4 * g) as *mut v128, *acc);
+                v128_store(c.add(4 * g) as *mut v128, *acc);
             }
         }
     }
 
     /// `N ≤ 4` output columns: 4 rows in the lanes, one v128 per column; a lane whose `A` is
-    /// zero keeps its accumulator (a bit select).
+    /// zero keeps its accumulator (a bit select). With `aᵀ` a full group of 4 rows is one load.
     ///
     /// # Safety
     /// As [`gemm`] with `n == N`.
@@ -552,7 +609,7 @@ mod simd128 {
                 let live = (m - i0).min(4);
                 let at = |r: usize, p: usize| {
                     if r < live {
-                        *a.add(a_index::<TA>(i0 + r, p, m, k))
+                        *a.add(if TA { p * m + i0 + r } else { (i0 + r) * k + p })
                     } else {
                         0.0
                     }
@@ -567,12 +624,20 @@ mod simd128 {
                     };
                     f32x4(cv(0), cv(1), cv(2), cv(3))
                 });
-                for p in 0..k {
-                    let av = f32x4(at(0, p), at(1, p), at(2, p), at(3, p));
+                let mut step = |p: usize, av: v128| {
                     let nz = f32x4_ne(av, f32x4_splat(0.0));
                     for (q, acc) in acc.iter_mut().enumerate() {
                         let prod = f32x4_mul(av, f32x4_splat(*b.add(p * N + q)));
                         *acc = v128_bitselect(f32x4_add(*acc, prod), *acc, nz);
+                    }
+                };
+                if TA && live == 4 {
+                    for p in 0..k {
+                        step(p, v128_load(a.add(p * m + i0) as *const v128));
+                    }
+                } else {
+                    for p in 0..k {
+                        step(p, f32x4(at(0, p), at(1, p), at(2, p), at(3, p)));
                     }
                 }
                 for (q, acc) in acc.iter().enumerate() {
@@ -583,6 +648,57 @@ mod simd128 {
                     }
                 }
                 i0 += 4;
+            }
+        }
+    }
+
+    /// `dst[j·dst_stride + i] = src[i·src_stride + j]` for `i < rows`, `j < cols`: 4×4 blocks
+    /// through v128 shuffles, the edges one value at a time.
+    ///
+    /// # Safety
+    /// Both strided regions lie inside their buffers.
+    pub(super) unsafe fn transpose_strided(
+        src: *const f32,
+        src_stride: usize,
+        rows: usize,
+        cols: usize,
+        dst: *mut f32,
+        dst_stride: usize,
+    ) {
+        // SAFETY (whole body): every index is inside the regions by the caller's contract;
+        // v128 loads and stores need no alignment.
+        unsafe {
+            let (r4, c4) = (rows - rows % 4, cols - cols % 4);
+            let mut i = 0;
+            while i < r4 {
+                let s = src.add(i * src_stride);
+                let mut j = 0;
+                while j < c4 {
+                    let ld = |q: usize| v128_load(s.add(q * src_stride + j) as *const v128);
+                    let (v0, v1, v2, v3) = (ld(0), ld(1), ld(2), ld(3));
+                    let t0 = i32x4_shuffle::<0, 4, 1, 5>(v0, v1);
+                    let t1 = i32x4_shuffle::<2, 6, 3, 7>(v0, v1);
+                    let t2 = i32x4_shuffle::<0, 4, 1, 5>(v2, v3);
+                    let t3 = i32x4_shuffle::<2, 6, 3, 7>(v2, v3);
+                    let d = dst.add(j * dst_stride + i);
+                    let st = |q: usize, v: v128| v128_store(d.add(q * dst_stride) as *mut v128, v);
+                    st(0, i32x4_shuffle::<0, 1, 4, 5>(t0, t2));
+                    st(1, i32x4_shuffle::<2, 3, 6, 7>(t0, t2));
+                    st(2, i32x4_shuffle::<0, 1, 4, 5>(t1, t3));
+                    st(3, i32x4_shuffle::<2, 3, 6, 7>(t1, t3));
+                    j += 4;
+                }
+                for j in c4..cols {
+                    for q in 0..4 {
+                        *dst.add(j * dst_stride + i + q) = *s.add(q * src_stride + j);
+                    }
+                }
+                i += 4;
+            }
+            for i in r4..rows {
+                for j in 0..cols {
+                    *dst.add(j * dst_stride + i) = *src.add(i * src_stride + j);
+                }
             }
         }
     }
@@ -647,6 +763,15 @@ pub fn transpose(rows: usize, cols: usize, src: &[f32], dst: &mut [f32]) {
             return;
         }
     }
+    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+    {
+        // SAFETY: both slices hold rows·cols values.
+        unsafe {
+            simd128::transpose_strided(src.as_ptr(), cols, rows, cols, dst.as_mut_ptr(), rows)
+        };
+        return;
+    }
+    #[allow(unreachable_code)]
     transpose_blocks(rows, cols, src, dst)
 }
 
