@@ -107,3 +107,31 @@ fn simd128_transpose_swaps_the_indices() {
         }
     }
 }
+
+#[wasm_bindgen_test]
+fn simd128_finiteness_check_finds_every_nan_and_infinity() {
+    use ensemble_racer::nn::{Activation, Mlp, MlpSpec};
+    // 7·5 + 5 = 40 parameters, then 5·3 + 3 = 18: 58 in all, so two values sit past the
+    // last group of four.
+    let spec = MlpSpec {
+        input_dim: 7,
+        layers: vec![(5, Activation::Relu), (3, Activation::Identity)],
+        extra: None,
+    };
+    let mut net = Mlp::new(&spec).unwrap();
+    let len = net.params().len();
+    assert_eq!(len, 58);
+    net.params_mut().fill(f32::MAX);
+    net.params_mut()[0] = -f32::MAX;
+    net.params_mut()[1] = f32::MIN_POSITIVE / 2.0; // subnormal
+    assert!(net.all_finite(), "the largest finite values are finite");
+    for bad in [f32::NAN, -f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        for at in [0, 3, 4, 29, len - 3, len - 2, len - 1] {
+            let keep = net.params()[at];
+            net.params_mut()[at] = bad;
+            assert!(!net.all_finite(), "{bad} at {at} of {len} not found");
+            net.params_mut()[at] = keep;
+        }
+    }
+    assert!(net.all_finite());
+}

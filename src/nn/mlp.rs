@@ -360,6 +360,7 @@ impl Mlp {
     }
 }
 
+#[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
 multiversion! {
     /// True if no value is NaN or infinite. No early exit inside a chunk, so the check
     /// vectorises (it runs on every parameter after every update).
@@ -367,6 +368,27 @@ multiversion! {
         v.chunks(64)
             .all(|c| c.iter().fold(true, |ok, x| ok & x.is_finite()))
     }
+}
+
+/// True if no value is NaN or infinite: the largest magnitude, compared as bits, is below
+/// infinity's. LLVM turned the per-value `is_finite` fold above into lane extracts in wasm
+/// (~3% of a wasm ensemble update, which checks 117,000 values).
+#[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+fn all_finite(v: &[f32]) -> bool {
+    use std::arch::wasm32::{
+        i32x4_splat, u32x4_lt, u32x4_max, v128, v128_and, v128_any_true, v128_load, v128_not,
+    };
+    const INF_BITS: u32 = 0x7f80_0000;
+    let mut quads = v.chunks_exact(4);
+    let magnitude = i32x4_splat(0x7fff_ffff);
+    let mut largest = i32x4_splat(0);
+    for q in quads.by_ref() {
+        // SAFETY: `q` holds 4 values; v128 loads need no alignment.
+        let bits = unsafe { v128_load(q.as_ptr() as *const v128) };
+        largest = u32x4_max(largest, v128_and(bits, magnitude));
+    }
+    let not_finite = v128_not(u32x4_lt(largest, i32x4_splat(INF_BITS as i32)));
+    !v128_any_true(not_finite) && quads.remainder().iter().all(|x| x.is_finite())
 }
 
 multiversion! {

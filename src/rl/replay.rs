@@ -5,7 +5,7 @@
 //! ticks before a crash) can simply push those transitions again, or call
 //! [`ReplayBuffer::duplicate_recent`].
 
-use crate::nn::{check_len, NnError};
+use crate::nn::{check_len, copy_row, NnError};
 use crate::rng::Rng;
 
 /// A minibatch of transitions in row-major arrays, reused from update to update.
@@ -192,38 +192,6 @@ impl ReplayBuffer {
             batch.done[row] = self.done[i];
         }
         Ok(())
-    }
-}
-
-/// `dst.copy_from_slice(src)` for the few values of one sampled row. In wasm a
-/// `copy_from_slice` of run-time length becomes `memory.copy`, which V8 runs as an out-of-line
-/// call (three per row were 3.7% of a wasm DDPG update); four-value vector moves avoid it.
-#[inline(always)]
-fn copy_row(dst: &mut [f32], src: &[f32]) {
-    #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
-    dst.copy_from_slice(src);
-    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
-    {
-        use std::arch::wasm32::{v128, v128_load, v128_store};
-        debug_assert_eq!(dst.len(), src.len());
-        let mut d = dst.chunks_exact_mut(4);
-        let mut s = src.chunks_exact(4);
-        for (dq, sq) in d.by_ref().zip(s.by_ref()) {
-            // SAFETY: both chunks hold 4 values; v128 loads and stores need no alignment.
-            unsafe {
-                v128_store(
-                    dq.as_mut_ptr() as *mut v128,
-                    v128_load(sq.as_ptr() as *const v128),
-                )
-            };
-        }
-        // At most three values: unrolled, so LLVM does not turn it back into `memory.copy`.
-        match (d.into_remainder(), s.remainder()) {
-            ([d0], [s0]) => *d0 = *s0,
-            ([d0, d1], [s0, s1]) => (*d0, *d1) = (*s0, *s1),
-            ([d0, d1, d2], [s0, s1, s2]) => (*d0, *d1, *d2) = (*s0, *s1, *s2),
-            _ => {}
-        }
     }
 }
 

@@ -37,7 +37,7 @@ use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
 use super::replay::Batch;
 use super::td3::{smooth_target_actions, Td3Params};
 use super::{Agent, UpdateStats};
-use crate::nn::{check_len, mse_loss, Adam, NnError};
+use crate::nn::{check_len, copy_row, mse_loss, Adam, NnError};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -178,14 +178,14 @@ pub struct Ensemble {
 /// Copies `src` (`[n×w]`) into columns `col..col + w` of `dst` (`[n×dst_w]`).
 fn put_cols(dst: &mut [f32], dst_w: usize, col: usize, src: &[f32], w: usize) {
     for (d, s) in dst.chunks_exact_mut(dst_w).zip(src.chunks_exact(w)) {
-        d[col..col + w].copy_from_slice(s);
+        copy_row(&mut d[col..col + w], s);
     }
 }
 
 /// Copies columns `col..col + w` of `src` (`[n×src_w]`) into `dst` (`[n×w]`).
 fn get_cols(dst: &mut [f32], w: usize, src: &[f32], src_w: usize, col: usize) {
     for (d, s) in dst.chunks_exact_mut(w).zip(src.chunks_exact(src_w)) {
-        d.copy_from_slice(&s[col..col + w]);
+        copy_row(d, &s[col..col + w]);
     }
 }
 
