@@ -433,6 +433,9 @@ mod avx512 {
 /// terms, columns past a multiple of 4 one at a time; narrow products put 4 rows in the lanes.
 /// Engines map v128 to the host's 16 xmm registers and keep some for themselves: with eight
 /// accumulators V8 spilled two to the stack, six stay in registers (64³: 56 → 36 µs on node).
+/// The exception is the 32- and 64-column rows, compiled with `n` a constant: there eight
+/// accumulators (two walks for 64 columns instead of three) measured 1–9% faster despite the
+/// spills. `aᵀ` is transposed block by block into a stack tile first.
 #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
 mod simd128 {
     use super::{for_nonzero_rows, row_bits, CHUNK, NARROW};
@@ -525,10 +528,41 @@ mod simd128 {
     /// `arow` holds a value at every set bit, `b` those rows, `c` `n` values.
     #[inline(always)]
     unsafe fn row_all(bits: u64, arow: *const f32, n: usize, b: *const f32, c: *mut f32) {
+        // SAFETY: by the caller's contract.
+        unsafe {
+            // The nets' common widths get their own copy with `n` a constant, so the engine
+            // addresses `b` rows with shifts and fixed offsets.
+            match n {
+                64 => row_n::<64>(bits, arow, n, b, c),
+                32 => row_n::<32>(bits, arow, n, b, c),
+                _ => row_n::<0>(bits, arow, n, b, c),
+            }
+        }
+    }
+
+    /// [`row_all`] with `n` fixed to `N` (0: as passed).
+    ///
+    /// # Safety
+    /// As [`row_all`].
+    #[inline(always)]
+    unsafe fn row_n<const N: usize>(
+        bits: u64,
+        arow: *const f32,
+        n: usize,
+        b: *const f32,
+        c: *mut f32,
+    ) {
+        let n = if N == 0 { n } else { N };
         // SAFETY (whole body): by the caller's contract.
         unsafe {
             let vec_cols = n - n % 4;
             let mut j0 = 0;
+            if N != 0 {
+                while j0 + 32 <= vec_cols {
+                    row::<8>(bits, arow, n, b.add(j0), c.add(j0));
+                    j0 += 32;
+                }
+            }
             while j0 + 24 <= vec_cols {
                 row::<6>(bits, arow, n, b.add(j0), c.add(j0));
                 j0 += 24;
