@@ -40,6 +40,8 @@ fn simd128_products_are_bit_identical_to_the_term_by_term_loop() {
         (3, 70, 27),
         (70, 130, 4),
         (66, 70, 1),
+        (37, 21, 3),
+        (40, 9, 2),
     ];
     for &(m, k, n) in &shapes {
         for zeros in [0.0f32, 0.5, 1.0] {

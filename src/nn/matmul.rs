@@ -639,6 +639,17 @@ mod simd128 {
         // SAFETY (whole body): rows past `m` read and write nothing (their lanes hold 0).
         unsafe {
             let mut i0 = 0;
+            // Each accumulator waits on its own add and select every term, so one group of 4
+            // rows is latency-bound: groups of 16 rows keep several chains in flight.
+            let g = if TA && N <= 2 { 4 } else { 2 };
+            while i0 + 4 * g <= m {
+                if g == 4 {
+                    narrow_groups::<TA, N, 4>(i0, m, k, a, b, c);
+                } else {
+                    narrow_groups::<TA, N, 2>(i0, m, k, a, b, c);
+                }
+                i0 += 4 * g;
+            }
             while i0 < m {
                 let live = (m - i0).min(4);
                 let at = |r: usize, p: usize| {
@@ -669,6 +680,22 @@ mod simd128 {
                     for p in 0..k {
                         step(p, v128_load(a.add(p * m + i0) as *const v128));
                     }
+                } else if live == 4 {
+                    // Four rows' next four terms, transposed into four columns in registers.
+                    let k4 = k - k % 4;
+                    let row = |r: usize| a.add((i0 + r) * k);
+                    let mut p = 0;
+                    while p < k4 {
+                        let ld = |r: usize| v128_load(row(r).add(p) as *const v128);
+                        let cols = transpose4([ld(0), ld(1), ld(2), ld(3)]);
+                        for (q, col) in cols.into_iter().enumerate() {
+                            step(p + q, col);
+                        }
+                        p += 4;
+                    }
+                    for p in k4..k {
+                        step(p, f32x4(at(0, p), at(1, p), at(2, p), at(3, p)));
+                    }
                 } else {
                     for p in 0..k {
                         step(p, f32x4(at(0, p), at(1, p), at(2, p), at(3, p)));
@@ -684,6 +711,95 @@ mod simd128 {
                 i0 += 4;
             }
         }
+    }
+
+    /// [`narrow`] for the `4·G` full rows from `i0`, `G` groups of 4 side by side.
+    ///
+    /// # Safety
+    /// As [`narrow`], with `i0 + 4·G ≤ m`.
+    #[inline(always)]
+    unsafe fn narrow_groups<const TA: bool, const N: usize, const G: usize>(
+        i0: usize,
+        m: usize,
+        k: usize,
+        a: *const f32,
+        b: *const f32,
+        c: *mut f32,
+    ) {
+        // SAFETY (whole body): rows i0..i0 + 4·G are inside `a` and `c`.
+        unsafe {
+            let mut acc: [[v128; N]; G] = std::array::from_fn(|g| {
+                std::array::from_fn(|q| {
+                    let cv = |r: usize| *c.add((i0 + 4 * g + r) * N + q);
+                    f32x4(cv(0), cv(1), cv(2), cv(3))
+                })
+            });
+            let mut step = |p: usize, av: [v128; G]| {
+                let bq: [v128; N] = std::array::from_fn(|q| f32x4_splat(*b.add(p * N + q)));
+                for (acc, av) in acc.iter_mut().zip(av) {
+                    let nz = f32x4_ne(av, f32x4_splat(0.0));
+                    for (acc, bq) in acc.iter_mut().zip(bq) {
+                        *acc = v128_bitselect(f32x4_add(*acc, f32x4_mul(av, bq)), *acc, nz);
+                    }
+                }
+            };
+            if TA {
+                for p in 0..k {
+                    let col = a.add(p * m + i0);
+                    step(
+                        p,
+                        std::array::from_fn(|g| v128_load(col.add(4 * g) as *const v128)),
+                    );
+                }
+            } else {
+                let row = |r: usize| a.add((i0 + r) * k);
+                let k4 = k - k % 4;
+                let mut p = 0;
+                while p < k4 {
+                    let cols: [[v128; 4]; G] = std::array::from_fn(|g| {
+                        let ld = |r: usize| v128_load(row(4 * g + r).add(p) as *const v128);
+                        transpose4([ld(0), ld(1), ld(2), ld(3)])
+                    });
+                    for q in 0..4 {
+                        step(p + q, std::array::from_fn(|g| cols[g][q]));
+                    }
+                    p += 4;
+                }
+                for p in k4..k {
+                    step(
+                        p,
+                        std::array::from_fn(|g| {
+                            let at = |r: usize| *row(4 * g + r).add(p);
+                            f32x4(at(0), at(1), at(2), at(3))
+                        }),
+                    );
+                }
+            }
+            for (g, acc) in acc.iter().enumerate() {
+                for (q, acc) in acc.iter().enumerate() {
+                    let mut col = [0f32; 4];
+                    v128_store(col.as_mut_ptr() as *mut v128, *acc);
+                    for (r, &v) in col.iter().enumerate() {
+                        *c.add((i0 + 4 * g + r) * N + q) = v;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The columns of the 4×4 matrix whose rows are `v`.
+    #[inline(always)]
+    fn transpose4(v: [v128; 4]) -> [v128; 4] {
+        let t0 = i32x4_shuffle::<0, 4, 1, 5>(v[0], v[1]);
+        let t1 = i32x4_shuffle::<2, 6, 3, 7>(v[0], v[1]);
+        let t2 = i32x4_shuffle::<0, 4, 1, 5>(v[2], v[3]);
+        let t3 = i32x4_shuffle::<2, 6, 3, 7>(v[2], v[3]);
+        [
+            i32x4_shuffle::<0, 1, 4, 5>(t0, t2),
+            i32x4_shuffle::<2, 3, 6, 7>(t0, t2),
+            i32x4_shuffle::<0, 1, 4, 5>(t1, t3),
+            i32x4_shuffle::<2, 3, 6, 7>(t1, t3),
+        ]
     }
 
     /// `dst[j·dst_stride + i] = src[i·src_stride + j]` for `i < rows`, `j < cols`: 4×4 blocks
@@ -709,17 +825,13 @@ mod simd128 {
                 let mut j = 0;
                 while j < c4 {
                     let ld = |q: usize| v128_load(s.add(q * src_stride + j) as *const v128);
-                    let (v0, v1, v2, v3) = (ld(0), ld(1), ld(2), ld(3));
-                    let t0 = i32x4_shuffle::<0, 4, 1, 5>(v0, v1);
-                    let t1 = i32x4_shuffle::<2, 6, 3, 7>(v0, v1);
-                    let t2 = i32x4_shuffle::<0, 4, 1, 5>(v2, v3);
-                    let t3 = i32x4_shuffle::<2, 6, 3, 7>(v2, v3);
                     let d = dst.add(j * dst_stride + i);
-                    let st = |q: usize, v: v128| v128_store(d.add(q * dst_stride) as *mut v128, v);
-                    st(0, i32x4_shuffle::<0, 1, 4, 5>(t0, t2));
-                    st(1, i32x4_shuffle::<2, 3, 6, 7>(t0, t2));
-                    st(2, i32x4_shuffle::<0, 1, 4, 5>(t1, t3));
-                    st(3, i32x4_shuffle::<2, 3, 6, 7>(t1, t3));
+                    for (q, col) in transpose4([ld(0), ld(1), ld(2), ld(3)])
+                        .into_iter()
+                        .enumerate()
+                    {
+                        v128_store(d.add(q * dst_stride) as *mut v128, col);
+                    }
                     j += 4;
                 }
                 for j in c4..cols {
