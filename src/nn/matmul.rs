@@ -760,6 +760,8 @@ mod simd128 {
                         let ld = |r: usize| v128_load(row(4 * g + r).add(p) as *const v128);
                         transpose4([ld(0), ld(1), ld(2), ld(3)])
                     });
+                    // `q` picks the same column out of every group's block.
+                    #[allow(clippy::needless_range_loop)]
                     for q in 0..4 {
                         step(p + q, std::array::from_fn(|g| cols[g][q]));
                     }
