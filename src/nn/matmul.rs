@@ -625,7 +625,8 @@ mod simd128 {
     }
 
     /// `N ≤ 4` output columns: 4 rows in the lanes, one v128 per column; a lane whose `A` is
-    /// zero keeps its accumulator (a bit select). With `aᵀ` a full group of 4 rows is one load.
+    /// zero keeps its accumulator (a bit select). Full groups of 4 rows go through
+    /// [`narrow_groups`], the last 1–3 rows one value at a time.
     ///
     /// # Safety
     /// As [`gemm`] with `n == N`.
@@ -650,65 +651,40 @@ mod simd128 {
                 }
                 i0 += 4 * g;
             }
-            while i0 < m {
-                let live = (m - i0).min(4);
-                let at = |r: usize, p: usize| {
-                    if r < live {
-                        *a.add(if TA { p * m + i0 + r } else { (i0 + r) * k + p })
-                    } else {
-                        0.0
-                    }
-                };
-                let mut acc: [v128; N] = std::array::from_fn(|q| {
-                    let cv = |r: usize| {
-                        if r < live {
-                            *c.add((i0 + r) * N + q)
-                        } else {
-                            0.0
-                        }
-                    };
-                    f32x4(cv(0), cv(1), cv(2), cv(3))
-                });
-                let mut step = |p: usize, av: v128| {
-                    let nz = f32x4_ne(av, f32x4_splat(0.0));
-                    for (q, acc) in acc.iter_mut().enumerate() {
-                        let prod = f32x4_mul(av, f32x4_splat(*b.add(p * N + q)));
-                        *acc = v128_bitselect(f32x4_add(*acc, prod), *acc, nz);
-                    }
-                };
-                if TA && live == 4 {
-                    for p in 0..k {
-                        step(p, v128_load(a.add(p * m + i0) as *const v128));
-                    }
-                } else if live == 4 {
-                    // Four rows' next four terms, transposed into four columns in registers.
-                    let k4 = k - k % 4;
-                    let row = |r: usize| a.add((i0 + r) * k);
-                    let mut p = 0;
-                    while p < k4 {
-                        let ld = |r: usize| v128_load(row(r).add(p) as *const v128);
-                        let cols = transpose4([ld(0), ld(1), ld(2), ld(3)]);
-                        for (q, col) in cols.into_iter().enumerate() {
-                            step(p + q, col);
-                        }
-                        p += 4;
-                    }
-                    for p in k4..k {
-                        step(p, f32x4(at(0, p), at(1, p), at(2, p), at(3, p)));
-                    }
-                } else {
-                    for p in 0..k {
-                        step(p, f32x4(at(0, p), at(1, p), at(2, p), at(3, p)));
-                    }
-                }
-                for (q, acc) in acc.iter().enumerate() {
-                    let mut col = [0f32; 4];
-                    v128_store(col.as_mut_ptr() as *mut v128, *acc);
-                    for (r, &v) in col.iter().enumerate().take(live) {
-                        *c.add((i0 + r) * N + q) = v;
-                    }
-                }
+            while i0 + 4 <= m {
+                narrow_groups::<TA, N, 1>(i0, m, k, a, b, c);
                 i0 += 4;
+            }
+            if i0 == m {
+                return;
+            }
+            // The last 1–3 rows, one value at a time; the missing lanes hold 0.
+            let live = m - i0;
+            let lane = |r: usize, at: usize, v: *const f32| if r < live { *v.add(at) } else { 0.0 };
+            let mut acc: [v128; N] = std::array::from_fn(|q| {
+                let cv = |r: usize| lane(r, (i0 + r) * N + q, c);
+                f32x4(cv(0), cv(1), cv(2), cv(3))
+            });
+            for p in 0..k {
+                let ai = |r: usize| if TA { p * m + i0 + r } else { (i0 + r) * k + p };
+                let av = f32x4(
+                    lane(0, ai(0), a),
+                    lane(1, ai(1), a),
+                    lane(2, ai(2), a),
+                    lane(3, ai(3), a),
+                );
+                let nz = f32x4_ne(av, f32x4_splat(0.0));
+                for (q, acc) in acc.iter_mut().enumerate() {
+                    let prod = f32x4_mul(av, f32x4_splat(*b.add(p * N + q)));
+                    *acc = v128_bitselect(f32x4_add(*acc, prod), *acc, nz);
+                }
+            }
+            for (q, acc) in acc.iter().enumerate() {
+                let mut col = [0f32; 4];
+                v128_store(col.as_mut_ptr() as *mut v128, *acc);
+                for (r, &v) in col.iter().enumerate().take(live) {
+                    *c.add((i0 + r) * N + q) = v;
+                }
             }
         }
     }
