@@ -42,6 +42,8 @@ fn simd128_products_are_bit_identical_to_the_term_by_term_loop() {
         (66, 70, 1),
         (37, 21, 3),
         (40, 9, 2),
+        (11, 20, 5),
+        (20, 33, 9),
     ];
     for &(m, k, n) in &shapes {
         for zeros in [0.0f32, 0.5, 1.0] {

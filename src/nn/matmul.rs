@@ -441,7 +441,8 @@ mod simd128 {
     use super::{for_nonzero_rows, row_bits, CHUNK, NARROW};
     use std::arch::wasm32::{
         f32x4, f32x4_add, f32x4_mul, f32x4_ne, f32x4_splat, i32x4_shuffle, v128, v128_bitselect,
-        v128_load, v128_store,
+        v128_load, v128_load32_lane, v128_load32_zero, v128_load64_zero, v128_store,
+        v128_store32_lane, v128_store64_lane,
     };
 
     /// Rows of `A` transposed into one stack tile at a time.
@@ -577,15 +578,59 @@ mod simd128 {
                     j0 += cols;
                 }
             }
-            for j in vec_cols..n {
-                let mut acc = *c.add(j);
-                let mut rest = bits;
-                while rest != 0 {
-                    let p = rest.trailing_zeros() as usize;
-                    rest &= rest - 1;
-                    acc += *arow.add(p) * *b.add(p * n + j);
+            if vec_cols < n {
+                row_tail(
+                    n - vec_cols,
+                    bits,
+                    arow,
+                    n,
+                    b.add(vec_cols),
+                    c.add(vec_cols),
+                );
+            }
+        }
+    }
+
+    /// The last `width` (1–3) columns of a row, in one v128 whose other lanes hold zeros and
+    /// are never stored: loads and stores touch only the row's own values.
+    ///
+    /// # Safety
+    /// As [`row`], with `width` columns inside `c` and every `b` row.
+    #[inline(always)]
+    unsafe fn row_tail(
+        width: usize,
+        mut bits: u64,
+        arow: *const f32,
+        n: usize,
+        b: *const f32,
+        c: *mut f32,
+    ) {
+        // SAFETY (whole body): each load and store covers `width` values at most.
+        unsafe {
+            let load = |at: *const f32| match width {
+                1 => v128_load32_zero(at as *const u32),
+                2 => v128_load64_zero(at as *const u64),
+                _ => v128_load32_lane::<2>(
+                    v128_load64_zero(at as *const u64),
+                    at.add(2) as *const u32,
+                ),
+            };
+            let mut acc = load(c);
+            while bits != 0 {
+                let p = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                acc = f32x4_add(
+                    acc,
+                    f32x4_mul(f32x4_splat(*arow.add(p)), load(b.add(p * n))),
+                );
+            }
+            match width {
+                1 => v128_store32_lane::<0>(acc, c as *mut u32),
+                2 => v128_store64_lane::<0>(acc, c as *mut u64),
+                _ => {
+                    v128_store64_lane::<0>(acc, c as *mut u64);
+                    v128_store32_lane::<2>(acc, c.add(2) as *mut u32);
                 }
-                *c.add(j) = acc;
             }
         }
     }
