@@ -536,6 +536,8 @@ mod simd128 {
             match n {
                 64 => row_n::<64>(bits, arow, n, b, c),
                 32 => row_n::<32>(bits, arow, n, b, c),
+                // The ensemble's action gradient: 8 columns and a 2-column tail in one walk.
+                10 => row::<2, 2>(bits, arow, n, b, c),
                 _ => row_n::<0>(bits, arow, n, b, c),
             }
         }
@@ -560,88 +562,81 @@ mod simd128 {
             let mut j0 = 0;
             if N != 0 {
                 while j0 + 32 <= vec_cols {
-                    row::<8>(bits, arow, n, b.add(j0), c.add(j0));
+                    row::<8, 0>(bits, arow, n, b.add(j0), c.add(j0));
                     j0 += 32;
                 }
             }
             while j0 + 24 <= vec_cols {
-                row::<6>(bits, arow, n, b.add(j0), c.add(j0));
+                row::<6, 0>(bits, arow, n, b.add(j0), c.add(j0));
                 j0 += 24;
             }
             for (w, cols) in [(4, 16), (2, 8), (1, 4)] {
                 if j0 + cols <= vec_cols {
                     match w {
-                        4 => row::<4>(bits, arow, n, b.add(j0), c.add(j0)),
-                        2 => row::<2>(bits, arow, n, b.add(j0), c.add(j0)),
-                        _ => row::<1>(bits, arow, n, b.add(j0), c.add(j0)),
+                        4 => row::<4, 0>(bits, arow, n, b.add(j0), c.add(j0)),
+                        2 => row::<2, 0>(bits, arow, n, b.add(j0), c.add(j0)),
+                        _ => row::<1, 0>(bits, arow, n, b.add(j0), c.add(j0)),
                     }
                     j0 += cols;
                 }
             }
-            if vec_cols < n {
-                row_tail(
-                    n - vec_cols,
-                    bits,
-                    arow,
-                    n,
-                    b.add(vec_cols),
-                    c.add(vec_cols),
-                );
+            let (bt, ct) = (b.add(vec_cols), c.add(vec_cols));
+            match n - vec_cols {
+                0 => {}
+                1 => row::<0, 1>(bits, arow, n, bt, ct),
+                2 => row::<0, 2>(bits, arow, n, bt, ct),
+                _ => row::<0, 3>(bits, arow, n, bt, ct),
             }
         }
     }
 
-    /// The last `width` (1–3) columns of a row, in one v128 whose other lanes hold zeros and
-    /// are never stored: loads and stores touch only the row's own values.
+    /// `width` (1–3) values from `at` in the low lanes of a v128, the others zero: loads touch
+    /// only those values.
     ///
     /// # Safety
-    /// As [`row`], with `width` columns inside `c` and every `b` row.
+    /// `at` holds `width` values.
     #[inline(always)]
-    unsafe fn row_tail(
-        width: usize,
-        mut bits: u64,
-        arow: *const f32,
-        n: usize,
-        b: *const f32,
-        c: *mut f32,
-    ) {
-        // SAFETY (whole body): each load and store covers `width` values at most.
+    unsafe fn load_partial(width: usize, at: *const f32) -> v128 {
+        // SAFETY: each load covers `width` values at most.
         unsafe {
-            let load = |at: *const f32| match width {
+            match width {
                 1 => v128_load32_zero(at as *const u32),
                 2 => v128_load64_zero(at as *const u64),
                 _ => v128_load32_lane::<2>(
                     v128_load64_zero(at as *const u64),
                     at.add(2) as *const u32,
                 ),
-            };
-            let mut acc = load(c);
-            while bits != 0 {
-                let p = bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                acc = f32x4_add(
-                    acc,
-                    f32x4_mul(f32x4_splat(*arow.add(p)), load(b.add(p * n))),
-                );
             }
+        }
+    }
+
+    /// Stores the low `width` (1–3) lanes of `v` at `at`.
+    ///
+    /// # Safety
+    /// `at` has room for `width` values.
+    #[inline(always)]
+    unsafe fn store_partial(width: usize, v: v128, at: *mut f32) {
+        // SAFETY: each store covers `width` values at most.
+        unsafe {
             match width {
-                1 => v128_store32_lane::<0>(acc, c as *mut u32),
-                2 => v128_store64_lane::<0>(acc, c as *mut u64),
+                1 => v128_store32_lane::<0>(v, at as *mut u32),
+                2 => v128_store64_lane::<0>(v, at as *mut u64),
                 _ => {
-                    v128_store64_lane::<0>(acc, c as *mut u64);
-                    v128_store32_lane::<2>(acc, c.add(2) as *mut u32);
+                    v128_store64_lane::<0>(v, at as *mut u64);
+                    v128_store32_lane::<2>(v, at.add(2) as *mut u32);
                 }
             }
         }
     }
 
-    /// `4·W` columns of one output row (`c`, and `b` row 0, start at its first column): the
-    /// terms for the set bits of `bits`, in ascending order.
+    /// `4·W` columns of one output row (`c`, and `b` row 0, start at its first column), and
+    /// with `T` > 0 a last partial vector of `T` more columns (zero-padded, see
+    /// [`load_partial`]): the terms for the set bits of `bits`, in ascending order.
     ///
     /// # Safety
-    /// As [`row_all`], with the columns inside `c` and every `b` row.
+    /// As [`row_all`], with the `4·W + T` columns inside `c` and every `b` row.
     #[inline(always)]
-    unsafe fn row<const W: usize>(
+    unsafe fn row<const W: usize, const T: usize>(
         mut bits: u64,
         arow: *const f32,
         n: usize,
@@ -653,6 +648,12 @@ mod simd128 {
         unsafe {
             let mut acc: [v128; W] =
                 std::array::from_fn(|g| v128_load(c.add(4 * g) as *const v128));
+            let ct = c.add(4 * W);
+            let mut tail = if T > 0 {
+                load_partial(T, ct)
+            } else {
+                f32x4_splat(0.0)
+            };
             while bits != 0 {
                 let p = bits.trailing_zeros() as usize;
                 bits &= bits - 1;
@@ -662,9 +663,15 @@ mod simd128 {
                     let bv = v128_load(bp.add(4 * g) as *const v128);
                     *acc = f32x4_add(*acc, f32x4_mul(av, bv));
                 }
+                if T > 0 {
+                    tail = f32x4_add(tail, f32x4_mul(av, load_partial(T, bp.add(4 * W))));
+                }
             }
             for (g, acc) in acc.iter().enumerate() {
                 v128_store(c.add(4 * g) as *mut v128, *acc);
+            }
+            if T > 0 {
+                store_partial(T, tail, ct);
             }
         }
     }
