@@ -430,7 +430,8 @@ mod avx512 {
 }
 
 /// wasm simd128: a row's columns in up to six v128 (24 columns) per walk over its nonzero
-/// terms, columns past a multiple of 4 one at a time; narrow products put 4 rows in the lanes.
+/// terms, the last 1–3 columns in one zero-padded v128; narrow products put 4 rows per v128, 8
+/// or 16 rows at a time.
 /// Engines map v128 to the host's 16 xmm registers and keep some for themselves: with eight
 /// accumulators V8 spilled two to the stack, six stay in registers (64³: 56 → 36 µs on node).
 /// The exception is the 32- and 64-column rows, compiled with `n` a constant: there eight
@@ -537,6 +538,8 @@ mod simd128 {
                 64 => row_n::<64>(bits, arow, n, b, c),
                 32 => row_n::<32>(bits, arow, n, b, c),
                 // The ensemble's action gradient: 8 columns and a 2-column tail in one walk.
+                // Merging the tail into the last block for every width instead (row_n choosing
+                // `row::<W, T>`) measured 5–11% slower on this product, so only 10 gets it.
                 10 => row::<2, 2>(bits, arow, n, b, c),
                 _ => row_n::<0>(bits, arow, n, b, c),
             }
@@ -881,7 +884,7 @@ mod simd128 {
 }
 
 multiversion! {
-    /// [`transpose`] without AVX-512 (and in wasm): 8×8 blocks, which LLVM turns into register
+    /// [`transpose`] without AVX-512 or wasm simd128: 8×8 blocks, which LLVM turns into register
     /// shuffles instead of one strided scalar store per element.
     fn transpose_blocks(rows: usize, cols: usize, src: &[f32], dst: &mut [f32]) {
         const B: usize = 8;
@@ -919,7 +922,8 @@ multiversion! {
 
 /// `dst[cols×rows] = srcᵀ` for `src` stored `[rows×cols]`: the backward pass transposes weights
 /// so `δ·Wᵀ` runs through the row kernels. With AVX-512 each destination row is gathered 16
-/// values at a time (a 64×64 transpose: ~3 → under 1 µs); elsewhere 8×8 blocks.
+/// values at a time (a 64×64 transpose: ~3 → under 1 µs); in wasm 4×4 blocks of v128 shuffles;
+/// elsewhere 8×8 blocks.
 ///
 /// # Panics
 /// If a slice is shorter than `rows·cols`.
