@@ -139,3 +139,128 @@ fn simd128_finiteness_check_finds_every_nan_and_infinity() {
     }
     assert!(net.all_finite());
 }
+
+#[wasm_bindgen_test]
+fn simd128_adam_follows_the_scalar_rule_bit_for_bit() {
+    use ensemble_racer::nn::Adam;
+    // 23 parameters: five groups of four and a 3-value tail. The gradients sit on both sides of
+    // the 1e-18 flush threshold, include subnormals, zeros of both signs, NaN and infinities, and
+    // then stop, so the moments decay through the smallest-normal flush.
+    let n = 23;
+    let special = [
+        1e-18,
+        -1e-18,
+        1.0000001e-18,
+        9.999999e-19,
+        f32::MIN_POSITIVE / 3.0,
+        -0.0,
+        0.0,
+        f32::NAN,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        3e-3,
+        -7.5,
+    ];
+    let mut rng = Rng::new(23);
+    // Every other parameter starts at 0, where steps far below a weight's rounding still show.
+    let mut params: Vec<f32> = (0..n)
+        .map(|i| {
+            if i % 2 == 0 {
+                0.0
+            } else {
+                rng.uniform_f32(-1.0, 1.0)
+            }
+        })
+        .collect();
+    let mut want = params.clone();
+    let (mut m, mut v) = (vec![0.0f32; n], vec![0.0f32; n]);
+    let (b1, b2, eps, lr) = (0.9f32, 0.999f32, 1e-8f32, 1e-3f32);
+    let (mut b1t, mut b2t) = (1.0f32, 1.0f32);
+    let mut opt = Adam::new(n, lr).unwrap();
+    for step in 0..900 {
+        let g: Vec<f32> = (0..n)
+            .map(|i| match step {
+                0..=2 => special[(i + step) % special.len()],
+                // Odd parameters: ordinary gradients; even ones: tiny ones whose moments
+                // later decay through the smallest normal number.
+                3..=40 if i % 2 == 1 => rng.uniform_f32(-1.0, 1.0) * 1e-3,
+                3..=40 => rng.uniform_f32(-1.0, 1.0) * 1e-17,
+                _ => 0.0,
+            })
+            .collect();
+        opt.step(&mut params, &g).unwrap();
+        b1t *= b1;
+        b2t *= b2;
+        let (c1, c2) = (1.0 / (1.0 - b1t), 1.0 / (1.0 - b2t));
+        let flush = |x: f32, tiny: f32| if x.abs() < tiny { 0.0 } else { x };
+        for i in 0..n {
+            let gi = flush(g[i], 1e-18);
+            m[i] = flush(b1 * m[i] + (1.0 - b1) * gi, f32::MIN_POSITIVE);
+            v[i] = flush(b2 * v[i] + (1.0 - b2) * gi * gi, f32::MIN_POSITIVE);
+            want[i] -= lr * (m[i] * c1) / ((v[i] * c2).sqrt() + eps);
+        }
+        let (got_m, got_v) = opt.moments();
+        for (what, got, exp) in [
+            ("parameter", &params, &want),
+            ("m", &got_m.to_vec(), &m),
+            ("v", &got_v.to_vec(), &v),
+        ] {
+            for i in 0..n {
+                let (got, exp) = (got[i], exp[i]);
+                assert!(
+                    got.to_bits() == exp.to_bits() || (got.is_nan() && exp.is_nan()),
+                    "step {step}, {what} {i}: {got} against {exp}"
+                );
+            }
+        }
+    }
+    // Parameters that never met a NaN or an infinity are still finite numbers.
+    assert!(want.iter().any(|w| w.is_finite()));
+}
+
+#[wasm_bindgen_test]
+fn simd128_bias_gradient_adds_each_columns_rows_in_order() {
+    use ensemble_racer::nn::{Activation, Dense};
+    let mut rng = Rng::new(24);
+    // Widths through every block size (6, 4, 2 and 1 vectors) and the 1–3-column tail.
+    for &(in_dim, out_dim, batch) in &[
+        (3, 64, 64),
+        (2, 32, 64),
+        (4, 10, 17),
+        (1, 27, 5),
+        (2, 3, 9),
+        (5, 1, 64),
+        (2, 41, 1),
+    ] {
+        let mut layer = Dense::new(in_dim, out_dim, Activation::Identity);
+        let params: Vec<f32> = (0..layer.param_len())
+            .map(|_| rng.uniform_f32(-1.0, 1.0))
+            .collect();
+        let x: Vec<f32> = (0..batch * in_dim)
+            .map(|_| rng.uniform_f32(-1.0, 1.0))
+            .collect();
+        layer.forward(&params, &x, &[], batch).unwrap();
+        // Gradients of mixed magnitude, so the sum's value depends on the order of its terms.
+        let grad_out: Vec<f32> = (0..batch * out_dim)
+            .map(|i| rng.uniform_f32(-1.0, 1.0) * if i % 3 == 0 { 1e7 } else { 1.0 })
+            .collect();
+        let mut grads: Vec<f32> = (0..layer.param_len())
+            .map(|_| rng.uniform_f32(-1.0, 1.0))
+            .collect();
+        let db_start = grads[in_dim * out_dim..].to_vec();
+        layer
+            .backward(&params, Some(&mut grads), &x, &[], &grad_out, batch, None)
+            .unwrap();
+        for j in 0..out_dim {
+            let mut s = db_start[j];
+            for r in 0..batch {
+                s += grad_out[r * out_dim + j];
+            }
+            assert_eq!(
+                grads[in_dim * out_dim + j].to_bits(),
+                s.to_bits(),
+                "{in_dim}×{out_dim}, batch {batch}: bias column {j}"
+            );
+        }
+    }
+}

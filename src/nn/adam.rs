@@ -44,6 +44,11 @@ impl Adam {
         self.lr
     }
 
+    /// The first and second moment estimates `m` and `v`, one per parameter.
+    pub fn moments(&self) -> (&[f32], &[f32]) {
+        (&self.m, &self.v)
+    }
+
     /// One descent step `params -= lr · m̂ / (√v̂ + ε)` for the gradients `grads`.
     pub fn step(&mut self, params: &mut [f32], grads: &[f32]) -> Result<(), NnError> {
         if params.len() != self.m.len() || grads.len() != self.m.len() {
@@ -60,6 +65,8 @@ impl Adam {
         let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
         let c1 = 1.0 / (1.0 - self.beta1_t);
         let c2 = 1.0 / (1.0 - self.beta2_t);
+        #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+        let adam_kernel = simd128::adam_kernel;
         adam_kernel(
             &mut params[..n],
             &grads[..n],
@@ -92,6 +99,71 @@ multiversion! {
             v[i] = flush(b2 * v[i] + (1.0 - b2) * gi * gi, f32::MIN_POSITIVE);
             p[i] -= lr * (m[i] * c1) / ((v[i] * c2).sqrt() + eps);
         }
+    }
+}
+
+/// wasm: the same update four parameters at a time, each lane rounding exactly as the scalar
+/// kernel. LLVM vectorises the scalar loop, but its `|x|` becomes `f32x4.abs`, which V8 builds
+/// from a fresh constant mask three times per vector, and the loop counter spills: about 55 x86
+/// instructions per four parameters. Here the mask is computed once and hidden from LLVM, and the
+/// flush compares magnitudes as integers (equal to the float comparison for every input,
+/// NaN included: a NaN's magnitude bits exceed any finite threshold's, so it is kept).
+#[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+mod simd128 {
+    use std::arch::wasm32::{
+        f32x4_add, f32x4_div, f32x4_mul, f32x4_splat, f32x4_sqrt, f32x4_sub, i32x4_lt, u32x4_splat,
+        v128, v128_and, v128_andnot, v128_load, v128_store,
+    };
+
+    /// As the scalar `adam_kernel`.
+    pub(super) fn adam_kernel(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], k: [f32; 6]) {
+        let [b1, b2, eps, c1, c2, lr] = k;
+        let n = p.len().min(g.len()).min(m.len()).min(v.len());
+        let quads = n / 4;
+        // Not a constant to LLVM, so it stays an integer `and` instead of becoming `f32x4.abs`.
+        let magnitude = std::hint::black_box(u32x4_splat(0x7fff_ffff));
+        let tiny_g = u32x4_splat(1e-18f32.to_bits());
+        let tiny_m = u32x4_splat(f32::MIN_POSITIVE.to_bits());
+        // `x`, or 0 where |x| < the threshold whose bits are `tiny`.
+        let flush = |x: v128, tiny: v128| v128_andnot(x, i32x4_lt(v128_and(x, magnitude), tiny));
+        let (b1v, nb1) = (f32x4_splat(b1), f32x4_splat(1.0 - b1));
+        let (b2v, nb2) = (f32x4_splat(b2), f32x4_splat(1.0 - b2));
+        let (epsv, c1v, c2v, lrv) = (
+            f32x4_splat(eps),
+            f32x4_splat(c1),
+            f32x4_splat(c2),
+            f32x4_splat(lr),
+        );
+        let (pp, gp, mp, vp) = (p.as_mut_ptr(), g.as_ptr(), m.as_mut_ptr(), v.as_mut_ptr());
+        for q in 0..quads {
+            // SAFETY: 4·q + 3 < n, the length of every slice; v128 loads and stores need no
+            // alignment.
+            unsafe {
+                let at = 4 * q;
+                let gi = flush(v128_load(gp.add(at) as *const v128), tiny_g);
+                let mi = v128_load(mp.add(at) as *const v128);
+                let mi = flush(f32x4_add(f32x4_mul(b1v, mi), f32x4_mul(nb1, gi)), tiny_m);
+                v128_store(mp.add(at) as *mut v128, mi);
+                let vi = v128_load(vp.add(at) as *const v128);
+                let g2 = f32x4_mul(f32x4_mul(nb2, gi), gi);
+                let vi = flush(f32x4_add(f32x4_mul(b2v, vi), g2), tiny_m);
+                v128_store(vp.add(at) as *mut v128, vi);
+                let step = f32x4_div(
+                    f32x4_mul(lrv, f32x4_mul(mi, c1v)),
+                    f32x4_add(f32x4_sqrt(f32x4_mul(vi, c2v)), epsv),
+                );
+                let pi = v128_load(pp.add(at) as *const v128);
+                v128_store(pp.add(at) as *mut v128, f32x4_sub(pi, step));
+            }
+        }
+        let done = 4 * quads;
+        super::adam_kernel(
+            &mut p[done..n],
+            &g[done..n],
+            &mut m[done..n],
+            &mut v[done..n],
+            k,
+        );
     }
 }
 

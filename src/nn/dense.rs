@@ -63,10 +63,74 @@ multiversion! {
 
 multiversion! {
     /// `db += Σ_rows delta[row]`, rows of width `db.len()` (the bias gradient).
+    #[cfg_attr(all(target_arch = "wasm32", target_feature = "simd128"), allow(dead_code))]
     fn add_row_sums(delta: &[f32], db: &mut [f32]) {
         let w = db.len();
         for row in delta.chunks_exact(w) {
             db.iter_mut().zip(row).for_each(|(d, &v)| *d += v);
+        }
+    }
+}
+
+/// wasm: the bias gradient with the column sums in registers across all rows. LLVM's
+/// vectorised loop loads, adds and stores `db` for every row (V8: about three times the
+/// instructions). Each column still adds its rows in order, so results are the same.
+#[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+mod simd128 {
+    use std::arch::wasm32::{f32x4_add, v128, v128_load, v128_store};
+
+    /// As the scalar `add_row_sums`.
+    pub(super) fn add_row_sums(delta: &[f32], db: &mut [f32]) {
+        let w = db.len();
+        if w == 0 {
+            return;
+        }
+        let rows = delta.len() / w;
+        let vec_cols = w - w % 4;
+        let mut j0 = 0;
+        // Six v128 sums and six loads stay within the 15 xmm registers V8 hands out.
+        while j0 + 24 <= vec_cols {
+            sum_block::<6>(delta, rows, w, j0, db);
+            j0 += 24;
+        }
+        for (width, cols) in [(4, 16), (2, 8), (1, 4)] {
+            if j0 + cols <= vec_cols {
+                match width {
+                    4 => sum_block::<4>(delta, rows, w, j0, db),
+                    2 => sum_block::<2>(delta, rows, w, j0, db),
+                    _ => sum_block::<1>(delta, rows, w, j0, db),
+                }
+                j0 += cols;
+            }
+        }
+        for j in vec_cols..w {
+            let mut s = db[j];
+            for r in 0..rows {
+                s += delta[r * w + j];
+            }
+            db[j] = s;
+        }
+    }
+
+    /// Columns `j0..j0 + 4·W` of `db` plus those columns of each of `rows` rows of `delta`.
+    #[inline(always)]
+    fn sum_block<const W: usize>(delta: &[f32], rows: usize, w: usize, j0: usize, db: &mut [f32]) {
+        assert!(j0 + 4 * W <= w && rows * w <= delta.len() && w <= db.len());
+        let (d, b) = (delta.as_ptr(), db.as_mut_ptr());
+        // SAFETY: the assert keeps every block inside `db` and inside each row of `delta`;
+        // v128 loads and stores need no alignment.
+        unsafe {
+            let mut acc: [v128; W] =
+                std::array::from_fn(|g| v128_load(b.add(j0 + 4 * g) as *const v128));
+            for r in 0..rows {
+                let row = d.add(r * w + j0);
+                for (g, acc) in acc.iter_mut().enumerate() {
+                    *acc = f32x4_add(*acc, v128_load(row.add(4 * g) as *const v128));
+                }
+            }
+            for (g, acc) in acc.iter().enumerate() {
+                v128_store(b.add(j0 + 4 * g) as *mut v128, *acc);
+            }
         }
     }
 }
@@ -222,6 +286,9 @@ impl Dense {
             if e > 0 {
                 gemm_tn_acc(e, batch, out_dim, extra, delta, dw_extra);
             }
+            #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+            simd128::add_row_sums(delta, db);
+            #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
             add_row_sums(delta, db);
         }
         if let Some(cols) = grad_in_cols {
