@@ -181,17 +181,36 @@ fn row_bits(row: &[f32]) -> u64 {
     }
     // For wasm, LLVM vectorises the loop above two values at a time through i64 lanes and lane
     // extracts; a compare and a `bitmask` take four at once (the products whose `A` is not
-    // transposed: 12–25% faster on node).
+    // transposed: 12–25% faster on node), and narrowing four compares to bytes takes sixteen
+    // (14 instructions per 16 values instead of 20: 64×64×64 about 5% faster).
     #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
     {
-        use std::arch::wasm32::{f32x4_ne, f32x4_splat, i32x4_bitmask, v128, v128_load};
+        use std::arch::wasm32::{
+            f32x4_ne, f32x4_splat, i16x8_narrow_i32x4, i32x4_bitmask, i8x16_bitmask,
+            i8x16_narrow_i16x8, v128, v128_load,
+        };
+        let zero = f32x4_splat(0.0);
+        // Sixteen values per bitmask: the four compares' lanes (all ones or zero) narrowed to
+        // bytes keep their value, so the byte mask is the 16 nonzero bits in order.
+        let mut sixteens = row.chunks_exact(16);
+        let mut base = 0;
+        for block in sixteens.by_ref() {
+            let p = block.as_ptr() as *const v128;
+            // SAFETY: `block` holds 16 values; v128 loads need no alignment.
+            let [n0, n1, n2, n3] =
+                std::array::from_fn(|q| f32x4_ne(unsafe { v128_load(p.add(q)) }, zero));
+            let bytes = i8x16_narrow_i16x8(i16x8_narrow_i32x4(n0, n1), i16x8_narrow_i32x4(n2, n3));
+            bits |= u64::from(i8x16_bitmask(bytes)) << base;
+            base += 16;
+        }
+        let row = sixteens.remainder();
         let mut quads = row.chunks_exact(4);
         for (g, quad) in quads.by_ref().enumerate() {
             // SAFETY: `quad` holds 4 values; v128 loads need no alignment.
             let v = unsafe { v128_load(quad.as_ptr() as *const v128) };
-            bits |= u64::from(i32x4_bitmask(f32x4_ne(v, f32x4_splat(0.0)))) << (4 * g);
+            bits |= u64::from(i32x4_bitmask(f32x4_ne(v, zero))) << (base + 4 * g);
         }
-        let done = row.len() - quads.remainder().len();
+        let done = base + row.len() - quads.remainder().len();
         for (q, &v) in quads.remainder().iter().enumerate() {
             bits |= ((v != 0.0) as u64) << (done + q);
         }
