@@ -264,3 +264,63 @@ fn simd128_bias_gradient_adds_each_columns_rows_in_order() {
         }
     }
 }
+
+/// The bit patterns `tanh_in_place` is checked on: a sweep of every 4099th pattern (both signs,
+/// NaNs and infinities included) and every pattern within 300 of each threshold of libm's
+/// `tanhf` and of the `expm1f` arguments it produces.
+fn tanh_test_values() -> Vec<f32> {
+    let mut bits: Vec<u32> = (0..=u32::MAX).step_by(4099).collect();
+    let mut edges: Vec<u32> = vec![
+        0x4120_0000,
+        0x3f0c_9f54,
+        0x3e82_c578,
+        0x0080_0000,
+        0x7f80_0000,
+    ];
+    // expm1f(±2|x|) thresholds, as |x|: |z| > ln2/2, |z| < 1.5·ln2, |z| < 2^-25.
+    for z in [0x3eb1_7218u32, 0x3f85_1592, 0x3300_0000] {
+        edges.push(z - 0x0080_0000);
+    }
+    // Where k = round(2|x| / ln2) steps from n − 1 to n (k = 23 changes expm1f's formula).
+    for n in 2..30 {
+        edges.push(((n as f32 - 0.5) * std::f32::consts::LN_2 / 2.0).to_bits());
+    }
+    for e in edges {
+        for d in 0..600u32 {
+            let b = (e + d).wrapping_sub(300);
+            bits.push(b);
+            bits.push(b | 0x8000_0000);
+        }
+    }
+    bits.extend([
+        0,
+        0x8000_0000,
+        1,
+        0x8000_0001,
+        0x7f7f_ffff,
+        0xff7f_ffff,
+        0x7fc0_0000,
+    ]);
+    // A length of 4n + 3, so the scalar tail runs too.
+    while bits.len() % 4 != 3 {
+        bits.push(0x3f00_0000);
+    }
+    bits.into_iter().map(f32::from_bits).collect()
+}
+
+#[wasm_bindgen_test]
+fn simd128_tanh_is_libm_tanhf_bit_for_bit() {
+    use ensemble_racer::nn::tanh::tanh_in_place;
+    let values = tanh_test_values();
+    assert_eq!(values.len() % 4, 3);
+    let mut got = values.clone();
+    tanh_in_place(&mut got);
+    for (&x, &y) in values.iter().zip(&got) {
+        let want = libm::tanhf(x);
+        assert!(
+            y.to_bits() == want.to_bits() || (y.is_nan() && want.is_nan()),
+            "tanh({x:e} = {:#010x}) = {y:e}, libm says {want:e}",
+            x.to_bits()
+        );
+    }
+}

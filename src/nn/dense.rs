@@ -30,7 +30,7 @@ impl Activation {
             // for NaN and for −0 (as +0 here); a zero input is skipped by the next product
             // whatever its sign, so results do not change.
             Activation::Relu => relu(y),
-            Activation::Tanh => y.iter_mut().for_each(|v| *v = libm::tanhf(*v)),
+            Activation::Tanh => super::tanh::tanh_in_place(y),
         }
     }
 
