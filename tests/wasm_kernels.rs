@@ -201,9 +201,9 @@ fn simd128_adam_follows_the_scalar_rule_bit_for_bit() {
         }
         let (got_m, got_v) = opt.moments();
         for (what, got, exp) in [
-            ("parameter", &params, &want),
-            ("m", &got_m.to_vec(), &m),
-            ("v", &got_v.to_vec(), &v),
+            ("parameter", &params[..], &want[..]),
+            ("m", got_m, &m[..]),
+            ("v", got_v, &v[..]),
         ] {
             for i in 0..n {
                 let (got, exp) = (got[i], exp[i]);

@@ -530,7 +530,8 @@ impl CnnActor {
         self.pre.clear();
         self.pre.extend_from_slice(pre);
         self.out.clear();
-        self.out.extend(pre.iter().map(|&v| libm::tanhf(v)));
+        self.out.extend_from_slice(pre);
+        crate::nn::tanh::tanh_in_place(&mut self.out);
         Ok(&self.out)
     }
 

@@ -1,7 +1,8 @@
 //! `tanh` over a slice, bit-identical to `libm::tanhf` element by element.
 //!
-//! Natively this is `libm::tanhf` per element. In wasm, V8 runs libm's scalar `tanhf` and the
-//! `expm1f` it calls at ~20 ns a value (the actor's output layer: 2% of a DDPG update), so four
+//! Used by the sensor nets' tanh layers and the CNN actor's output. Natively this is
+//! `libm::tanhf` per element. In wasm, V8 runs libm's scalar `tanhf` and the `expm1f` it calls
+//! at ~20 ns a value (the actor's output layer: 2% of a DDPG update), so four
 //! values at a time go through the same algorithm written with v128 lanes: every branch of
 //! `tanhf` and of `expm1f` (for the arguments `tanhf` gives it) is computed in every lane and the
 //! lane's own branch selected, each with the same f32 operations in the same order. The wasm
