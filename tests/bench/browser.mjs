@@ -1,12 +1,13 @@
-// `make bench-browser`: `racer bench learn` inside wasm in headless Chromium (the playground's own
-// build in www/pkg, on a page's main thread), as one JSON line per run.
-// Usage: node tests/bench/browser.mjs [seconds] [runs]
+// `make bench-browser`: the `racer bench` numbers inside wasm in headless Chromium (the
+// playground's own build in www/pkg, on a page's main thread), one JSON line per run.
+// Usage: node tests/bench/browser.mjs [seconds] [runs] [all|env|learn]
 import { startBrowser, startServer } from "../e2e/harness.mjs";
 
 const seconds = Number(process.argv[2] ?? 4);
 const runs = Number(process.argv[3] ?? 1);
-if (!(seconds > 0) || !(Number.isInteger(runs) && runs > 0)) {
-  console.error("usage: node tests/bench/browser.mjs [seconds > 0] [runs ≥ 1]");
+const what = process.argv[4] ?? "all";
+if (!(seconds > 0) || !(Number.isInteger(runs) && runs > 0) || !["all", "env", "learn"].includes(what)) {
+  console.error("usage: node tests/bench/browser.mjs [seconds > 0] [runs ≥ 1] [all|env|learn]");
   process.exit(2);
 }
 
@@ -16,14 +17,17 @@ try {
   const page = await browser.newPage();
   // Any same-origin page will do; the directory listing loads no script of its own.
   await page.goto(`${server.url}agents/`);
-  const version = await page.evaluate(() => navigator.userAgent);
+  const chrome = (await page.evaluate(() => navigator.userAgent)).match(/Chrome\/[\d.]+/)?.[0];
   for (let r = 0; r < runs; r++) {
-    const line = await page.evaluate(async (seconds) => {
+    const result = await page.evaluate(async ({ seconds, what }) => {
       const wasm = await import("/pkg/ensemble_racer.js");
       await wasm.default();
-      return wasm.benchLearn(seconds);
-    }, seconds);
-    console.log(JSON.stringify({ ...JSON.parse(line), browser: version.match(/Chrome\/[\d.]+/)?.[0] }));
+      return {
+        ...(what === "learn" ? {} : JSON.parse(wasm.benchEnv(seconds))),
+        ...(what === "env" ? {} : JSON.parse(wasm.benchLearn(seconds))),
+      };
+    }, { seconds, what });
+    console.log(JSON.stringify({ ...result, browser: chrome }));
   }
   // The listing page's favicon request is the browser's own, not the benchmark's.
   const errors = browser.errors.filter((e) => !e.includes("/favicon.ico"));
