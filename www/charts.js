@@ -61,9 +61,13 @@ function context(canvas) {
 
 /**
  * One panel: axes, title, and series [{ xs, ys, colour, width, dots }] in a box of the canvas.
- * `xRange`/`yRange` fix the axes (else fitted to the data).
+ * `xRange`/`yRange` fix the axes (else fitted to the data, with a margin). The labels name the
+ * data's own extremes where the axis is fitted (the first and last episode, the lowest and
+ * highest value), at their positions, and the ends of a fixed axis; `yLabels` [lo, hi] names
+ * other values instead (a padded fixed axis), `xWhole` writes x as whole numbers. An `empty`
+ * panel shows its message and no numbers.
  */
-function panel(ctx, box, title, series, { xRange, yRange, zeroLine, empty } = {}) {
+function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, empty, xWhole } = {}) {
   const { x, y, w, h } = box;
   const left = x + 38;
   const right = x + w - 6;
@@ -85,13 +89,26 @@ function panel(ctx, box, title, series, { xRange, yRange, zeroLine, empty } = {}
   ctx.strokeRect(left, top, right - left, bottom - top);
   ctx.fillStyle = MUTED;
   ctx.font = "11px system-ui, sans-serif";
+  if (empty) {
+    ctx.textAlign = "center";
+    ctx.fillText(empty, (left + right) / 2, (top + bottom) / 2);
+    ctx.textAlign = "left";
+    return;
+  }
   ctx.textAlign = "right";
-  ctx.fillText(fmt(y1), left - 4, top + 9);
-  ctx.fillText(fmt(y0), left - 4, bottom);
+  const [ylo, yhi] = yLabels ?? yRange ?? (ys.length ? [Math.min(...ys), Math.max(...ys)] : [y0, y1]);
+  const [xlo, xhi] = xRange ?? [Math.min(...xs), Math.max(...xs)];
+  const fx = (v) => (xWhole ? Math.round(v).toString() : fmt(v));
+  // Each label sits at its value, kept inside the panel so it cannot collide with the title.
+  const clampY = (v) => Math.min(bottom, Math.max(top + 9, v));
+  ctx.fillText(fmt(yhi), left - 4, clampY(py(yhi) + 4));
+  if (ylo !== yhi) ctx.fillText(fmt(ylo), left - 4, clampY(py(ylo) + 4));
   ctx.textAlign = "left";
-  ctx.fillText(fmt(x0), left, bottom + 12);
-  ctx.textAlign = "right";
-  ctx.fillText(fmt(x1), right, bottom + 12);
+  ctx.fillText(fx(xlo), Math.max(left, px(xlo) - 4), bottom + 12);
+  if (xlo !== xhi) {
+    ctx.textAlign = "right";
+    ctx.fillText(fx(xhi), Math.min(right, px(xhi) + 4), bottom + 12);
+  }
   ctx.textAlign = "left";
   if (zeroLine && y0 < 0 && y1 > 0) {
     ctx.strokeStyle = GRID;
@@ -99,13 +116,6 @@ function panel(ctx, box, title, series, { xRange, yRange, zeroLine, empty } = {}
     ctx.moveTo(left, py(0));
     ctx.lineTo(right, py(0));
     ctx.stroke();
-  }
-  if (empty) {
-    ctx.fillStyle = MUTED;
-    ctx.textAlign = "center";
-    ctx.fillText(empty, (left + right) / 2, (top + bottom) / 2);
-    ctx.textAlign = "left";
-    return;
   }
   ctx.save();
   ctx.beginPath();
@@ -160,7 +170,8 @@ export function drawCurves(canvas, logs) {
         { xs, ys: movingAverage(ys), colour: AVG, width: 2 }]
       : [{ xs: [0, 1], ys: [NaN, NaN], colour: RAW }];
     panel(ctx, boxes[i], curve.title, series,
-      { zeroLine: true, xRange: logs.length ? undefined : [0, 1], empty: logs.length ? "" : "press Train" });
+      { zeroLine: true, xWhole: true, xRange: logs.length ? undefined : [0, 1],
+        empty: logs.length ? "" : "press Train" });
   });
 }
 
@@ -180,6 +191,6 @@ export function drawInsight(canvas, insight) {
     const xs = Array.from({ length: n }, (_, k) => b.lo + ((k + 0.5) * (b.hi - b.lo)) / n);
     const ys = Array.from({ length: n }, (_, k) => (b.counts[k] ? b.sums[k] / b.counts[k] : NaN));
     panel(ctx, boxes[i], p.title, [{ xs, ys, colour: AVG, width: 2 }],
-      { yRange: [-1.05, 1.05], xRange: b ? [b.lo, b.hi] : [0, 1], zeroLine: true });
+      { yRange: [-1.05, 1.05], yLabels: [-1, 1], xRange: b ? [b.lo, b.hi] : [0, 1], zeroLine: true });
   });
 }

@@ -340,7 +340,9 @@ export function mountPlayground(element, options = {}) {
     for (const v of [r.avg_reward.toFixed(0), r.avg_length.toFixed(1), `${r.avg_speed.toFixed(1)} m/s`,
       r.avg_gym_score.toFixed(1), `${(100 * r.laps_completed).toFixed(0)}%`]) row.append(el("td", { text: v }));
     table.append(row);
-    o.append(table, el("p", { class: "muted", text: `${evalLabel}: ${r.episodes} episodes · endings: ${terms}` }));
+    o.append(table, el("p", { class: "muted", text:
+      // The tracks are named: a pretrained agent's label quotes its own evaluation on tracks 0–99.
+      `${evalLabel}: ${r.episodes} episodes on tracks ${EVAL_SEED_START}–${EVAL_SEED_START + r.episodes - 1} · endings: ${terms}` }));
     o.dataset.avgLength = String(r.avg_length);
     insightCanvas.hidden = false;
     drawInsight(insightCanvas, r.insight);

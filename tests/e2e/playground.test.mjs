@@ -98,7 +98,7 @@ test("Evaluate runs the Table V metrics in the worker and draws the Fig. 4 panel
   await page.click("[data-action=evaluate]");
   await page.waitForSelector("[data-out=report][data-avg-length]", { timeout: 60_000 });
   assert.equal(await page.$eval(".er-eval progress", (p) => p.value), 1);
-  assert.match(await page.textContent("[data-out=report]"), /pretrained Sensor DDPG.*: 100 episodes · endings:/);
+  assert.match(await page.textContent("[data-out=report]"), /pretrained Sensor DDPG.*: 100 episodes on tracks 1000000–1000099 · endings:/);
   assert.ok(await redPixels(page, ".er-insight") > 50, "Fig. 4 curves are drawn");
   await screenshot(page, "evaluation");
   assert.deepEqual(ctx.browser.errors, []);
