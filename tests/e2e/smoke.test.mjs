@@ -1,6 +1,6 @@
 // The page in headless Chromium: it loads without a single console or page error, draws the track
 // in gym's colours, turns a bad seed into a message on the page rather than a crash, and the
-// keyboard drives the car in "Drive yourself".
+// keyboard drives the car in "Drive yourself"; the benchmarks `make bench-browser` runs work in a page.
 import assert from "node:assert/strict";
 import { test } from "node:test";
 import { countColours, screenshot, useServerAndBrowser } from "./harness.mjs";
@@ -92,4 +92,33 @@ test("arrow keys drive the car: gas moves it forward, left turns it", async () =
   await screenshot(page, "driving-seed-7");
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
+});
+
+test("the benchmarks behind make bench-browser run in the page and report every rate", async () => {
+  const page = await ctx.browser.newPage();
+  await page.goto(`${ctx.server.url}agents/`);
+  const out = await page.evaluate(async () => {
+    const wasm = await import("/pkg/ensemble_racer.js");
+    await wasm.default();
+    let refused = "";
+    try {
+      wasm.benchLearn(0);
+    } catch (err) {
+      refused = String(err.message ?? err);
+    }
+    return { env: JSON.parse(wasm.benchEnv(0.2)), learn: JSON.parse(wasm.benchLearn(0.3)), refused };
+  });
+  for (const key of ["env_sensor_steps_per_s", "env_pixel_steps_per_s", "reset_ms"]) {
+    assert.ok(Number.isFinite(out.env[key]) && out.env[key] > 0, `${key}: ${out.env[key]}`);
+  }
+  for (const key of ["ddpg_updates_per_s", "ensemble5_updates_per_s", "cnn_updates_per_s"]) {
+    assert.ok(Number.isFinite(out.learn[key]) && out.learn[key] > 0, `${key}: ${out.learn[key]}`);
+  }
+  assert.match(out.refused, /seconds must be > 0/);
+  await page.close();
+  // The listing page's favicon request (a 404) is the browser's own: drop it, so that the shared
+  // error list stays meaningful for the tests after this one.
+  const errors = ctx.browser.errors;
+  errors.splice(0, errors.length, ...errors.filter((e) => !e.includes("/favicon.ico")));
+  assert.deepEqual(errors, []);
 });
