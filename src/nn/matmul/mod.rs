@@ -1,0 +1,339 @@
+//! The matrix products a dense layer needs, `c += A·b` with `A` either `a` or `aᵀ`.
+//!
+//! Semantics, identical in every build: each output element is accumulated in one fixed order —
+//! shared index `p` ascending, starting from the value already in `c`, one rounded multiply and
+//! one rounded add per term, no fused multiply-add — and **a term whose `A(i, p)` is exactly zero
+//! is skipped**. Skipping changes no value (`x + 0·b = x` for finite `b`; the nets' weights are
+//! checked finite after every update) except that an accumulator holding exactly −0 keeps its
+//! sign. It is what makes these products fast: the inputs of most layers are ReLU outputs, and the
+//! gradients flowing back through a ReLU are zero wherever it was off, so about half of all terms
+//! vanish. Results are therefore bit-identical between the reference loop, AVX-512 and wasm
+//! simd128, natively and in the browser (the tests compare them).
+//!
+//! The vector kernels take one output row at a time: the row's nonzero shared indices become a
+//! bit mask, and the row's columns (up to 64 at once) stay in vector registers while the set bits
+//! are walked. Products with at most `NARROW` (4) columns (the 1- and 2-wide output layers) put 16
+//! rows in the vector lanes instead, with a lane mask doing the skipping.
+
+/// Defines `fn $name(args)` whose body is compiled twice, plain and with AVX2 (x86_64 only),
+/// the AVX2 copy being picked at run time. AVX2 without FMA only widens vectors; each lane
+/// rounds exactly as the scalar code, so results do not change.
+macro_rules! multiversion {
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $body:block) => {
+        multiversion! { $(#[$m])* $vis fn $name($($arg: $ty),*) -> () $body }
+    };
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty $body:block) => {
+        $(#[$m])* $vis fn $name($($arg: $ty),*) -> $ret {
+            #[inline(always)]
+            fn inner($($arg: $ty),*) -> $ret $body
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2($($arg: $ty),*) -> $ret {
+                inner($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU was just checked to support AVX2.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            inner($($arg),*)
+        }
+    };
+}
+pub(crate) use multiversion;
+
+/// Products with at most this many output columns use the rows-in-lanes kernel.
+const NARROW: usize = 4;
+
+/// Shared indices handled per bit mask.
+const CHUNK: usize = 64;
+
+/// `c[m×n] += a[m×k] · b[k×n]`, all row-major; terms with `a[i][p] == 0` are skipped.
+///
+/// # Panics
+/// If a slice is shorter than its stated size (the callers check shapes first).
+pub fn gemm_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    dispatch::<false>(m, k, n, a, b, c)
+}
+
+/// `c[m×n] += aᵀ · b` where `a` is stored row-major as `[k×m]` (so `aᵀ` is `[m×k]`) and `b` is
+/// `[k×n]`; terms with `a[p][i] == 0` are skipped. This is the weight-gradient product
+/// `dW += xᵀ · δ` without transposing `x`.
+///
+/// # Panics
+/// If a slice is shorter than its stated size (the callers check shapes first).
+pub fn gemm_tn_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    dispatch::<true>(m, k, n, a, b, c)
+}
+
+fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    // The vector kernels index through raw pointers: these checks are what makes that sound.
+    assert!(
+        a.len() >= m * k && b.len() >= k * n && c.len() >= m * n,
+        "gemm {m}×{k}×{n}: operands of {}, {} and {} values",
+        a.len(),
+        b.len(),
+        c.len()
+    );
+    if m == 0 || n == 0 || k == 0 {
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F and the slices hold the stated sizes.
+            unsafe { avx512::gemm::<TA>(m, k, n, a, b, c) };
+            return;
+        }
+    }
+    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+    {
+        // SAFETY: the slices hold the stated sizes.
+        unsafe { simd128::gemm::<TA>(m, k, n, a, b, c) };
+        return;
+    }
+    #[allow(unreachable_code)]
+    reference::<TA>(m, k, n, a, b, c)
+}
+
+/// `A(i, p)`: `a[i][p]`, or `a[p][i]` when `a` is stored transposed.
+#[inline(always)]
+#[cfg_attr(target_arch = "wasm32", allow(dead_code))]
+fn a_index<const TA: bool>(i: usize, p: usize, m: usize, k: usize) -> usize {
+    if TA {
+        p * m + i
+    } else {
+        i * k + p
+    }
+}
+
+multiversion! {
+    /// The semantics written plainly (compiled with AVX2 where available, which only widens the
+    /// loop over columns): the build for CPUs without AVX-512 and the tests' reference.
+    fn reference_mv(ta: bool, m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+        for i in 0..m {
+            let row = &mut c[i * n..][..n];
+            for p in 0..k {
+                let av = a[if ta { p * m + i } else { i * k + p }];
+                if av != 0.0 {
+                    for (cq, &bq) in row.iter_mut().zip(&b[p * n..][..n]) {
+                        *cq += av * bq;
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn reference<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    reference_mv(TA, m, k, n, a, b, c)
+}
+
+/// Bit `p − p0` of `masks[r]` is set where `A(i0 + r, p) ≠ 0`, for `p0 ≤ p < p1` (at most
+/// [`CHUNK`] indices) and `r < rows`. Written as plain loops over contiguous memory so each
+/// kernel's target features vectorise them, except wasm's non-transposed rows ([`row_bits`]).
+///
+/// # Safety
+/// `a` holds the `A` operand of a product with `m` rows and shared dimension `k`;
+/// `i0 + rows ≤ m`, `p1 ≤ k`, `rows ≤ masks.len()`.
+#[allow(clippy::too_many_arguments, dead_code)]
+#[inline(always)]
+unsafe fn nonzero_masks<const TA: bool>(
+    a: *const f32,
+    i0: usize,
+    rows: usize,
+    p0: usize,
+    p1: usize,
+    m: usize,
+    k: usize,
+    masks: &mut [u64],
+) {
+    let masks = &mut masks[..rows];
+    masks.fill(0);
+    // SAFETY: the slices built here lie inside `a` by the caller's contract.
+    unsafe {
+        if TA {
+            for p in p0..p1 {
+                let row = std::slice::from_raw_parts(a.add(p * m + i0), rows);
+                let bit = 1u64 << (p - p0);
+                for (mask, &v) in masks.iter_mut().zip(row) {
+                    *mask |= if v != 0.0 { bit } else { 0 };
+                }
+            }
+        } else {
+            for (r, mask) in masks.iter_mut().enumerate() {
+                let row = std::slice::from_raw_parts(a.add((i0 + r) * k + p0), p1 - p0);
+                *mask = row_bits(row);
+            }
+        }
+    }
+}
+
+/// Bit `q` is set where `row[q] ≠ 0` (`row.len() ≤ 64`).
+#[inline(always)]
+fn row_bits(row: &[f32]) -> u64 {
+    let mut bits = 0u64;
+    #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
+    for (q, &v) in row.iter().enumerate() {
+        bits |= ((v != 0.0) as u64) << q;
+    }
+    // For wasm, LLVM vectorises the loop above two values at a time through i64 lanes and lane
+    // extracts; a compare and a `bitmask` take four at once (the products whose `A` is not
+    // transposed: 12–25% faster on node), and narrowing four compares to bytes takes sixteen
+    // (14 instructions per 16 values instead of 20: 64×64×64 about 5% faster).
+    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+    {
+        use std::arch::wasm32::{
+            f32x4_ne, f32x4_splat, i16x8_narrow_i32x4, i32x4_bitmask, i8x16_bitmask,
+            i8x16_narrow_i16x8, v128, v128_load,
+        };
+        let zero = f32x4_splat(0.0);
+        // Sixteen values per bitmask: the four compares' lanes (all ones or zero) narrowed to
+        // bytes keep their value, so the byte mask is the 16 nonzero bits in order.
+        let mut sixteens = row.chunks_exact(16);
+        let mut base = 0;
+        for block in sixteens.by_ref() {
+            let p = block.as_ptr() as *const v128;
+            // SAFETY: `block` holds 16 values; v128 loads need no alignment.
+            let [n0, n1, n2, n3] =
+                std::array::from_fn(|q| f32x4_ne(unsafe { v128_load(p.add(q)) }, zero));
+            let bytes = i8x16_narrow_i16x8(i16x8_narrow_i32x4(n0, n1), i16x8_narrow_i32x4(n2, n3));
+            bits |= u64::from(i8x16_bitmask(bytes)) << base;
+            base += 16;
+        }
+        let row = sixteens.remainder();
+        let mut quads = row.chunks_exact(4);
+        for (g, quad) in quads.by_ref().enumerate() {
+            // SAFETY: `quad` holds 4 values; v128 loads need no alignment.
+            let v = unsafe { v128_load(quad.as_ptr() as *const v128) };
+            bits |= u64::from(i32x4_bitmask(f32x4_ne(v, zero))) << (base + 4 * g);
+        }
+        let done = base + row.len() - quads.remainder().len();
+        for (q, &v) in quads.remainder().iter().enumerate() {
+            bits |= ((v != 0.0) as u64) << (done + q);
+        }
+    }
+    bits
+}
+
+/// Rows whose masks are built at once.
+const MASK_ROWS: usize = 64;
+
+/// The kernels' common walk: for each chunk of [`CHUNK`] shared indices (ascending) and each row
+/// of `A`, calls `row(i, bits, p0)` where bit `p − p0` of `bits` marks a nonzero `A(i, p)`; rows
+/// with no nonzero term in the chunk are not called.
+///
+/// # Safety
+/// `a` holds the `A` operand of a product with `m` rows and shared dimension `k`.
+#[allow(dead_code)]
+#[inline(always)]
+unsafe fn for_nonzero_rows<const TA: bool>(
+    a: *const f32,
+    m: usize,
+    k: usize,
+    mut row: impl FnMut(usize, u64, usize),
+) {
+    let mut masks = [0u64; MASK_ROWS];
+    let mut p0 = 0;
+    while p0 < k {
+        let p1 = (p0 + CHUNK).min(k);
+        let mut i0 = 0;
+        while i0 < m {
+            let rows = (m - i0).min(MASK_ROWS);
+            // SAFETY: rows i0..i0+rows and indices p0..p1 are inside `a`.
+            unsafe { nonzero_masks::<TA>(a, i0, rows, p0, p1, m, k, &mut masks) };
+            for (r, &bits) in masks[..rows].iter().enumerate() {
+                if bits != 0 {
+                    row(i0 + r, bits, p0);
+                }
+            }
+            i0 += rows;
+        }
+        p0 = p1;
+    }
+}
+
+/// The AVX-512 kernels (x86_64, picked at run time).
+#[cfg(target_arch = "x86_64")]
+mod avx512;
+
+/// The wasm simd128 kernels.
+#[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+mod simd128;
+
+multiversion! {
+    /// [`transpose`] without AVX-512 or wasm simd128: 8×8 blocks, which LLVM turns into register
+    /// shuffles instead of one strided scalar store per element.
+    fn transpose_blocks(rows: usize, cols: usize, src: &[f32], dst: &mut [f32]) {
+        const B: usize = 8;
+        let (src, dst) = (&src[..rows * cols], &mut dst[..rows * cols]);
+        let mut i0 = 0;
+        while i0 + B <= rows {
+            let mut j0 = 0;
+            while j0 + B <= cols {
+                let mut blk = [[0f32; B]; B];
+                for (ii, row) in blk.iter_mut().enumerate() {
+                    row.copy_from_slice(&src[(i0 + ii) * cols + j0..][..B]);
+                }
+                for jj in 0..B {
+                    let d = &mut dst[(j0 + jj) * rows + i0..][..B];
+                    for (ii, v) in d.iter_mut().enumerate() {
+                        *v = blk[ii][jj];
+                    }
+                }
+                j0 += B;
+            }
+            for j in j0..cols {
+                for ii in 0..B {
+                    dst[j * rows + i0 + ii] = src[(i0 + ii) * cols + j];
+                }
+            }
+            i0 += B;
+        }
+        for i in i0..rows {
+            for j in 0..cols {
+                dst[j * rows + i] = src[i * cols + j];
+            }
+        }
+    }
+}
+
+/// `dst[cols×rows] = srcᵀ` for `src` stored `[rows×cols]`: the backward pass transposes weights
+/// so `δ·Wᵀ` runs through the row kernels. With AVX-512 each destination row is gathered 16
+/// values at a time (a 64×64 transpose: ~3 → under 1 µs); in wasm 4×4 blocks of v128 shuffles;
+/// elsewhere 8×8 blocks.
+///
+/// # Panics
+/// If a slice is shorter than `rows·cols`.
+pub fn transpose(rows: usize, cols: usize, src: &[f32], dst: &mut [f32]) {
+    assert!(
+        src.len() >= rows * cols && dst.len() >= rows * cols,
+        "transpose {rows}×{cols}: slices of {} and {} values",
+        src.len(),
+        dst.len()
+    );
+    #[cfg(target_arch = "x86_64")]
+    {
+        // Gather offsets are i32: only matrices below 2^31 values go this way (all of ours).
+        if std::is_x86_feature_detected!("avx512f") && rows * cols < (1 << 31) {
+            // SAFETY: AVX-512F is supported and both slices hold rows·cols values.
+            unsafe { avx512::transpose(rows, cols, src, dst) };
+            return;
+        }
+    }
+    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+    {
+        // SAFETY: both slices hold rows·cols values.
+        unsafe {
+            simd128::transpose_strided(src.as_ptr(), cols, rows, cols, dst.as_mut_ptr(), rows)
+        };
+        return;
+    }
+    #[allow(unreachable_code)]
+    transpose_blocks(rows, cols, src, dst)
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,193 @@
+//! The products against the term-by-term loop, and a throughput printout.
+
+use super::*;
+use crate::rng::Rng;
+
+/// Every term, in order, no skipping.
+fn naive<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    for i in 0..m {
+        for j in 0..n {
+            let mut s = c[i * n + j];
+            for p in 0..k {
+                s += a[a_index::<TA>(i, p, m, k)] * b[p * n + j];
+            }
+            c[i * n + j] = s;
+        }
+    }
+}
+
+/// Shapes of the paper's nets plus every edge of the kernels: narrow widths 1–4, widths
+/// that are not multiples of the vector width, more than 64 columns or shared indices, row
+/// counts that are not multiples of 16.
+const SHAPES: [(usize, usize, usize); 16] = [
+    (64, 7, 64),
+    (64, 64, 64),
+    (64, 64, 2),
+    (64, 32, 1),
+    (74, 64, 64),
+    (5, 66, 33),
+    (3, 2, 1),
+    (9, 17, 66),
+    (13, 9, 10),
+    (6, 5, 26),
+    (17, 200, 19),
+    (8, 129, 16),
+    (1, 1, 1),
+    (20, 70, 3),
+    (19, 3, 4),
+    (7, 130, 150),
+];
+
+/// Runs every kernel this build has on `a` (as `A`, or stored transposed when `TA`) and
+/// returns their results with names.
+fn all_kernels<const TA: bool>(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    b: &[f32],
+    c0: &[f32],
+) -> Vec<(&'static str, Vec<f32>)> {
+    let mut out = Vec::new();
+    let mut c = c0.to_vec();
+    dispatch::<TA>(m, k, n, a, b, &mut c);
+    out.push(("dispatch", c));
+    let mut c = c0.to_vec();
+    reference::<TA>(m, k, n, a, b, &mut c);
+    out.push(("reference", c));
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx512f") {
+        let mut c = c0.to_vec();
+        // SAFETY: AVX-512F is supported and the slices hold the stated sizes.
+        unsafe { avx512::gemm::<TA>(m, k, n, a, b, &mut c) };
+        out.push(("avx512", c));
+    }
+    out
+}
+
+fn check<const TA: bool>(zeros: f32, seed: u64) {
+    let mut rng = Rng::new(seed);
+    for &(m, k, n) in &SHAPES {
+        // A with a share of exact zeros (ReLU outputs and gradients have about half).
+        let a: Vec<f32> = (0..m * k)
+            .map(|_| {
+                if rng.uniform_f32(0.0, 1.0) < zeros {
+                    0.0
+                } else {
+                    rng.uniform_f32(-1.0, 1.0)
+                }
+            })
+            .collect();
+        let b: Vec<f32> = (0..k * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
+        let c0: Vec<f32> = (0..m * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
+        let mut want = c0.clone();
+        naive::<TA>(m, k, n, &a, &b, &mut want);
+        let want_bits: Vec<u32> = want.iter().map(|v| v.to_bits()).collect();
+        for (name, got) in all_kernels::<TA>(m, k, n, &a, &b, &c0) {
+            let got_bits: Vec<u32> = got.iter().map(|v| v.to_bits()).collect();
+            assert_eq!(
+                got_bits, want_bits,
+                "{name} ta={TA} {m}×{k}×{n} zeros={zeros}"
+            );
+        }
+    }
+}
+
+#[test]
+fn every_kernel_is_bit_identical_to_the_naive_loop() {
+    check::<false>(0.0, 5);
+    check::<true>(0.0, 6);
+}
+
+#[test]
+fn skipping_zero_terms_changes_no_result() {
+    check::<false>(0.5, 7);
+    check::<true>(0.5, 8);
+    check::<false>(0.97, 9);
+    check::<true>(1.0, 10);
+}
+
+#[test]
+fn a_nan_in_a_still_reaches_the_output() {
+    for &(m, k, n) in &SHAPES {
+        let mut a = vec![0.0f32; m * k];
+        a[(m - 1) * k] = f32::NAN; // A(m − 1, 0), not transposed
+        let b = vec![1.0f32; k * n];
+        for (name, got) in all_kernels::<false>(m, k, n, &a, &b, &vec![0.0; m * n]) {
+            assert!(
+                got[(m - 1) * n..].iter().all(|v| v.is_nan()),
+                "{name} {m}×{k}×{n}"
+            );
+            assert!(
+                got[..(m - 1) * n].iter().all(|&v| v == 0.0),
+                "{name} {m}×{k}×{n}"
+            );
+        }
+    }
+}
+
+#[test]
+fn transpose_matches_the_index_swap() {
+    let mut rng = Rng::new(11);
+    for &(m, k, _) in &SHAPES {
+        let a: Vec<f32> = (0..m * k).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
+        let mut want = vec![0.0; m * k];
+        for i in 0..m {
+            for p in 0..k {
+                want[p * m + i] = a[i * k + p];
+            }
+        }
+        let mut got = vec![0.0; m * k];
+        transpose(m, k, &a, &mut got);
+        assert_eq!(got, want, "transpose {m}×{k}");
+        let mut blocks = vec![0.0; m * k];
+        transpose_blocks(m, k, &a, &mut blocks);
+        assert_eq!(blocks, want, "transpose_blocks {m}×{k}");
+    }
+}
+
+mod speed {
+    use super::*;
+
+    fn cpu() -> f64 {
+        std::fs::read_to_string("/proc/thread-self/schedstat")
+            .ok()
+            .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+            .map_or(f64::NAN, |ns| ns * 1e-9)
+    }
+
+    /// `cargo test --release --lib nn::matmul::tests::speed -- --ignored --nocapture`: GMAC/s per shape.
+    #[test]
+    #[ignore]
+    fn print_gemm_throughput() {
+        for &(m, k, n, ta) in &[
+            (64, 64, 64, false),
+            (64, 7, 64, false),
+            (64, 66, 64, false),
+            (64, 64, 66, false),
+            (64, 64, 2, false),
+            (64, 64, 64, true),
+            (7, 64, 64, true),
+            (66, 64, 64, true),
+        ] {
+            let a = vec![0.5f32; m * k];
+            let b = vec![0.25f32; k * n];
+            let mut c = vec![0.0f32; m * n];
+            let reps = 20_000;
+            let t = cpu();
+            for _ in 0..reps {
+                if ta {
+                    gemm_tn_acc(m, k, n, &a, &b, &mut c);
+                } else {
+                    gemm_acc(m, k, n, &a, &b, &mut c);
+                }
+                std::hint::black_box(&mut c);
+            }
+            let dt = cpu() - t;
+            println!(
+                "{m}×{k}×{n} ta={ta}: {:.1} GMAC/s",
+                (m * k * n * reps) as f64 / dt * 1e-9
+            );
+        }
+    }
+}
