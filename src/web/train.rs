@@ -18,6 +18,21 @@ pub fn preset_config(method: &str) -> Result<String, JsError> {
     to_json(&TrainConfig::preset(method))
 }
 
+/// The pinned reference training run (5 bootstrap episodes) in this engine, as JSON
+/// `{"fingerprint": "…", "expected": "…"}` (16 hex digits each): `expected` is the value the
+/// native and node tests assert, so equal strings show this browser trains bit for bit what
+/// native code trains.
+#[wasm_bindgen(js_name = referenceRun)]
+pub fn reference_run() -> Result<String, JsError> {
+    use crate::train::trainer::{reference_run_fingerprint, REFERENCE_RUN_FINGERPRINT};
+    let got = reference_run_fingerprint().map_err(js_error)?;
+    Ok(serde_json::json!({
+        "fingerprint": format!("{got:016x}"),
+        "expected": format!("{REFERENCE_RUN_FINGERPRINT:016x}"),
+    })
+    .to_string())
+}
+
 /// A training run the worker advances slice by slice.
 #[wasm_bindgen]
 pub struct WasmTrainer {

@@ -1,6 +1,7 @@
 // The page in headless Chromium: it loads without a single console or page error, draws the track
 // in gym's colours, turns a bad seed into a message on the page rather than a crash, and the
-// keyboard drives the car in "Drive yourself"; the benchmarks `make bench-browser` runs work in a page.
+// keyboard drives the car in "Drive yourself"; the pinned reference training run gives native's
+// fingerprint, and the benchmarks `make bench-browser` runs work in a page.
 import assert from "node:assert/strict";
 import { test } from "node:test";
 import { countColours, screenshot, useServerAndBrowser } from "./harness.mjs";
@@ -14,6 +15,13 @@ const COLOURS = {
 const TOLERANCE = 6;
 
 const ctx = useServerAndBrowser();
+
+/** The directory listing's favicon request (a 404) is the browser's own: dropped, so that the
+ * shared error list stays meaningful for the tests after one that loads the listing. */
+function dropFaviconErrors() {
+  const errors = ctx.browser.errors;
+  errors.splice(0, errors.length, ...errors.filter((e) => !e.includes("/favicon.ico")));
+}
 
 test("the server sends wasm and modules with the MIME types browsers require", async () => {
   const wasm = await fetch(new URL("pkg/ensemble_racer_bg.wasm", ctx.server.url));
@@ -94,6 +102,21 @@ test("arrow keys drive the car: gas moves it forward, left turns it", async () =
   await page.close();
 });
 
+test("Chromium trains bit for bit what native code trains (the pinned reference run)", async () => {
+  const page = await ctx.browser.newPage();
+  await page.goto(`${ctx.server.url}agents/`);
+  const run = await page.evaluate(async () => {
+    const wasm = await import("/pkg/ensemble_racer.js");
+    await wasm.default();
+    return JSON.parse(wasm.referenceRun());
+  });
+  assert.match(run.expected, /^[0-9a-f]{16}$/);
+  assert.equal(run.fingerprint, run.expected);
+  await page.close();
+  dropFaviconErrors();
+  assert.deepEqual(ctx.browser.errors, []);
+});
+
 test("the benchmarks behind make bench-browser run in the page and report every rate", async () => {
   const page = await ctx.browser.newPage();
   await page.goto(`${ctx.server.url}agents/`);
@@ -116,9 +139,6 @@ test("the benchmarks behind make bench-browser run in the page and report every 
   }
   assert.match(out.refused, /seconds must be > 0/);
   await page.close();
-  // The listing page's favicon request (a 404) is the browser's own: drop it, so that the shared
-  // error list stays meaningful for the tests after this one.
-  const errors = ctx.browser.errors;
-  errors.splice(0, errors.length, ...errors.filter((e) => !e.includes("/favicon.ico")));
-  assert.deepEqual(errors, []);
+  dropFaviconErrors();
+  assert.deepEqual(ctx.browser.errors, []);
 });
