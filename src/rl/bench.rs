@@ -21,8 +21,13 @@ pub struct BenchLearn {
 const STATE_DIM: usize = 7;
 /// Transitions in the pre-filled replay buffer.
 const REPLAY_FILL: usize = 10_000;
-/// Untimed updates first, so buffers are sized and caches warm.
+/// Untimed updates first, at least this many, so buffers are sized and caches warm.
 const WARMUP_UPDATES: usize = 20;
+/// ... and for at least this long: a wasm engine starts in its baseline compiler and swaps in
+/// optimised code a while later. Measured in one node process and in one Chromium page, the
+/// first `benchLearn(4)` read ~9–13% below the ones after it while the warm-up was 20 updates
+/// alone (DDPG 5,252 against 5,795 and 5,803 on node).
+pub(crate) const WARMUP_SECONDS: f64 = 0.5;
 
 /// A replay buffer filled with random transitions of the given widths.
 fn random_replay(action_dim: usize, rng: &mut Rng) -> Result<ReplayBuffer, NnError> {
@@ -39,7 +44,8 @@ fn random_replay(action_dim: usize, rng: &mut Rng) -> Result<ReplayBuffer, NnErr
     Ok(buf)
 }
 
-/// Runs `update` on fresh samples for about `seconds` after a warm-up; returns updates/s.
+/// Runs `update` on fresh samples for about `seconds` after an untimed warm-up (at least
+/// [`WARMUP_UPDATES`] updates and [`WARMUP_SECONDS`]); returns updates/s.
 fn time_updates(
     seconds: f64,
     now: &dyn Fn() -> f64,
@@ -48,9 +54,12 @@ fn time_updates(
     rng: &mut Rng,
     update: &mut dyn FnMut(&Batch) -> Result<(), NnError>,
 ) -> Result<f64, NnError> {
-    for _ in 0..WARMUP_UPDATES {
+    let warmup_start = now();
+    let mut warmup = 0;
+    while warmup < WARMUP_UPDATES || now() - warmup_start < WARMUP_SECONDS {
         buf.sample(batch, rng)?;
         update(batch)?;
+        warmup += 1;
     }
     let start = now();
     let mut count = 0u64;
@@ -68,8 +77,8 @@ fn time_updates(
     }
 }
 
-/// Measures DDPG and 5-member-ensemble updates per second, giving each half of
-/// `seconds_budget`.
+/// Measures DDPG and 5-member-ensemble updates per second, timing each for half of
+/// `seconds_budget` (each also runs its untimed warm-up first).
 pub fn bench_learn(seconds_budget: f64, now: &dyn Fn() -> f64) -> Result<BenchLearn, NnError> {
     let half = (seconds_budget / 2.0).max(0.0);
     let mut rng = Rng::new(0x6265_6e63);

@@ -266,8 +266,8 @@ const BENCH_REPLAY: usize = 256;
 const BENCH_BATCH: usize = 64;
 
 /// Measures full pixel DDPG updates per second at batch 64 for about `seconds` of the clock
-/// `now` (seconds, any origin: the library has no clock so it builds for wasm), after one
-/// untimed warm-up update. One update is what training pays: sampling 3·64 frames from a
+/// `now` (seconds, any origin: the library has no clock so it builds for wasm), after an
+/// untimed warm-up of at least one update and [`crate::rl::bench::WARMUP_SECONDS`]. One update is what training pays: sampling 3·64 frames from a
 /// pixel replay pre-filled with random frames, then [`CnnDdpg::update`].
 pub fn bench_cnn_updates(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnError> {
     let mut rng = Rng::new(1);
@@ -307,7 +307,11 @@ pub fn bench_cnn_updates(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnE
         replay.sample(&mut batch, rng)?;
         learner.update(&batch).map(|_| ())
     };
+    let warmup_start = now();
     step(&mut rng)?;
+    while now() - warmup_start < super::bench::WARMUP_SECONDS {
+        step(&mut rng)?;
+    }
     let start = now();
     let mut updates = 0u64;
     loop {
