@@ -7,12 +7,26 @@ use crate::env::{Action, Env, EnvConfig};
 use crate::nn::NnError;
 use crate::rng::Rng;
 
-/// Milliseconds per `reset` (track generation with retries, car, reset step), averaged.
+/// Every benchmark's untimed warm-up lasts at least this long: a wasm engine starts in its
+/// baseline compiler and swaps in optimised code a while later. With a warm-up of 20 updates
+/// alone, the first `benchLearn(4)` in a node process read 5,252 DDPG updates/s and the next
+/// two 5,795 and 5,803 (in one Chromium page 5,028–5,276 against 5,703–5,835).
+pub(crate) const WARMUP_SECONDS: f64 = 0.5;
+
+/// Milliseconds per `reset` (track generation with retries, car, reset step), averaged, after
+/// [`WARMUP_SECONDS`] of resets.
 pub fn bench_reset_ms(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
     let mut env = match Env::new(EnvConfig::default()) {
         Ok(e) => e,
         Err(_) => return f64::NAN,
     };
+    let warmup_start = now();
+    let mut n = 0u64;
+    while now() - warmup_start < WARMUP_SECONDS {
+        // Other seeds than the timed loop's, so that one keeps generating new tracks.
+        env.reset((1 << 40) + n);
+        n += 1;
+    }
     let start = now();
     let mut n = 0u64;
     while now() - start < seconds || n == 0 {
@@ -23,7 +37,7 @@ pub fn bench_reset_ms(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
 }
 
 /// Env steps per second with the 96×96 observation rendered after every step (random actions,
-/// resets included).
+/// resets included), after [`WARMUP_SECONDS`] of the same.
 pub fn bench_env_pixels(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
     let mut env = match Env::new(EnvConfig::default()) {
         Ok(e) => e,
@@ -46,7 +60,11 @@ pub fn bench_env_pixels(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
         }
     };
     env.reset(0);
+    let warmup_start = now();
     run(500, &mut env, &mut rng);
+    while now() - warmup_start < WARMUP_SECONDS {
+        run(200, &mut env, &mut rng);
+    }
     let start = now();
     let mut n = 0u64;
     while now() - start < seconds {

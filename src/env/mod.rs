@@ -514,7 +514,8 @@ pub fn rollout_hash(seed: u64, steps: u64) -> u64 {
 }
 
 /// Sensor-only throughput, steps per second: one car, uniformly random actions from a seeded
-/// [`Rng`], resets (new seeds) included, measured for `seconds` after a warm-up. `now` returns a
+/// [`Rng`], resets (new seeds) included, measured for `seconds` after a warm-up (at least
+/// [`crate::bench::WARMUP_SECONDS`]). `now` returns a
 /// clock in seconds (the library has no clock: native passes `Instant`, wasm `performance.now`).
 pub fn bench_env_sensor(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
     let Ok(mut env) = Env::new(EnvConfig::default()) else {
@@ -538,7 +539,11 @@ pub fn bench_env_sensor(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
             }
         }
     };
+    let warmup_start = now();
     run(20_000, &mut env);
+    while now() - warmup_start < crate::bench::WARMUP_SECONDS {
+        run(10_000, &mut env);
+    }
     let start = now();
     let mut steps = 0u64;
     loop {

@@ -5,6 +5,7 @@
 use super::ddpg::{Ddpg, DdpgConfig};
 use super::ensemble::{Ensemble, EnsembleConfig};
 use super::replay::{Batch, ReplayBuffer};
+use crate::bench::WARMUP_SECONDS;
 use crate::nn::NnError;
 use crate::rng::Rng;
 
@@ -23,11 +24,6 @@ const STATE_DIM: usize = 7;
 const REPLAY_FILL: usize = 10_000;
 /// Untimed updates first, at least this many, so buffers are sized and caches warm.
 const WARMUP_UPDATES: usize = 20;
-/// ... and for at least this long: a wasm engine starts in its baseline compiler and swaps in
-/// optimised code a while later. Measured in one node process and in one Chromium page, the
-/// first `benchLearn(4)` read ~9–13% below the ones after it while the warm-up was 20 updates
-/// alone (DDPG 5,252 against 5,795 and 5,803 on node).
-pub(crate) const WARMUP_SECONDS: f64 = 0.5;
 
 /// A replay buffer filled with random transitions of the given widths.
 fn random_replay(action_dim: usize, rng: &mut Rng) -> Result<ReplayBuffer, NnError> {

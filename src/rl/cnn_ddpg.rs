@@ -267,7 +267,8 @@ const BENCH_BATCH: usize = 64;
 
 /// Measures full pixel DDPG updates per second at batch 64 for about `seconds` of the clock
 /// `now` (seconds, any origin: the library has no clock so it builds for wasm), after an
-/// untimed warm-up of at least one update and [`crate::rl::bench::WARMUP_SECONDS`]. One update is what training pays: sampling 3·64 frames from a
+/// untimed warm-up of at least one update and [`crate::bench::WARMUP_SECONDS`]. One update is
+/// what training pays: sampling 3·64 frames from a
 /// pixel replay pre-filled with random frames, then [`CnnDdpg::update`].
 pub fn bench_cnn_updates(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnError> {
     let mut rng = Rng::new(1);
@@ -309,7 +310,7 @@ pub fn bench_cnn_updates(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnE
     };
     let warmup_start = now();
     step(&mut rng)?;
-    while now() - warmup_start < super::bench::WARMUP_SECONDS {
+    while now() - warmup_start < crate::bench::WARMUP_SECONDS {
         step(&mut rng)?;
     }
     let start = now();
