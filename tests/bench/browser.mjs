@@ -1,7 +1,7 @@
 // `make bench-browser`: the `racer bench` numbers inside wasm in headless Chromium (the
 // playground's own build in www/pkg, on a page's main thread), one JSON line per run.
 // Usage: node tests/bench/browser.mjs [seconds] [runs] [all|env|learn]
-import { startBrowser, startServer } from "../e2e/harness.mjs";
+import { inFacadePage, startBrowser, startServer } from "../e2e/harness.mjs";
 
 const seconds = Number(process.argv[2] ?? 4);
 const runs = Number(process.argv[3] ?? 1);
@@ -14,24 +14,16 @@ if (!(seconds > 0) || !(Number.isInteger(runs) && runs > 0) || !["all", "env", "
 const server = await startServer();
 const browser = await startBrowser();
 try {
-  const page = await browser.newPage();
-  // Any same-origin page will do; the directory listing loads no script of its own.
-  await page.goto(`${server.url}agents/`);
-  const chrome = (await page.evaluate(() => navigator.userAgent)).match(/Chrome\/[\d.]+/)?.[0];
   for (let r = 0; r < runs; r++) {
-    const result = await page.evaluate(async ({ seconds, what }) => {
-      const wasm = await import("/pkg/ensemble_racer.js");
-      await wasm.default();
-      return {
-        ...(what === "learn" ? {} : JSON.parse(wasm.benchEnv(seconds))),
-        ...(what === "env" ? {} : JSON.parse(wasm.benchLearn(seconds))),
-      };
-    }, { seconds, what });
-    console.log(JSON.stringify({ ...result, browser: chrome }));
+    const result = await inFacadePage(browser, server, (wasm, { seconds, what }) => ({
+      ...(what === "learn" ? {} : JSON.parse(wasm.benchEnv(seconds))),
+      ...(what === "env" ? {} : JSON.parse(wasm.benchLearn(seconds))),
+      chrome: navigator.userAgent.match(/Chrome\/[\d.]+/)?.[0],
+    }), { seconds, what });
+    const { chrome, ...rates } = result;
+    console.log(JSON.stringify({ ...rates, browser: chrome }));
   }
-  // The listing page's favicon request is the browser's own, not the benchmark's.
-  const errors = browser.errors.filter((e) => !e.includes("/favicon.ico"));
-  if (errors.length) throw new Error(errors.join("\n"));
+  if (browser.errors.length) throw new Error(browser.errors.join("\n"));
 } finally {
   await browser.close();
   server.close();

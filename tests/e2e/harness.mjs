@@ -81,6 +81,29 @@ export async function startBrowser() {
   };
 }
 
+/**
+ * Opens a page of the server that runs no script of its own (the agents/ directory listing),
+ * loads the wasm facade in it and returns `body(facade, arg)` as evaluated there. `body` must
+ * be self-contained: it is sent to the page as source text.
+ */
+export async function inFacadePage(browser, server, body, arg) {
+  const page = await browser.newPage();
+  try {
+    await page.goto(`${server.url}agents/`);
+    return await page.evaluate(async ({ src, arg }) => {
+      const wasm = await import("/pkg/ensemble_racer.js");
+      await wasm.default();
+      return (0, eval)(`(${src})`)(wasm, arg);
+    }, { src: body.toString(), arg });
+  } finally {
+    await page.close();
+    // The listing's favicon request (a 404) is the browser's own, not the page's: dropped, so
+    // the shared error list stays meaningful for whatever runs next.
+    const errors = browser.errors;
+    errors.splice(0, errors.length, ...errors.filter((e) => !e.includes("/favicon.ico")));
+  }
+}
+
 /** Saves a screenshot of `page` as target/e2e/<name>.png and returns its path. */
 export async function screenshot(page, name) {
   mkdirSync(SCREENSHOTS, { recursive: true });

@@ -4,7 +4,7 @@
 // fingerprint, and the benchmarks `make bench-browser` runs work in a page.
 import assert from "node:assert/strict";
 import { test } from "node:test";
-import { countColours, screenshot, useServerAndBrowser } from "./harness.mjs";
+import { countColours, inFacadePage, screenshot, useServerAndBrowser } from "./harness.mjs";
 
 const COLOURS = {
   road: [103, 103, 103], // gym road_color (102) plus its 0..5 tint per tile
@@ -15,13 +15,6 @@ const COLOURS = {
 const TOLERANCE = 6;
 
 const ctx = useServerAndBrowser();
-
-/** The directory listing's favicon request (a 404) is the browser's own: dropped, so that the
- * shared error list stays meaningful for the tests after one that loads the listing. */
-function dropFaviconErrors() {
-  const errors = ctx.browser.errors;
-  errors.splice(0, errors.length, ...errors.filter((e) => !e.includes("/favicon.ico")));
-}
 
 test("the server sends wasm and modules with the MIME types browsers require", async () => {
   const wasm = await fetch(new URL("pkg/ensemble_racer_bg.wasm", ctx.server.url));
@@ -103,26 +96,14 @@ test("arrow keys drive the car: gas moves it forward, left turns it", async () =
 });
 
 test("Chromium trains bit for bit what native code trains (the pinned reference run)", async () => {
-  const page = await ctx.browser.newPage();
-  await page.goto(`${ctx.server.url}agents/`);
-  const run = await page.evaluate(async () => {
-    const wasm = await import("/pkg/ensemble_racer.js");
-    await wasm.default();
-    return JSON.parse(wasm.referenceRun());
-  });
+  const run = JSON.parse(await inFacadePage(ctx.browser, ctx.server, (wasm) => wasm.referenceRun()));
   assert.match(run.expected, /^[0-9a-f]{16}$/);
   assert.equal(run.fingerprint, run.expected);
-  await page.close();
-  dropFaviconErrors();
   assert.deepEqual(ctx.browser.errors, []);
 });
 
 test("the benchmarks behind make bench-browser run in the page and report every rate", async () => {
-  const page = await ctx.browser.newPage();
-  await page.goto(`${ctx.server.url}agents/`);
-  const out = await page.evaluate(async () => {
-    const wasm = await import("/pkg/ensemble_racer.js");
-    await wasm.default();
+  const out = await inFacadePage(ctx.browser, ctx.server, (wasm) => {
     let refused = "";
     try {
       wasm.benchLearn(0);
@@ -138,7 +119,5 @@ test("the benchmarks behind make bench-browser run in the page and report every 
     assert.ok(Number.isFinite(out.learn[key]) && out.learn[key] > 0, `${key}: ${out.learn[key]}`);
   }
   assert.match(out.refused, /seconds must be > 0/);
-  await page.close();
-  dropFaviconErrors();
   assert.deepEqual(ctx.browser.errors, []);
 });
