@@ -1,6 +1,8 @@
 //! The numbers `racer bench` prints, gathered from each module's benchmark function. Time comes
 //! in as a closure (seconds), so the same code runs natively and in wasm (`performance.now()`).
 
+use std::convert::Infallible;
+
 use serde_json::{json, Value};
 
 use crate::env::{Action, Env, EnvConfig};
@@ -11,7 +13,23 @@ use crate::rng::Rng;
 /// baseline compiler and swaps in optimised code a while later. With a warm-up of 20 updates
 /// alone, the first `benchLearn(4)` in a node process read 5,252 DDPG updates/s and the next
 /// two 5,795 and 5,803 (in one Chromium page 5,028–5,276 against 5,703–5,835).
-pub(crate) const WARMUP_SECONDS: f64 = 0.5;
+pub const WARMUP_SECONDS: f64 = 0.5;
+
+/// Every benchmark's untimed warm-up: `round` runs at least `min_rounds` times and until
+/// [`WARMUP_SECONDS`] have passed on `now`; the first error stops it.
+pub(crate) fn warm_up<E>(
+    now: &dyn Fn() -> f64,
+    min_rounds: usize,
+    mut round: impl FnMut() -> Result<(), E>,
+) -> Result<(), E> {
+    let start = now();
+    let mut rounds = 0;
+    while rounds < min_rounds || now() - start < WARMUP_SECONDS {
+        round()?;
+        rounds += 1;
+    }
+    Ok(())
+}
 
 /// Milliseconds per `reset` (track generation with retries, car, reset step), averaged, after
 /// [`WARMUP_SECONDS`] of resets.
@@ -20,13 +38,13 @@ pub fn bench_reset_ms(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
         Ok(e) => e,
         Err(_) => return f64::NAN,
     };
-    let warmup_start = now();
-    let mut n = 0u64;
-    while now() - warmup_start < WARMUP_SECONDS {
-        // Other seeds than the timed loop's, so that one keeps generating new tracks.
-        env.reset((1 << 40) + n);
-        n += 1;
-    }
+    // Other seeds than the timed loop's, so that one keeps generating new tracks.
+    let mut seed = 1 << 40;
+    let Ok(()) = warm_up(now, 0, || -> Result<(), Infallible> {
+        env.reset(seed);
+        seed += 1;
+        Ok(())
+    });
     let start = now();
     let mut n = 0u64;
     while now() - start < seconds || n == 0 {
@@ -60,11 +78,10 @@ pub fn bench_env_pixels(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
         }
     };
     env.reset(0);
-    let warmup_start = now();
-    run(500, &mut env, &mut rng);
-    while now() - warmup_start < WARMUP_SECONDS {
-        run(200, &mut env, &mut rng);
-    }
+    let Ok(()) = warm_up(now, 5, || -> Result<(), Infallible> {
+        run(100, &mut env, &mut rng);
+        Ok(())
+    });
     let start = now();
     let mut n = 0u64;
     while now() - start < seconds {

@@ -539,11 +539,10 @@ pub fn bench_env_sensor(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
             }
         }
     };
-    let warmup_start = now();
-    run(20_000, &mut env);
-    while now() - warmup_start < crate::bench::WARMUP_SECONDS {
+    let Ok(()) = crate::bench::warm_up(now, 2, || -> Result<(), std::convert::Infallible> {
         run(10_000, &mut env);
-    }
+        Ok(())
+    });
     let start = now();
     let mut steps = 0u64;
     loop {

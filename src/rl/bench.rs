@@ -5,7 +5,7 @@
 use super::ddpg::{Ddpg, DdpgConfig};
 use super::ensemble::{Ensemble, EnsembleConfig};
 use super::replay::{Batch, ReplayBuffer};
-use crate::bench::WARMUP_SECONDS;
+use crate::bench::warm_up;
 use crate::nn::NnError;
 use crate::rng::Rng;
 
@@ -41,7 +41,7 @@ fn random_replay(action_dim: usize, rng: &mut Rng) -> Result<ReplayBuffer, NnErr
 }
 
 /// Runs `update` on fresh samples for about `seconds` after an untimed warm-up (at least
-/// [`WARMUP_UPDATES`] updates and [`WARMUP_SECONDS`]); returns updates/s.
+/// [`WARMUP_UPDATES`] updates and [`crate::bench::WARMUP_SECONDS`]); returns updates/s.
 fn time_updates(
     seconds: f64,
     now: &dyn Fn() -> f64,
@@ -50,13 +50,10 @@ fn time_updates(
     rng: &mut Rng,
     update: &mut dyn FnMut(&Batch) -> Result<(), NnError>,
 ) -> Result<f64, NnError> {
-    let warmup_start = now();
-    let mut warmup = 0;
-    while warmup < WARMUP_UPDATES || now() - warmup_start < WARMUP_SECONDS {
+    warm_up(now, WARMUP_UPDATES, || {
         buf.sample(batch, rng)?;
-        update(batch)?;
-        warmup += 1;
-    }
+        update(batch)
+    })?;
     let start = now();
     let mut count = 0u64;
     loop {

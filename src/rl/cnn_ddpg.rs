@@ -308,11 +308,7 @@ pub fn bench_cnn_updates(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnE
         replay.sample(&mut batch, rng)?;
         learner.update(&batch).map(|_| ())
     };
-    let warmup_start = now();
-    step(&mut rng)?;
-    while now() - warmup_start < crate::bench::WARMUP_SECONDS {
-        step(&mut rng)?;
-    }
+    crate::bench::warm_up(now, 1, || step(&mut rng))?;
     let start = now();
     let mut updates = 0u64;
     loop {
