@@ -9,6 +9,7 @@ use std::io::{BufRead, Write};
 use ensemble_racer::env::track::Track;
 use ensemble_racer::env::{Action, Env, EnvConfig};
 use ensemble_racer::train::checkpoint::{BestKeeper, ValidationPoint, DEFAULT_VALIDATION_SEED};
+use ensemble_racer::train::stages::cap_warning;
 use ensemble_racer::train::{
     evaluate, AgentFile, Driver, EpisodeLog, EvalConfig, Method, TrainConfig, Training,
 };
@@ -20,9 +21,10 @@ commands:
                                          stdin without --actions); one JSON object per step
   train    --method M --episodes N --seed S --out FILE [--config FILE] [--log FILE.jsonl] [--init AGENT]
            [--backbone ddpg|td3] [--ensemble-size K] [--ensemble-weights mean|learned]
-           [--features paper|lookahead] [--speed-cap V] [--stage-switch E] [--track-seed T]
+           [--features paper|lookahead|track] [--speed-cap V] [--stage-switch E] [--track-seed T]
            [--keep-best E [--validate-episodes 20] [--validate-seed 1000000]]
-                                         methods: sensor, bootstrap, multistage, ensemble, cnn;
+                                         methods: sensor, bootstrap, multistage, ensemble, cnn,
+                                         laps (ours: TD3, track features, progress reward);
                                          --keep-best: drive the validation tracks every E episodes
                                          (no grass termination) and write the best agent to --out
   eval     --agent FILE [--episodes 100] [--seed S] [--json] [--no-grass-termination]
@@ -286,6 +288,15 @@ fn train_config(opts: &Options) -> Result<TrainConfig, UsageError> {
     }
     cfg.seed = opts.required("seed")?;
     cfg.track_seed = opts.get("track-seed", cfg.seed.wrapping_add(1))?;
+    if cfg.method == Method::Laps {
+        for flag in ["ensemble-size", "ensemble-weights", "stage-switch"] {
+            if opts.str(flag).is_some() {
+                return Err(UsageError(format!(
+                    "--method laps trains one TD3 learner in one stage: drop --{flag}"
+                )));
+            }
+        }
+    }
     cfg.policy.backbone = opts.get("backbone", cfg.policy.backbone)?;
     cfg.policy.ensemble_size = opts.get("ensemble-size", cfg.policy.ensemble_size)?;
     cfg.policy.ensemble_weights = opts.get("ensemble-weights", cfg.policy.ensemble_weights)?;
@@ -304,6 +315,20 @@ fn train_config(opts: &Options) -> Result<TrainConfig, UsageError> {
     }
     cfg.validate()?;
     Ok(cfg)
+}
+
+/// A note on stderr for each speed cap too slow to finish a lap of the first training track.
+fn warn_about_caps(cfg: &TrainConfig) {
+    let seed = ensemble_racer::train::trainer::train_track_seed(cfg.track_seed, 0);
+    let length = Track::generate(seed).length_m();
+    for (name, cap) in [
+        ("--speed-cap", cfg.stages.speed_cap),
+        ("stage-2 speed cap", cfg.stages.stage2_speed_cap),
+    ] {
+        if let Some(w) = cap.and_then(|c| cap_warning(c, cfg.max_steps, length)) {
+            eprintln!("note: {name}: {w} (the first training track)");
+        }
+    }
 }
 
 /// Fills the fields of `value` that `defaults` has and `value` lacks, recursively.
@@ -372,6 +397,7 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
     ])?;
     let out_path: String = opts.required("out")?;
     let cfg = train_config(opts)?;
+    warn_about_caps(&cfg);
     let mut log_file = match opts.str("log") {
         Some(path) => Some(std::io::BufWriter::new(
             std::fs::File::create(path).map_err(|e| UsageError(format!("--log {path}: {e}")))?,

@@ -155,6 +155,9 @@ pub enum Termination {
     Grass,
     /// `max_steps` reached (a truncation, not a failure).
     TimeLimit,
+    /// Never set by the env: a trainer ended the episode because the car reached no new tile for
+    /// its stall limit (`TrainConfig::stall_ticks`).
+    Stalled,
 }
 
 /// Step rewards, one per car, without allocating: derefs to `&[f64]`.

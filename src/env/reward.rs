@@ -5,6 +5,7 @@ use core::f64::consts::PI;
 
 use super::consts::*;
 use super::sensors::{wrap_pi, Sensors};
+use super::track::Track;
 
 /// Gym's reward bookkeeping for one episode: which car has visited which tile, and each car's
 /// cumulative reward. Step rewards are "cumulative − previous cumulative" exactly as gym computes
@@ -111,6 +112,75 @@ fn check(field: &'static str, value: f64) -> Result<(), InvalidWeight> {
     } else {
         Err(InvalidWeight { field, value })
     }
+}
+
+/// Weights of the laps recipe's progress reward (ours, not the paper's). Gym pays 1000/N for each
+/// of a lap's N tiles and −0.1 a tick; this pays the same totals continuously, `lap` per lap in
+/// proportion to the progress along the centre line each tick (negative when driving backwards),
+/// so a lap earns what gym's tiles earn without their 3.5 m steps.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct ProgressWeights {
+    /// Paid over one whole lap; gym's 1000.
+    pub lap: f64,
+    /// Charged every tick; gym's 0.1.
+    pub tick: f64,
+    /// Paid (negated) on the tick the car crashes out instead of that tick's reward; gym's 100.
+    pub crash: f64,
+}
+
+impl Default for ProgressWeights {
+    fn default() -> Self {
+        ProgressWeights {
+            lap: TILE_REWARD_TOTAL,
+            tick: STEP_PENALTY,
+            crash: -CRASH_REWARD,
+        }
+    }
+}
+
+impl ProgressWeights {
+    /// An error naming a weight that is not finite.
+    pub fn validate(&self) -> Result<(), InvalidWeight> {
+        check("progress.lap", self.lap)?;
+        check("progress.tick", self.tick)?;
+        check("progress.crash", self.crash)
+    }
+}
+
+/// Where the car is along the lap, as a fraction in [0, 1) of the centre line's points from the
+/// start: its nearest point plus the projection onto the segment from there to the next point
+/// (between −1 and 1 of a segment, so the value does not jump when the nearest point changes).
+pub fn lap_position(track: &Track, s: &Sensors) -> f64 {
+    let n = track.len();
+    if n == 0 {
+        return 0.0;
+    }
+    let j = s.nearest_point.min(n - 1);
+    let a = track.points[j].pos();
+    let seg = track.points[(j + 1) % n].pos() - a;
+    let len2 = seg.length_squared();
+    let t = if len2 > 0.0 {
+        ((s.position - a).dot(seg) / len2).clamp(-1.0, 1.0)
+    } else {
+        0.0
+    };
+    ((j as f64 + t) / n as f64).rem_euclid(1.0)
+}
+
+/// The progress reward of one tick that moved the car from lap position `from` to `to` (see
+/// [`lap_position`]; the difference is taken the short way round), or −`crash` on a crash.
+pub fn progress_reward(from: f64, to: f64, crashed: bool, w: &ProgressWeights) -> f64 {
+    if crashed {
+        return -w.crash;
+    }
+    let mut d = to - from;
+    if d > 0.5 {
+        d -= 1.0;
+    } else if d <= -0.5 {
+        d += 1.0;
+    }
+    w.lap * d - w.tick
 }
 
 /// Which angle f1 penalises.

@@ -13,7 +13,7 @@ use crate::rl::td3::{Td3, Td3Config};
 use crate::rl::{Batch, Ddpg, DdpgConfig, UpdateStats};
 use crate::rng::Rng;
 
-/// The methods of the paper's Table V.
+/// The methods of the paper's Table V, and the project's own lap-driving recipe.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
@@ -27,16 +27,20 @@ pub enum Method {
     Ensemble,
     /// CNN baseline on pixels (§III-A, Tables I–II).
     Cnn,
+    /// The project's lap-driving recipe (not the paper's; docs/methods.md): TD3 on the track
+    /// features with gym's own reward.
+    Laps,
 }
 
 impl Method {
-    /// Every method, in Table V order.
-    pub const ALL: [Method; 5] = [
+    /// Every method, in Table V order, then the laps recipe.
+    pub const ALL: [Method; 6] = [
         Method::Cnn,
         Method::Sensor,
         Method::Bootstrap,
         Method::Multistage,
         Method::Ensemble,
+        Method::Laps,
     ];
 
     /// The name used on the command line and in files.
@@ -47,6 +51,7 @@ impl Method {
             Method::Multistage => "multistage",
             Method::Ensemble => "ensemble",
             Method::Cnn => "cnn",
+            Method::Laps => "laps",
         }
     }
 }
@@ -58,7 +63,8 @@ impl std::str::FromStr for Method {
             .into_iter()
             .find(|m| m.name() == s)
             .ok_or_else(|| {
-                format!("unknown method '{s}' (expected sensor, bootstrap, multistage, ensemble or cnn)")
+                let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+                format!("unknown method '{s}' (expected one of {})", names.join(", "))
             })
     }
 }

@@ -17,6 +17,12 @@ pub enum FeatureSet {
     /// heading change and lateral offset there. Not in the paper: the 7 sensors cannot see a
     /// bend coming, these can.
     Lookahead,
+    /// What the laps recipe drives on (ours, not the paper's): the 7 sensors, the car's own
+    /// motion (forward and sideways speed in the car frame, m/s, and yaw rate, rad/s, which say
+    /// whether it is sliding) and the centre line at each distance in
+    /// [`TRACK_LOOKAHEAD_DISTANCES_M`] (heading change and lateral offset), far enough ahead to
+    /// brake for a bend at full speed.
+    Track,
 }
 
 impl std::str::FromStr for FeatureSet {
@@ -25,8 +31,9 @@ impl std::str::FromStr for FeatureSet {
         match s {
             "paper" => Ok(FeatureSet::Paper),
             "lookahead" => Ok(FeatureSet::Lookahead),
+            "track" => Ok(FeatureSet::Track),
             _ => Err(format!(
-                "unknown feature set '{s}' (expected paper or lookahead)"
+                "unknown feature set '{s}' (expected paper, lookahead or track)"
             )),
         }
     }
@@ -35,12 +42,32 @@ impl std::str::FromStr for FeatureSet {
 /// Distances ahead along the centre line for the lookahead sensors, m.
 pub const LOOKAHEAD_DISTANCES_M: [f64; 4] = [10.0, 20.0, 40.0, 70.0];
 
+/// Distances ahead along the centre line for the [`FeatureSet::Track`] sensors, m: dense near
+/// the car for steering, out to 150 m (about 2 s at top speed) for braking.
+pub const TRACK_LOOKAHEAD_DISTANCES_M: [f64; 12] = [
+    5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 50.0, 65.0, 80.0, 100.0, 125.0, 150.0,
+];
+
+/// Features of [`FeatureSet::Track`] between the 7 sensors and the lookahead pairs: forward
+/// speed, sideways speed, yaw rate.
+pub const MOTION_FEATURES: usize = 3;
+
 impl FeatureSet {
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            FeatureSet::Paper => "paper",
+            FeatureSet::Lookahead => "lookahead",
+            FeatureSet::Track => "track",
+        }
+    }
+
     /// Width of the state vector.
     pub fn dim(self) -> usize {
         match self {
             FeatureSet::Paper => 7,
             FeatureSet::Lookahead => 7 + 2 * LOOKAHEAD_DISTANCES_M.len(),
+            FeatureSet::Track => 7 + MOTION_FEATURES + 2 * TRACK_LOOKAHEAD_DISTANCES_M.len(),
         }
     }
 }
@@ -60,16 +87,29 @@ impl Normalisation {
     /// headings /π (car_angle is wrapped to (−π, π] first), angle_difference /(π/4)
     /// (a quarter turn off the road direction is already a crash), flags as 0/1, distances
     /// to the edges centred on the half-width and divided by it (so ±1 at the edges), speed
-    /// /50 m/s (half the 100 m/s cap); lookahead heading changes /(π/2) and offsets /30 m.
+    /// /50 m/s (half the 100 m/s cap); lookahead heading changes /(π/2) and offsets /30 m. The
+    /// track set: forward speed /50 m/s, sideways /10 m/s, yaw rate /2 rad/s, and the offset at
+    /// distance d divided by d/2 + 5 m (a far point can lie much further aside than a near one).
     pub fn for_features(set: FeatureSet) -> Normalisation {
         let pi = core::f32::consts::PI;
         let w = TRACK_WIDTH as f32;
         let mut offset = vec![0.0, 0.0, 0.0, 0.0, w, w, 0.0];
         let mut scale = vec![1.0 / pi, 4.0 / pi, 1.0, 1.0, 1.0 / w, 1.0 / w, 1.0 / 50.0];
-        if set == FeatureSet::Lookahead {
-            for _ in LOOKAHEAD_DISTANCES_M {
-                offset.extend([0.0, 0.0]);
-                scale.extend([2.0 / pi, 1.0 / 30.0]);
+        match set {
+            FeatureSet::Paper => {}
+            FeatureSet::Lookahead => {
+                for _ in LOOKAHEAD_DISTANCES_M {
+                    offset.extend([0.0, 0.0]);
+                    scale.extend([2.0 / pi, 1.0 / 30.0]);
+                }
+            }
+            FeatureSet::Track => {
+                offset.extend([0.0; MOTION_FEATURES]);
+                scale.extend([1.0 / 50.0, 1.0 / 10.0, 1.0 / 2.0]);
+                for d in TRACK_LOOKAHEAD_DISTANCES_M {
+                    offset.extend([0.0, 0.0]);
+                    scale.extend([2.0 / pi, 1.0 / (0.5 * d as f32 + 5.0)]);
+                }
             }
         }
         Normalisation { offset, scale }

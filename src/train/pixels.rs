@@ -263,7 +263,7 @@ impl PixelTrainer {
         self.env
             .reset(train_track_seed(self.cfg.track_seed, self.episode));
         self.noise.reset();
-        self.sums = EpisodeSums::default();
+        self.sums = EpisodeSums::start(&self.env);
         let frame = self
             .replay
             .push_frame(self.observer.observe(&self.env, 0)?)?;

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::env::reward::{F1Weights, F2Weights};
+use crate::env::reward::{F1Weights, F2Weights, ProgressWeights};
 
 /// The reward schedule and speed caps of a training run; every number can change at run time.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -14,6 +14,11 @@ pub struct StageConfig {
     pub f1: F1Weights,
     /// Weights of f2, the stage-2 reward.
     pub f2: F2Weights,
+    /// The reward of stage 1 (the only stage of a single-stage method): the paper's f1, or the
+    /// progress reward of the laps recipe.
+    pub stage1_reward: StageReward,
+    /// Weights of the progress reward.
+    pub progress: ProgressWeights,
     /// First episode (0-based) of stage 2; `None` = a single stage.
     pub stage_switch: Option<u32>,
     /// Speed cap of stage 1 in m/s (the paper's bootstrapping speed limit, 60); `None` = off.
@@ -23,12 +28,16 @@ pub struct StageConfig {
 }
 
 /// Which shaped reward a stage pays.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum StageReward {
     /// The paper's f1.
+    #[default]
     F1,
     /// The paper's f2.
     F2,
+    /// Progress along the centre line, a tick charge and a crash penalty, weighted to gym's
+    /// totals (the laps recipe; not the paper's).
+    Progress,
 }
 
 /// What applies during one episode.
@@ -53,7 +62,7 @@ impl StageConfig {
             },
             _ => Stage {
                 number: 1,
-                reward: StageReward::F1,
+                reward: self.stage1_reward,
                 speed_cap: self.speed_cap,
             },
         }
@@ -72,6 +81,10 @@ impl StageConfig {
     pub fn validate(&self, episodes: u32) -> Result<(), String> {
         self.f1.validate().map_err(|e| e.to_string())?;
         self.f2.validate().map_err(|e| e.to_string())?;
+        self.progress.validate().map_err(|e| e.to_string())?;
+        if self.stage1_reward == StageReward::F2 {
+            return Err("stage 1 pays f1 or the progress reward, not f2".into());
+        }
         for (name, cap) in [
             ("speed cap", self.speed_cap),
             ("stage-2 speed cap", self.stage2_speed_cap),
@@ -94,6 +107,27 @@ impl StageConfig {
     }
 }
 
+/// How far a car held at `speed_cap_m_per_s` gets in `max_steps` ticks of 1/50 s, m.
+pub fn cap_reach_m(speed_cap_m_per_s: f64, max_steps: u32) -> f64 {
+    speed_cap_m_per_s * max_steps as f64 * crate::env::consts::DT
+}
+
+/// A one-line warning when a speed cap cannot finish a lap of `track_length_m` within
+/// `max_steps` ticks (e.g. "40 m/s × 20 s = 800 m < this track's 976 m: no lap can be
+/// completed"), or `None` when it can.
+pub fn cap_warning(speed_cap_m_per_s: f64, max_steps: u32, track_length_m: f64) -> Option<String> {
+    let reach = cap_reach_m(speed_cap_m_per_s, max_steps);
+    (reach < track_length_m).then(|| {
+        format!(
+            "{} m/s × {} s = {:.0} m < this track's {:.0} m: no lap can be completed",
+            speed_cap_m_per_s,
+            max_steps as f64 * crate::env::consts::DT,
+            reach,
+            track_length_m
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -111,6 +145,17 @@ mod tests {
         assert_eq!(cfg.stage(100).reward, StageReward::F2);
         assert_eq!(cfg.stage(100).speed_cap, Some(40.0));
         assert_eq!(cfg.final_speed_cap(), Some(40.0));
+    }
+
+    #[test]
+    fn a_cap_too_slow_for_the_track_says_so() {
+        assert_eq!(cap_reach_m(40.0, 1000), 800.0);
+        let w = cap_warning(40.0, 1000, 976.4).expect("800 m < 976 m");
+        assert_eq!(
+            w,
+            "40 m/s × 20 s = 800 m < this track's 976 m: no lap can be completed"
+        );
+        assert_eq!(cap_warning(50.0, 1000, 976.4), None);
     }
 
     #[test]

@@ -4,12 +4,12 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::agent::{AgentFile, Method, Policy, PolicyConfig, TrainingSummary};
+use super::agent::{AgentFile, Backbone, Method, Policy, PolicyConfig, TrainingSummary};
 use super::bootstrap::CrashReplay;
 use super::features::{to_env_action, FeatureSet, Normalisation};
 use super::stages::{StageConfig, StageReward};
 use super::TrainError;
-use crate::env::reward::{f1, f2};
+use crate::env::reward::{f1, f2, lap_position, progress_reward};
 use crate::env::{Env, EnvConfig, Termination};
 use crate::rl::noise::{OrnsteinUhlenbeck, OuConfig};
 use crate::rl::{Batch, ReplayBuffer};
@@ -50,6 +50,10 @@ pub struct TrainConfig {
     pub grass_terminates: bool,
     /// Tick limit of an episode (gym's TimeLimit).
     pub max_steps: u32,
+    /// A training episode in which the car reaches no new tile for this many ticks ends as a
+    /// crash (`Stalled`, paid the crash penalty); `None` = never. Without it a car that stands
+    /// still loses only 0.1 per tick under gym's reward, no worse than crashing.
+    pub stall_ticks: Option<u32>,
     /// Replay size and update interval of the CNN method (pixel training only).
     pub pixels: super::pixels::PixelConfig,
 }
@@ -130,6 +134,7 @@ impl TrainConfig {
             reward_scale: 0.01,
             grass_terminates: true,
             max_steps: crate::env::consts::MAX_EPISODE_STEPS,
+            stall_ticks: None,
             pixels: super::pixels::PixelConfig::default(),
         };
         match method {
@@ -148,6 +153,17 @@ impl TrainConfig {
                 cfg.crash_replay = CrashReplay::paper();
                 cfg.stages.speed_cap = Some(40.0);
                 cfg.policy.ensemble_size = 5;
+            }
+            Method::Laps => {
+                // docs/methods.md, "The laps recipe", gives the evidence for each choice.
+                cfg.policy.backbone = Backbone::Td3;
+                cfg.policy.ensemble_size = 1;
+                cfg.features = FeatureSet::Track;
+                cfg.stages.stage1_reward = StageReward::Progress;
+                // Gym pays ~1 per tick at speed and −100 on a crash: 0.1 keeps Q near 1–50.
+                cfg.reward_scale = 0.1;
+                cfg.warmup_steps = 5000;
+                cfg.stall_ticks = Some(100);
             }
         }
         cfg
@@ -169,6 +185,11 @@ impl TrainConfig {
         if self.max_steps == 0 {
             return Err(TrainError::Config("max_steps must be at least 1".into()));
         }
+        if self.stall_ticks == Some(0) {
+            return Err(TrainError::Config(
+                "stall_ticks must be at least 1 (or null for no limit)".into(),
+            ));
+        }
         if !(self.reward_scale.is_finite() && self.reward_scale > 0.0) {
             return Err(TrainError::Config(format!(
                 "reward_scale must be a positive number, got {}",
@@ -188,6 +209,19 @@ impl TrainConfig {
         self.stages
             .validate(self.episodes)
             .map_err(TrainError::Config)?;
+        if self.method == Method::Laps {
+            if self.features != FeatureSet::Track {
+                return Err(TrainError::Config(format!(
+                    "the laps method drives on the track features, not {} (drop --features)",
+                    self.features.name()
+                )));
+            }
+            if self.policy.backbone != Backbone::Td3 {
+                return Err(TrainError::Config(
+                    "the laps method is a TD3 recipe (drop --backbone)".into(),
+                ));
+            }
+        }
         self.policy
             .validate(self.method)
             .map_err(TrainError::Config)
@@ -230,9 +264,19 @@ pub(crate) struct EpisodeSums {
     speed: f64,
     /// Ticks so far.
     pub(crate) length: u32,
+    /// Car 0's lap position after the last tick, for the progress reward.
+    lap_position: f64,
 }
 
 impl EpisodeSums {
+    /// Empty sums for an episode that starts in `env`'s current state.
+    pub(crate) fn start(env: &Env) -> EpisodeSums {
+        EpisodeSums {
+            lap_position: lap_position(env.track(), env.sensors(0)),
+            ..EpisodeSums::default()
+        }
+    }
+
     /// Pays the stage's shaped reward on car 0's post-step sensors, adds the tick to the sums
     /// (f1 terms, the env's own `step_reward`, speed) and returns the stage reward.
     pub(crate) fn record(
@@ -247,6 +291,16 @@ impl EpisodeSums {
         let stage_reward = match reward {
             StageReward::F1 => f1.total,
             StageReward::F2 => f2(sensors, &stages.f2).total,
+            StageReward::Progress => {
+                let to = lap_position(env.track(), sensors);
+                let crashed = matches!(
+                    env.termination(),
+                    Termination::Grass | Termination::OutOfBounds
+                );
+                let r = progress_reward(self.lap_position, to, crashed, &stages.progress);
+                self.lap_position = to;
+                r
+            }
         };
         self.stage_reward += stage_reward;
         for (acc, t) in self
@@ -307,6 +361,8 @@ pub struct Trainer {
     next_state: Vec<f32>,
     replay_action: Vec<f32>,
     sums: EpisodeSums,
+    /// Tiles visited and the tick the count last grew, for `stall_ticks`.
+    progress: (usize, u32),
     history: Vec<EpisodeLog>,
 }
 
@@ -360,6 +416,7 @@ impl Trainer {
             next_state: vec![0.0; dim],
             replay_action: vec![0.0; adim],
             sums: EpisodeSums::default(),
+            progress: (0, 0),
             history: Vec::new(),
             cfg,
         })
@@ -433,7 +490,8 @@ impl Trainer {
         for n in &mut self.noise {
             n.reset();
         }
-        self.sums = EpisodeSums::default();
+        self.sums = EpisodeSums::start(&self.env);
+        self.progress = (self.env.visited_count(0), 0);
         observe(&self.env, 0, self.cfg.features, &mut self.raw);
         self.norm.apply(&self.raw, &mut self.state);
         self.in_episode = true;
@@ -453,20 +511,28 @@ impl Trainer {
         )?;
         let speed = self.env.sensors(0).speed;
         let action = to_env_action(out, speed, stage.speed_cap);
-        let outcome = self.env.step(&[action])?;
-        let stage_reward = self.sums.record(
+        let mut outcome = self.env.step(&[action])?;
+        let stalled = self.stalled();
+        if stalled {
+            outcome.done = true;
+            outcome.termination = Termination::Stalled;
+        }
+        let mut stage_reward = self.sums.record(
             &self.env,
             &self.cfg.stages,
             stage.reward,
             outcome.rewards[0],
         );
+        if stalled {
+            stage_reward = -self.cfg.stages.progress.crash;
+        }
         self.total_steps += 1;
 
         observe(&self.env, 0, self.cfg.features, &mut self.raw);
         self.norm.apply(&self.raw, &mut self.next_state);
         let crashed = matches!(
             outcome.termination,
-            Termination::Grass | Termination::OutOfBounds
+            Termination::Grass | Termination::OutOfBounds | Termination::Stalled
         );
         // A time-limit cut is not a terminal state: the critic still bootstraps from s'.
         let terminal = crashed || outcome.termination == Termination::AllTilesVisited;
@@ -490,6 +556,19 @@ impl Trainer {
         }
         let log = self.end_episode(stage.number, stage.speed_cap, outcome.termination);
         Ok(Some(log))
+    }
+
+    /// True when the car has reached no new tile for `stall_ticks` (counted after this step).
+    fn stalled(&mut self) -> bool {
+        let Some(limit) = self.cfg.stall_ticks else {
+            return false;
+        };
+        let visited = self.env.visited_count(0);
+        let tick = self.env.steps();
+        if visited > self.progress.0 {
+            self.progress = (visited, tick);
+        }
+        !self.env.is_done() && tick - self.progress.1 >= limit
     }
 
     fn learn(&mut self) -> Result<(), TrainError> {
@@ -541,11 +620,29 @@ pub fn observe(env: &Env, car: usize, features: FeatureSet, out: &mut [f32]) {
     // The paper's car_angle is a global heading in [0, 2π); wrapped to (−π, π] it is continuous
     // around north, which f1 also assumes.
     out[0] = super::features::wrap_pi(s.car_angle) as f32;
-    if features == FeatureSet::Lookahead {
-        let ahead = s.lookahead(env.track(), &super::features::LOOKAHEAD_DISTANCES_M);
-        for (pair, l) in out[7..].chunks_exact_mut(2).zip(ahead) {
+    let write_pairs = |out: &mut [f32], ahead: &[crate::env::sensors::Lookahead]| {
+        for (pair, l) in out.chunks_exact_mut(2).zip(ahead) {
             pair[0] = l.heading_change as f32;
             pair[1] = l.lateral_m as f32;
+        }
+    };
+    match features {
+        FeatureSet::Paper => {}
+        FeatureSet::Lookahead => {
+            let ahead = s.lookahead(env.track(), &super::features::LOOKAHEAD_DISTANCES_M);
+            write_pairs(&mut out[7..], &ahead);
+        }
+        FeatureSet::Track => {
+            let car = env.car(car);
+            let (sin, cos) = (libm::sin(s.hull_angle), libm::cos(s.hull_angle));
+            let v = car.velocity();
+            // The car frame of Sensors::lookahead: forward (−sin, cos), right (cos, sin).
+            out[7] = (-v.x * sin + v.y * cos) as f32;
+            out[8] = (v.x * cos + v.y * sin) as f32;
+            out[9] = car.angular_velocity() as f32;
+            let m = 7 + super::features::MOTION_FEATURES;
+            let ahead = s.lookahead(env.track(), &super::features::TRACK_LOOKAHEAD_DISTANCES_M);
+            write_pairs(&mut out[m..], &ahead);
         }
     }
 }

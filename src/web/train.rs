@@ -10,12 +10,28 @@ use crate::train::features::Normalisation;
 use crate::train::stages::StageConfig;
 use crate::train::{Method, TrainConfig, Training};
 
-/// The paper's settings for `method` ("sensor", "bootstrap", "multistage", "ensemble", "cnn")
+/// The preset of `method` (one of `methods()`: the paper's settings, or the laps recipe's)
 /// as TrainConfig JSON: the page edits this object and passes it to `new WasmTrainer`.
 #[wasm_bindgen(js_name = presetConfig)]
 pub fn preset_config(method: &str) -> Result<String, JsError> {
     let method: Method = method.parse().map_err(|e: String| JsError::new(&e))?;
     to_json(&TrainConfig::preset(method))
+}
+
+/// Every method's name (`Method::ALL`), in the order the page lists them, as a JSON array.
+#[wasm_bindgen]
+pub fn methods() -> Result<String, JsError> {
+    to_json(&Method::ALL.map(Method::name))
+}
+
+/// The warning for a speed cap that cannot finish a lap of `track_length_m` in `max_steps`
+/// ticks, or "" when it can (see `train::stages::cap_warning`).
+#[wasm_bindgen(js_name = capWarning)]
+pub fn cap_warning(speed_cap: f64, max_steps: u32, track_length_m: f64) -> String {
+    if !(speed_cap.is_finite() && speed_cap > 0.0 && track_length_m.is_finite()) {
+        return String::new();
+    }
+    crate::train::stages::cap_warning(speed_cap, max_steps, track_length_m).unwrap_or_default()
 }
 
 /// The pinned reference training run (5 bootstrap episodes) in this engine, as JSON
