@@ -6,7 +6,7 @@ import { CHOICES, FIELDS, METHODS, checkField } from "./state.js";
 
 const OPTION_LABELS = {
   ddpg: "DDPG", td3: "TD3", mean: "mean", learned: "learned", paper: "paper (7)",
-  lookahead: "+ lookahead", realtime: "real time", "4x": "4×", max: "maximum",
+  lookahead: "+ lookahead", track: "track (laps)", realtime: "real time", "4x": "4×", max: "maximum",
   overview: "whole track", chase: "chase",
 };
 
@@ -95,12 +95,13 @@ export function button(name, text, helpText, onClick) {
   return { node: frag, button: b };
 }
 
-/** The reward formulas with the current numbers: f1 and f2 of §III-C. */
+/** The reward formulas with the current numbers: f1 and f2 of §III-C, and the laps recipe's. */
 export function formulas(state) {
   const n = (v) => (Number.isInteger(v) ? String(v) : String(+v.toPrecision(4)));
   return {
     f1: `f1 = ${n(state.f1Speed)}·v − ${n(state.f1Angle)}·|ψ| − ${n(state.f1Margin)}·|right − left| − ${n(state.f1Grass)}·grass`,
     f2: `f2 = ${n(state.f2A)}·(π/4 − |Δangle|) + ${n(state.f2B)}·(${n(state.f2C)} − |right − left|) − ${n(state.f2Grass)}·grass`,
+    progress: `r = ${n(state.progressLap)}·(share of the lap driven this tick) − ${n(state.progressTick)} per tick; ${n(state.progressCrash)} for a crash`,
   };
 }
 

@@ -21,9 +21,11 @@ import {
 const STORAGE_AGENT = "ensemble-racer:agent";
 const STORAGE_SETTINGS = "ensemble-racer:settings";
 const EVAL_EPISODES = 100;
-// Evaluation tracks: seeds from here on, never used in training (those live above 2^63).
-const EVAL_SEED_START = 1_000_000;
-const AUTOPLAY_ORDER = ["gym-best", "ensemble", "multistage", "bootstrap", "sensor", "cnn"];
+// Evaluation tracks: seeds 0–99, as `racer eval` and the pretrained agents' metrics use. Training
+// tracks live above 2^63 and `--keep-best` selects agents on seeds from 1,000,000, so no agent was
+// trained or chosen on these.
+const EVAL_SEED_START = 0;
+const AUTOPLAY_ORDER = ["laps", "gym-best", "ensemble", "multistage", "bootstrap", "sensor", "cnn"];
 
 function layout() {
   const out = (name, text = "") => el("output", { "data-out": name, "aria-live": "polite", text });
@@ -122,6 +124,12 @@ export function mountPlayground(element, options = {}) {
       // Keys are "seed-<seed>", "race-<seed>-<serial>" or "train-<episode>".
       const [kind, seed] = msg.key.split("-");
       canvas.dataset.seed = kind === "train" ? "" : seed;
+      requestCapWarning();
+    },
+    "cap-warning"(msg) {
+      const o = outEl("cap-warning");
+      o.textContent = msg.text;
+      o.hidden = !msg.text;
     },
     frame(msg) {
       frame = msg;
@@ -147,6 +155,8 @@ export function mountPlayground(element, options = {}) {
     },
     trainer(msg) {
       trainerConfig = msg.config;
+      // Once the person trains, Watch and Evaluate are about the agent trained here.
+      if (msg.config) agentSelect().value = "current";
       if (!msg.config) {
         logs = [];
         curvesDirty = true;
@@ -335,17 +345,26 @@ export function mountPlayground(element, options = {}) {
     const o = $("[data-out=report]");
     o.innerHTML = "";
     const table = el("table");
-    table.innerHTML = `<tr><th>avg reward (f1)</th><th>avg length</th><th>avg speed</th><th>gym score</th><th>laps</th></tr>`;
+    table.innerHTML = `<caption></caption><tr><th>avg reward (f1)</th><th>avg length</th><th>avg speed</th><th>gym score</th><th>laps completed</th></tr>`;
+    table.querySelector("caption").textContent = evalLabel;
     const row = el("tr");
     for (const v of [r.avg_reward.toFixed(0), r.avg_length.toFixed(1), `${r.avg_speed.toFixed(1)} m/s`,
       r.avg_gym_score.toFixed(1), `${(100 * r.laps_completed).toFixed(0)}%`]) row.append(el("td", { text: v }));
     table.append(row);
     o.append(table, el("p", { class: "muted", text:
       // The tracks are named: a pretrained agent's label quotes its own evaluation on tracks 0–99.
-      `${evalLabel}: ${r.episodes} episodes on tracks ${EVAL_SEED_START}–${EVAL_SEED_START + r.episodes - 1} · endings: ${terms}` }));
+      `${evalLabel}: ${r.episodes} episodes on tracks ${EVAL_SEED_START}–${EVAL_SEED_START + r.episodes - 1} · ` +
+      `laps completed ${(100 * r.laps_completed).toFixed(0)} % · gym score ${r.avg_gym_score.toFixed(1)} · endings: ${terms}` }));
     o.dataset.avgLength = String(r.avg_length);
+    o.dataset.laps = String(r.laps_completed);
+    o.dataset.gymScore = String(r.avg_gym_score);
     insightCanvas.hidden = false;
     drawInsight(insightCanvas, r.insight);
+  }
+  /** Asks the worker whether the speed cap can finish a lap of the track on screen. */
+  function requestCapWarning() {
+    const cap = store.get().speedCap;
+    if (scene) send({ type: "capWarning", speedCap: cap, lengthM: scene.geometry.lengthM });
   }
   function showCap(cap) {
     const o = outEl("cap");
@@ -372,6 +391,7 @@ export function mountPlayground(element, options = {}) {
 
     const rewardF1 = el("p", { class: "formula", "data-out": "f1" });
     const rewardF2 = el("p", { class: "formula", "data-out": "f2" });
+    const rewardProgress = el("p", { class: "formula", "data-out": "progress" });
     const seedRow = el("div", { class: "row" }, numberField(store, "seed", { compact: true }),
       button("random-track", "Random track", "A new random track seed.", () => store.set({ seed: randomSeed() })).node);
 
@@ -406,14 +426,20 @@ export function mountPlayground(element, options = {}) {
           choiceField(store, "backbone"), choiceField(store, "weights"), choiceField(store, "features"),
           numberField(store, "members"), numberField(store, "episodes"), numberField(store, "trainSeed"))),
       section("Training", buttons, note, numberField(store, "speedCap", { slider: true }),
+        el("p", { class: "note", "data-out": "cap-warning", hidden: "" }),
         choiceField(store, "sim"), numberField(store, "drawEvery")),
       section("Stage rewards",
-        el("p", { class: "teach", text: "Stage 1 pays f1, stage 2 (from the switch episode) pays f2. Edits reach the worker on the next tick." }),
-        rewardF1,
-        el("div", { class: "grid4" }, ...["f1Speed", "f1Angle", "f1Margin", "f1Grass"].map((k) => numberField(store, k, { compact: true }))),
-        rewardF2,
-        el("div", { class: "grid4" }, ...["f2A", "f2B", "f2C", "f2Grass"].map((k) => numberField(store, k, { compact: true }))),
-        el("div", { class: "grid2" }, numberField(store, "stageSwitch", { compact: true }), numberField(store, "stage2SpeedCap", { compact: true }))),
+        el("div", { "data-reward": "progress" },
+          el("p", { class: "teach", text: "The laps recipe pays for progress along the track. Edits reach the worker on the next tick." }),
+          rewardProgress,
+          el("div", { class: "grid3" }, ...["progressLap", "progressTick", "progressCrash"].map((k) => numberField(store, k, { compact: true })))),
+        el("div", { "data-reward": "paper" },
+          el("p", { class: "teach", text: "Stage 1 pays f1, stage 2 (from the switch episode) pays f2. Edits reach the worker on the next tick." }),
+          rewardF1,
+          el("div", { class: "grid4" }, ...["f1Speed", "f1Angle", "f1Margin", "f1Grass"].map((k) => numberField(store, k, { compact: true }))),
+          rewardF2,
+          el("div", { class: "grid4" }, ...["f2A", "f2B", "f2C", "f2Grass"].map((k) => numberField(store, k, { compact: true }))),
+          el("div", { class: "grid2" }, numberField(store, "stageSwitch", { compact: true }), numberField(store, "stage2SpeedCap", { compact: true })))),
       el("details", { class: "advanced" }, el("summary", { text: "Advanced: learning rates, τ, γ, batch, noise" }),
         el("div", { class: "grid2" }, ...["actorLr", "criticLr", "tau", "gamma", "batch", "sigma", "theta", "crashReplay"]
           .map((k) => numberField(store, k, { compact: true })))),
@@ -548,7 +574,12 @@ export function mountPlayground(element, options = {}) {
       const f = formulas(state);
       $("[data-out=f1]").textContent = f.f1;
       $("[data-out=f2]").textContent = f.f2;
-      if (changed.some((k) => ["speedCap", "stage2SpeedCap", "stageSwitch"].includes(k) || k.startsWith("f1") || k.startsWith("f2"))) {
+      $("[data-out=progress]").textContent = f.progress;
+      const progressReward = presets[state.method].stages.stage1_reward === "Progress";
+      $("[data-reward=progress]").hidden = !progressReward;
+      $("[data-reward=paper]").hidden = progressReward;
+      if (changed.includes("speedCap")) requestCapWarning();
+      if (changed.some((k) => ["speedCap", "stage2SpeedCap", "stageSwitch"].includes(k) || /^(f1|f2|progress)/.test(k))) {
         if (trainerConfig) send({ type: "stages", stages: stageConfig(state, presets) });
       }
       if (changed.includes("sim") || changed.includes("drawEvery") || changed.includes("method")) {

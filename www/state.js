@@ -4,8 +4,15 @@
 // net settings) come from the Rust presets (`presetConfig`), so no number of the paper is
 // repeated here; the hash only carries what differs from them.
 
-/** The methods of Table V, with our own two or three sentences on each. */
+/** The methods of Table V and our laps recipe, with our own two or three sentences on each. */
 export const METHODS = {
+  laps: {
+    label: "Laps (our recipe)",
+    text: "Not from the paper: the project's recipe for finishing laps. TD3 on the car's own motion " +
+      "and 12 points of the centre line up to 150 m ahead, paid for progress along the track " +
+      "(1000 per lap, as gym's tiles pay), charged 0.1 per tick and 100 for leaving the road. No " +
+      "speed cap: it learns when to brake.",
+  },
   sensor: {
     label: "Sensor DDPG",
     text: "The baseline: DDPG on the paper's seven sensor readings (heading, angle to the road, " +
@@ -76,6 +83,12 @@ export const FIELDS = {
     help: "f2: the off-centre allowance in metres before centring costs." },
   f2Grass: { label: "grass", min: -1e4, max: 1e4, path: ["stages", "f2", "grass"], live: true, sym: "g",
     help: "f2: charged every tick on grass." },
+  progressLap: { label: "per lap", min: -1e5, max: 1e5, path: ["stages", "progress", "lap"], live: true,
+    help: "Progress reward: paid over one whole lap, in proportion to the distance driven along the centre line (gym's tiles pay 1000)." },
+  progressTick: { label: "per tick", min: -1e4, max: 1e4, path: ["stages", "progress", "tick"], live: true,
+    help: "Progress reward: charged every tick of 1/50 s (gym's 0.1), so slower is worse." },
+  progressCrash: { label: "crash", min: -1e5, max: 1e5, path: ["stages", "progress", "crash"], live: true,
+    help: "Progress reward: charged once when the car leaves the road or stops making progress (gym's 100)." },
   actorLr: { label: "Actor learning rate", min: 1e-7, max: 0.1, path: ["policy", "net", "actor_lr"],
     help: "Adam step size of the actor(s)." },
   criticLr: { label: "Critic learning rate", min: 1e-7, max: 0.1, path: ["policy", "net", "critic_lr"],
@@ -99,14 +112,14 @@ export const FIELDS = {
 
 /** Choices (selects and radio groups); the first option is the default unless the preset says. */
 export const CHOICES = {
-  method: { label: "Method", options: Object.keys(METHODS), def: "ensemble",
-    help: "Which of the paper's methods to train (Table V)." },
+  method: { label: "Method", options: Object.keys(METHODS), def: "laps",
+    help: "Our laps recipe, or one of the paper's methods (Table V)." },
   backbone: { label: "Backbone", options: ["ddpg", "td3"], path: ["policy", "backbone"],
     help: "DDPG as in the paper, or TD3 (twin critics, delayed actor): the paper's open question 1." },
   weights: { label: "Ensemble weights", options: ["mean", "learned"], path: ["policy", "ensemble_weights"],
     help: "Plain mean of the members (paper) or softmax weights learned from the critics (question 2)." },
-  features: { label: "Sensors", options: ["paper", "lookahead"], path: ["features"],
-    help: "The paper's 7 sensors, or those plus 4 lookahead points on the centre line (not in the paper)." },
+  features: { label: "Sensors", options: ["paper", "lookahead", "track"], path: ["features"],
+    help: "The paper's 7 sensors; those plus 4 lookahead points on the centre line; or the laps recipe's track features (the car's motion and 12 points up to 150 m ahead). The last two are not in the paper." },
   sim: { label: "Simulation speed", options: ["realtime", "4x", "max"], def: "max",
     help: "Real time (50 ticks/s), 4× or as fast as the worker can; at maximum only every Nth episode is drawn." },
   camera: { label: "Camera", options: ["overview", "chase"], def: "overview",

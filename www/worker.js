@@ -5,7 +5,7 @@
 // of wasm memory, then copied), `track` geometry when the track changes, episode `logs`, `stats`,
 // evaluation progress and reports, and `error` messages.
 import init, {
-  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, carShape, carViewFields, lastPanic, presetConfig, trackGeometry,
+  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, lastPanic, methods, presetConfig, trackGeometry,
 } from "./pkg/ensemble_racer.js";
 
 const TICKS_PER_S = 50; // gym's FPS
@@ -316,6 +316,9 @@ const handlers = {
   inspect({ json, name, purpose }) {
     post({ type: "inspected", name, purpose, json, info: JSON.parse(agentInfo(json)) });
   },
+  capWarning({ speedCap, lengthM }) {
+    post({ type: "cap-warning", text: speedCap > 0 ? capWarning(speedCap, WATCH_MAX_STEPS, lengthM) : "" });
+  },
   geometry({ seed }) {
     post(geometryMessage(trackGeometry(seed), `seed-${seed}`));
   },
@@ -333,7 +336,7 @@ self.onmessage = (event) => {
 
 try {
   wasm = await init();
-  const presets = Object.fromEntries(["sensor", "bootstrap", "multistage", "ensemble", "cnn"]
+  const presets = Object.fromEntries(JSON.parse(methods())
     .map((m) => [m, JSON.parse(presetConfig(m))]));
   const fields = Object.fromEntries(carViewFields().map((name, i) => [name, i]));
   post({ type: "ready", presets, shape: carShape(), fields });

@@ -60,6 +60,17 @@ test("Step one episode trains one episode and pauses; Save downloads the agent, 
   await page.close();
 });
 
+test("the page opens on the laps recipe, with no cap and no cap warning", async () => {
+  const page = await open("#seed=2");
+  assert.equal(await page.inputValue("select[data-key=method]"), "laps");
+  assert.equal(await page.inputValue("input[data-key=speedCap]"), "0");
+  assert.equal(await page.$eval("[data-out=cap-warning]", (el) => el.hidden), true);
+  assert.equal(await page.$eval("[data-reward=paper]", (el) => el.hidden), true);
+  assert.match(await page.textContent("[data-out=progress]"), /^r = 1000·\(share of the lap driven this tick\) − 0\.1 per tick; 100 for a crash$/);
+  assert.deepEqual(ctx.browser.errors, []);
+  await page.close();
+});
+
 test("moving the speed cap changes the cap the worker reports", async () => {
   const page = await open("#method=bootstrap&sim=realtime");
   await page.click("[data-action=train]");
@@ -70,6 +81,10 @@ test("moving the speed cap changes the cap the worker reports", async () => {
   });
   await page.waitForSelector("[data-out=cap][data-cap='35']", { timeout: 5_000 });
   assert.match(new URL(page.url()).hash, /speedCap=35/);
+  // 35 m/s × 20 s = 700 m is shorter than every track: the page says so beside the slider.
+  await page.waitForSelector("[data-out=cap-warning]:not([hidden])", { timeout: 5_000 });
+  assert.match(await page.textContent("[data-out=cap-warning]"),
+    /^35 m\/s × 20 s = 700 m < this track's \d+ m: no lap can be completed$/);
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
@@ -98,7 +113,7 @@ test("Evaluate runs the Table V metrics in the worker and draws the Fig. 4 panel
   await page.click("[data-action=evaluate]");
   await page.waitForSelector("[data-out=report][data-avg-length]", { timeout: 60_000 });
   assert.equal(await page.$eval(".er-eval progress", (p) => p.value), 1);
-  assert.match(await page.textContent("[data-out=report]"), /pretrained Sensor DDPG.*: 100 episodes on tracks 1000000–1000099 · endings:/);
+  assert.match(await page.textContent("[data-out=report]"), /pretrained Sensor DDPG.*: 100 episodes on tracks 0–99 · laps completed \d+ % · gym score -?\d+\.\d · endings:/);
   assert.ok(await redPixels(page, ".er-insight") > 50, "Fig. 4 curves are drawn");
   await screenshot(page, "evaluation");
   assert.deepEqual(ctx.browser.errors, []);
@@ -207,8 +222,8 @@ test("every control can be reached with the keyboard", async () => {
     });
     reached.add(key);
   }
-  for (const control of ["method", "train", "step", "reset", "speedCap", "sim", "f1Speed", "f2Grass",
-    "stageSwitch", "agent", "seed", "camera", "watch", "race", "drive", "upload", "evaluate"]) {
+  for (const control of ["method", "train", "step", "reset", "speedCap", "sim", "progressLap", "progressCrash",
+    "agent", "seed", "camera", "watch", "race", "drive", "upload", "evaluate"]) {
     assert.ok(reached.has(control), `Tab never reaches ${control}: ${[...reached].join(", ")}`);
   }
   await page.close();
