@@ -3,7 +3,7 @@
 #   make serve [PORT=8080]   install what is missing, build the wasm (release), serve www/
 #   make test                the same setup plus Chromium, then cargo test, wasm tests on node, e2e
 #   make package             the npm package in pkg/, fields shaped by pkg-config/
-#   make bench | bench-wasm | bench-browser | fmt | lint
+#   make bench | bench-wasm | bench-browser | bench-laps | fmt | lint
 #
 # Every install step checks what is already there (exact versions where a version matters) and
 # does nothing when it is, so a re-run goes straight to building and testing.
@@ -32,7 +32,7 @@ RUST_SOURCES := $(shell find src -name '*.rs') Cargo.toml Cargo.lock
 NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
-        setup-npm setup-chromium wasm bench-wasm bench-browser test-native test-wasm-node test-e2e
+        setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -132,6 +132,11 @@ bench-wasm: setup
 # on a page's main thread.
 bench-browser: wasm setup-npm setup-chromium
 	node tests/bench/browser.mjs 4
+
+# The playground's defaults as a person meets them: Train for 5 minutes in Chromium, then
+# Evaluate the agent trained here on 100 tracks; one JSON line (laps completed, gym score, rates).
+bench-laps: wasm setup-npm setup-chromium
+	node tests/bench/laps.mjs 5
 
 fmt:
 	cargo fmt --all -- --check

@@ -101,13 +101,25 @@ pub fn bench_env(seconds: f64, now: &dyn Fn() -> f64) -> Value {
     })
 }
 
-/// `racer bench learn`: updates per second of the paper's nets at batch 64, one thread.
+/// `racer bench learn`: updates per second of the paper's nets at batch 64, of the laps
+/// recipe's TD3 learner, and of the CNN, one thread.
 pub fn bench_learn(seconds: f64, now: &dyn Fn() -> f64) -> Result<Value, NnError> {
-    let l = crate::rl::bench::bench_learn(seconds * 0.75, now)?;
-    let cnn = crate::rl::cnn_ddpg::bench_cnn_updates(seconds * 0.25, now)?;
+    let l = crate::rl::bench::bench_learn(seconds * 0.6, now)?;
+    let laps = crate::train::TrainConfig::preset(crate::train::Method::Laps);
+    let td3 = crate::rl::bench::bench_td3(
+        crate::rl::td3::Td3Config {
+            ddpg: laps.policy.net.clone(),
+            ..crate::rl::td3::Td3Config::default()
+        },
+        laps.features.dim(),
+        seconds * 0.2,
+        now,
+    )?;
+    let cnn = crate::rl::cnn_ddpg::bench_cnn_updates(seconds * 0.2, now)?;
     Ok(json!({
         "ddpg_updates_per_s": l.ddpg_updates_per_s.round(),
         "ensemble5_updates_per_s": l.ensemble5_updates_per_s.round(),
+        "laps_td3_updates_per_s": td3.round(),
         "cnn_updates_per_s": (cnn * 100.0).round() / 100.0,
     }))
 }

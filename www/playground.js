@@ -149,6 +149,9 @@ export function mountPlayground(element, options = {}) {
       o.textContent = `worker: ${msg.episodesPerS.toFixed(1)} episodes/s · ${Math.round(msg.stepsPerS)} steps/s`;
       o.dataset.episodesPerS = msg.episodesPerS.toFixed(2);
       o.dataset.stepsPerS = msg.stepsPerS.toFixed(0);
+      o.dataset.updatesPerS = msg.updatesPerS.toFixed(0);
+      o.dataset.steps = String(msg.steps);
+      o.dataset.updates = String(msg.updates);
     },
     cap(msg) {
       showCap(msg.speedCap);

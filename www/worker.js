@@ -39,7 +39,7 @@ let lastTick = 0;
 let tickDebt = 0;
 let sentTrack = null;
 let restartAt = 0;
-let stats = { t: 0, episodes: 0, steps: 0 };
+let stats = { t: 0, episodes: 0, steps: 0, updates: 0 };
 
 const post = (msg, transfer) => self.postMessage(msg, transfer ?? []);
 
@@ -111,10 +111,11 @@ function postStats(now) {
     type: "stats",
     episodesPerS: (trainer.episodesDone - stats.episodes) / dt,
     stepsPerS: (trainer.totalSteps - stats.steps) / dt,
-    episodes: trainer.episodesDone, steps: trainer.totalSteps, finished: trainer.finished,
+    updatesPerS: (trainer.updates - stats.updates) / dt,
+    episodes: trainer.episodesDone, steps: trainer.totalSteps, updates: trainer.updates, finished: trainer.finished,
     training,
   });
-  stats = { t: now, episodes: trainer.episodesDone, steps: trainer.totalSteps };
+  stats = { t: now, episodes: trainer.episodesDone, steps: trainer.totalSteps, updates: trainer.updates };
 }
 
 /** Ticks owed since the last call at `speed`× real time (at most a quarter second's worth). */
@@ -246,7 +247,7 @@ const handlers = {
       const next = new WasmTrainer(JSON.stringify(config));
       trainer?.free();
       trainer = next;
-      stats = { t: performance.now(), episodes: 0, steps: 0 };
+      stats = { t: performance.now(), episodes: 0, steps: 0, updates: 0 };
       post({ type: "trainer", config: JSON.parse(trainer.configJson()) });
     }
     mode = "train";

@@ -5,6 +5,7 @@
 use super::ddpg::{Ddpg, DdpgConfig};
 use super::ensemble::{Ensemble, EnsembleConfig};
 use super::replay::{Batch, ReplayBuffer};
+use super::td3::{Td3, Td3Config};
 use crate::bench::warm_up;
 use crate::nn::NnError;
 use crate::rng::Rng;
@@ -27,9 +28,18 @@ const WARMUP_UPDATES: usize = 20;
 
 /// A replay buffer filled with random transitions of the given widths.
 fn random_replay(action_dim: usize, rng: &mut Rng) -> Result<ReplayBuffer, NnError> {
-    let mut buf = ReplayBuffer::new(REPLAY_FILL, STATE_DIM, action_dim)?;
-    let mut s = [0.0f32; STATE_DIM];
-    let mut s2 = [0.0f32; STATE_DIM];
+    random_replay_of(STATE_DIM, action_dim, rng)
+}
+
+/// A replay buffer filled with random transitions of `state_dim` features.
+fn random_replay_of(
+    state_dim: usize,
+    action_dim: usize,
+    rng: &mut Rng,
+) -> Result<ReplayBuffer, NnError> {
+    let mut buf = ReplayBuffer::new(REPLAY_FILL, state_dim, action_dim)?;
+    let mut s = vec![0.0f32; state_dim];
+    let mut s2 = vec![0.0f32; state_dim];
     let mut a = vec![0.0f32; action_dim];
     for _ in 0..REPLAY_FILL {
         s.iter_mut().for_each(|v| *v = rng.uniform_f32(-1.0, 1.0));
@@ -95,6 +105,24 @@ pub fn bench_learn(seconds_budget: f64, now: &dyn Fn() -> f64) -> Result<BenchLe
     Ok(BenchLearn {
         ddpg_updates_per_s,
         ensemble5_updates_per_s,
+    })
+}
+
+/// TD3 updates per second (critic steps, with the actor and targets every `policy_delay`-th) of
+/// `cfg`'s nets over `state_dim` features, timed for `seconds` after the usual warm-up: the
+/// laps recipe's learner when given its preset.
+pub fn bench_td3(
+    cfg: Td3Config,
+    state_dim: usize,
+    seconds: f64,
+    now: &dyn Fn() -> f64,
+) -> Result<f64, NnError> {
+    let mut rng = Rng::new(0x7464_3362);
+    let mut batch = Batch::new(cfg.ddpg.batch_size, state_dim, 2);
+    let mut td3 = Td3::new(cfg, state_dim, 2, 1)?;
+    let buf = random_replay_of(state_dim, 2, &mut rng)?;
+    time_updates(seconds, now, &buf, &mut batch, &mut rng, &mut |b| {
+        td3.update(b).map(|_| ())
     })
 }
 

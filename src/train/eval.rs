@@ -29,6 +29,10 @@ pub struct Driver {
     pub speed_cap: Option<f64>,
     /// The evaluation reward's weights (always f1, as the paper evaluates).
     pub f1: F1Weights,
+    /// Ticks each decision is held for, as in training (`TrainConfig::action_repeat`).
+    pub action_repeat: u32,
+    /// The decision in force and the env tick it was taken on.
+    held: Option<(u32, [f32; 2])>,
     raw: Vec<f32>,
     state: Vec<f32>,
     pixels: PixelObserver,
@@ -50,6 +54,8 @@ impl Driver {
             normalisation,
             speed_cap,
             f1,
+            action_repeat: 1,
+            held: None,
             raw: vec![0.0; dim],
             state: vec![0.0; dim],
             pixels: PixelObserver::default(),
@@ -58,18 +64,38 @@ impl Driver {
 
     /// The driver an agent file describes.
     pub fn from_file(file: &AgentFile, policy: Policy) -> Driver {
-        Driver::new(
+        let mut d = Driver::new(
             policy,
             file.config.features,
             file.normalisation.clone(),
             file.config.stages.final_speed_cap(),
             file.config.stages.f1,
-        )
+        );
+        d.action_repeat = file.config.action_repeat.max(1);
+        d
     }
 
-    /// The deterministic action for car `car` of `env`, and the raw actor output.
+    /// The deterministic action for car `car` of `env`, and the raw actor output: a new
+    /// decision on every `action_repeat`-th tick of the episode, the held one between.
     pub fn act(&mut self, env: &Env, car: usize) -> Result<(Action, [f32; 2]), TrainError> {
-        let out = match &mut self.policy {
+        let tick = env.steps();
+        let held = self
+            .held
+            .filter(|(at, _)| tick > *at && tick - at < self.action_repeat);
+        let out = match held {
+            Some((_, out)) => out,
+            None => {
+                let out = self.decide(env, car)?;
+                self.held = Some((tick, out));
+                out
+            }
+        };
+        let speed = env.sensors(car).speed;
+        Ok((to_env_action(out, speed, self.speed_cap), out))
+    }
+
+    fn decide(&mut self, env: &Env, car: usize) -> Result<[f32; 2], TrainError> {
+        Ok(match &mut self.policy {
             // The CNN sees the 84×96 crop of its own rendered view, not the sensors.
             Policy::Cnn(cnn) => cnn.act(self.pixels.observe(env, car)?)?,
             policy => {
@@ -77,9 +103,7 @@ impl Driver {
                 self.normalisation.apply(&self.raw, &mut self.state);
                 policy.act(&self.state)?
             }
-        };
-        let speed = env.sensors(car).speed;
-        Ok((to_env_action(out, speed, self.speed_cap), out))
+        })
     }
 }
 

@@ -50,6 +50,9 @@ pub struct TrainConfig {
     pub grass_terminates: bool,
     /// Tick limit of an episode (gym's TimeLimit).
     pub max_steps: u32,
+    /// Ticks each decision of the actor is held for (1 = a decision every tick, as the paper);
+    /// a transition spans them, its reward their sum. 1–8.
+    pub action_repeat: u32,
     /// A training episode in which the car reaches no new tile for this many ticks ends as a
     /// crash (`Stalled`, paid the crash penalty); `None` = never. Without it a car that stands
     /// still loses only 0.1 per tick under gym's reward, no worse than crashing.
@@ -105,6 +108,9 @@ pub(super) fn run_seconds(
     Ok(done)
 }
 
+/// Longest action repeat, ticks.
+pub const MAX_ACTION_REPEAT: u32 = 8;
+
 /// Seeds of training tracks have the top bit set; evaluation seeds given on the command line
 /// must be below 2^63, so the two sets never meet.
 pub fn train_track_seed(track_seed: u64, episode: u32) -> u64 {
@@ -134,6 +140,7 @@ impl TrainConfig {
             reward_scale: 0.01,
             grass_terminates: true,
             max_steps: crate::env::consts::MAX_EPISODE_STEPS,
+            action_repeat: 1,
             stall_ticks: None,
             pixels: super::pixels::PixelConfig::default(),
         };
@@ -184,6 +191,12 @@ impl TrainConfig {
         }
         if self.max_steps == 0 {
             return Err(TrainError::Config("max_steps must be at least 1".into()));
+        }
+        if !(1..=MAX_ACTION_REPEAT).contains(&self.action_repeat) {
+            return Err(TrainError::Config(format!(
+                "action_repeat must be 1 to {MAX_ACTION_REPEAT} ticks, got {}",
+                self.action_repeat
+            )));
         }
         if self.stall_ticks == Some(0) {
             return Err(TrainError::Config(
@@ -266,6 +279,8 @@ pub(crate) struct EpisodeSums {
     pub(crate) length: u32,
     /// Car 0's lap position after the last tick, for the progress reward.
     lap_position: f64,
+    /// The stage reward of the last tick.
+    last_stage_reward: f64,
 }
 
 impl EpisodeSums {
@@ -303,6 +318,7 @@ impl EpisodeSums {
             }
         };
         self.stage_reward += stage_reward;
+        self.last_stage_reward = stage_reward;
         for (acc, t) in self
             .f1_terms
             .iter_mut()
@@ -314,6 +330,14 @@ impl EpisodeSums {
         self.speed += sensors.speed;
         self.length += 1;
         stage_reward
+    }
+
+    /// Replaces the stage reward of the tick just recorded with `reward` (a stall is paid as a
+    /// crash) and returns it.
+    pub(crate) fn replace_last(&mut self, reward: f64) -> f64 {
+        self.stage_reward += reward - self.last_stage_reward;
+        self.last_stage_reward = reward;
+        reward
     }
 
     /// The finished episode's log.
@@ -363,6 +387,12 @@ pub struct Trainer {
     sums: EpisodeSums,
     /// Tiles visited and the tick the count last grew, for `stall_ticks`.
     progress: (usize, u32),
+    /// The actor output of the decision in force (held for `action_repeat` ticks).
+    held: [f32; 2],
+    /// Its stage reward so far (None until its first tick).
+    held_reward: Option<f64>,
+    /// Transitions stored this episode.
+    transitions: u32,
     history: Vec<EpisodeLog>,
 }
 
@@ -417,6 +447,9 @@ impl Trainer {
             replay_action: vec![0.0; adim],
             sums: EpisodeSums::default(),
             progress: (0, 0),
+            held: [0.0; 2],
+            held_reward: None,
+            transitions: 0,
             history: Vec::new(),
             cfg,
         })
@@ -492,6 +525,7 @@ impl Trainer {
         }
         self.sums = EpisodeSums::start(&self.env);
         self.progress = (self.env.visited_count(0), 0);
+        self.transitions = 0;
         observe(&self.env, 0, self.cfg.features, &mut self.raw);
         self.norm.apply(&self.raw, &mut self.state);
         self.in_episode = true;
@@ -503,14 +537,19 @@ impl Trainer {
             self.begin_episode();
         }
         let stage = self.cfg.stages.stage(self.episode);
-        let out = self.policy.act_explore(
-            &self.state,
-            &mut self.noise,
-            &mut self.rng,
-            &mut self.replay_action,
-        )?;
+        let repeat = self.cfg.action_repeat.max(1);
+        // A decision every `action_repeat` ticks; the ticks between repeat its actor output.
+        if self.env.steps() % repeat == 0 {
+            self.held = self.policy.act_explore(
+                &self.state,
+                &mut self.noise,
+                &mut self.rng,
+                &mut self.replay_action,
+            )?;
+            self.held_reward = None;
+        }
         let speed = self.env.sensors(0).speed;
-        let action = to_env_action(out, speed, stage.speed_cap);
+        let action = to_env_action(self.held, speed, stage.speed_cap);
         let mut outcome = self.env.step(&[action])?;
         let stalled = self.stalled();
         if stalled {
@@ -524,38 +563,52 @@ impl Trainer {
             outcome.rewards[0],
         );
         if stalled {
-            stage_reward = -self.cfg.stages.progress.crash;
+            stage_reward = self.sums.replace_last(-self.cfg.stages.progress.crash);
         }
         self.total_steps += 1;
+        let reward = match self.held_reward {
+            Some(sum) => sum + stage_reward,
+            None => stage_reward,
+        };
+        self.held_reward = Some(reward);
 
-        observe(&self.env, 0, self.cfg.features, &mut self.raw);
-        self.norm.apply(&self.raw, &mut self.next_state);
-        let crashed = matches!(
-            outcome.termination,
-            Termination::Grass | Termination::OutOfBounds | Termination::Stalled
-        );
-        // A time-limit cut is not a terminal state: the critic still bootstraps from s'.
-        let terminal = crashed || outcome.termination == Termination::AllTilesVisited;
-        self.replay.push(
-            &self.state,
-            &self.replay_action,
-            stage_reward as f32 * self.cfg.reward_scale,
-            &self.next_state,
-            terminal,
-        )?;
-        if crashed {
-            self.cfg
-                .crash_replay
-                .apply(&mut self.replay, self.sums.length as usize);
+        if outcome.done || self.env.steps() % repeat == 0 {
+            self.transition(reward, outcome.termination)?;
         }
-        self.learn()?;
-        std::mem::swap(&mut self.state, &mut self.next_state);
-
         if !outcome.done {
             return Ok(None);
         }
         let log = self.end_episode(stage.number, stage.speed_cap, outcome.termination);
         Ok(Some(log))
+    }
+
+    /// Stores the decision that just ended (its summed reward, ended by `termination` or by the
+    /// next decision), replays a crash, and learns.
+    fn transition(&mut self, reward: f64, termination: Termination) -> Result<(), TrainError> {
+        observe(&self.env, 0, self.cfg.features, &mut self.raw);
+        self.norm.apply(&self.raw, &mut self.next_state);
+        let crashed = matches!(
+            termination,
+            Termination::Grass | Termination::OutOfBounds | Termination::Stalled
+        );
+        // A time-limit cut is not a terminal state: the critic still bootstraps from s'.
+        let terminal = crashed || termination == Termination::AllTilesVisited;
+        self.replay.push(
+            &self.state,
+            &self.replay_action,
+            reward as f32 * self.cfg.reward_scale,
+            &self.next_state,
+            terminal,
+        )?;
+        self.transitions += 1;
+        if crashed {
+            self.cfg
+                .crash_replay
+                .apply(&mut self.replay, self.transitions as usize);
+        }
+        self.learn()?;
+        std::mem::swap(&mut self.state, &mut self.next_state);
+        Ok(())
     }
 
     /// True when the car has reached no new tile for `stall_ticks` (counted after this step).

@@ -155,6 +155,12 @@ impl WasmTrainer {
         self.trainer.total_steps() as f64
     }
 
+    /// Gradient updates made.
+    #[wasm_bindgen(getter)]
+    pub fn updates(&self) -> f64 {
+        self.trainer.updates() as f64
+    }
+
     /// Steps into the current episode.
     #[wasm_bindgen(getter, js_name = episodeSteps)]
     pub fn episode_steps(&self) -> u32 {
