@@ -70,11 +70,22 @@ fn a_lap_of_progress_pays_the_lap_weight_and_reversing_costs() {
     let positions: Vec<f64> = (0..=10).map(|i| (0.95 + i as f64 / 10.0) % 1.0).collect();
     let total: f64 = positions
         .windows(2)
-        .map(|p| progress_reward(p[0], p[1], false, &w))
+        .map(|p| progress_reward(p[0], p[1], 0.1, false, false, &w))
         .sum();
-    assert!((total - (w.lap - 10.0 * w.tick)).abs() < 1e-9, "{total}");
-    assert!(progress_reward(0.30, 0.29, false, &w) < -w.tick);
-    assert_eq!(progress_reward(0.3, 0.4, true, &w), -w.crash);
+    assert!(
+        (total - (w.lap + w.tiles - 10.0 * w.tick)).abs() < 1e-9,
+        "{total}"
+    );
+    assert!(progress_reward(0.30, 0.29, 0.0, false, false, &w) < -w.tick);
+    assert_eq!(progress_reward(0.3, 0.4, 0.1, false, true, &w), -w.crash);
+    // A skipped tile costs its share of `tiles`.
+    let skipped = progress_reward(0.3, 0.4, 0.09, false, false, &w);
+    let touched = progress_reward(0.3, 0.4, 0.1, false, false, &w);
+    assert!((touched - skipped - 0.01 * w.tiles).abs() < 1e-9);
+    let on_grass = ProgressWeights { grass: 2.0, ..w };
+    let d = progress_reward(0.3, 0.4, 0.0, false, false, &on_grass)
+        - progress_reward(0.3, 0.4, 0.0, true, false, &on_grass);
+    assert!((d - 2.0).abs() < 1e-12);
 }
 
 #[test]

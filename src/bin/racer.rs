@@ -27,7 +27,8 @@ commands:
                                          laps (ours: TD3, track features, progress reward);
                                          --keep-best: drive the validation tracks every E episodes
                                          (no grass termination) and write the best agent to --out
-  eval     --agent FILE [--episodes 100] [--seed S] [--json] [--no-grass-termination]
+  eval     --agent FILE [--episodes 100] [--seed S] [--json] [--per-episode] [--no-grass-termination]
+                                         --per-episode: one JSON line per episode first
   bench    env|learn [--json] [--seconds T]
   table5   [--seeds 3] [--extension-seeds 1] [--episodes 400] [--eval-episodes 100]
            [--methods a,b,..] [--out docs] [--threads 2] [--report-only]
@@ -491,7 +492,14 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
 }
 
 fn cmd_eval(opts: &Options) -> Result<(), UsageError> {
-    opts.only(&["agent", "episodes", "seed", "json", "no-grass-termination"])?;
+    opts.only(&[
+        "agent",
+        "episodes",
+        "seed",
+        "json",
+        "per-episode",
+        "no-grass-termination",
+    ])?;
     let path: String = opts.required("agent")?;
     let text =
         std::fs::read_to_string(&path).map_err(|e| UsageError(format!("--agent {path}: {e}")))?;
@@ -510,6 +518,11 @@ fn cmd_eval(opts: &Options) -> Result<(), UsageError> {
     };
     let mut driver = Driver::from_file(&file, policy);
     let report = evaluate(&mut driver, &cfg)?;
+    if opts.flag("per-episode") {
+        for e in &report.per_episode {
+            println!("{}", serde_json::to_string(e)?);
+        }
+    }
     let summary = serde_json::json!({
         "avg_reward": report.avg_reward,
         "avg_length": report.avg_length,
@@ -659,7 +672,10 @@ fn run(args: &[String]) -> Result<(), UsageError> {
         "track" => cmd_track(&Options::parse(rest, &[])?),
         "rollout" => cmd_rollout(&Options::parse(rest, &[])?),
         "train" => cmd_train(&Options::parse(rest, &[])?),
-        "eval" => cmd_eval(&Options::parse(rest, &["json", "no-grass-termination"])?),
+        "eval" => cmd_eval(&Options::parse(
+            rest,
+            &["json", "per-episode", "no-grass-termination"],
+        )?),
         "bench" => cmd_bench(rest),
         "table5" => cmd_table5(&Options::parse(rest, &["report-only"])?, rest),
         "help" | "--help" | "-h" => {

@@ -115,26 +115,34 @@ fn check(field: &'static str, value: f64) -> Result<(), InvalidWeight> {
 }
 
 /// Weights of the laps recipe's progress reward (ours, not the paper's). Gym pays 1000/N for each
-/// of a lap's N tiles and −0.1 a tick; this pays the same totals continuously, `lap` per lap in
-/// proportion to the progress along the centre line each tick (negative when driving backwards),
-/// so a lap earns what gym's tiles earn without their 3.5 m steps.
+/// of a lap's N tiles and −0.1 a tick. This pays gym's tiles (`tiles` per lap, so a tile skipped
+/// by cutting a corner costs its share, as it costs the lap in gym) and, on top, `lap` per lap
+/// continuously in proportion to the progress along the centre line each tick (negative when
+/// driving backwards), a dense signal without the tiles' 3.5 m steps.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
 pub struct ProgressWeights {
-    /// Paid over one whole lap; gym's 1000.
+    /// Paid over one whole lap along the centre line.
     pub lap: f64,
+    /// Paid over all of a lap's tiles, each on its first visit; gym's 1000.
+    pub tiles: f64,
     /// Charged every tick; gym's 0.1.
     pub tick: f64,
     /// Paid (negated) on the tick the car crashes out instead of that tick's reward; gym's 100.
     pub crash: f64,
+    /// Charged every tick the car is on grass (for training without grass termination, where
+    /// progress across the grass would otherwise pay like progress on the road); 0 = off.
+    pub grass: f64,
 }
 
 impl Default for ProgressWeights {
     fn default() -> Self {
         ProgressWeights {
             lap: TILE_REWARD_TOTAL,
+            tiles: TILE_REWARD_TOTAL,
             tick: STEP_PENALTY,
             crash: -CRASH_REWARD,
+            grass: 0.0,
         }
     }
 }
@@ -143,8 +151,10 @@ impl ProgressWeights {
     /// An error naming a weight that is not finite.
     pub fn validate(&self) -> Result<(), InvalidWeight> {
         check("progress.lap", self.lap)?;
+        check("progress.tiles", self.tiles)?;
         check("progress.tick", self.tick)?;
-        check("progress.crash", self.crash)
+        check("progress.crash", self.crash)?;
+        check("progress.grass", self.grass)
     }
 }
 
@@ -169,18 +179,28 @@ pub fn lap_position(track: &Track, s: &Sensors) -> f64 {
 }
 
 /// The progress reward of one tick that moved the car from lap position `from` to `to` (see
-/// [`lap_position`]; the difference is taken the short way round), or −`crash` on a crash.
-pub fn progress_reward(from: f64, to: f64, crashed: bool, w: &ProgressWeights) -> f64 {
+/// [`lap_position`]; the difference is taken the short way round) and visited `new_tiles`, a
+/// share of the lap's tiles; less the grass charge when it ended `on_grass`; or −`crash` on a
+/// crash.
+pub fn progress_reward(
+    from: f64,
+    to: f64,
+    new_tiles: f64,
+    on_grass: bool,
+    crashed: bool,
+    w: &ProgressWeights,
+) -> f64 {
     if crashed {
         return -w.crash;
     }
+    let grass = if on_grass { w.grass } else { 0.0 };
     let mut d = to - from;
     if d > 0.5 {
         d -= 1.0;
     } else if d <= -0.5 {
         d += 1.0;
     }
-    w.lap * d - w.tick
+    w.lap * d + w.tiles * new_tiles - w.tick - grass
 }
 
 /// Which angle f1 penalises.

@@ -170,6 +170,9 @@ pub struct EvalEpisode {
     pub gym_score: f64,
     /// Every tile visited.
     pub lap_completed: bool,
+    /// Share of the track's tiles visited.
+    #[serde(default)]
+    pub tiles_fraction: f64,
     /// Why it ended.
     pub termination: Termination,
 }
@@ -301,6 +304,8 @@ impl Evaluator {
                     mean_speed: self.sums.2 / length.max(1) as f64,
                     gym_score: self.sums.1,
                     lap_completed: self.env.visited_count(0) == self.env.track().len(),
+                    tiles_fraction: self.env.visited_count(0) as f64
+                        / self.env.track().len().max(1) as f64,
                     termination: outcome.termination,
                 });
                 self.episode += 1;

@@ -50,6 +50,10 @@ pub struct TrainConfig {
     pub grass_terminates: bool,
     /// Tick limit of an episode (gym's TimeLimit).
     pub max_steps: u32,
+    /// A completed lap is a terminal state for the critic (it is for gym). The laps recipe turns
+    /// this off: with a reward for progress, a terminal lap end is worth less than driving on,
+    /// and the critic learned to skip a tile rather than finish.
+    pub lap_is_terminal: bool,
     /// Ticks each decision of the actor is held for (1 = a decision every tick, as the paper);
     /// a transition spans them, its reward their sum. 1–8.
     pub action_repeat: u32,
@@ -140,6 +144,7 @@ impl TrainConfig {
             reward_scale: 0.01,
             grass_terminates: true,
             max_steps: crate::env::consts::MAX_EPISODE_STEPS,
+            lap_is_terminal: true,
             action_repeat: 1,
             stall_ticks: None,
             pixels: super::pixels::PixelConfig::default(),
@@ -167,10 +172,16 @@ impl TrainConfig {
                 cfg.policy.ensemble_size = 1;
                 cfg.features = FeatureSet::Track;
                 cfg.stages.stage1_reward = StageReward::Progress;
-                // Gym pays ~1 per tick at speed and −100 on a crash: 0.1 keeps Q near 1–50.
+                // ~2 per decision at speed and −100 on a crash: 0.1 keeps Q near 1–50.
                 cfg.reward_scale = 0.1;
                 cfg.warmup_steps = 5000;
                 cfg.stall_ticks = Some(100);
+                cfg.lap_is_terminal = false;
+                cfg.action_repeat = 2;
+                cfg.noise.sigma = 0.1;
+                cfg.policy.net.batch_size = 128;
+                cfg.policy.net.actor_lr = 3e-4;
+                cfg.policy.net.critic_lr = 3e-4;
             }
         }
         cfg
@@ -281,6 +292,8 @@ pub(crate) struct EpisodeSums {
     lap_position: f64,
     /// The stage reward of the last tick.
     last_stage_reward: f64,
+    /// Tiles car 0 had visited after the last tick.
+    visited: usize,
 }
 
 impl EpisodeSums {
@@ -288,6 +301,7 @@ impl EpisodeSums {
     pub(crate) fn start(env: &Env) -> EpisodeSums {
         EpisodeSums {
             lap_position: lap_position(env.track(), env.sensors(0)),
+            visited: env.visited_count(0),
             ..EpisodeSums::default()
         }
     }
@@ -312,7 +326,18 @@ impl EpisodeSums {
                     env.termination(),
                     Termination::Grass | Termination::OutOfBounds
                 );
-                let r = progress_reward(self.lap_position, to, crashed, &stages.progress);
+                let visited = env.visited_count(0);
+                let new_tiles =
+                    visited.saturating_sub(self.visited) as f64 / env.track().len().max(1) as f64;
+                self.visited = visited;
+                let r = progress_reward(
+                    self.lap_position,
+                    to,
+                    new_tiles,
+                    sensors.on_grass,
+                    crashed,
+                    &stages.progress,
+                );
                 self.lap_position = to;
                 r
             }
@@ -592,7 +617,8 @@ impl Trainer {
             Termination::Grass | Termination::OutOfBounds | Termination::Stalled
         );
         // A time-limit cut is not a terminal state: the critic still bootstraps from s'.
-        let terminal = crashed || termination == Termination::AllTilesVisited;
+        let terminal =
+            crashed || (self.cfg.lap_is_terminal && termination == Termination::AllTilesVisited);
         self.replay.push(
             &self.state,
             &self.replay_action,

@@ -97,6 +97,10 @@ impl CarView {
         let Some(pr) = proposer else {
             return Ok(());
         };
+        // The CNN acts on frames, not on a state vector: its car has no proposals to show.
+        if matches!(pr.policy, Policy::Cnn(_)) {
+            return Ok(());
+        }
         let dim = pr.features.dim();
         self.raw.resize(dim, 0.0);
         self.state.resize(dim, 0.0);

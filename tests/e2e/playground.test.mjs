@@ -106,6 +106,19 @@ test("the pretrained sensor agent visits more than half the tiles when watched",
   await page.close();
 });
 
+test("the pretrained CNN agent can be watched like every other agent", async () => {
+  const page = await open("#seed=1&sim=4x");
+  await page.selectOption("select[data-key=agent]", "pretrained-cnn");
+  await page.click("[data-action=watch]");
+  await page.waitForSelector(".er-badge[data-kind=pretrained]", { timeout: 20_000 });
+  await page.waitForFunction(() => Number(document.querySelector("[data-out=telemetry]").dataset.steps) > 50,
+    null, { timeout: 30_000 });
+  assert.equal(await page.$eval(".er-error", (el) => el.hidden), true);
+  assert.equal(await page.$eval(".er-scene", (el) => el.hidden), false, "the agent's view is drawn");
+  assert.deepEqual(ctx.browser.errors, []);
+  await page.close();
+});
+
 test("Evaluate runs the Table V metrics in the worker and draws the Fig. 4 panels", async () => {
   const page = await open("#seed=6&sim=realtime");
   await page.selectOption("select[data-key=agent]", "pretrained-sensor");
