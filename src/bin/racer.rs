@@ -609,7 +609,11 @@ fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
                 let j = next.fetch_add(1, Ordering::SeqCst);
                 let Some(&(v, seed)) = jobs.get(j) else { break };
                 let variant = &all[v];
-                let run = match load_cached_run(&out_dir, &variant.key, seed) {
+                let cached = load_cached_run(&out_dir, variant, seed, &eval).unwrap_or_else(|why| {
+                    eprintln!("racer: not reusing the cached run: {why}");
+                    None
+                });
+                let run = match cached {
                     Some(r) => Ok(r),
                     None if report_only => continue,
                     None => {

@@ -113,6 +113,10 @@ pub struct Run {
     pub eval: EvalReport,
     /// Wall time of training, s.
     pub train_s: f64,
+    /// The evaluation settings the run was evaluated with (runs cached before this field was
+    /// recorded used the default: 100 tracks from seed 0 with grass termination).
+    #[serde(default)]
+    pub eval_config: EvalConfig,
     /// The trained agent file (JSON), so the best runs can be shipped as pretrained agents.
     #[serde(skip)]
     pub agent_json: String,
@@ -125,9 +129,7 @@ pub fn train_and_evaluate(
     eval: &EvalConfig,
     now: &dyn Fn() -> f64,
 ) -> Result<Run, TrainError> {
-    let mut cfg = variant.config.clone();
-    cfg.seed = seed;
-    cfg.track_seed = 1000 + seed;
+    let cfg = run_config(variant, seed);
     let start = now();
     let mut trainer = Training::new(cfg.clone())?;
     while !trainer.finished() {
@@ -145,8 +147,17 @@ pub fn train_and_evaluate(
         history: trainer.history().to_vec(),
         eval: report,
         train_s,
+        eval_config: eval.clone(),
         agent_json: file.to_json()?,
     })
+}
+
+/// The training configuration `variant` resolves to for `seed`: what the cache must match.
+pub fn run_config(variant: &Variant, seed: u64) -> TrainConfig {
+    let mut cfg = variant.config.clone();
+    cfg.seed = seed;
+    cfg.track_seed = 1000 + seed;
+    cfg
 }
 
 fn mean_std(xs: &[f64]) -> (f64, f64) {
@@ -415,10 +426,43 @@ pub fn run_cache_path(out_dir: &Path, key: &str, seed: u64) -> std::path::PathBu
     out_dir.join("runs").join(format!("{key}-seed{seed}.json"))
 }
 
-/// A cached run, if one was saved by an earlier (possibly interrupted) `racer table5`.
-pub fn load_cached_run(out_dir: &Path, key: &str, seed: u64) -> Option<Run> {
-    let text = std::fs::read_to_string(run_cache_path(out_dir, key, seed)).ok()?;
-    serde_json::from_str(&text).ok()
+/// A cached run of `variant` with `seed`, if an earlier `racer table5` saved one that was
+/// trained with exactly the configuration this run would use (its agent file's config, read
+/// with this build's agent format), and evaluated with `eval`. Otherwise `Err` says why the
+/// entry is not used (`Ok(None)`: there is none).
+pub fn load_cached_run(
+    out_dir: &Path,
+    variant: &Variant,
+    seed: u64,
+    eval: &EvalConfig,
+) -> Result<Option<Run>, String> {
+    let path = run_cache_path(out_dir, &variant.key, seed);
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(None);
+    };
+    let stale = |why: String| Err(format!("{}: {why}", path.display()));
+    let mut run: Run = match serde_json::from_str(&text) {
+        Ok(r) => r,
+        Err(e) => return stale(format!("unreadable ({e})")),
+    };
+    let agent_path = path.with_extension("agent.json");
+    let agent_json = match std::fs::read_to_string(&agent_path) {
+        Ok(t) => t,
+        Err(e) => return stale(format!("its agent file {}: {e}", agent_path.display())),
+    };
+    let file = match crate::train::AgentFile::from_json(&agent_json) {
+        Ok((f, _)) => f,
+        Err(e) => return stale(format!("its agent file: {e}")),
+    };
+    let want = run_config(variant, seed);
+    if file.config != want {
+        return stale("trained with another configuration".into());
+    }
+    if run.eval_config != *eval {
+        return stale("evaluated with other settings".into());
+    }
+    run.agent_json = agent_json;
+    Ok(Some(run))
 }
 
 /// Saves a run (result and agent file) so an interrupted `racer table5` resumes where it was.
