@@ -252,3 +252,41 @@ fn chart_png_decodes_to_the_same_size() {
         .expect("decode");
     assert_eq!((reader.info().width, reader.info().height), (640, 360));
 }
+
+#[test]
+fn a_cached_run_is_reused_only_for_the_configuration_it_was_trained_with() {
+    use super::table5::{load_cached_run, save_run, train_and_evaluate, variants};
+    use crate::train::EvalConfig;
+    let dir = std::env::temp_dir().join(format!("racer-cache-{}", std::process::id()));
+    let mut v = variants(2).into_iter().find(|v| v.key == "sensor").unwrap();
+    v.config.warmup_steps = 50;
+    v.config.policy.net.buffer_capacity = 2_000;
+    let eval = EvalConfig {
+        episodes: 2,
+        ..EvalConfig::default()
+    };
+    let run = train_and_evaluate(&v, 0, &eval, &|| 0.0).unwrap();
+    save_run(&dir, &v.key, &run).unwrap();
+    let back = load_cached_run(&dir, &v, 0, &eval)
+        .unwrap()
+        .expect("the same run");
+    assert_eq!(back.eval.avg_length, run.eval.avg_length);
+    // Other episodes, another evaluation, a truncated agent file: never reused.
+    let mut longer = v.clone();
+    longer.config.episodes = 3;
+    let e = load_cached_run(&dir, &longer, 0, &eval).unwrap_err();
+    assert!(e.contains("another configuration"), "{e}");
+    let other_eval = EvalConfig {
+        episodes: 3,
+        ..eval.clone()
+    };
+    assert!(load_cached_run(&dir, &v, 0, &other_eval)
+        .unwrap_err()
+        .contains("other settings"));
+    let agent = dir.join("runs").join("sensor-seed0.agent.json");
+    let text = std::fs::read_to_string(&agent).unwrap();
+    std::fs::write(&agent, &text[..text.len() / 2]).unwrap();
+    assert!(load_cached_run(&dir, &v, 0, &eval).is_err());
+    assert!(load_cached_run(&dir, &v, 1, &eval).unwrap().is_none());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
