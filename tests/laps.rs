@@ -25,6 +25,8 @@ fn the_preset_is_td3_on_track_features_with_the_progress_reward_and_validates() 
     assert_eq!(cfg.stages.stage1_reward, StageReward::Progress);
     assert_eq!(cfg.stages.speed_cap, None, "the recipe drives uncapped");
     assert!(cfg.stall_ticks.is_some());
+    assert!(!cfg.lap_is_terminal);
+    assert_eq!(cfg.action_repeat, 2);
     cfg.validate().expect("the preset is valid");
     assert_eq!("laps".parse::<Method>(), Ok(Method::Laps));
 }

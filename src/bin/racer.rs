@@ -453,11 +453,23 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
         for log in trainer.run(chunk)? {
             progress(&log, trainer.history(), total, now_s() - start);
             if let Some(f) = log_file.as_mut() {
-                writeln!(f, "{}", serde_json::to_string(&log)?)?;
+                // The episode's log plus where the run stood: env steps, updates, wall time.
+                let mut line = serde_json::to_value(&log)?;
+                line["total_steps"] = trainer.total_steps().into();
+                line["updates"] = trainer.updates().into();
+                line["wall_s"] = (now_s() - start).into();
+                writeln!(f, "{line}")?;
+                f.flush()?;
             }
             if let Some(k) = keeper.as_mut() {
                 if let Some(p) = k.episode_ended(&trainer)? {
                     eprintln!("\nvalidation after {} episodes: {}", p.episodes, scores(p));
+                    if let Some(f) = log_file.as_mut() {
+                        let line = serde_json::json!({
+                            "validation": p, "wall_s": now_s() - start,
+                        });
+                        writeln!(f, "{line}")?;
+                    }
                 }
             }
         }

@@ -160,16 +160,38 @@ pub fn run_config(variant: &Variant, seed: u64) -> TrainConfig {
     cfg
 }
 
+/// Mean and sample standard deviation (n − 1; 0 for a single value).
 fn mean_std(xs: &[f64]) -> (f64, f64) {
     let n = xs.len().max(1) as f64;
     let m = xs.iter().sum::<f64>() / n;
-    let v = xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n;
+    let v = xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0).max(1.0);
     (m, v.sqrt())
 }
 
+/// A 95 % percentile bootstrap interval of the mean of `xs`: 10,000 resamples of the seeds with
+/// replacement, from a fixed generator (the same runs always print the same interval).
+pub fn bootstrap_mean_interval(xs: &[f64]) -> (f64, f64) {
+    if xs.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut rng = crate::rng::Rng::new(0x626f_6f74);
+    let mut means: Vec<f64> = (0..10_000)
+        .map(|_| {
+            let sum: f64 = (0..xs.len())
+                .map(|_| xs[(rng.next_u64() % xs.len() as u64) as usize])
+                .sum();
+            sum / xs.len() as f64
+        })
+        .collect();
+    means.sort_by(f64::total_cmp);
+    (means[249], means[9_749])
+}
+
+/// "mean ± std [lo, hi]": sample std over seeds and the bootstrap interval of the mean.
 fn cell(xs: &[f64], digits: usize) -> String {
     let (m, s) = mean_std(xs);
-    format!("{m:.digits$} ± {s:.digits$}")
+    let (lo, hi) = bootstrap_mean_interval(xs);
+    format!("{m:.digits$} ± {s:.digits$} [{lo:.digits$}, {hi:.digits$}]")
 }
 
 /// A mean curve and its ±std band.
@@ -272,7 +294,8 @@ pub fn write_results(
          paper's f1 over an episode (the paper's metric; note that the literal f1 pays \
          5·speed every tick, so it mostly measures distance driven), \"length\" the ticks until \
          crash or the 1000-tick limit, \"gym score\" the unshaped CarRacing return. Cells are \
-         mean ± std over training seeds.\n",
+         mean ± sample std (n − 1) over training seeds, then the 95 % bootstrap interval of the \
+         mean in brackets.\n",
         eval.episodes,
         eval.seed_start,
         eval.seed_start + eval.episodes as u64,

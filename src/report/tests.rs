@@ -290,3 +290,12 @@ fn a_cached_run_is_reused_only_for_the_configuration_it_was_trained_with() {
     assert!(load_cached_run(&dir, &v, 1, &eval).unwrap().is_none());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_bootstrap_interval_brackets_the_mean_and_shrinks_to_a_point_for_equal_runs() {
+    use super::table5::bootstrap_mean_interval;
+    let (lo, hi) = bootstrap_mean_interval(&[100.0, 300.0, 500.0]);
+    assert!(lo < 300.0 && 300.0 < hi, "[{lo}, {hi}]");
+    assert!(lo >= 100.0 && hi <= 500.0);
+    assert_eq!(bootstrap_mean_interval(&[7.0, 7.0]), (7.0, 7.0));
+}
