@@ -168,6 +168,7 @@ impl TrainConfig {
             }
             Method::Laps => {
                 // docs/methods.md, "The laps recipe", gives the evidence for each choice.
+                cfg.episodes = 1000;
                 cfg.policy.backbone = Backbone::Td3;
                 cfg.policy.ensemble_size = 1;
                 cfg.features = FeatureSet::Track;

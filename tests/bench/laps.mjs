@@ -29,7 +29,8 @@ try {
     const rate = await page.$eval("[data-out=rate]", (el) => Number(el.dataset.updatesPerS));
     if (Number.isFinite(rate) && rate > 0) rates.push(rate);
   }
-  await page.click("[data-action=pause]");
+  // Training may have run all its episodes already; otherwise pause it now.
+  if (await page.isEnabled("[data-action=pause]")) await page.click("[data-action=pause]");
   const trainedS = (Date.now() - start) / 1000;
   await page.waitForSelector("[data-action=train]:not([disabled])");
   const trained = await page.$eval("[data-out=rate]", (el) => ({ steps: Number(el.dataset.steps), updates: Number(el.dataset.updates) }));
