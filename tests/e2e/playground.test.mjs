@@ -89,18 +89,17 @@ test("moving the speed cap changes the cap the worker reports", async () => {
   await page.close();
 });
 
-test("the pretrained sensor agent visits more than half the tiles when watched", async () => {
-  // Track 1, 4× speed; grass does not end the episode so a slip is not the end of the lap.
-  const page = await open("#seed=1&sim=4x&grassEnds=0");
-  await page.selectOption("select[data-key=agent]", "pretrained-sensor");
-  await page.click("[data-action=watch]");
+test("the page opens watching the pretrained laps agent drive a full lap", async () => {
+  // Track 0, 4× speed: the laps agent finishes it in 736 ticks (docs/results.md).
+  const page = await open("#seed=0&sim=4x");
+  assert.equal(await page.inputValue("select[data-key=agent]"), "pretrained-laps");
   await page.waitForSelector(".er-badge[data-kind=pretrained]");
   await page.waitForFunction(() => {
     const el = document.querySelector("[data-out=visited]");
-    return Number(el.dataset.visited) > Number(el.dataset.tiles) / 2;
-  }, null, { timeout: 30_000 });
+    return Number(el.dataset.tiles) > 0 && Number(el.dataset.visited) === Number(el.dataset.tiles);
+  }, null, { timeout: 40_000 });
   const visited = await dataOf(page, "visited");
-  console.log(`pretrained sensor agent: ${visited.text}`);
+  console.log(`pretrained laps agent: ${visited.text}`);
   await screenshot(page, "watch-pretrained");
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
@@ -110,9 +109,9 @@ test("the pretrained CNN agent can be watched like every other agent", async () 
   const page = await open("#seed=1&sim=4x");
   await page.selectOption("select[data-key=agent]", "pretrained-cnn");
   await page.click("[data-action=watch]");
-  await page.waitForSelector(".er-badge[data-kind=pretrained]", { timeout: 20_000 });
-  await page.waitForFunction(() => Number(document.querySelector("[data-out=telemetry]").dataset.steps) > 50,
-    null, { timeout: 30_000 });
+  // The page opened watching the laps agent: wait for the CNN's own frames.
+  await page.waitForFunction(() => document.querySelector(".er-badge").textContent.includes("CNN") &&
+    Number(document.querySelector("[data-out=telemetry]").dataset.steps) > 50, null, { timeout: 30_000 });
   assert.equal(await page.$eval(".er-error", (el) => el.hidden), true);
   assert.equal(await page.$eval(".er-scene", (el) => el.hidden), false, "the agent's view is drawn");
   assert.deepEqual(ctx.browser.errors, []);
