@@ -101,7 +101,7 @@ export function formulas(state) {
   return {
     f1: `f1 = ${n(state.f1Speed)}·v − ${n(state.f1Angle)}·|ψ| − ${n(state.f1Margin)}·|right − left| − ${n(state.f1Grass)}·grass`,
     f2: `f2 = ${n(state.f2A)}·(π/4 − |Δangle|) + ${n(state.f2B)}·(${n(state.f2C)} − |right − left|) − ${n(state.f2Grass)}·grass`,
-    progress: `r = ${n(state.progressLap)}·(share of the lap driven this tick) − ${n(state.progressTick)} per tick; ${n(state.progressCrash)} for a crash`,
+    progress: `r = ${n(state.progressLap)}·(share of the lap driven this tick) + ${n(state.progressTiles)}·(share of the tiles first visited) − ${n(state.progressTick)} per tick; −${n(state.progressCrash)} for a crash`,
   };
 }
 

@@ -435,7 +435,7 @@ export function mountPlayground(element, options = {}) {
         el("div", { "data-reward": "progress" },
           el("p", { class: "teach", text: "The laps recipe pays for progress along the track. Edits reach the worker on the next tick." }),
           rewardProgress,
-          el("div", { class: "grid3" }, ...["progressLap", "progressTick", "progressCrash"].map((k) => numberField(store, k, { compact: true })))),
+          el("div", { class: "grid4" }, ...["progressLap", "progressTiles", "progressTick", "progressCrash"].map((k) => numberField(store, k, { compact: true })))),
         el("div", { "data-reward": "paper" },
           el("p", { class: "teach", text: "Stage 1 pays f1, stage 2 (from the switch episode) pays f2. Edits reach the worker on the next tick." }),
           rewardF1,

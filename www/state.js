@@ -9,9 +9,10 @@ export const METHODS = {
   laps: {
     label: "Laps (our recipe)",
     text: "Not from the paper: the project's recipe for finishing laps. TD3 on the car's own motion " +
-      "and 12 points of the centre line up to 150 m ahead, paid for progress along the track " +
-      "(1000 per lap, as gym's tiles pay), charged 0.1 per tick and 100 for leaving the road. No " +
-      "speed cap: it learns when to brake.",
+      "and 12 points of the centre line up to 150 m ahead, deciding every second tick. It is paid " +
+      "for progress along the centre line and for each new tile (1000 per lap each, gym's tiles " +
+      "being the second), charged 0.1 per tick and 100 for leaving the road. No speed cap: it " +
+      "learns when to brake.",
   },
   sensor: {
     label: "Sensor DDPG",
@@ -83,8 +84,10 @@ export const FIELDS = {
     help: "f2: the off-centre allowance in metres before centring costs." },
   f2Grass: { label: "grass", min: -1e4, max: 1e4, path: ["stages", "f2", "grass"], live: true, sym: "g",
     help: "f2: charged every tick on grass." },
-  progressLap: { label: "per lap", min: -1e5, max: 1e5, path: ["stages", "progress", "lap"], live: true,
+  progressLap: { label: "centre line", min: -1e5, max: 1e5, path: ["stages", "progress", "lap"], live: true,
     help: "Progress reward: paid over one whole lap, in proportion to the distance driven along the centre line (gym's tiles pay 1000)." },
+  progressTiles: { label: "tiles", min: -1e5, max: 1e5, path: ["stages", "progress", "tiles"], live: true,
+    help: "Progress reward: paid over all of a lap's tiles, each on its first visit (gym's own reward, 1000), so a tile skipped by cutting a corner costs." },
   progressTick: { label: "per tick", min: -1e4, max: 1e4, path: ["stages", "progress", "tick"], live: true,
     help: "Progress reward: charged every tick of 1/50 s (gym's 0.1), so slower is worse." },
   progressCrash: { label: "crash", min: -1e5, max: 1e5, path: ["stages", "progress", "crash"], live: true,

@@ -66,7 +66,8 @@ test("the page opens on the laps recipe, with no cap and no cap warning", async 
   assert.equal(await page.inputValue("input[data-key=speedCap]"), "0");
   assert.equal(await page.$eval("[data-out=cap-warning]", (el) => el.hidden), true);
   assert.equal(await page.$eval("[data-reward=paper]", (el) => el.hidden), true);
-  assert.match(await page.textContent("[data-out=progress]"), /^r = 1000·\(share of the lap driven this tick\) − 0\.1 per tick; 100 for a crash$/);
+  assert.match(await page.textContent("[data-out=progress]"),
+    /^r = 1000·\(share of the lap driven this tick\) \+ 1000·\(share of the tiles first visited\) − 0\.1 per tick; −100 for a crash$/);
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
