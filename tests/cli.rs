@@ -128,9 +128,15 @@ fn bad_training_input_is_refused() {
     // Each case: the arguments added to `base`, and what the message must name.
     let cases: [(&[&str], &str); 12] = [
         (&["--method", "genetic"], "unknown method"),
-        (&["--method", "laps", "--features", "paper"], "track features, not paper"),
+        (
+            &["--method", "laps", "--features", "paper"],
+            "track features, not paper",
+        ),
         (&["--method", "laps", "--backbone", "ddpg"], "TD3 recipe"),
-        (&["--method", "laps", "--ensemble-size", "3"], "drop --ensemble-size"),
+        (
+            &["--method", "laps", "--ensemble-size", "3"],
+            "drop --ensemble-size",
+        ),
         (
             &["--method", "ensemble", "--ensemble-size", "9"],
             "ensemble size",
@@ -201,9 +207,21 @@ fn bad_training_input_is_refused() {
 #[test]
 fn a_cap_too_slow_for_a_lap_is_named_before_training() {
     let out = std::env::temp_dir().join("racer-cli-test-cap.json");
-    let args = ["train", "--method", "bootstrap", "--episodes", "1", "--seed", "0"];
+    let args = [
+        "train",
+        "--method",
+        "bootstrap",
+        "--episodes",
+        "1",
+        "--seed",
+        "0",
+    ];
     let slow = racer(
-        &[&args[..], &["--speed-cap", "40", "--out", out.to_str().unwrap()]].concat(),
+        &[
+            &args[..],
+            &["--speed-cap", "40", "--out", out.to_str().unwrap()],
+        ]
+        .concat(),
         "",
     );
     assert!(slow.status.success());
@@ -214,7 +232,11 @@ fn a_cap_too_slow_for_a_lap_is_named_before_training() {
         "{err}"
     );
     let fast = racer(
-        &[&args[..], &["--speed-cap", "90", "--out", out.to_str().unwrap()]].concat(),
+        &[
+            &args[..],
+            &["--speed-cap", "90", "--out", out.to_str().unwrap()],
+        ]
+        .concat(),
         "",
     );
     assert!(!String::from_utf8_lossy(&fast.stderr).contains("no lap can be completed"));

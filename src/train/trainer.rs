@@ -565,7 +565,7 @@ impl Trainer {
         let stage = self.cfg.stages.stage(self.episode);
         let repeat = self.cfg.action_repeat.max(1);
         // A decision every `action_repeat` ticks; the ticks between repeat its actor output.
-        if self.env.steps() % repeat == 0 {
+        if self.env.steps().is_multiple_of(repeat) {
             self.held = self.policy.act_explore(
                 &self.state,
                 &mut self.noise,
@@ -598,7 +598,7 @@ impl Trainer {
         };
         self.held_reward = Some(reward);
 
-        if outcome.done || self.env.steps() % repeat == 0 {
+        if outcome.done || self.env.steps().is_multiple_of(repeat) {
             self.transition(reward, outcome.termination)?;
         }
         if !outcome.done {
