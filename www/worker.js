@@ -304,6 +304,9 @@ const handlers = {
     if (action.some((a) => a !== 0)) armed = true;
   },
   evaluate({ source, json, episodes, seedStart }) {
+    if (source === "trainer" && !trainer) {
+      throw new Error("train first: there is no agent training here yet (or pick a pretrained one)");
+    }
     evaluator?.free();
     evaluator = source === "trainer"
       ? WasmEvaluator.forTrainer(trainer, episodes, seedStart)

@@ -119,6 +119,17 @@ test("the pretrained CNN agent can be watched like every other agent", async () 
   await page.close();
 });
 
+test("Evaluate of the agent training here before any training says to train first", async () => {
+  const page = await open("#seed=6&sim=realtime");
+  await page.selectOption("select[data-key=agent]", "current");
+  await page.click("[data-action=evaluate]");
+  await page.waitForSelector(".er-error:not([hidden])");
+  assert.match(await page.textContent(".er-error"), /^Could not evaluate: train first: there is no agent training here yet/);
+  assert.equal(await page.isEnabled("[data-action=evaluate]"), true);
+  assert.deepEqual(ctx.browser.errors, []);
+  await page.close();
+});
+
 test("Evaluate runs the Table V metrics in the worker and draws the Fig. 4 panels", async () => {
   const page = await open("#seed=6&sim=realtime");
   await page.selectOption("select[data-key=agent]", "pretrained-sensor");
