@@ -132,6 +132,8 @@ export function mountPlayground(element, options = {}) {
       o.hidden = !msg.text;
     },
     frame(msg) {
+      // Frames of a watch still in flight when Train was pressed are not what trains.
+      if (running === "train" && msg.mode !== "train") return;
       frame = msg;
     },
     logs(msg) {
@@ -161,9 +163,12 @@ export function mountPlayground(element, options = {}) {
       // Once the person trains, Watch and Evaluate are about the agent trained here.
       if (msg.config) agentSelect().value = "current";
       if (!msg.config) {
+        // Reset: the run, its car and its numbers are gone.
         logs = [];
         curvesDirty = true;
+        if (frame?.mode === "train") frame = null;
         outEl("episodes").textContent = "no training yet";
+        for (const name of ["rate", "cap", "visited", "telemetry"]) outEl(name).textContent = "";
       }
       updateButtons();
     },
@@ -296,6 +301,9 @@ export function mountPlayground(element, options = {}) {
   }
   function train() {
     clearError();
+    // Whatever was on screen (a pretrained agent being watched) is not what trains: drop it, so
+    // the badge says "training live" from the first moment.
+    frame = null;
     send({ type: "train", config: config(), resume: true });
     setRunning("train");
   }
@@ -537,9 +545,11 @@ export function mountPlayground(element, options = {}) {
     }
     const car = cars[0];
     const pretrained = live.mode !== "train" && live.seats[0]?.startsWith("pretrained");
-    badge.dataset.kind = live.mode === "train" ? "live" : pretrained ? "pretrained" : "";
+    // The worker's last frame may predate a pause: the page's own state says whether it trains.
+    const training = live.mode === "train" && running === "train";
+    badge.dataset.kind = live.mode === "train" ? (training ? "live" : "paused") : pretrained ? "pretrained" : "";
     badge.textContent = live.mode === "train"
-      ? `training live · episode ${live.episode} · stage ${live.stage}${live.training ? "" : " (paused)"}`
+      ? `${training ? "training live" : "training paused"} · episode ${live.episode} · stage ${live.stage}`
       : live.seats.map((s, i) => `${i === 0 ? "" : "vs "}${s}`).join(" ");
     legend.hidden = !cars.some((c) => c.members.length);
     sceneFigure.hidden = !(live.scene);

@@ -45,6 +45,27 @@ test("Train advances the episode counter and the charts within 10 s", async () =
   await page.close();
 });
 
+test("the badge tells training from the pretrained agent: at once after Train, paused, gone after Reset", async () => {
+  // The page opens watching the pretrained laps agent.
+  const page = await open("#seed=0&sim=realtime");
+  await page.waitForSelector(".er-badge[data-kind=pretrained]");
+  await page.click("[data-action=train]");
+  // No frame of the pretrained car may stay under the training badge (it did for ~2.5 s).
+  await page.waitForSelector(".er-badge[data-kind=live]", { timeout: 500 });
+  assert.match(await page.textContent(".er-badge"), /^training live/);
+  await page.waitForSelector(".er-badge[data-kind=live]:has-text('stage')", { timeout: 10_000 });
+  await page.click("[data-action=pause]");
+  await page.waitForSelector(".er-badge[data-kind=paused]", { timeout: 5_000 });
+  assert.match(await page.textContent(".er-badge"), /^training paused · episode \d+ · stage 1$/);
+  await page.click("[data-action=reset]");
+  await page.waitForFunction(() => document.querySelector(".er-badge").textContent === "" &&
+    document.querySelector("[data-out=episodes]").textContent === "no training yet", null, { timeout: 5_000 });
+  assert.equal(await page.textContent("[data-out=rate]"), "");
+  assert.equal(await page.textContent("[data-out=telemetry]"), "");
+  assert.deepEqual(ctx.browser.errors, []);
+  await page.close();
+});
+
 test("Step one episode trains one episode and pauses; Save downloads the agent, kept for Watch", async () => {
   const page = await open("#method=sensor&seed=3&sim=max");
   await page.click("[data-action=step]");
