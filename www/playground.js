@@ -558,7 +558,6 @@ export function mountPlayground(element, options = {}) {
     visited.textContent = `visited ${car.visited} / ${tiles} tiles`;
     visited.dataset.visited = String(car.visited);
     visited.dataset.tiles = String(tiles);
-    if (live.mode === "train") showCap(live.speedCap);
     const t = outEl("telemetry");
     t.textContent = `${car.speed.toFixed(1)} m/s · step ${live.steps}` +
       (live.termination !== "Running" ? ` · ended: ${live.termination}` : "") +
@@ -615,6 +614,8 @@ export function mountPlayground(element, options = {}) {
   }
   function onHashChange() {
     const next = stateFromHash(location.hash, presets);
+    // A new method first (it resets the preset-driven fields), then every key of the hash.
+    store.set({ method: next.method });
     store.set(next);
   }
   function onRestartKey(event) {

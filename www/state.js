@@ -221,9 +221,9 @@ export function stateFromHash(hash, presets) {
   const state = defaultState(presets, method);
   for (const [key, raw] of params) {
     if (FIELDS[key]) {
+      // An invalid value keeps the default: it never reaches the store, the worker or storage.
       const checked = checkField(key, raw, null);
       if (checked.ok) state[key] = checked.value;
-      else if (key === "seed") state.seed = Number(raw); // the facade names the problem
     } else if (CHOICES[key] && CHOICES[key].options.includes(raw)) {
       state[key] = raw;
     } else if (key in FLAGS) {

@@ -87,8 +87,6 @@ function postFrame(now) {
     steps: mode === "train" ? trainer.episodeSteps : race.steps,
     // 1-based number of the episode on screen (a finished one until the next begins).
     episode: trainer ? trainer.episodesDone + (mode === "train" && trainer.termination !== "Running" ? 0 : 1) : 0,
-    training: mode === "train" && training,
-    speedCap: trainer ? trainer.speedCap() : NaN,
     stage: trainer ? trainer.stage() : 1,
     termination: mode === "train" ? "Running" : race.termination,
     seats: raceSpec && mode !== "train" ? raceSpec.cars.map((c) => c.name) : ["training"],
@@ -249,6 +247,8 @@ const handlers = {
       trainer = next;
       stats = { t: performance.now(), episodes: 0, steps: 0, updates: 0 };
       post({ type: "trainer", config: JSON.parse(trainer.configJson()) });
+      // The one channel the page's cap status listens to (also after every `stages`).
+      post({ type: "cap", speedCap: trainer.speedCap() });
     }
     mode = "train";
     training = true;

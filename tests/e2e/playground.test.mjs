@@ -127,6 +127,22 @@ test("the page opens watching the pretrained laps agent drive a full lap", async
   await page.close();
 });
 
+test("the cap status follows a change while the view is frozen (maximum speed, few episodes drawn)", async () => {
+  const page = await open("#method=bootstrap&sim=max&drawEvery=1000");
+  await page.click("[data-action=train]");
+  await page.waitForSelector("[data-out=cap][data-cap='60']", { timeout: 10_000 });
+  await page.waitForTimeout(500);
+  await page.$eval("input[data-key=speedCap]", (el) => {
+    el.value = "35";
+    el.dispatchEvent(new Event("input", { bubbles: true }));
+  });
+  await page.waitForSelector("[data-out=cap][data-cap='35']", { timeout: 5_000 });
+  await page.waitForTimeout(1_000);
+  assert.equal((await dataOf(page, "cap")).cap, "35", "a stale frame overwrote the cap");
+  assert.deepEqual(ctx.browser.errors, []);
+  await page.close();
+});
+
 test("the pretrained CNN agent can be watched like every other agent", async () => {
   const page = await open("#seed=1&sim=4x");
   await page.selectOption("select[data-key=agent]", "pretrained-cnn");
@@ -161,6 +177,21 @@ test("Evaluate runs the Table V metrics in the worker and draws the Fig. 4 panel
   assert.match(await page.textContent("[data-out=report]"), /pretrained Sensor DDPG.*: 100 episodes on tracks 0–99 · laps completed \d+ % · gym score -?\d+\.\d · endings:/);
   assert.ok(await redPixels(page, ".er-insight") > 50, "Fig. 4 curves are drawn");
   await screenshot(page, "evaluation");
+  assert.deepEqual(ctx.browser.errors, []);
+  await page.close();
+});
+
+test("a hash changed in an open tab applies every key; an invalid seed is never stored", async () => {
+  const page = await open("#seed=1");
+  await page.evaluate(() => { location.hash = "#seed=2&method=bootstrap&speedCap=45"; });
+  await page.waitForFunction(() => document.querySelector("select[data-key=method]").value === "bootstrap");
+  assert.equal(await page.inputValue("input[data-key=speedCap]"), "45");
+  assert.equal(await page.inputValue("input[data-key=seed]"), "2");
+  await page.evaluate(() => { location.hash = "#seed=abc"; });
+  await page.waitForFunction(() => document.querySelector("select[data-key=method]").value === "laps");
+  const stored = await page.evaluate(() => localStorage.getItem("ensemble-racer:settings"));
+  assert.doesNotMatch(stored, /NaN|abc/);
+  assert.match(await page.inputValue("input[data-key=seed]"), /^\d+$/);
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
