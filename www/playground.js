@@ -15,7 +15,7 @@ import { drawCurves, drawInsight } from "./charts.js";
 import { button, choiceField, el, formulas, keyboardDriver, numberField } from "./controls.js";
 import { carsFromViews, drawFrame, drawScene, overviewView, trackLayer } from "./render.js";
 import {
-  METHODS, createStore, hashFromState, randomSeed, stageConfig, stateFromHash, trainConfig,
+  METHODS, createStore, hashFromState, hashProblems, randomSeed, stageConfig, stateFromHash, trainConfig,
 } from "./state.js";
 
 const STORAGE_AGENT = "ensemble-racer:agent";
@@ -86,6 +86,7 @@ export function mountPlayground(element, options = {}) {
   let evalLabel = ""; // which agent the evaluation in progress is of
   const agents = new Map(); // name → { label, json?, file?, source, info }
   let destroyed = false;
+  let initialHash = ""; // the settings the page started from
 
   function showError(message) {
     errorBox.textContent = message;
@@ -571,7 +572,7 @@ export function mountPlayground(element, options = {}) {
   // ---------------------------------------------------------------- state wiring
   function init() {
     const stored = storage ? localStorage.getItem(STORAGE_SETTINGS) : null;
-    const initialHash = (useHash && location.hash) || options.state || stored || "";
+    initialHash = (useHash && location.hash) || options.state || stored || "";
     store = createStore(presets, stateFromHash(initialHash, presets));
     buildPanel();
     const s0 = store.get();
@@ -612,7 +613,12 @@ export function mountPlayground(element, options = {}) {
     window.addEventListener("keydown", onRestartKey);
     start();
   }
+  function reportHashProblems(hash) {
+    const problems = hashProblems(hash);
+    if (problems.length) showError(`Ignored in the link: ${problems.join("; ")}`);
+  }
   function onHashChange() {
+    reportHashProblems(location.hash);
     const next = stateFromHash(location.hash, presets);
     // A new method first (it resets the preset-driven fields), then every key of the hash.
     store.set({ method: next.method });
@@ -630,8 +636,10 @@ export function mountPlayground(element, options = {}) {
     send({ type: "geometry", seed: store.get().seed });
     if (pick) {
       agentSelect().value = `pretrained-${pick.key ?? pick.method}`;
-      if (options.autoplay ?? true) race("watch");
+      if (options.autoplay ?? true) await race("watch");
     }
+    // After the autoplay's own clearError, so that the message stays.
+    reportHashProblems(initialHash);
     updateButtons();
   }
 

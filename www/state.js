@@ -233,6 +233,13 @@ export function stateFromHash(hash, presets) {
   return state;
 }
 
+/** Why entries of `hash` were ignored by stateFromHash: one hint per invalid field value. */
+export function hashProblems(hash) {
+  const params = new URLSearchParams(hash.replace(/^#/, ""));
+  return [...params].filter(([key]) => FIELDS[key])
+    .map(([key, raw]) => checkField(key, raw, null)).filter((c) => !c.ok).map((c) => c.hint);
+}
+
 /** The hash that stateFromHash reads back into `state`: only what differs from the defaults. */
 export function hashFromState(state, presets) {
   const defaults = defaultState(presets, state.method);

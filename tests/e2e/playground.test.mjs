@@ -192,6 +192,7 @@ test("a hash changed in an open tab applies every key; an invalid seed is never 
   const stored = await page.evaluate(() => localStorage.getItem("ensemble-racer:settings"));
   assert.doesNotMatch(stored, /NaN|abc/);
   assert.match(await page.inputValue("input[data-key=seed]"), /^\d+$/);
+  assert.match(await page.textContent(".er-error"), /^Ignored in the link: Track seed: type a number/);
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });

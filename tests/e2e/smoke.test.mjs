@@ -58,7 +58,7 @@ test("a bad seed is reported on the page, not thrown", async () => {
   const page = await ctx.browser.newPage();
   await page.goto(`${ctx.server.url}#seed=-1`);
   await page.waitForSelector(".er-error:not([hidden])");
-  assert.match(await page.textContent(".er-error"), /seed must be a whole number/);
+  assert.match(await page.textContent(".er-error"), /^Ignored in the link: Track seed: -1 is out of range/);
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
