@@ -4,13 +4,14 @@
 // 0–99, as gym evaluates) and prints one JSON line: laps completed, gym score, what was trained
 // (episodes, env steps, updates) and the worker's update rate against the in-page `benchLearn`
 // rate of the same learner (the laps TD3) measured in the same run.
-// Usage: node tests/bench/laps.mjs [minutes] [training seed]
+// Usage: node tests/bench/laps.mjs [minutes] [training seed] [more hash settings, e.g. drawEvery=1]
 import { inFacadePage, startBrowser, startServer } from "../e2e/harness.mjs";
 
 const minutes = Number(process.argv[2] ?? 5);
 const trainSeed = process.argv[3] ?? "0";
+const extra = process.argv[4] ?? "";
 if (!(minutes > 0) || !/^\d+$/.test(trainSeed)) {
-  console.error("usage: node tests/bench/laps.mjs [minutes > 0] [training seed ≥ 0]");
+  console.error("usage: node tests/bench/laps.mjs [minutes > 0] [training seed ≥ 0] [key=value&…]");
   process.exit(2);
 }
 
@@ -18,7 +19,7 @@ const server = await startServer();
 const browser = await startBrowser();
 try {
   const page = await browser.newPage();
-  await page.goto(`${server.url}#trainSeed=${trainSeed}`);
+  await page.goto(`${server.url}#trainSeed=${trainSeed}${extra ? `&${extra}` : ""}`);
   await page.waitForSelector(".er-root[data-ready=track]", { timeout: 30_000 });
   const method = await page.inputValue("select[data-key=method]");
   await page.click("[data-action=train]");
@@ -47,7 +48,7 @@ try {
   const steady = rates.slice(1).sort((a, b) => a - b);
   const workerRate = steady.length ? steady[Math.floor(steady.length / 2)] : NaN;
   console.log(JSON.stringify({
-    method, agent, train_seed: Number(trainSeed), minutes_trained: +(trainedS / 60).toFixed(2),
+    method, agent, train_seed: Number(trainSeed), settings: extra || "defaults", minutes_trained: +(trainedS / 60).toFixed(2),
     episodes, env_steps: trained.steps, updates: trained.updates,
     laps_completed: Number(report.laps), gym_score: Number(report.gymScore), avg_length: Number(report.avgLength),
     worker_updates_per_s: Math.round(workerRate), bench_laps_td3_updates_per_s: bench.laps_td3_updates_per_s,
