@@ -325,9 +325,12 @@ export function mountPlayground(element, options = {}) {
       return;
     }
     $("[data-out=race-result]").textContent = "";
+    // The worker runs one thing at a time: watching, racing or driving pauses training. Say so.
+    const pausedTraining = running === "train";
     send({ type: "race", kind, cars, seed: state.seed, grassEnds: kind === "drive" ? false : state.grassEnds,
       scene: cars[0].method === "cnn" });
     setRunning(kind);
+    if (pausedTraining) outEl("episodes").textContent += ` · training paused while you ${kind}; press Continue training to go on`;
   }
   async function seatFor(name) {
     if (name === "current") return { kind: "trainer", name: "training live", method: trainerConfig?.method };

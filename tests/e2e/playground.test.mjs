@@ -62,6 +62,11 @@ test("the badge tells training from the pretrained agent: at once after Train, p
     document.querySelector("[data-out=episodes]").textContent === "no training yet", null, { timeout: 5_000 });
   assert.equal(await page.textContent("[data-out=rate]"), "");
   assert.equal(await page.textContent("[data-out=telemetry]"), "");
+  // Watching while training pauses training, and the page says so.
+  await page.click("[data-action=train]");
+  await page.waitForSelector(".er-badge[data-kind=live]");
+  await page.click("[data-action=watch]");
+  await page.waitForSelector("[data-out=episodes]:has-text('training paused while you watch')", { timeout: 5_000 });
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
