@@ -30,6 +30,9 @@ commands:
   eval     --agent FILE [--episodes 100] [--seed S] [--json] [--per-episode] [--no-grass-termination]
                                          --per-episode: one JSON line per episode first
   bench    env|learn [--json] [--seconds T]
+  plot     --logs A.jsonl,B.jsonl --out F.png [--names a,b]
+                                         validation gym score and laps against wall time of
+                                         racer train --keep-best --log runs
   table5   [--seeds 3] [--extension-seeds 1] [--episodes 400] [--eval-episodes 100]
            [--methods a,b,..] [--out docs] [--threads 2] [--report-only]
                                          trains and evaluates every method, writes docs/results.md;
@@ -561,6 +564,44 @@ fn cmd_eval(opts: &Options) -> Result<(), UsageError> {
     Ok(())
 }
 
+/// `racer plot --logs A.jsonl,B.jsonl --out F.png [--names a,b]`: the runs' validations against
+/// wall time.
+fn cmd_plot(opts: &Options) -> Result<(), UsageError> {
+    use ensemble_racer::report::runs::{read_validations, validation_charts};
+    opts.only(&["logs", "names", "out"])?;
+    let logs: String = opts.required("logs")?;
+    let out: String = opts.required("out")?;
+    let paths: Vec<&str> = logs.split(',').filter(|p| !p.is_empty()).collect();
+    let names: Vec<String> = match opts.str("names") {
+        Some(n) => n.split(',').map(str::to_string).collect(),
+        None => paths.iter().map(|p| p.to_string()).collect(),
+    };
+    if names.len() != paths.len() {
+        return Err(UsageError(format!(
+            "--names gives {} names for {} logs",
+            names.len(),
+            paths.len()
+        )));
+    }
+    let mut runs = Vec::new();
+    for (path, name) in paths.iter().zip(names) {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| UsageError(format!("--logs {path}: {e}")))?;
+        let samples = read_validations(&text).map_err(|e| UsageError(format!("{path}: {e}")))?;
+        if samples.is_empty() {
+            return Err(UsageError(format!(
+                "{path}: no validation lines (train with --keep-best and --log)"
+            )));
+        }
+        runs.push((name, samples));
+    }
+    validation_charts(&runs)
+        .save_png(std::path::Path::new(&out))
+        .map_err(UsageError)?;
+    eprintln!("wrote {out}");
+    Ok(())
+}
+
 fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
     use ensemble_racer::report::table5::{
         load_cached_run, save_run, train_and_evaluate, variants, write_results,
@@ -694,6 +735,7 @@ fn run(args: &[String]) -> Result<(), UsageError> {
         )?),
         "bench" => cmd_bench(rest),
         "table5" => cmd_table5(&Options::parse(rest, &["report-only"])?, rest),
+        "plot" => cmd_plot(&Options::parse(rest, &[])?),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

@@ -15,6 +15,7 @@ pub use axis::{nice_ticks, tick_labels};
 pub use canvas::{hstack, line_height, text_height, text_width, Canvas, Rgb, MAX_SIDE};
 pub use chart::{moving_average, BinChart, LineChart, Series, PALETTE};
 
+pub mod runs;
 pub mod table5;
 #[cfg(test)]
 mod tests;
