@@ -356,3 +356,44 @@ fn keep_best_writes_the_agent_it_names_and_validates_every_e_episodes() {
         serde_json::from_str(&std::fs::read_to_string(agent).unwrap()).unwrap();
     assert_eq!(file["summary"]["episodes"], kept, "{err}");
 }
+
+#[test]
+fn plot_draws_the_validations_of_a_log_and_names_a_log_without_any() {
+    let dir = std::env::temp_dir();
+    let log = dir.join("racer-cli-test-plot.jsonl");
+    let png = dir.join("racer-cli-test-plot.png");
+    std::fs::write(
+        &log,
+        "{\"episode\":0}\n{\"validation\":{\"episodes\":25,\"gym_score\":500.0,\"laps_completed\":0.5},\"wall_s\":60.0}\n",
+    )
+    .unwrap();
+    let _ = std::fs::remove_file(&png);
+    let out = racer(
+        &[
+            "plot",
+            "--logs",
+            log.to_str().unwrap(),
+            "--out",
+            png.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    std::fs::write(&log, "{\"episode\":0}\n").unwrap();
+    fails_with(
+        &[
+            "plot",
+            "--logs",
+            log.to_str().unwrap(),
+            "--out",
+            png.to_str().unwrap(),
+        ],
+        "",
+        "no validation lines",
+    );
+}
