@@ -160,6 +160,17 @@ pub enum Termination {
     Stalled,
 }
 
+impl Termination {
+    /// The car failed: grass, out of bounds or stalled (a terminal state that is paid as a
+    /// crash), as opposed to a finished lap or the time limit.
+    pub fn is_crash(self) -> bool {
+        matches!(
+            self,
+            Termination::Grass | Termination::OutOfBounds | Termination::Stalled
+        )
+    }
+}
+
 /// Step rewards, one per car, without allocating: derefs to `&[f64]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Rewards {

@@ -303,10 +303,7 @@ impl PixelTrainer {
         let next_frame = self
             .replay
             .push_frame(self.observer.observe(&self.env, 0)?)?;
-        let crashed = matches!(
-            outcome.termination,
-            Termination::Grass | Termination::OutOfBounds
-        );
+        let crashed = outcome.termination.is_crash();
         // A time-limit cut is not a terminal state: the critic still bootstraps from s'.
         let terminal = crashed || outcome.termination == Termination::AllTilesVisited;
         self.replay.push(&PixelTransition {

@@ -323,10 +323,7 @@ impl EpisodeSums {
             StageReward::F2 => f2(sensors, &stages.f2).total,
             StageReward::Progress => {
                 let to = lap_position(env.track(), sensors);
-                let crashed = matches!(
-                    env.termination(),
-                    Termination::Grass | Termination::OutOfBounds
-                );
+                let crashed = env.termination().is_crash();
                 let visited = env.visited_count(0);
                 let new_tiles =
                     visited.saturating_sub(self.visited) as f64 / env.track().len().max(1) as f64;
@@ -613,10 +610,7 @@ impl Trainer {
     fn transition(&mut self, reward: f64, termination: Termination) -> Result<(), TrainError> {
         observe(&self.env, 0, self.cfg.features, &mut self.raw);
         self.norm.apply(&self.raw, &mut self.next_state);
-        let crashed = matches!(
-            termination,
-            Termination::Grass | Termination::OutOfBounds | Termination::Stalled
-        );
+        let crashed = termination.is_crash();
         // A time-limit cut is not a terminal state: the critic still bootstraps from s'.
         let terminal =
             crashed || (self.cfg.lap_is_terminal && termination == Termination::AllTilesVisited);
