@@ -35,7 +35,7 @@ commands:
                                          racer train --keep-best --log runs
   table5   [--seeds 3] [--extension-seeds 1] [--episodes 400] [--eval-episodes 100]
            [--methods a,b,..] [--out docs] [--threads 2] [--report-only]
-                                         trains and evaluates every method, writes docs/results.md;
+                                         trains and evaluates every method, writes docs/table5.md;
                                          finished runs are cached in docs/runs/ and reused
 ";
 
@@ -715,9 +715,8 @@ fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
         }
     }
     let command = format!("racer table5 {}", args.join(" "));
-    write_results(&out_dir, &grouped, command.trim(), now_s() - start, &eval)
-        .map_err(UsageError)?;
-    eprintln!("wrote {}", out_dir.join("results.md").display());
+    write_results(&out_dir, &grouped, command.trim(), &eval).map_err(UsageError)?;
+    eprintln!("wrote {}", out_dir.join("table5.md").display());
     Ok(())
 }
 

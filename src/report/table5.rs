@@ -1,5 +1,5 @@
 //! `racer table5`: trains every method of the paper's Table V (and our extensions) over several
-//! training seeds, evaluates each agent on the same unseen tracks, and writes docs/results.md
+//! training seeds, evaluates each agent on the same unseen tracks, and writes docs/table5.md
 //! with the paper's numbers beside ours, the learning curves (Fig. 8–10) and the state→action
 //! panels (Fig. 4–7) as PNG images.
 
@@ -8,10 +8,12 @@ use std::path::Path;
 
 use super::{hstack, BinChart, Canvas, LineChart, Series, PALETTE};
 use crate::train::agent::{Backbone, EnsembleWeights, Method};
+use crate::train::checkpoint::{BestKeeper, DEFAULT_VALIDATION_SEED};
+use crate::train::eval::Driver;
 use crate::train::features::FeatureSet;
 use crate::train::insight::{Binned, Insight};
 use crate::train::{
-    evaluate, EpisodeLog, EvalConfig, EvalReport, TrainConfig, TrainError, Training,
+    evaluate, AgentFile, EpisodeLog, EvalConfig, EvalReport, TrainConfig, TrainError, Training,
 };
 
 /// One row of the table: a method and its settings.
@@ -25,6 +27,21 @@ pub struct Variant {
     pub paper: Option<(f64, f64, f64)>,
     /// Training configuration (seed fields are overwritten per run).
     pub config: TrainConfig,
+    /// Track seed of training seed S: `track_seed_base + S`.
+    pub track_seed_base: u64,
+    /// Keep the best agent on validation tracks (as `racer train --keep-best`), if set.
+    pub keep_best: Option<KeepBest>,
+}
+
+/// `racer train --keep-best E --validate-episodes V --validate-seed S` as a table row's setting.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct KeepBest {
+    /// Validate every this many episodes.
+    pub every: u32,
+    /// Validation tracks.
+    pub episodes: u32,
+    /// Seed of the first validation track.
+    pub seed_start: u64,
 }
 
 /// The paper's five rows plus the §VII extensions.
@@ -49,7 +66,14 @@ pub fn variants(episodes: u32) -> Vec<Variant> {
             label: label.into(),
             paper,
             config,
+            track_seed_base: 1000,
+            keep_best: None,
         };
+    // The laps recipe as docs/results.md trains it with `racer train --method laps --episodes
+    // 1000 --seed S --keep-best 25`: 2.5 × the paper rows' episodes (1000 at the default 400)
+    // and `racer train`'s track seed S + 1, so at the defaults the table's runs are those agents.
+    let mut laps = TrainConfig::preset(Method::Laps);
+    laps.episodes = episodes.saturating_mul(5) / 2;
     vec![
         row(
             "cnn",
@@ -99,6 +123,20 @@ pub fn variants(episodes: u32) -> Vec<Variant> {
             None,
             td3_look,
         ),
+        Variant {
+            track_seed_base: 1,
+            keep_best: Some(KeepBest {
+                every: 25,
+                episodes: 20,
+                seed_start: DEFAULT_VALIDATION_SEED,
+            }),
+            ..row(
+                "laps",
+                "Laps recipe: TD3 + track features + progress reward (ours, not in the paper)",
+                None,
+                laps,
+            )
+        },
     ]
 }
 
@@ -117,6 +155,10 @@ pub struct Run {
     /// recorded used the default: 100 tracks from seed 0 with grass termination).
     #[serde(default)]
     pub eval_config: EvalConfig,
+    /// The validation the agent was kept by, if the row keeps the best (`None` in runs cached
+    /// before this field was recorded: those rows kept none).
+    #[serde(default)]
+    pub keep_best: Option<KeepBest>,
     /// The trained agent file (JSON), so the best runs can be shipped as pretrained agents.
     #[serde(skip)]
     pub agent_json: String,
@@ -132,12 +174,32 @@ pub fn train_and_evaluate(
     let cfg = run_config(variant, seed);
     let start = now();
     let mut trainer = Training::new(cfg.clone())?;
+    let mut keeper = match variant.keep_best {
+        Some(k) => Some(BestKeeper::new(k.every, k.episodes, k.seed_start)?),
+        None => None,
+    };
     while !trainer.finished() {
-        trainer.run(10_000)?;
+        match keeper.as_mut() {
+            // Validation sees the learner exactly as each episode left it, as in `racer train`.
+            Some(k) => {
+                if !trainer.run(1)?.is_empty() {
+                    k.episode_ended(&trainer)?;
+                }
+            }
+            None => {
+                trainer.run(10_000)?;
+            }
+        }
     }
     let train_s = now() - start;
-    let mut file = trainer.agent_file()?;
-    let mut driver = trainer.driver()?;
+    let (mut file, mut driver) = match keeper.as_ref().and_then(|k| k.best()) {
+        Some((_, kept)) => {
+            let (file, policy) = AgentFile::from_json(&kept.to_json()?)?;
+            let driver = Driver::from_file(&file, policy);
+            (file, driver)
+        }
+        None => (trainer.agent_file()?, trainer.driver()?),
+    };
     let report = evaluate(&mut driver, eval)?;
     let mut summary_eval = report.clone();
     summary_eval.per_episode.clear();
@@ -148,6 +210,7 @@ pub fn train_and_evaluate(
         eval: report,
         train_s,
         eval_config: eval.clone(),
+        keep_best: variant.keep_best,
         agent_json: file.to_json()?,
     })
 }
@@ -156,7 +219,7 @@ pub fn train_and_evaluate(
 pub fn run_config(variant: &Variant, seed: u64) -> TrainConfig {
     let mut cfg = variant.config.clone();
     cfg.seed = seed;
-    cfg.track_seed = 1000 + seed;
+    cfg.track_seed = variant.track_seed_base + seed;
     cfg
 }
 
@@ -265,25 +328,23 @@ pub fn insight_panels(insight: &Insight, title: &str) -> Canvas {
     ])
 }
 
-/// Writes docs/results.md and its images under `out_dir` (e.g. `docs`).
+/// Writes docs/table5.md and its images under `out_dir` (e.g. `docs`).
 pub fn write_results(
     out_dir: &Path,
     results: &[(Variant, Vec<Run>)],
     command: &str,
-    wall_s: f64,
     eval: &EvalConfig,
 ) -> Result<(), String> {
     let img = out_dir.join("img");
     std::fs::create_dir_all(&img).map_err(|e| format!("{}: {e}", img.display()))?;
     let mut md = String::new();
-    let _ = writeln!(md, "# Results: Table V reproduced\n");
+    let _ = writeln!(md, "# Table V: every method over its training seeds\n");
     let _ = writeln!(
         md,
-        "Generated by `{command}` in {:.0} s wall time ({:.1} min) on this project's 2-core machine. \
-         Every number below comes from that run; rerun the command to reproduce it \
-         (same seeds ⇒ same numbers).\n",
-        wall_s,
-        wall_s / 60.0
+        "Generated by `{command}` from the runs cached in `runs/` beside this file; a run missing \
+         there is trained first (same seeds ⇒ same numbers), so rerunning the command reproduces \
+         every number. Train times are each run's own wall time. \
+         [results.md](results.md) discusses these numbers.\n"
     );
     let _ =
         writeln!(
@@ -440,7 +501,7 @@ pub fn write_results(
         }
         let _ = writeln!(md, "- {}: {:?}", v.label, t);
     }
-    let path = out_dir.join("results.md");
+    let path = out_dir.join("table5.md");
     std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))
 }
 
@@ -483,6 +544,9 @@ pub fn load_cached_run(
     }
     if run.eval_config != *eval {
         return stale("evaluated with other settings".into());
+    }
+    if run.keep_best != variant.keep_best {
+        return stale("kept by another validation".into());
     }
     run.agent_json = agent_json;
     Ok(Some(run))
