@@ -44,7 +44,9 @@ pub struct KeepBest {
     pub seed_start: u64,
 }
 
-/// The paper's five rows plus the §VII extensions.
+/// The paper's five rows plus the §VII extensions and the laps recipe. `episodes` is the paper
+/// rows' budget (400 by default); two rows scale it: the CNN, which trains ~20× slower per step,
+/// gets 5/8 of it (250 at the default) and the laps recipe 5/2 (its 1000).
 pub fn variants(episodes: u32) -> Vec<Variant> {
     let with = |m: Method| {
         let mut c = TrainConfig::preset(m);
@@ -70,8 +72,8 @@ pub fn variants(episodes: u32) -> Vec<Variant> {
             keep_best: None,
         };
     // The laps recipe as docs/results.md trains it with `racer train --method laps --episodes
-    // 1000 --seed S --keep-best 25`: 2.5 × the paper rows' episodes (1000 at the default 400)
-    // and `racer train`'s track seed S + 1, so at the defaults the table's runs are those agents.
+    // 1000 --seed S --keep-best 25`, with `racer train`'s track seed S + 1, so at the default
+    // budget the table's runs are those agents.
     let mut laps = TrainConfig::preset(Method::Laps);
     laps.episodes = episodes.saturating_mul(5) / 2;
     vec![
@@ -79,7 +81,10 @@ pub fn variants(episodes: u32) -> Vec<Variant> {
             "cnn",
             "CNN baseline",
             Some((23313.0, 104.0, 25.6)),
-            with(Method::Cnn),
+            TrainConfig {
+                episodes: (episodes.saturating_mul(5) / 8).max(1),
+                ..with(Method::Cnn)
+            },
         ),
         row(
             "sensor",

@@ -305,6 +305,14 @@ fn the_laps_row_keeps_its_best_validated_agent_and_caches_by_the_validation() {
     use super::table5::{load_cached_run, save_run, train_and_evaluate, variants, KeepBest};
     use crate::train::{evaluate, AgentFile, Driver, EvalConfig};
     let dir = std::env::temp_dir().join(format!("racer-laps-cache-{}", std::process::id()));
+    let budget = |key: &str| {
+        let all = variants(400);
+        all.iter().find(|v| v.key == key).unwrap().config.episodes
+    };
+    assert_eq!(
+        (budget("sensor"), budget("cnn"), budget("laps")),
+        (400, 250, 1000)
+    );
     let mut v = variants(2).into_iter().find(|v| v.key == "laps").unwrap();
     assert_eq!(v.config.episodes, 5, "2.5 × the paper rows' episodes");
     assert_eq!(v.track_seed_base, 1, "racer train's track seed S + 1");
