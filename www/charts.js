@@ -12,11 +12,14 @@ const MOVING_AVERAGE = 20;
 
 /** The learning-curve panels: which EpisodeLog field each plots. */
 export const CURVES = [
-  { key: "stage_reward", title: "Stage reward (f1 / f2)" },
-  { key: "gym_score", title: "Gym score (unshaped)" },
-  { key: "length", title: "Episode length, ticks" },
+  { key: "stage_reward", title: "Stage reward" },
+  { key: "gym_score", title: "Gym score" },
+  { key: "tiles", title: "Tiles visited, %", value: (l) => 100 * l.tiles_fraction },
+  { key: "length", title: "Length, ticks" },
   { key: "mean_speed", title: "Mean speed, m/s" },
 ];
+const GHOST_COLOURS = ["#7b8794", "#b08968", "#8e7cc3", "#6aa84f", "#e69138", "#45818e"];
+const MARK = "rgba(29, 35, 42, 0.55)";
 
 /** Trailing mean over the last `n` values. */
 export function movingAverage(values, n = MOVING_AVERAGE) {
@@ -67,7 +70,7 @@ function context(canvas) {
  * other values instead (a padded fixed axis), `xWhole` writes x as whole numbers. An `empty`
  * panel shows its message and no numbers.
  */
-function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, empty, xWhole } = {}) {
+function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, empty, xWhole, marks = [] } = {}) {
   const { x, y, w, h } = box;
   const left = x + 38;
   const right = x + w - 6;
@@ -145,6 +148,23 @@ function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, emp
     });
     ctx.stroke();
   }
+  // Where the stage switched or a setting changed: a dashed line and its label.
+  ctx.setLineDash([3, 3]);
+  ctx.strokeStyle = MARK;
+  ctx.fillStyle = MARK;
+  ctx.lineWidth = 1;
+  ctx.font = "10px system-ui, sans-serif";
+  marks.forEach((m, i) => {
+    const mx = px(m.x);
+    if (mx < left || mx > right) return;
+    ctx.beginPath();
+    ctx.moveTo(mx, top);
+    ctx.lineTo(mx, bottom);
+    ctx.stroke();
+    const w = ctx.measureText(m.label).width;
+    ctx.fillText(m.label, Math.min(mx + 2, right - w - 2), top + 10 + 10 * (i % 3));
+  });
+  ctx.setLineDash([]);
   ctx.restore();
 }
 
@@ -156,24 +176,59 @@ function grid(canvas, count) {
   const boxes = Array.from({ length: count }, (_, i) => ({
     x: (i % cols) * (w / cols), y: Math.floor(i / cols) * (h / rows), w: w / cols, h: h / rows,
   }));
+  // A lone panel in the last row of two spans it.
+  if (cols === 2 && count % 2 === 1) boxes[count - 1].w = w;
   return { ctx, boxes };
 }
 
-/** Redraws the learning curves from every EpisodeLog so far. */
-export function drawCurves(canvas, logs) {
+/** Each curve's 20-episode moving average of `logs`, downsampled to at most `points` points. */
+export function summarise(logs, points = 200) {
+  const step = Math.max(1, Math.ceil(logs.length / points));
+  const out = { xs: [] };
+  for (const c of CURVES) out[c.key] = [];
+  const avgs = CURVES.map((c) => movingAverage(logs.map(c.value ?? ((l) => l[c.key]))));
+  for (let i = step - 1; i < logs.length; i += step) {
+    out.xs.push(logs[i].episode + 1);
+    CURVES.forEach((c, k) => out[c.key].push(+avgs[k][i].toPrecision(5)));
+  }
+  return out;
+}
+
+/** Where a run's stage or speed cap changed, from its logs: [{ x, label }]. */
+export function logMarks(logs) {
+  const marks = [];
+  for (let i = 1; i < logs.length; i++) {
+    const [a, b] = [logs[i - 1], logs[i]];
+    if (a.stage !== b.stage) marks.push({ x: b.episode + 0.5, label: `stage ${b.stage}` });
+    else if (a.speed_cap !== b.speed_cap) marks.push({ x: b.episode + 0.5, label: `cap ${b.speed_cap ?? "off"}` });
+  }
+  return marks;
+}
+
+/**
+ * Redraws the learning curves from every EpisodeLog so far. `marks` [{ x, label }] are drawn on
+ * every panel; `ghosts` [{ label, summary }] (earlier runs, from `summarise`) as thin lines.
+ */
+export function drawCurves(canvas, logs, { marks = [], ghosts = [] } = {}) {
   const { ctx, boxes } = grid(canvas, CURVES.length);
   const xs = logs.map((l) => l.episode + 1);
   CURVES.forEach((curve, i) => {
-    const ys = logs.map((l) => l[curve.key]);
-    const series = logs.length
+    const ys = logs.map(curve.value ?? ((l) => l[curve.key]));
+    const ghostSeries = ghosts.map((g, k) => ({ xs: g.summary.xs, ys: g.summary[curve.key] ?? [],
+      colour: GHOST_COLOURS[k % GHOST_COLOURS.length], width: 1.25 }));
+    const series = ghostSeries.concat(logs.length
       ? [{ xs, ys, colour: RAW, dots: logs.length > 60, width: 1 },
         { xs, ys: movingAverage(ys), colour: AVG, width: 2 }]
-      : [{ xs: [0, 1], ys: [NaN, NaN], colour: RAW }];
-    panel(ctx, boxes[i], curve.title, series,
-      { zeroLine: true, xWhole: true, xRange: logs.length ? undefined : [0, 1],
-        empty: logs.length ? "" : "press Train" });
+      : []);
+    const nothing = !series.length;
+    panel(ctx, boxes[i], curve.title, nothing ? [{ xs: [0, 1], ys: [NaN, NaN], colour: RAW }] : series,
+      { zeroLine: true, xWhole: true, xRange: nothing ? [0, 1] : undefined, marks,
+        empty: nothing ? "press Train" : "" });
   });
 }
+
+/** The colour of ghost run `k` (for its legend). */
+export const ghostColour = (k) => GHOST_COLOURS[k % GHOST_COLOURS.length];
 
 /** The Fig. 4 panels: each bin's mean action against the bin's centre. */
 const INSIGHT = [

@@ -116,32 +116,68 @@ const KEYS = {
 };
 
 /**
- * Listens on `target` for driving keys while `enabled()`; calls `onChange([steer, gas, brake])`
- * whenever the held keys change.
+ * The held driving controls (left, right, gas, brake), fed by the keyboard and the touch pad;
+ * calls `onChange([steer, gas, brake])` whenever what is held changes.
  */
-export function keyboardDriver(target, enabled, onChange) {
+export function driverInput(onChange) {
   const held = new Set();
   const action = () => [
     (held.has("right") ? 1 : 0) - (held.has("left") ? 1 : 0),
     held.has("gas") ? 1 : 0,
     held.has("brake") ? BRAKE : 0,
   ];
+  return {
+    set(control, down) {
+      const had = held.has(control);
+      if (down) held.add(control);
+      else held.delete(control);
+      if (had !== down) onChange(action());
+    },
+    clear() {
+      held.clear();
+      onChange(action());
+    },
+  };
+}
+
+/** Listens on `target` for driving keys while `enabled()`, feeding `input` (driverInput). */
+export function keyboardDriver(target, enabled, input) {
   function onKey(event, down) {
     const control = KEYS[event.code];
     const t = event.target;
     // Keys typed into fields edit the field, not the car.
     if (!control || !enabled() || t instanceof HTMLInputElement || t instanceof HTMLSelectElement) return;
     event.preventDefault();
-    const had = held.has(control);
-    if (down) held.add(control);
-    else held.delete(control);
-    if (had !== down) onChange(action());
+    input.set(control, down);
   }
   target.addEventListener("keydown", (e) => onKey(e, true));
   target.addEventListener("keyup", (e) => onKey(e, false));
   // Keys released while the tab was in the background never send keyup.
-  target.addEventListener("blur", () => {
-    held.clear();
-    onChange(action());
-  });
+  target.addEventListener("blur", () => input.clear());
+}
+
+/**
+ * On-screen driving controls for touch screens (and mice): hold ◀ / ▶ to steer, Gas and Brake.
+ * Each button is held while a pointer presses it; several can be held at once (two thumbs).
+ */
+export function touchPad(input) {
+  const pad = el("div", { class: "er-touch", role: "group", "aria-label": "Driving controls" });
+  const buttons = [["left", "◀", "steer left"], ["right", "▶", "steer right"], ["brake", "Brake", "brake"], ["gas", "Gas", "gas"]];
+  for (const [control, text, label] of buttons) {
+    const b = el("button", { type: "button", "data-drive": control, "aria-label": label, text });
+    const release = () => {
+      b.classList.remove("held");
+      input.set(control, false);
+    };
+    b.addEventListener("pointerdown", (e) => {
+      e.preventDefault();
+      b.setPointerCapture?.(e.pointerId);
+      b.classList.add("held");
+      input.set(control, true);
+    });
+    for (const type of ["pointerup", "pointercancel", "lostpointercapture"]) b.addEventListener(type, release);
+    b.addEventListener("contextmenu", (e) => e.preventDefault());
+    pad.append(b);
+  }
+  return pad;
 }

@@ -11,6 +11,7 @@ const KERB_RED = "rgb(255, 0, 0)";
 const KERB_WHITE = "rgb(255, 255, 255)";
 const VISITED = "rgba(70, 120, 230, 0.35)";
 const WHEEL = "rgb(0, 0, 0)";
+const PATH = "rgba(255, 235, 59, 0.95)";
 const MEMBER_COLOURS = ["#ffb300", "#00acc1", "#ab47bc", "#7cb342", "#f4511e", "#3949ab", "#d81b60", "#6d4c41"];
 const FLOATS_PER_QUAD = 8;
 // Spec §6.2: patches of side PLAYFIELD / 20 at every other cell in x and in y.
@@ -207,7 +208,7 @@ export function trackLayer(canvas, view, geometry) {
  * One frame. `scene` is { geometry, view, layer } for the current track; `cars` come from
  * carsFromViews; `camera` is "overview" or "chase"; `touched` marks visited tiles.
  */
-export function drawFrame(canvas, scene, shape, cars, { camera, touched }) {
+export function drawFrame(canvas, scene, shape, cars, { camera, touched, path }) {
   const ctx = canvas.getContext("2d");
   ctx.setTransform(1, 0, 0, 1, 0, 0);
   if (camera === "chase" && cars.length) {
@@ -219,11 +220,27 @@ export function drawFrame(canvas, scene, shape, cars, { camera, touched }) {
     toWorld(ctx, canvas, scene.view);
   }
   drawVisited(ctx, scene.geometry.tiles, touched);
+  if (path) drawPath(ctx, path.points, path.upTo);
   const zoom = camera === "chase" ? 1 : CAR_OVERVIEW_ZOOM;
   for (let i = cars.length - 1; i >= 0; i--) drawCar(ctx, shape, cars[i], zoom);
   ctx.setTransform(1, 0, 0, 1, 0, 0);
   const ensemble = cars.find((c) => c.members.length);
   if (ensemble) drawMemberBars(ctx, canvas, ensemble);
+}
+
+/** The line a replayed car has driven: its poses (x, y, angle per tick) up to tick `upTo`. */
+function drawPath(ctx, points, upTo) {
+  const n = Math.min(points.length / 3, upTo + 1);
+  if (n < 2) return;
+  ctx.save();
+  ctx.strokeStyle = PATH;
+  ctx.lineWidth = 1.6;
+  ctx.lineJoin = "round";
+  ctx.beginPath();
+  ctx.moveTo(points[0], points[1]);
+  for (let i = 1; i < n; i++) ctx.lineTo(points[3 * i], points[3 * i + 1]);
+  ctx.stroke();
+  ctx.restore();
 }
 
 /**

@@ -109,6 +109,8 @@ export const FIELDS = {
   crashReplay: { label: "Crash replay ticks", min: 0, max: 1000, int: true,
     path: ["crash_replay", "crash_replay_ticks"],
     help: "Ticks before a crash stored again (the paper's 50; 0 = off)." },
+  moreEpisodes: { label: "Episodes to add when a run has finished", min: 1, max: 100000, int: true, def: 100,
+    help: "When every episode has trained, Train gives the run this many more." },
   drawEvery: { label: "Draw every Nth episode", min: 1, max: 1000, int: true, def: 10,
     help: "At maximum speed only every Nth episode is drawn." },
 };

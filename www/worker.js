@@ -17,6 +17,7 @@ const WATCH_MAX_STEPS = 1000; // gym's TimeLimit
 const DRIVE_MAX_STEPS = 50 * 3600;
 const RESTART_PAUSE_MS = 1500;
 const SPEED = { realtime: 1, "4x": 4 };
+const REPLAY_EVERY_MS = 1000; // at most one finished episode's path per second to the page
 
 let wasm;
 let trainer = null;
@@ -40,6 +41,7 @@ let tickDebt = 0;
 let sentTrack = null;
 let restartAt = 0;
 let stats = { t: 0, episodes: 0, steps: 0, updates: 0 };
+let lastReplay = { episode: -1, t: 0 };
 
 const post = (msg, transfer) => self.postMessage(msg, transfer ?? []);
 
@@ -139,11 +141,25 @@ function trainSlice(now) {
     logs = JSON.parse(sim === "max" ? trainer.runFor(SLICE_S) : trainer.run(ticksDue(now, SPEED[sim])));
   }
   if (logs.length) pendingLogs.push(...logs);
+  if (sim === "max") postReplay(now);
   if (trainer.finished || (stopAfterEpisode && trainer.episodesDone > before)) {
     training = false;
     stopAfterEpisode = false;
     post({ type: "paused", finished: trainer.finished });
   }
+}
+
+/**
+ * At maximum speed most episodes are not drawn live: the page replays the latest finished one
+ * from its path (car 0's pose after each tick) on its own track instead.
+ */
+function postReplay(now) {
+  const episode = trainer.lastPathEpisode;
+  if (episode <= lastReplay.episode || now - lastReplay.t < REPLAY_EVERY_MS) return;
+  const path = trainer.lastPath();
+  const geometry = geometryMessage(trainer.lastPathGeometry(), `replay-${episode}`);
+  post({ type: "replay", episode: episode + 1, path, geometry }, [path.buffer]);
+  lastReplay = { episode, t: now };
 }
 
 function drawingThisEpisode() {
@@ -165,8 +181,8 @@ function raceSlice(now) {
   for (let i = 0; i < n; i++) {
     if (race.step(Float32Array.from(keys))) {
       postFrame(now);
-      post({ type: "race-over", termination: race.termination, steps: race.steps,
-        rewards: Array.from({ length: race.numCars }, (_, c) => race.totalReward(c)) });
+      post({ type: "race-over", kind: mode, termination: race.termination, steps: race.steps,
+        results: JSON.parse(race.resultsJson()) });
       if (mode === "watch") restartAt = now + RESTART_PAUSE_MS;
       else mode = "idle";
       return;
@@ -246,6 +262,7 @@ const handlers = {
       trainer?.free();
       trainer = next;
       stats = { t: performance.now(), episodes: 0, steps: 0, updates: 0 };
+      lastReplay = { episode: -1, t: 0 };
       post({ type: "trainer", config: JSON.parse(trainer.configJson()) });
       // The one channel the page's cap status listens to (also after every `stages`).
       post({ type: "cap", speedCap: trainer.speedCap() });
@@ -259,6 +276,12 @@ const handlers = {
     if (!training) return;
     training = false;
     post({ type: "paused", finished: trainer.finished });
+  },
+  /** { episodes }: a finished run gets that many more episodes (Train then goes on). */
+  more({ episodes }) {
+    if (!trainer) throw new Error("train first: there is no run to extend");
+    trainer.addEpisodes(episodes);
+    post({ type: "trainer", config: JSON.parse(trainer.configJson()) });
   },
   stepEpisode({ config }) {
     handlers.train({ config, resume: true });

@@ -50,6 +50,9 @@ pub struct EnvConfig {
     pub grass_terminates: bool,
     /// Steps after which the episode is truncated (gym's TimeLimit, 1000).
     pub max_steps: u32,
+    /// End the episode when a car has visited every tile (gym). Off for a race, which ranks the
+    /// cars that finish and lets the others go on.
+    pub lap_ends_episode: bool,
 }
 
 impl Default for EnvConfig {
@@ -58,6 +61,7 @@ impl Default for EnvConfig {
             num_cars: 1,
             grass_terminates: false,
             max_steps: MAX_EPISODE_STEPS,
+            lap_ends_episode: true,
         }
     }
 }
@@ -319,7 +323,7 @@ impl Env {
         let mut termination = Termination::Running;
         for i in 0..n {
             rewards.values[i] = self.ledger.close_step(i);
-            if self.ledger.all_visited(i) {
+            if self.cfg.lap_ends_episode && self.ledger.all_visited(i) {
                 termination = Termination::AllTilesVisited;
             }
         }

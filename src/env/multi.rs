@@ -273,6 +273,7 @@ mod observation_tests {
             num_cars: cars,
             grass_terminates: false,
             max_steps: 1000,
+            ..EnvConfig::default()
         })
         .unwrap();
         env.reset(4);

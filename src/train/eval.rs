@@ -243,6 +243,7 @@ impl Evaluator {
             num_cars: 1,
             grass_terminates: cfg.grass_terminates,
             max_steps: cfg.max_steps,
+            ..EnvConfig::default()
         })?;
         Ok(Evaluator {
             cfg,

@@ -126,6 +126,8 @@ pub struct PixelTrainer {
     updates: u64,
     sums: EpisodeSums,
     history: Vec<EpisodeLog>,
+    /// The last finished episode's index and path.
+    last_path: Option<(u32, Vec<[f32; 3]>)>,
 }
 
 impl Ticking for PixelTrainer {
@@ -168,6 +170,7 @@ impl PixelTrainer {
             num_cars: 1,
             grass_terminates: cfg.grass_terminates,
             max_steps: cfg.max_steps,
+            ..EnvConfig::default()
         })?;
         Ok(PixelTrainer {
             replay: PixelReplay::new(cfg.pixels.replay_capacity)?,
@@ -183,6 +186,7 @@ impl PixelTrainer {
             updates: 0,
             sums: EpisodeSums::default(),
             history: Vec::new(),
+            last_path: None,
             cfg,
         })
     }
@@ -222,9 +226,20 @@ impl PixelTrainer {
         self.episode >= self.cfg.episodes
     }
 
+    /// Raises the episode budget by `more` (training a finished run further).
+    pub fn add_episodes(&mut self, more: u32) -> Result<(), TrainError> {
+        self.cfg.episodes = super::training::more_episodes(self.cfg.episodes, more)?;
+        Ok(())
+    }
+
     /// Every finished episode's log.
     pub fn history(&self) -> &[EpisodeLog] {
         &self.history
+    }
+
+    /// The last finished episode's index and car 0's pose (x, y, angle) after each of its ticks.
+    pub fn last_path(&self) -> Option<(u32, &[[f32; 3]])> {
+        self.last_path.as_ref().map(|(e, p)| (*e, p.as_slice()))
     }
 
     /// The learner.
@@ -378,6 +393,7 @@ impl PixelTrainer {
             speed_cap,
             self.noise.sigma(),
         );
+        self.last_path = Some((self.episode, std::mem::take(&mut self.sums.path)));
         self.noise.end_episode();
         self.history.push(log.clone());
         self.episode += 1;

@@ -295,6 +295,8 @@ pub(crate) struct EpisodeSums {
     last_stage_reward: f64,
     /// Tiles car 0 had visited after the last tick.
     visited: usize,
+    /// Car 0's pose (x, y, angle) after each tick: the episode's path, for a replay.
+    pub(crate) path: Vec<[f32; 3]>,
 }
 
 impl EpisodeSums {
@@ -352,6 +354,9 @@ impl EpisodeSums {
         self.gym_score += step_reward;
         self.speed += sensors.speed;
         self.length += 1;
+        let car = env.car(0);
+        let p = car.position();
+        self.path.push([p.x as f32, p.y as f32, car.angle() as f32]);
         stage_reward
     }
 
@@ -417,6 +422,8 @@ pub struct Trainer {
     /// Transitions stored this episode.
     transitions: u32,
     history: Vec<EpisodeLog>,
+    /// The last finished episode's index and path.
+    last_path: Option<(u32, Vec<[f32; 3]>)>,
 }
 
 impl Ticking for Trainer {
@@ -444,6 +451,7 @@ impl Trainer {
             num_cars: 1,
             grass_terminates: cfg.grass_terminates,
             max_steps: cfg.max_steps,
+            ..EnvConfig::default()
         })?;
         let dim = cfg.features.dim();
         let adim = policy.replay_action_dim();
@@ -474,6 +482,7 @@ impl Trainer {
             held_reward: None,
             transitions: 0,
             history: Vec::new(),
+            last_path: None,
             cfg,
         })
     }
@@ -508,9 +517,20 @@ impl Trainer {
         self.episode >= self.cfg.episodes
     }
 
+    /// Raises the episode budget by `more` (training a finished run further).
+    pub fn add_episodes(&mut self, more: u32) -> Result<(), TrainError> {
+        self.cfg.episodes = super::training::more_episodes(self.cfg.episodes, more)?;
+        Ok(())
+    }
+
     /// Every finished episode's log.
     pub fn history(&self) -> &[EpisodeLog] {
         &self.history
+    }
+
+    /// The last finished episode's index and car 0's pose (x, y, angle) after each of its ticks.
+    pub fn last_path(&self) -> Option<(u32, &[[f32; 3]])> {
+        self.last_path.as_ref().map(|(e, p)| (*e, p.as_slice()))
     }
 
     /// The learner.
@@ -667,6 +687,7 @@ impl Trainer {
         let log = self
             .sums
             .log(self.episode, stage, &self.env, why, speed_cap, sigma);
+        self.last_path = Some((self.episode, std::mem::take(&mut self.sums.path)));
         for n in &mut self.noise {
             n.end_episode();
         }

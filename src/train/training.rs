@@ -88,12 +88,36 @@ impl Training {
         }
     }
 
+    /// Raises the episode budget by `more`, so a finished run trains on ("train N more").
+    pub fn add_episodes(&mut self, more: u32) -> Result<(), TrainError> {
+        match self {
+            Training::Vector(t) => t.add_episodes(more),
+            Training::Pixels(t) => t.add_episodes(more),
+        }
+    }
+
     /// Every finished episode.
     pub fn history(&self) -> &[EpisodeLog] {
         match self {
             Training::Vector(t) => t.history(),
             Training::Pixels(t) => t.history(),
         }
+    }
+
+    /// The last finished episode's index and car 0's pose (x, y, angle) after each tick.
+    pub fn last_path(&self) -> Option<(u32, &[[f32; 3]])> {
+        match self {
+            Training::Vector(t) => t.last_path(),
+            Training::Pixels(t) => t.last_path(),
+        }
+    }
+
+    /// The track episode `episode` trains on.
+    pub fn track_of(&self, episode: u32) -> crate::env::track::Track {
+        crate::env::track::Track::generate(super::trainer::train_track_seed(
+            self.config().track_seed,
+            episode,
+        ))
     }
 
     /// Episodes finished so far.
@@ -178,5 +202,19 @@ impl Training {
     pub fn driver(&self) -> Result<Driver, TrainError> {
         let file = self.agent_file()?;
         Ok(Driver::from_file(&file, self.policy()))
+    }
+}
+
+/// Most episodes one run may be given, in total, by [`Training::add_episodes`].
+pub const MAX_EPISODES: u32 = 1_000_000;
+
+/// `episodes + more`, refused when `more` is 0 or the total passes [`MAX_EPISODES`].
+pub(super) fn more_episodes(episodes: u32, more: u32) -> Result<u32, TrainError> {
+    match episodes.checked_add(more) {
+        Some(total) if more > 0 && total <= MAX_EPISODES => Ok(total),
+        _ => Err(TrainError::Config(format!(
+            "train 1 to {} more episodes (this run has {episodes}), got {more}",
+            MAX_EPISODES.saturating_sub(episodes)
+        ))),
     }
 }

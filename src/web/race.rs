@@ -1,5 +1,10 @@
 //! Watching and racing: one track, up to four cars, each driven by an agent (a loaded file or the
 //! policy being trained, without exploration noise) or by the keyboard.
+//!
+//! Each car's run ends on its own: when it has visited every tile (its lap), or, with grass
+//! ending on, when it is on the grass (it then brakes to a stop where it is). A car that finished
+//! its lap drives on. The race goes on until every car's run has ended or the tick limit, and
+//! [`WasmRace::results`] ranks the cars by what they achieved, not by a shaped reward.
 
 use wasm_bindgen::prelude::*;
 
@@ -17,6 +22,44 @@ enum Seat {
     Human,
 }
 
+/// How one car's run ended (or stands, while it goes on).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct CarResult {
+    /// Index of the car (its seat and colour).
+    pub car: usize,
+    /// "Lap", "Grass", "TimeLimit", "OutOfBounds", or "Running".
+    pub ending: String,
+    /// Ticks until the run ended (or so far).
+    pub ticks: u32,
+    /// Tiles visited.
+    pub tiles: usize,
+    /// Tiles of the track.
+    pub tile_count: usize,
+    /// Gym's return: 1000/N per tile, −0.1 per tick (no −100: gym has no grass ending).
+    pub gym_score: f64,
+    /// Place in the ranking, 1 = first.
+    pub place: usize,
+}
+
+/// Orders results as a race ranks them: a finished lap first (sooner is better), then more
+/// tiles, then fewer ticks for them.
+fn rank(results: &mut [CarResult]) {
+    let lap = |r: &CarResult| r.ending == "Lap";
+    let mut order: Vec<usize> = (0..results.len()).collect();
+    order.sort_by(|&a, &b| {
+        let (x, y) = (&results[a], &results[b]);
+        lap(y)
+            .cmp(&lap(x))
+            .then(y.tiles.cmp(&x.tiles))
+            .then(x.ticks.cmp(&y.ticks))
+            .then(a.cmp(&b))
+    });
+    for (place, i) in order.into_iter().enumerate() {
+        results[i].place = place + 1;
+    }
+}
+
 /// Cars are added first (`addAgent`, `addTrainerAgent`, `addHuman`), then `start` builds the
 /// env; `step` advances every car by one tick.
 #[wasm_bindgen]
@@ -27,7 +70,37 @@ pub struct WasmRace {
     max_steps: u32,
     actions: Vec<Action>,
     view: CarView,
+    /// Per car: how its run ended, once it has.
+    ended: Vec<Option<Ended>>,
+    done: bool,
 }
+
+/// A car's run as it stood when it ended.
+#[derive(Clone, Copy, Debug)]
+struct Ended {
+    ending: &'static str,
+    ticks: u32,
+    tiles: usize,
+    gym_score: f64,
+}
+
+impl Ended {
+    fn now(env: &Env, car: usize, ending: &'static str) -> Ended {
+        Ended {
+            ending,
+            ticks: env.steps(),
+            tiles: env.visited_count(car),
+            gym_score: env.total_reward(car),
+        }
+    }
+}
+
+/// What a car whose run ended on the grass does: stop where it is.
+const PARKED: Action = Action {
+    steer: 0.0,
+    gas: 0.0,
+    brake: 1.0,
+};
 
 impl WasmRace {
     fn seat(&mut self, seat: Seat) -> Result<usize, JsError> {
@@ -49,19 +122,80 @@ impl WasmRace {
             .ok_or_else(|| JsError::new("start() the race first"))
     }
 
-    /// Steps every car: agents act on the env, humans take `human` (steer, gas, brake).
+    /// Steps every car: agents act on the env, humans take `human` (steer, gas, brake). Returns
+    /// whether the race has ended: every car's run has, or the tick limit.
     pub fn step_with(&mut self, human: Action) -> Result<bool, Box<dyn std::error::Error>> {
+        if self.done {
+            return Err(Box::new(BadInput(
+                "the race is over: start() a new one".into(),
+            )));
+        }
         let env = self
             .env
             .as_mut()
             .ok_or_else(|| BadInput("start() the race first".into()))?;
         for (i, seat) in self.seats.iter_mut().enumerate() {
-            self.actions[i] = match seat {
-                Seat::Agent(driver) => driver.act(env, i)?.0,
-                Seat::Human => human,
+            self.actions[i] = match (seat, self.ended[i]) {
+                (
+                    _,
+                    Some(Ended {
+                        ending: "Grass", ..
+                    }),
+                ) => PARKED,
+                (Seat::Agent(driver), _) => driver.act(env, i)?.0,
+                (Seat::Human, _) => human,
             };
         }
-        Ok(env.step(&self.actions)?.done)
+        let outcome = env.step(&self.actions)?;
+        let tiles = env.track().len();
+        for i in 0..self.seats.len() {
+            if self.ended[i].is_some() {
+                continue;
+            }
+            if env.visited_count(i) >= tiles {
+                self.ended[i] = Some(Ended::now(env, i, "Lap"));
+            } else if self.grass_terminates && env.sensors(i).on_grass {
+                self.ended[i] = Some(Ended::now(env, i, "Grass"));
+            }
+        }
+        if outcome.done {
+            // The tick limit, or a car off the playfield: every run still going ends here.
+            let why = match outcome.termination {
+                crate::env::Termination::OutOfBounds => "OutOfBounds",
+                _ => "TimeLimit",
+            };
+            for (i, e) in self.ended.iter_mut().enumerate() {
+                if e.is_none() {
+                    *e = Some(Ended::now(env, i, why));
+                }
+            }
+        }
+        self.done = outcome.done || self.ended.iter().all(Option::is_some);
+        Ok(self.done)
+    }
+
+    /// Every car's result so far, ranked.
+    pub fn car_results(&self) -> Result<Vec<CarResult>, BadInput> {
+        let env = self
+            .env
+            .as_ref()
+            .ok_or_else(|| BadInput("start() the race first".into()))?;
+        let mut results: Vec<CarResult> = (0..self.seats.len())
+            .map(|car| {
+                let e = self.ended[car].unwrap_or_else(|| Ended::now(env, car, "Running"));
+                CarResult {
+                    car,
+                    ending: e.ending.into(),
+                    ticks: e.ticks,
+                    tiles: e.tiles,
+                    tile_count: env.track().len(),
+                    gym_score: e.gym_score,
+                    place: 0,
+                }
+            })
+            .collect();
+        rank(&mut results);
+        Ok(results)
     }
 }
 
@@ -81,6 +215,8 @@ impl WasmRace {
             max_steps,
             actions: Vec::new(),
             view: CarView::default(),
+            ended: Vec::new(),
+            done: false,
         })
     }
 
@@ -111,14 +247,18 @@ impl WasmRace {
         if self.seats.is_empty() {
             return Err(JsError::new("add at least one car before start()"));
         }
+        // The race ends each car's run itself (grass, lap); the env only keeps the tick limit.
         let mut env = Env::new(EnvConfig {
             num_cars: self.seats.len(),
-            grass_terminates: self.grass_terminates,
+            grass_terminates: false,
             max_steps: self.max_steps,
+            lap_ends_episode: false,
         })
         .map_err(js_error)?;
         env.reset(seed);
         self.actions = vec![Action::default(); self.seats.len()];
+        self.ended = vec![None; self.seats.len()];
+        self.done = false;
         self.view.truncate(self.seats.len());
         self.env = Some(env);
         Ok(())
@@ -157,12 +297,37 @@ impl WasmRace {
         self.env.as_ref().map_or(0, Env::steps)
     }
 
-    /// Why the race ended, or "Running".
+    /// Why the race ended ("Lap", "Grass", "TimeLimit", "OutOfBounds": car 0's ending when it
+    /// raced alone, else "AllDone" or the env's limit), or "Running".
     #[wasm_bindgen(getter)]
     pub fn termination(&self) -> String {
-        self.env
-            .as_ref()
-            .map_or("Running".into(), |e| format!("{:?}", e.termination()))
+        if !self.done {
+            return "Running".into();
+        }
+        match self.ended.as_slice() {
+            [Some(only)] => only.ending.into(),
+            all if all
+                .iter()
+                .any(|e| e.is_some_and(|e| e.ending == "TimeLimit")) =>
+            {
+                "TimeLimit".into()
+            }
+            all if all
+                .iter()
+                .any(|e| e.is_some_and(|e| e.ending == "OutOfBounds")) =>
+            {
+                "OutOfBounds".into()
+            }
+            _ => "AllDone".into(),
+        }
+    }
+
+    /// Every car's result, ranked (JSON: `[{car, ending, ticks, tiles, tileCount, gymScore,
+    /// place}]`); while the race goes on, running cars show where they stand.
+    #[wasm_bindgen(js_name = resultsJson)]
+    pub fn results_json(&self) -> Result<String, JsError> {
+        let results = self.car_results().map_err(js_error)?;
+        serde_json::to_string(&results).map_err(js_error)
     }
 
     /// Gym return of `car` so far.
@@ -249,6 +414,8 @@ mod tests {
             max_steps: 100,
             actions: Vec::new(),
             view: CarView::default(),
+            ended: vec![None; 2],
+            done: false,
         };
         let driver = trainer.trainer().driver().expect("driver");
         race.seats.push(Seat::Agent(Box::new(driver)));
@@ -258,6 +425,7 @@ mod tests {
             num_cars: 2,
             grass_terminates: false,
             max_steps: 100,
+            lap_ends_episode: false,
         })
         .expect("env");
         env.reset(3);
@@ -272,5 +440,72 @@ mod tests {
         }
         assert_eq!(race.steps(), 50);
         assert!(race.env.as_ref().expect("env").car(1).speed() > 1.0);
+    }
+
+    fn result(car: usize, ending: &str, ticks: u32, tiles: usize) -> CarResult {
+        CarResult {
+            car,
+            ending: ending.into(),
+            ticks,
+            tiles,
+            tile_count: 300,
+            gym_score: 0.0,
+            place: 0,
+        }
+    }
+
+    #[test]
+    fn a_race_ranks_laps_first_then_tiles_then_time() {
+        let mut r = vec![
+            result(0, "Grass", 80, 40),
+            result(1, "Lap", 900, 300),
+            result(2, "TimeLimit", 1000, 250),
+            result(3, "Lap", 800, 300),
+            result(4, "Grass", 60, 40),
+        ];
+        rank(&mut r);
+        let places: Vec<usize> = r.iter().map(|r| r.place).collect();
+        assert_eq!(places, vec![5, 2, 3, 1, 4]);
+    }
+
+    #[test]
+    fn a_car_on_the_grass_ends_its_own_run_and_the_race_goes_on() {
+        let mut cfg = TrainConfig::preset(Method::Laps);
+        cfg.policy.net.buffer_capacity = 100;
+        let trainer = WasmTrainer::from_config(cfg).expect("valid");
+        let mut race = WasmRace::new(true, 300).expect("race");
+        race.add_human().expect("seat");
+        race.add_trainer_agent(&trainer).expect("seat");
+        race.start(3.0).expect("start");
+        // The keyboard car steers hard right at full gas: it is on the grass within a second.
+        let off_road = Action {
+            steer: 1.0,
+            gas: 1.0,
+            brake: 0.0,
+        };
+        let mut ended_at = None;
+        while !race.step_with(off_road).expect("steps") {
+            if ended_at.is_none() && race.ended[0].is_some() {
+                ended_at = Some(race.steps());
+            }
+        }
+        let results = race.car_results().expect("results");
+        let ended_at = ended_at.expect("car 0 left the road while the race went on");
+        assert_eq!(results[0].ending, "Grass");
+        assert_eq!(results[0].ticks, ended_at);
+        assert!(
+            race.steps() > ended_at + 10,
+            "the race went on after car 0's end"
+        );
+        assert_ne!(results[1].ending, "Running");
+        // Parked: the grass car braked to a stop.
+        assert!(race.env.as_ref().expect("env").car(0).speed() < 1.0);
+        let mut places: Vec<usize> = results.iter().map(|r| r.place).collect();
+        places.sort_unstable();
+        assert_eq!(places, vec![1, 2]);
+        assert!(
+            race.step_with(off_road).is_err(),
+            "an ended race refuses steps"
+        );
     }
 }

@@ -113,6 +113,14 @@ impl WasmTrainer {
         to_json(&logs)
     }
 
+    /// Gives the run `more` further episodes (a whole number from 1; the total at most 1,000,000),
+    /// so a finished run trains on.
+    #[wasm_bindgen(js_name = addEpisodes)]
+    pub fn add_episodes(&mut self, more: f64) -> Result<(), JsError> {
+        let more = whole_episodes(more).map_err(js_error)?;
+        self.trainer.add_episodes(more).map_err(js_error)
+    }
+
     /// Replaces rewards, stage switch and speed caps (StageConfig JSON); the next tick uses them.
     #[wasm_bindgen(js_name = setStages)]
     pub fn set_stages(&mut self, stages_json: &str) -> Result<(), JsError> {
@@ -185,6 +193,32 @@ impl WasmTrainer {
         super::TrackGeometry::from_track(self.trainer.env().track())
     }
 
+    /// Index of the last finished episode whose path `lastPath` holds (-1 before the first).
+    #[wasm_bindgen(getter, js_name = lastPathEpisode)]
+    pub fn last_path_episode(&self) -> f64 {
+        self.trainer.last_path().map_or(-1.0, |(e, _)| f64::from(e))
+    }
+
+    /// The last finished episode's path: x, y, angle of car 0 after each tick, flattened.
+    #[wasm_bindgen(js_name = lastPath)]
+    pub fn last_path(&self) -> Vec<f32> {
+        self.trainer
+            .last_path()
+            .map_or_else(Vec::new, |(_, p)| p.iter().flatten().copied().collect())
+    }
+
+    /// The track the last finished episode was trained on (see `lastPath`), for drawing.
+    #[wasm_bindgen(js_name = lastPathGeometry)]
+    pub fn last_path_geometry(&self) -> Result<super::TrackGeometry, JsError> {
+        let (episode, _) = self
+            .trainer
+            .last_path()
+            .ok_or_else(|| JsError::new("no episode has finished yet"))?;
+        Ok(super::TrackGeometry::from_track(
+            &self.trainer.track_of(episode),
+        ))
+    }
+
     /// Refreshes the car view (pose, visited tiles, each member's proposed action without noise)
     /// and returns its address (`f64`s, CAR_VIEW_LEN; read with `viewLen`).
     #[wasm_bindgen(js_name = viewPtr)]
@@ -243,6 +277,17 @@ impl WasmTrainer {
     }
 }
 
+/// A JS number of episodes as a count: a whole number from 1 that fits a u32.
+fn whole_episodes(more: f64) -> Result<u32, String> {
+    if more.fract() == 0.0 && (1.0..=f64::from(u32::MAX)).contains(&more) {
+        Ok(more as u32)
+    } else {
+        Err(format!(
+            "addEpisodes needs a whole number of episodes from 1, got {more}"
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -255,5 +300,62 @@ mod tests {
         t.trainer.run(30).expect("runs");
         assert_eq!(t.trainer.total_steps(), 30);
         assert_eq!(t.speed_cap(), 40.0);
+    }
+
+    #[test]
+    fn the_last_finished_episode_leaves_its_path_on_its_own_track() {
+        let mut cfg = TrainConfig::preset(Method::Laps);
+        cfg.episodes = 3;
+        cfg.max_steps = 40;
+        cfg.policy.net.buffer_capacity = 1000;
+        let mut t = WasmTrainer::from_config(cfg).expect("valid");
+        assert_eq!(t.last_path_episode(), -1.0);
+        while t.episodes_done() < 2 {
+            t.trainer.run(1).expect("runs");
+        }
+        assert_eq!(t.last_path_episode(), 1.0);
+        let path = t.last_path();
+        let ticks = t.trainer.history()[1].length as usize;
+        assert_eq!(path.len(), 3 * ticks);
+        // The path starts at episode 1's start line, not at episode 0's or 2's.
+        let track = t.trainer.track_of(1);
+        let start = track.start().0;
+        let first = glam::DVec2::new(f64::from(path[0]), f64::from(path[1]));
+        assert!(first.distance(start) < 2.0, "{first} vs {start}");
+        assert!(track_start_differs(&t, 0, start) && track_start_differs(&t, 2, start));
+    }
+
+    fn track_start_differs(t: &WasmTrainer, episode: u32, start: glam::DVec2) -> bool {
+        t.trainer.track_of(episode).start().0.distance(start) > 1.0
+    }
+
+    #[test]
+    fn a_finished_run_trains_the_episodes_it_is_given_more() {
+        let mut cfg = TrainConfig::preset(Method::Sensor);
+        cfg.episodes = 1;
+        cfg.max_steps = 20;
+        cfg.policy.net.buffer_capacity = 1000;
+        let mut t = WasmTrainer::from_config(cfg).expect("valid");
+        while !t.finished() {
+            t.trainer.run(100).expect("runs");
+        }
+        assert_eq!(t.episodes_done(), 1);
+        t.add_episodes(2.0).expect("two more");
+        assert!(!t.finished());
+        while !t.finished() {
+            t.trainer.run(100).expect("runs");
+        }
+        assert_eq!(t.episodes_done(), 3);
+        assert_eq!(t.trainer.config().episodes, 3);
+        for bad in [0.0, -1.0, 1.5, f64::NAN, f64::INFINITY, 1e12] {
+            assert!(whole_episodes(bad).is_err(), "{bad}");
+        }
+        assert_eq!(whole_episodes(7.0), Ok(7));
+        assert!(t.trainer.add_episodes(0).is_err());
+        assert!(
+            t.trainer.add_episodes(999_998).is_err(),
+            "past the 1,000,000 total"
+        );
+        assert_eq!(t.trainer.config().episodes, 3);
     }
 }
