@@ -13,7 +13,7 @@
 // Returns { store, destroy() }.
 import { drawCurves, drawInsight, ghostColour, logMarks, summarise } from "./charts.js";
 import { button, choiceField, driverInput, el, formulas, keyboardDriver, numberField, touchPad } from "./controls.js";
-import { carsFromViews, drawFrame, drawScene, overviewView, trackLayer } from "./render.js";
+import { MEMBER_COLOURS, carsFromViews, drawFrame, drawScene, overviewView, trackLayer } from "./render.js";
 import {
   METHODS, createStore, defaultState, hashFromState, hashProblems, randomSeed, stageConfig, stateFromHash, trainConfig,
 } from "./state.js";
@@ -28,6 +28,7 @@ const GHOST_MIN_EPISODES = 5;
 const REPLAY_SPEED = 4;
 const REPLAY_HOLD_TICKS = 40;
 const LIVE_FRESH_MS = 400;
+const NARROW_TRACK_PX = 600;
 const EVAL_EPISODES = 100;
 // Evaluation tracks: seeds 0–99, as `racer eval` and the pretrained agents' metrics use. Training
 // tracks live above 2^63 and `--keep-best` selects agents on seeds from 1,000,000, so no agent was
@@ -74,6 +75,7 @@ function layout() {
       <div class="er-actions" data-slot="actions" aria-label="Main actions"></div>
       <div class="er-touch-slot" data-slot="touch" hidden></div>
       <div class="er-cars" data-out="car-legend" aria-label="Which car is which"></div>
+      <div data-out="members" aria-label="Each ensemble member's proposed action"></div>
       <div class="er-status" data-slot="status"></div>
       <p class="er-key muted">Blue tiles: visited by a car · black edge: outside the playfield (a car there ends
         its episode) · ${term("tick", "ticks")}: 1/50 s</p>
@@ -773,7 +775,10 @@ export function mountPlayground(element, options = {}) {
     else if (scene && shape) {
       const live = frame && frame.key === scene.key ? frame : null;
       const cars = live ? carsFromViews(live.views, fields) : [];
-      drawFrame(canvas, scene, shape, cars, { camera: store.get().camera, touched: live?.touched });
+      // On a narrow track view the members' table would be unreadably small: it goes below instead.
+      const narrow = canvas.clientWidth < NARROW_TRACK_PX;
+      drawFrame(canvas, scene, shape, cars, { camera: store.get().camera, touched: live?.touched, memberBars: !narrow });
+      showMemberTable(narrow ? cars.find((c) => c.members.length) : null);
       showFrame(live, cars);
       if (live?.scene) drawScene(sceneFigure.querySelector("canvas"), live.scene);
       root.dataset.ready = "track";
@@ -786,6 +791,29 @@ export function mountPlayground(element, options = {}) {
       curvesDirty = false;
     }
     requestAnimationFrame(draw);
+  }
+  let memberTableAt = 0;
+  /** Each member's proposal as text under the track (narrow screens). */
+  function showMemberTable(car) {
+    const box = $("[data-out=members]");
+    if (!car) {
+      if (box.childElementCount) box.replaceChildren();
+      return;
+    }
+    const now = performance.now();
+    if (now - memberTableAt < 200) return;
+    memberTableAt = now;
+    const f = (v) => (v >= 0 ? "+" : "−") + Math.abs(v).toFixed(2);
+    const rows = car.members.map((m, k) => [`member ${k + 1}`, m, MEMBER_COLOURS[k % MEMBER_COLOURS.length]])
+      .concat([["mean (executed)", car.mean, "#1d232a"]]);
+    const table = el("table", { class: "er-members" });
+    table.append(el("tr", {}, el("th", { text: "" }), el("th", { text: "steer" }), el("th", { text: "gas / brake" })));
+    for (const [name, [steer, axis], colour] of rows) {
+      const label = el("td", {}, el("span", { class: "swatch" }), name);
+      label.firstChild.style.background = colour;
+      table.append(el("tr", {}, label, el("td", { text: f(steer) }), el("td", { text: f(axis) })));
+    }
+    box.replaceChildren(table);
   }
   function startReplay(next) {
     replay = { ...next, start: performance.now() };
@@ -836,7 +864,7 @@ export function mountPlayground(element, options = {}) {
     badge.dataset.kind = live.mode === "train" ? (training ? "live" : "paused") : pretrained ? "pretrained" : "";
     badge.textContent = live.mode === "train"
       ? `${training ? "training live" : "training paused"} · episode ${live.episode} · stage ${live.stage}`
-      : live.seats.length > 1 ? `race · ${live.seats.length} cars (named below the track)` : live.seats[0];
+      : live.seats.length > 1 ? `race · ${live.seats.length} cars` : live.seats[0];
     legend.hidden = !cars.some((c) => c.members.length);
     sceneFigure.hidden = !(live.scene);
     const tiles = scene.geometry.tileCount;

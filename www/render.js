@@ -12,7 +12,7 @@ const KERB_WHITE = "rgb(255, 255, 255)";
 const VISITED = "rgba(70, 120, 230, 0.35)";
 const WHEEL = "rgb(0, 0, 0)";
 const PATH = "rgba(255, 235, 59, 0.95)";
-const MEMBER_COLOURS = ["#ffb300", "#00acc1", "#ab47bc", "#7cb342", "#f4511e", "#3949ab", "#d81b60", "#6d4c41"];
+export const MEMBER_COLOURS = ["#ffb300", "#00acc1", "#ab47bc", "#7cb342", "#f4511e", "#3949ab", "#d81b60", "#6d4c41"];
 const FLOATS_PER_QUAD = 8;
 // Spec §6.2: patches of side PLAYFIELD / 20 at every other cell in x and in y.
 const GRASS_CELLS_PER_HALF = 20;
@@ -208,7 +208,7 @@ export function trackLayer(canvas, view, geometry) {
  * One frame. `scene` is { geometry, view, layer } for the current track; `cars` come from
  * carsFromViews; `camera` is "overview" or "chase"; `touched` marks visited tiles.
  */
-export function drawFrame(canvas, scene, shape, cars, { camera, touched, path }) {
+export function drawFrame(canvas, scene, shape, cars, { camera, touched, path, memberBars = true }) {
   const ctx = canvas.getContext("2d");
   ctx.setTransform(1, 0, 0, 1, 0, 0);
   if (camera === "chase" && cars.length) {
@@ -225,7 +225,7 @@ export function drawFrame(canvas, scene, shape, cars, { camera, touched, path })
   for (let i = cars.length - 1; i >= 0; i--) drawCar(ctx, shape, cars[i], zoom);
   ctx.setTransform(1, 0, 0, 1, 0, 0);
   const ensemble = cars.find((c) => c.members.length);
-  if (ensemble) drawMemberBars(ctx, canvas, ensemble);
+  if (ensemble && memberBars) drawMemberBars(ctx, canvas, ensemble);
 }
 
 /** The line a replayed car has driven: its poses (x, y, angle per tick) up to tick `upTo`. */
