@@ -12,12 +12,12 @@ fn racer(args: &[&str], stdin: &str) -> Output {
         .stderr(Stdio::piped())
         .spawn()
         .expect("racer starts");
-    child
+    // racer may refuse the input and exit before reading all of it (a broken pipe here).
+    let _ = child
         .stdin
         .take()
         .expect("stdin")
-        .write_all(stdin.as_bytes())
-        .expect("write stdin");
+        .write_all(stdin.as_bytes());
     child.wait_with_output().expect("racer finishes")
 }
 
@@ -81,7 +81,29 @@ fn bad_rollout_input_names_the_line() {
     fails_with(&["rollout", "--seed", "1"], "0,1,0\n0,1\n", "line 2");
     fails_with(&["rollout", "--seed", "1"], "0,1,0\n\nnan,1,0\n", "line 3");
     fails_with(&["rollout", "--seed", "1"], "0,x,0\n", "line 1");
-    fails_with(&["rollout", "--seed", "1"], "0,inf,0\n", "finite");
+    fails_with(
+        &["rollout", "--seed", "1"],
+        "0,inf,0\n",
+        "gas is inf; it must be in [0, 1]",
+    );
+    // Out of range is refused, not clamped: 5 used to drive like 1.
+    fails_with(
+        &["rollout", "--seed", "1"],
+        "0,1,0\n5,1,0\n",
+        "line 2: steer is 5; it must be in [-1, 1]",
+    );
+    fails_with(
+        &["rollout", "--seed", "1"],
+        "0,1e308,0\n",
+        "line 1: gas is 100000000",
+    );
+    // A line past the bound is refused without reading it whole; the message stays short.
+    let long = "0".repeat(100_000);
+    fails_with(
+        &["rollout", "--seed", "1"],
+        &long,
+        "line 1: longer than 4096 bytes",
+    );
     fails_with(&["rollout", "--seed", "-4"], "", "--seed");
     fails_with(
         &["rollout", "--seed", "1", "--actions", "/nonexistent/file"],
@@ -395,5 +417,66 @@ fn plot_draws_the_validations_of_a_log_and_names_a_log_without_any() {
         ],
         "",
         "no validation lines",
+    );
+}
+
+#[test]
+fn a_config_that_is_not_an_object_or_has_an_unknown_key_is_refused_in_one_line() {
+    let dir = std::env::temp_dir().join(format!("racer-cli-config-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("agent.json");
+    for (text, needle) in [
+        ("5", "must be a JSON object, got a number"),
+        ("[]", "must be a JSON object, got an array"),
+        (
+            r#"{"epsiodes": 5}"#,
+            "unknown key 'epsiodes' (did you mean 'episodes'?)",
+        ),
+        (
+            r#"{"policy": {"net": {"batch_size": 100000000000}}}"#,
+            "at most 4096",
+        ),
+        (
+            r#"{"policy": {"net": {"buffer_capacity": 1000000000000}}}"#,
+            "GiB one run may use",
+        ),
+    ] {
+        let cfg = dir.join("config.json");
+        std::fs::write(&cfg, text).unwrap();
+        let args = [
+            "train",
+            "--method",
+            "sensor",
+            "--episodes",
+            "1",
+            "--seed",
+            "0",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        fails_with(&args, "", needle);
+        let err = String::from_utf8(racer(&args, "").stderr).unwrap();
+        assert_eq!(err.lines().count(), 1, "one line: {err}");
+        assert!(!out.exists(), "nothing written for a refused config");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn version_help_and_repeated_flags_follow_conventions() {
+    let v = racer(&["--version"], "");
+    assert!(v.status.success());
+    assert!(String::from_utf8(v.stdout).unwrap().starts_with("racer "));
+    let h = racer(&["train", "--help"], "");
+    assert!(h.status.success());
+    assert!(String::from_utf8(h.stdout)
+        .unwrap()
+        .contains("usage: racer"));
+    fails_with(
+        &["track", "--seed", "1", "--seed", "2"],
+        "",
+        "--seed is given twice",
     );
 }

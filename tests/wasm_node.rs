@@ -104,7 +104,8 @@ use ensemble_racer::web::{
 /// The sensor preset with a replay buffer small enough for a test.
 fn small_config(method: &str) -> String {
     let mut cfg: serde_json::Value =
-        serde_json::from_str(&preset_config(method).expect("known method")).expect("JSON");
+        serde_json::from_str(&preset_config(JsValue::from_str(method)).expect("known method"))
+            .expect("JSON");
     cfg["policy"]["net"]["buffer_capacity"] = 2000.into();
     cfg["warmup_steps"] = 100.into();
     cfg.to_string()
@@ -112,56 +113,99 @@ fn small_config(method: &str) -> String {
 
 #[wasm_bindgen_test]
 fn bad_training_configs_are_errors_with_messages() {
-    assert!(rejection(WasmTrainer::new("not json")).contains("bad training configuration"));
-    assert!(rejection(WasmTrainer::new(r#"{"episodes": "many"}"#))
-        .contains("bad training configuration"));
-    assert!(
-        rejection(WasmTrainer::new(r#"{"episodes": 0}"#)).contains("episodes must be at least 1")
-    );
-    assert!(
-        rejection(WasmTrainer::new(r#"{"policy": {"ensemble_size": 12}}"#))
-            .contains("ensemble size")
-    );
-    assert!(rejection(preset_config("pixels")).contains("unknown method"));
+    let text = |t: &str| JsValue::from_str(t);
+    assert!(rejection(WasmTrainer::new(text("not json"))).contains("not valid JSON"));
+    assert!(rejection(WasmTrainer::new(text(
+        r#"{"method": "sensor", "episodes": "many"}"#
+    )))
+    .contains("invalid type"));
+    assert!(rejection(WasmTrainer::new(text(
+        r#"{"method": "sensor", "episodes": 0}"#
+    )))
+    .contains("episodes must be at least 1"));
+    assert!(rejection(WasmTrainer::new(text(
+        r#"{"method": "ensemble", "policy": {"ensemble_size": 12}}"#
+    )))
+    .contains("ensemble size"));
+    // Not an object, no method, an unknown key, a size past the budget.
+    assert!(rejection(WasmTrainer::new(text("5"))).contains("must be a JSON object"));
+    assert!(rejection(WasmTrainer::new(text("{}"))).contains("needs a 'method'"));
+    let m = rejection(WasmTrainer::new(text(
+        r#"{"method": "sensor", "epsiodes": 5}"#,
+    )));
+    assert!(m.contains("did you mean 'episodes'"), "{m}");
+    assert!(rejection(WasmTrainer::new(text(
+        r#"{"method": "sensor", "policy": {"net": {"buffer_capacity": 100000000}}}"#
+    )))
+    .contains("GiB one run may use"));
+    // What is not text is refused, not trapped on.
+    assert!(rejection(WasmTrainer::new(JsValue::from_f64(5.0))).contains("must be a string"));
+    assert!(rejection(WasmTrainer::new(js_sys::Object::new().into())).contains("must be a string"));
+    assert!(rejection(preset_config(text("pixels"))).contains("unknown method"));
+    assert!(rejection(preset_config(JsValue::from_f64(5.0))).contains("must be a string"));
 }
 
 #[wasm_bindgen_test]
 fn the_trainer_runs_reports_and_takes_new_stages() {
-    let mut t = WasmTrainer::new(&small_config("ensemble")).expect("valid");
+    let mut t = WasmTrainer::new(JsValue::from_str(&small_config("ensemble"))).expect("valid");
     let logs: Vec<serde_json::Value> =
-        serde_json::from_str(&t.run(300).expect("runs")).expect("JSON");
+        serde_json::from_str(&t.run(300.0).expect("runs")).expect("JSON");
     assert!(t.total_steps() == 300.0 && logs.len() as u32 == t.episodes_done());
     assert_eq!(t.speed_cap(), 40.0);
     let mut stages: serde_json::Value =
         serde_json::from_str(&t.config_json().expect("config")).expect("JSON");
     stages = stages["stages"].take();
     stages["speed_cap"] = 35.0.into();
-    t.set_stages(&stages.to_string()).expect("valid stages");
+    t.set_stages(JsValue::from_str(&stages.to_string()))
+        .expect("valid stages");
     assert_eq!(t.speed_cap(), 35.0);
     stages["speed_cap"] = (-1.0).into();
-    assert!(rejection(t.set_stages(&stages.to_string())).contains("speed cap"));
-    assert!(rejection(t.set_stages(r#"{"speed_cap": "fast"}"#)).contains("bad stage configuration"));
+    assert!(rejection(t.set_stages(JsValue::from_str(&stages.to_string()))).contains("speed cap"));
+    assert!(
+        rejection(t.set_stages(JsValue::from_str(r#"{"speed_cap": "fast"}"#)))
+            .contains("bad stage configuration")
+    );
+    assert!(rejection(t.set_stages(js_sys::Object::new().into())).contains("must be a string"));
+    assert!(rejection(t.run(-1.0)).contains("whole number from 0"));
 
     t.view_ptr().expect("view");
     assert_eq!(t.view_len(), CAR_VIEW_LEN);
     assert_eq!(car_view_fields().len(), CAR_VIEW_LEN);
     t.scene_ptr().expect("scene");
     let json = t.agent_json().expect("agent");
-    assert!(agent_info(&json)
+    assert!(agent_info(JsValue::from_str(&json))
         .expect("valid agent")
         .contains("\"members\":5"));
 }
 
 #[wasm_bindgen_test]
 fn races_and_evaluations_refuse_what_is_not_an_agent() {
-    assert!(rejection(agent_info("{}")).contains("not an ensemble-racer agent"));
+    assert!(rejection(agent_info(JsValue::from_str("{}"))).contains("not an ensemble-racer agent"));
+    assert!(rejection(agent_info(js_sys::Object::new().into())).contains("must be a string"));
     let other_version = r#"{"format": "ensemble-racer-agent", "version": 99}"#;
-    assert!(rejection(agent_info(other_version)).contains("version 99 is not supported"));
-    assert!(rejection(WasmEvaluator::for_agent("[1, 2]", 3, 0.0)).contains("agent file"));
+    assert!(rejection(agent_info(JsValue::from_str(other_version)))
+        .contains("version 99 is not supported"));
+    assert!(rejection(WasmEvaluator::for_agent(
+        JsValue::from_str("[1, 2]"),
+        3.0,
+        0.0
+    ))
+    .contains("agent file"));
+    assert!(rejection(WasmEvaluator::for_agent(
+        js_sys::Object::new().into(),
+        2.0,
+        0.0
+    ))
+    .contains("must be a string"));
 
-    let trainer = WasmTrainer::new(&small_config("sensor")).expect("valid");
-    let mut race = WasmRace::new(false, 200).expect("race");
-    assert!(rejection(race.add_agent("{\"format\": 1}")).contains("not an ensemble-racer agent"));
+    let trainer = WasmTrainer::new(JsValue::from_str(&small_config("sensor"))).expect("valid");
+    let mut race = WasmRace::new(false, 200.0).expect("race");
+    assert!(
+        rejection(race.add_agent(JsValue::from_str("{\"format\": 1}")))
+            .contains("not an ensemble-racer agent")
+    );
+    assert!(rejection(race.add_agent(js_sys::Object::new().into())).contains("must be a string"));
+    assert!(rejection(WasmRace::new(false, -1.0)).contains("whole number from 1"));
     assert!(rejection(race.start(1.0)).contains("add at least one car"));
     race.add_trainer_agent(&trainer).expect("agent");
     race.add_human().expect("human");
@@ -176,9 +220,9 @@ fn races_and_evaluations_refuse_what_is_not_an_agent() {
     assert_eq!(race.view_len(), 2 * CAR_VIEW_LEN);
     assert!(race.is_agent(0) && !race.is_agent(1));
 
-    let mut eval = WasmEvaluator::for_trainer(&trainer, 1, 0.0).expect("evaluator");
+    let mut eval = WasmEvaluator::for_trainer(&trainer, 1.0, 0.0).expect("evaluator");
     while !eval.finished() {
-        eval.run(500).expect("evaluates");
+        eval.run(500.0).expect("evaluates");
     }
     assert!(eval.report_json().expect("report").contains("avg_length"));
 }

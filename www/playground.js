@@ -333,6 +333,9 @@ export function mountPlayground(element, options = {}) {
       select.append(option);
     }
     option.textContent = agent.label;
+    if (agent.source === "pretrained") {
+      option.title = "Its mean over 100 unseen tracks: episode length in ticks (50 ticks = 1 s, 1000 at most) and gym score (1000 per lap − 0.1 per tick).";
+    }
   }
   async function agentJson(name) {
     const agent = agents.get(name);
@@ -346,7 +349,7 @@ export function mountPlayground(element, options = {}) {
   }
   function showAgentInfo(info, source) {
     const m = info.summary?.evaluation;
-    const metrics = m ? ` · eval: length ${m.avg_length.toFixed(0)}, speed ${m.avg_speed.toFixed(1)} m/s, gym ${m.avg_gym_score.toFixed(0)}` : "";
+    const metrics = m ? ` · on unseen tracks: ${m.avg_length.toFixed(0)} ticks, ${m.avg_speed.toFixed(1)} m/s, gym score ${m.avg_gym_score.toFixed(0)}` : "";
     $("[data-out=agent-info]").textContent = `${source}: ${METHODS[info.method]?.label ?? info.method}, ` +
       `${info.members} member${info.members === 1 ? "" : "s"}, ${info.summary.episodes} episodes${metrics}`;
   }
@@ -358,7 +361,7 @@ export function mountPlayground(element, options = {}) {
       const manifest = await response.json();
       for (const entry of manifest.agents ?? []) {
         const metrics = entry.metrics
-          ? ` — length ${Math.round(entry.metrics.avg_length)}, gym ${Math.round(entry.metrics.avg_gym_score)}` : "";
+          ? ` · ${Math.round(entry.metrics.avg_length)} ticks, gym score ${Math.round(entry.metrics.avg_gym_score)}` : "";
         // `key` tells apart two agents of one method (default: the method).
         addAgent(`pretrained-${entry.key ?? entry.method}`, {
           label: `pretrained ${entry.label ?? METHODS[entry.method]?.label ?? entry.method}${metrics}`,

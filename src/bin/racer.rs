@@ -9,6 +9,7 @@ use std::io::{BufRead, Write};
 use ensemble_racer::env::track::Track;
 use ensemble_racer::env::{Action, Env, EnvConfig};
 use ensemble_racer::train::checkpoint::{BestKeeper, ValidationPoint, DEFAULT_VALIDATION_SEED};
+use ensemble_racer::train::config::{config_from_json, excerpt, MAX_JSON_BYTES};
 use ensemble_racer::train::stages::cap_warning;
 use ensemble_racer::train::{
     evaluate, AgentFile, Driver, EpisodeLog, EvalConfig, Method, TrainConfig, Training,
@@ -59,9 +60,12 @@ impl Options {
         let mut values = BTreeMap::new();
         let mut i = 0;
         while i < args.len() {
-            let name = args[i]
-                .strip_prefix("--")
-                .ok_or_else(|| UsageError(format!("unexpected argument '{}'", args[i])))?;
+            let name = args[i].strip_prefix("--").ok_or_else(|| {
+                UsageError(format!("unexpected argument '{}'", excerpt(&args[i])))
+            })?;
+            if values.contains_key(name) {
+                return Err(UsageError(format!("--{name} is given twice")));
+            }
             if flags.contains(&name) {
                 values.insert(name.to_string(), None);
                 i += 1;
@@ -146,8 +150,9 @@ fn parse_action(line: &str, line_no: usize) -> Result<Action, UsageError> {
     let fields: Vec<&str> = line.split(',').map(str::trim).collect();
     if fields.len() != 3 {
         return Err(UsageError(format!(
-            "actions line {line_no}: expected 3 numbers steer,gas,brake, got {} fields: '{line}'",
-            fields.len()
+            "actions line {line_no}: expected 3 numbers steer,gas,brake, got {} fields: '{}'",
+            fields.len(),
+            excerpt(line)
         )));
     }
     let mut v = [0.0f64; 3];
@@ -157,12 +162,18 @@ fn parse_action(line: &str, line_no: usize) -> Result<Action, UsageError> {
     {
         let x: f64 = field.parse().map_err(|_| {
             UsageError(format!(
-                "actions line {line_no}: {name} '{field}' is not a number"
+                "actions line {line_no}: {name} '{}' is not a number",
+                excerpt(field)
             ))
         })?;
-        if !x.is_finite() {
+        let (lo, hi) = if name == "steer" {
+            (-1.0, 1.0)
+        } else {
+            (0.0, 1.0)
+        };
+        if !(lo..=hi).contains(&x) {
             return Err(UsageError(format!(
-                "actions line {line_no}: {name} is {x}; actions must be finite"
+                "actions line {line_no}: {name} is {x}; it must be in [{lo}, {hi}]"
             )));
         }
         *slot = x;
@@ -188,8 +199,11 @@ fn cmd_rollout(opts: &Options) -> Result<(), UsageError> {
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
     let mut step = 0u32;
-    for (i, line) in reader.lines().enumerate() {
-        let line = line.map_err(|e| UsageError(format!("reading actions: {e}")))?;
+    let mut reader = reader;
+    for i in 0.. {
+        let Some(line) = read_line_bounded(&mut reader, i + 1)? else {
+            break;
+        };
         if line.trim().is_empty() {
             continue;
         }
@@ -220,9 +234,41 @@ fn cmd_rollout(opts: &Options) -> Result<(), UsageError> {
             "sensors": s.to_array(),
         });
         writeln!(out, "{json}")?;
+        // One line out per line in, as it happens, so a program on the other end of a pipe
+        // can act on each step.
+        out.flush()?;
     }
     out.flush()?;
     Ok(())
+}
+
+/// Longest action line `racer rollout` reads, bytes.
+const MAX_ACTION_LINE: usize = 4096;
+
+/// The next line (without its newline), `None` at the end; a line past [`MAX_ACTION_LINE`]
+/// bytes is refused without reading the rest of it.
+fn read_line_bounded(
+    reader: &mut Box<dyn BufRead>,
+    line_no: usize,
+) -> Result<Option<String>, UsageError> {
+    let mut buf = Vec::new();
+    let inner: &mut dyn BufRead = &mut **reader;
+    let read = std::io::Read::take(inner, MAX_ACTION_LINE as u64 + 1)
+        .read_until(b'\n', &mut buf)
+        .map_err(|e| UsageError(format!("reading actions: {e}")))?;
+    if read == 0 {
+        return Ok(None);
+    }
+    if buf.last() == Some(&b'\n') {
+        buf.pop();
+    } else if buf.len() > MAX_ACTION_LINE {
+        return Err(UsageError(format!(
+            "actions line {line_no}: longer than {MAX_ACTION_LINE} bytes"
+        )));
+    }
+    String::from_utf8(buf)
+        .map(Some)
+        .map_err(|_| UsageError(format!("actions line {line_no}: not UTF-8 text")))
 }
 
 /// Seconds since the first call, for the library's benchmark and progress clocks.
@@ -266,18 +312,9 @@ fn cmd_bench(rest: &[String]) -> Result<(), UsageError> {
 fn train_config(opts: &Options) -> Result<TrainConfig, UsageError> {
     let method: Method = opts.required("method")?;
     let mut cfg = match opts.str("config") {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| UsageError(format!("--config {path}: {e}")))?;
-            let mut value: serde_json::Value = serde_json::from_str(&text)
-                .map_err(|e| UsageError(format!("--config {path}: not valid JSON: {e}")))?;
-            // Fields the file leaves out come from the method's preset.
-            let preset = serde_json::to_value(TrainConfig::preset(method))?;
-            merge_json(&mut value, &preset);
-            value["method"] = serde_json::to_value(method)?;
-            serde_json::from_value(value)
-                .map_err(|e| UsageError(format!("--config {path}: {e}")))?
-        }
+        // Fields the file leaves out come from the method's preset; unknown keys are refused.
+        Some(path) => config_from_json(&read_bounded(path, "--config")?, Some(method))
+            .map_err(|e| UsageError(format!("--config {path}: {e}")))?,
         None => TrainConfig::preset(method),
     };
     let episodes: i64 = opts.required("episodes")?;
@@ -336,17 +373,17 @@ fn warn_about_caps(cfg: &TrainConfig) {
 }
 
 /// Fills the fields of `value` that `defaults` has and `value` lacks, recursively.
-fn merge_json(value: &mut serde_json::Value, defaults: &serde_json::Value) {
-    if let (Some(v), Some(d)) = (value.as_object_mut(), defaults.as_object()) {
-        for (k, dv) in d {
-            match v.get_mut(k) {
-                Some(existing) => merge_json(existing, dv),
-                None => {
-                    v.insert(k.clone(), dv.clone());
-                }
-            }
-        }
+/// The text of the file at `path`, refused past [`MAX_JSON_BYTES`] before it is read.
+fn read_bounded(path: &str, flag: &str) -> Result<String, UsageError> {
+    let len = std::fs::metadata(path)
+        .map_err(|e| UsageError(format!("{flag} {path}: {e}")))?
+        .len();
+    if len > MAX_JSON_BYTES as u64 {
+        return Err(UsageError(format!(
+            "{flag} {path}: {len} bytes is longer than the {MAX_JSON_BYTES} bytes this reads"
+        )));
     }
+    std::fs::read_to_string(path).map_err(|e| UsageError(format!("{flag} {path}: {e}")))
 }
 
 /// One progress line on stderr: episode, last score, moving average, ETA.
@@ -411,8 +448,7 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
     let total = cfg.episodes;
     let mut trainer = match opts.str("init") {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| UsageError(format!("--init {path}: {e}")))?;
+            let text = read_bounded(path, "--init")?;
             let (file, policy) = AgentFile::from_json(&text)?;
             Training::from_agent(cfg, &file, policy)?
         }
@@ -494,8 +530,11 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
         }
         None => trainer.agent_file()?,
     };
-    std::fs::write(&out_path, file.to_json()?)
-        .map_err(|e| UsageError(format!("--out {out_path}: {e}")))?;
+    ensemble_racer::files::write_atomic(
+        std::path::Path::new(&out_path),
+        file.to_json()?.as_bytes(),
+    )
+    .map_err(|e| UsageError(format!("--out {out_path}: {e}")))?;
     eprintln!(
         "trained {} episodes, {} steps, {} updates in {:.1}s → {out_path}",
         total,
@@ -516,8 +555,7 @@ fn cmd_eval(opts: &Options) -> Result<(), UsageError> {
         "no-grass-termination",
     ])?;
     let path: String = opts.required("agent")?;
-    let text =
-        std::fs::read_to_string(&path).map_err(|e| UsageError(format!("--agent {path}: {e}")))?;
+    let text = read_bounded(&path, "--agent")?;
     let (file, policy) = AgentFile::from_json(&text)?;
     let episodes: i64 = opts.get("episodes", 100)?;
     if episodes <= 0 || episodes > u32::MAX as i64 {
@@ -702,12 +740,16 @@ fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
         .map_err(|_| UsageError("a worker thread panicked".into()))?;
     results.sort_by_key(|(v, s, _)| (*v, *s));
     let mut grouped = Vec::new();
+    let mut failed = 0;
     for (i, variant) in all.iter().enumerate() {
         let mut runs = Vec::new();
         for (v, seed, run) in results.iter().filter(|(v, _, _)| *v == i) {
             match run {
                 Ok(r) => runs.push(r.clone()),
-                Err(e) => eprintln!("racer: {} seed {seed} failed: {e}", all[*v].key),
+                Err(e) => {
+                    failed += 1;
+                    eprintln!("racer: {} seed {seed} failed: {e}", all[*v].key);
+                }
             }
         }
         if !runs.is_empty() {
@@ -717,6 +759,11 @@ fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
     let command = format!("racer table5 {}", args.join(" "));
     write_results(&out_dir, &grouped, command.trim(), &eval).map_err(UsageError)?;
     eprintln!("wrote {}", out_dir.join("table5.md").display());
+    if failed > 0 {
+        // What succeeded is written; the failures make the run a failure (exit 1).
+        eprintln!("racer: {failed} of {} runs failed", results.len());
+        std::process::exit(1);
+    }
     Ok(())
 }
 
@@ -739,16 +786,26 @@ fn run(args: &[String]) -> Result<(), UsageError> {
             print!("{USAGE}");
             Ok(())
         }
+        "--version" | "-V" => {
+            println!("racer {}", env!("CARGO_PKG_VERSION"));
+            Ok(())
+        }
         other => Err(UsageError(format!("unknown command '{other}'"))),
     }
 }
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    // `racer <command> --help` (or -h) prints the usage whatever else is given.
+    if args.len() > 1 && args[1..].iter().any(|a| a == "--help" || a == "-h") {
+        print!("{USAGE}");
+        return ExitCode::SUCCESS;
+    }
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(UsageError(msg)) => {
-            eprintln!("racer: {msg}\n\n{USAGE}");
+            // One line, and where the usage is; never the whole input echoed back.
+            eprintln!("racer: {msg} (racer --help for usage)");
             ExitCode::from(2)
         }
     }

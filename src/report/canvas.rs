@@ -302,7 +302,8 @@ impl Canvas {
     /// Encodes the canvas as PNG and writes it to `path` (native targets; wasm has no files).
     pub fn save_png(&self, path: &Path) -> Result<(), String> {
         let bytes = self.to_png()?;
-        std::fs::write(path, bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))
+        crate::files::write_atomic(path, &bytes)
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))
     }
 }
 

@@ -507,7 +507,7 @@ pub fn write_results(
         let _ = writeln!(md, "- {}: {:?}", v.label, t);
     }
     let path = out_dir.join("table5.md");
-    std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))
+    crate::files::write_atomic(&path, md.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// Where a run's cached result lives: `<out>/runs/<key>-seed<S>.json` (and `.agent.json`).
@@ -564,7 +564,10 @@ pub fn save_run(out_dir: &Path, key: &str, run: &Run) -> Result<(), String> {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
     let json = serde_json::to_string(run).map_err(|e| e.to_string())?;
-    std::fs::write(&path, json).map_err(|e| format!("{}: {e}", path.display()))?;
+    // The agent first: a run record is only ever beside a whole agent file.
     let agent = path.with_extension("agent.json");
-    std::fs::write(&agent, &run.agent_json).map_err(|e| format!("{}: {e}", agent.display()))
+    crate::files::write_atomic(&agent, run.agent_json.as_bytes())
+        .map_err(|e| format!("{}: {e}", agent.display()))?;
+    crate::files::write_atomic(&path, json.as_bytes())
+        .map_err(|e| format!("{}: {e}", path.display()))
 }

@@ -65,7 +65,8 @@ impl std::str::FromStr for Method {
             .ok_or_else(|| {
                 let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
                 format!(
-                    "unknown method '{s}' (expected one of {})",
+                    "unknown method '{}' (expected one of {})",
+                    super::config::excerpt(s),
                     names.join(", ")
                 )
             })
@@ -88,7 +89,10 @@ impl std::str::FromStr for Backbone {
         match s {
             "ddpg" => Ok(Backbone::Ddpg),
             "td3" => Ok(Backbone::Td3),
-            _ => Err(format!("unknown backbone '{s}' (expected ddpg or td3)")),
+            _ => Err(format!(
+                "unknown backbone '{}' (expected ddpg or td3)",
+                super::config::excerpt(s)
+            )),
         }
     }
 }
@@ -110,7 +114,8 @@ impl std::str::FromStr for EnsembleWeights {
             "mean" => Ok(EnsembleWeights::Mean),
             "learned" => Ok(EnsembleWeights::Learned),
             _ => Err(format!(
-                "unknown ensemble weights '{s}' (expected mean or learned)"
+                "unknown ensemble weights '{}' (expected mean or learned)",
+                super::config::excerpt(s)
             )),
         }
     }
@@ -479,6 +484,13 @@ impl AgentFile {
     /// Parses and checks a file: format, version, configuration, normalisation and every
     /// weight shape. Any mismatch is an error naming what is wrong.
     pub fn from_json(json: &str) -> Result<(AgentFile, Policy), TrainError> {
+        let max = super::config::MAX_JSON_BYTES;
+        if json.len() > max {
+            return Err(TrainError::AgentFile(format!(
+                "{} bytes is longer than the {max} an agent file may be",
+                json.len()
+            )));
+        }
         let value: serde_json::Value = serde_json::from_str(json)
             .map_err(|e| TrainError::AgentFile(format!("not valid JSON: {e}")))?;
         let format = value.get("format").and_then(|f| f.as_str());
@@ -488,17 +500,28 @@ impl AgentFile {
                 format.unwrap_or("missing")
             )));
         }
-        match value.get("version").and_then(|v| v.as_u64()) {
-            Some(v) if v == AGENT_VERSION as u64 => {}
-            other => {
+        match value.get("version") {
+            Some(v) if v.as_u64() == Some(AGENT_VERSION as u64) => {}
+            Some(v) if v.as_u64().is_some() => {
                 return Err(TrainError::AgentFile(format!(
-                "agent file version {} is not supported (this build reads version {AGENT_VERSION})",
-                other.map_or("missing".to_string(), |v| v.to_string())
-            )))
+                    "agent file version {v} is not supported (this build reads version {AGENT_VERSION})"
+                )))
+            }
+            Some(v) => {
+                return Err(TrainError::AgentFile(format!(
+                    "agent file version must be a whole number, got {}",
+                    super::config::excerpt(&v.to_string())
+                )))
+            }
+            None => {
+                return Err(TrainError::AgentFile(format!(
+                    "agent file version is missing (this build reads version {AGENT_VERSION})"
+                )))
             }
         }
-        let file: AgentFile = serde_json::from_value(value)
-            .map_err(|e| TrainError::AgentFile(format!("malformed agent file: {e}")))?;
+        let file: AgentFile = serde_path_to_error::deserialize(value).map_err(|e| {
+            TrainError::AgentFile(format!("malformed agent file: {}: {}", e.path(), e.inner()))
+        })?;
         file.config.validate()?;
         file.normalisation
             .validate(file.config.features)

@@ -33,7 +33,8 @@ impl std::str::FromStr for FeatureSet {
             "lookahead" => Ok(FeatureSet::Lookahead),
             "track" => Ok(FeatureSet::Track),
             _ => Err(format!(
-                "unknown feature set '{s}' (expected paper, lookahead or track)"
+                "unknown feature set '{}' (expected paper, lookahead or track)",
+                super::config::excerpt(s)
             )),
         }
     }

@@ -4,6 +4,7 @@
 pub mod agent;
 pub mod bootstrap;
 pub mod checkpoint;
+pub mod config;
 pub mod eval;
 pub mod features;
 pub mod insight;

@@ -249,7 +249,10 @@ impl TrainConfig {
         }
         self.policy
             .validate(self.method)
-            .map_err(TrainError::Config)
+            .map_err(TrainError::Config)?;
+        self.pixels.validate()?;
+        // Sizes last: a config that is wrong in kind says so before it is told it is too big.
+        super::config::check_sizes(self)
     }
 }
 
@@ -305,6 +308,8 @@ impl EpisodeSums {
         EpisodeSums {
             lap_position: lap_position(env.track(), env.sensors(0)),
             visited: env.visited_count(0),
+            // Room for every tick up front: no allocation inside the episode.
+            path: Vec::with_capacity(env.config().max_steps as usize),
             ..EpisodeSums::default()
         }
     }

@@ -34,8 +34,9 @@ fn info(file: &AgentFile, policy: &Policy) -> AgentInfo {
 /// `{ method, backbone, members, features, speed_cap, summary }`. A file that is not an agent
 /// or is for another version is an error whose message says so.
 #[wasm_bindgen(js_name = agentInfo)]
-pub fn agent_info(agent_json: &str) -> Result<String, JsError> {
-    let (file, policy) = AgentFile::from_json(agent_json).map_err(js_error)?;
+pub fn agent_info(agent_json: JsValue) -> Result<String, JsError> {
+    let text = super::text_arg(&agent_json, "the agent file").map_err(js_error)?;
+    let (file, policy) = AgentFile::from_json(&text).map_err(js_error)?;
     to_json(&info(&file, &policy))
 }
 
@@ -46,9 +47,12 @@ pub struct WasmEvaluator {
     driver: Driver,
 }
 
-fn eval_config(episodes: u32, seed_start: f64) -> Result<EvalConfig, JsError> {
+/// Most episodes one evaluation runs.
+pub const MAX_EVAL_EPISODES: u32 = 100_000;
+
+fn eval_config(episodes: f64, seed_start: f64) -> Result<EvalConfig, JsError> {
     Ok(EvalConfig {
-        episodes,
+        episodes: super::count_from_js(episodes, "episodes", 1, MAX_EVAL_EPISODES)?,
         seed_start: seed_from_js(seed_start)?,
         ..EvalConfig::default()
     })
@@ -60,11 +64,12 @@ impl WasmEvaluator {
     /// training tracks live above 2^63).
     #[wasm_bindgen(js_name = forAgent)]
     pub fn for_agent(
-        agent_json: &str,
-        episodes: u32,
+        agent_json: JsValue,
+        episodes: f64,
         seed_start: f64,
     ) -> Result<WasmEvaluator, JsError> {
-        let (file, policy) = AgentFile::from_json(agent_json).map_err(js_error)?;
+        let text = super::text_arg(&agent_json, "the agent file").map_err(js_error)?;
+        let (file, policy) = AgentFile::from_json(&text).map_err(js_error)?;
         Ok(WasmEvaluator {
             evaluator: Evaluator::new(eval_config(episodes, seed_start)?).map_err(js_error)?,
             driver: Driver::from_file(&file, policy),
@@ -75,7 +80,7 @@ impl WasmEvaluator {
     #[wasm_bindgen(js_name = forTrainer)]
     pub fn for_trainer(
         trainer: &WasmTrainer,
-        episodes: u32,
+        episodes: f64,
         seed_start: f64,
     ) -> Result<WasmEvaluator, JsError> {
         let driver = trainer.trainer().driver().map_err(js_error)?;
@@ -86,7 +91,8 @@ impl WasmEvaluator {
     }
 
     /// Runs up to `ticks` env steps.
-    pub fn run(&mut self, ticks: u32) -> Result<(), JsError> {
+    pub fn run(&mut self, ticks: f64) -> Result<(), JsError> {
+        let ticks = super::count_from_js(ticks, "run's ticks", 0, u32::MAX).map_err(js_error)?;
         self.evaluator
             .run(&mut self.driver, ticks)
             .map_err(js_error)

@@ -81,6 +81,36 @@ impl std::fmt::Display for BadInput {
 
 impl std::error::Error for BadInput {}
 
+/// A JavaScript argument that must be text (a method name, JSON): anything else, or text
+/// longer than [`crate::train::config::MAX_JSON_BYTES`], is refused with a message naming
+/// `what` (wasm-bindgen's own conversion of a non-string would trap).
+pub(crate) fn text_arg(value: &JsValue, what: &str) -> Result<String, BadInput> {
+    let max = crate::train::config::MAX_JSON_BYTES;
+    match value.as_string() {
+        Some(text) if text.len() <= max => Ok(text),
+        Some(text) => Err(BadInput(format!(
+            "{what}: {} bytes is longer than the {max} this reads",
+            text.len()
+        ))),
+        None => Err(BadInput(format!(
+            "{what} must be a string (JSON text), got {}",
+            value.js_typeof().as_string().unwrap_or_default()
+        ))),
+    }
+}
+
+/// A JavaScript number that must be a whole count from `min` to `max` (wasm-bindgen's own u32
+/// conversion wraps: -1 would become 4,294,967,295).
+pub fn count_from_js(x: f64, what: &str, min: u32, max: u32) -> Result<u32, BadInput> {
+    if x.is_finite() && x.fract() == 0.0 && (f64::from(min)..=f64::from(max)).contains(&x) {
+        Ok(x as u32)
+    } else {
+        Err(BadInput(format!(
+            "{what} must be a whole number from {min} to {max}, got {x}"
+        )))
+    }
+}
+
 /// Largest integer a JavaScript number holds exactly (2^53 - 1): the page passes seeds as plain
 /// numbers, not BigInts, so seeds above this cannot be typed in without silently changing.
 pub const MAX_JS_SEED: f64 = 9_007_199_254_740_991.0;

@@ -204,10 +204,9 @@ impl WasmRace {
     /// An empty race. `grass_terminates`: end on grass as in training (the paper's setting);
     /// `max_steps`: tick limit (1000 in gym).
     #[wasm_bindgen(constructor)]
-    pub fn new(grass_terminates: bool, max_steps: u32) -> Result<WasmRace, JsError> {
-        if max_steps == 0 {
-            return Err(JsError::new("max_steps must be at least 1"));
-        }
+    pub fn new(grass_terminates: bool, max_steps: f64) -> Result<WasmRace, JsError> {
+        let max_steps =
+            super::count_from_js(max_steps, "max_steps", 1, u32::MAX).map_err(js_error)?;
         Ok(WasmRace {
             seats: Vec::new(),
             env: None,
@@ -223,8 +222,9 @@ impl WasmRace {
     /// Adds a car driven by the agent in `agent_json`; returns its index. A file that is not an
     /// agent, or is for another version, is refused with a message and adds nothing.
     #[wasm_bindgen(js_name = addAgent)]
-    pub fn add_agent(&mut self, agent_json: &str) -> Result<usize, JsError> {
-        let (file, policy) = AgentFile::from_json(agent_json).map_err(js_error)?;
+    pub fn add_agent(&mut self, agent_json: JsValue) -> Result<usize, JsError> {
+        let text = super::text_arg(&agent_json, "the agent file").map_err(js_error)?;
+        let (file, policy) = AgentFile::from_json(&text).map_err(js_error)?;
         self.seat(Seat::Agent(Box::new(Driver::from_file(&file, policy))))
     }
 
@@ -473,7 +473,7 @@ mod tests {
         let mut cfg = TrainConfig::preset(Method::Laps);
         cfg.policy.net.buffer_capacity = 100;
         let trainer = WasmTrainer::from_config(cfg).expect("valid");
-        let mut race = WasmRace::new(true, 300).expect("race");
+        let mut race = WasmRace::new(true, 300.0).expect("race");
         race.add_human().expect("seat");
         race.add_trainer_agent(&trainer).expect("seat");
         race.start(3.0).expect("start");

@@ -13,7 +13,8 @@ use crate::train::{Method, TrainConfig, Training};
 /// The preset of `method` (one of `methods()`: the paper's settings, or the laps recipe's)
 /// as TrainConfig JSON: the page edits this object and passes it to `new WasmTrainer`.
 #[wasm_bindgen(js_name = presetConfig)]
-pub fn preset_config(method: &str) -> Result<String, JsError> {
+pub fn preset_config(method: JsValue) -> Result<String, JsError> {
+    let method = super::text_arg(&method, "presetConfig's method").map_err(js_error)?;
     let method: Method = method.parse().map_err(|e: String| JsError::new(&e))?;
     to_json(&TrainConfig::preset(method))
 }
@@ -27,7 +28,10 @@ pub fn methods() -> Result<String, JsError> {
 /// The warning for a speed cap that cannot finish a lap of `track_length_m` in `max_steps`
 /// ticks, or "" when it can (see `train::stages::cap_warning`).
 #[wasm_bindgen(js_name = capWarning)]
-pub fn cap_warning(speed_cap: f64, max_steps: u32, track_length_m: f64) -> String {
+pub fn cap_warning(speed_cap: f64, max_steps: f64, track_length_m: f64) -> String {
+    let Ok(max_steps) = super::count_from_js(max_steps, "max_steps", 1, u32::MAX) else {
+        return String::new();
+    };
     if !(speed_cap.is_finite() && speed_cap > 0.0 && track_length_m.is_finite()) {
         return String::new();
     }
@@ -94,8 +98,11 @@ impl WasmTrainer {
     /// A fresh run from TrainConfig JSON (missing fields take the sensor preset; start from
     /// `presetConfig(method)` to get another method's). Refuses out-of-range settings.
     #[wasm_bindgen(constructor)]
-    pub fn new(config_json: &str) -> Result<WasmTrainer, JsError> {
-        let cfg: TrainConfig = from_json(config_json, "training configuration")?;
+    pub fn new(config_json: JsValue) -> Result<WasmTrainer, JsError> {
+        let text = super::text_arg(&config_json, "the training configuration").map_err(js_error)?;
+        // Fields left out come from the preset of the object's "method"; unknown keys, wrong
+        // types and sizes past the memory budget are refused.
+        let cfg = crate::train::config::config_from_json(&text, None).map_err(js_error)?;
         WasmTrainer::from_config(cfg).map_err(js_error)
     }
 
@@ -108,7 +115,8 @@ impl WasmTrainer {
     }
 
     /// Runs at most `steps` env steps (real-time and 4× modes); returns ended episodes as JSON.
-    pub fn run(&mut self, steps: u32) -> Result<String, JsError> {
+    pub fn run(&mut self, steps: f64) -> Result<String, JsError> {
+        let steps = super::count_from_js(steps, "run's steps", 0, u32::MAX).map_err(js_error)?;
         let logs = self.trainer.run(steps).map_err(js_error)?;
         to_json(&logs)
     }
@@ -123,8 +131,9 @@ impl WasmTrainer {
 
     /// Replaces rewards, stage switch and speed caps (StageConfig JSON); the next tick uses them.
     #[wasm_bindgen(js_name = setStages)]
-    pub fn set_stages(&mut self, stages_json: &str) -> Result<(), JsError> {
-        let stages: StageConfig = from_json(stages_json, "stage configuration")?;
+    pub fn set_stages(&mut self, stages_json: JsValue) -> Result<(), JsError> {
+        let text = super::text_arg(&stages_json, "the stage configuration").map_err(js_error)?;
+        let stages: StageConfig = from_json(&text, "stage configuration")?;
         self.trainer.set_stages(stages).map_err(js_error)
     }
 

@@ -221,14 +221,15 @@ test("at maximum speed, between drawn episodes, the latest finished episode is r
   const m = /^training live · episode (\d+) · replaying episode (\d+) at 4×$/.exec(badge);
   assert.ok(m, badge);
   assert.ok(Number(m[2]) < Number(m[1]), "a finished episode");
-  await page.waitForTimeout(500);
-  const yellow = await page.$eval(".er-track", (canvas) => {
+  // The path grows as the replay runs (a short episode draws a short line): wait for one long
+  // enough to be seen.
+  await page.waitForFunction(() => {
+    const canvas = document.querySelector(".er-track");
     const d = canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data;
     let n = 0;
     for (let i = 0; i < d.length; i += 4) if (d[i] > 230 && d[i + 1] > 210 && d[i + 2] < 110) n++;
-    return n;
-  });
-  assert.ok(yellow > 30, `the path is drawn (${yellow} px)`);
+    return n > 30;
+  }, null, { timeout: 15_000, polling: 100 });
   assert.match(await page.textContent("[data-out=telemetry]"), /^replay of episode \d+: \d+ ticks, gym -?\d+, \d+ % of the tiles, ended: /);
   // The replay moves: the car is elsewhere a moment later, or a newer replay has begun.
   const pose = () => page.$eval(".er-badge", (b) => b.dataset.replay);

@@ -1,0 +1,417 @@
+//! Reading a training configuration from JSON, strictly, and bounding what it may ask for.
+//!
+//! [`config_from_json`] is the one way the CLI (`racer train --config`) and the web facade
+//! (`new WasmTrainer(json)`) turn a partial JSON object plus a method into a full
+//! [`TrainConfig`]: fields the object leaves out come from the method's preset, a key the
+//! configuration does not have is refused with the nearest known key, and the result is
+//! validated, memory budget included ([`memory_estimate`], [`MEMORY_BUDGET_BYTES`]).
+
+use serde_json::Value;
+
+use super::agent::{Method, MAX_ENSEMBLE};
+use super::trainer::TrainConfig;
+use super::TrainError;
+use crate::rl::pixel_replay::PixelReplay;
+
+/// Most memory one training run may plan for (replay buffers and nets), bytes: 2 GiB natively,
+/// 1 GiB in WebAssembly (a browser tab's share).
+pub const MEMORY_BUDGET_BYTES: u64 = if cfg!(target_arch = "wasm32") {
+    1 << 30
+} else {
+    2 << 30
+};
+
+/// Largest minibatch.
+pub const MAX_BATCH: usize = 4096;
+/// Widest hidden layer.
+pub const MAX_LAYER_WIDTH: usize = 2048;
+/// Most hidden layers in one of a net's stacks.
+pub const MAX_LAYERS: usize = 8;
+/// Longest configuration or agent file the CLI and the facade read, bytes.
+pub const MAX_JSON_BYTES: usize = 64 << 20;
+
+/// What a configuration's replay and nets take, bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MemoryEstimate {
+    /// The replay buffer (transitions or frames).
+    pub replay: u64,
+    /// Every net with its target, Adam moments and gradients.
+    pub nets: u64,
+}
+
+impl MemoryEstimate {
+    /// Both together.
+    pub fn total(&self) -> u64 {
+        self.replay.saturating_add(self.nets)
+    }
+}
+
+fn params(input: usize, hidden: &[usize], output: usize) -> u64 {
+    let mut widths = vec![input];
+    widths.extend_from_slice(hidden);
+    widths.push(output);
+    widths
+        .windows(2)
+        .map(|w| (w[0] as u64 + 1).saturating_mul(w[1] as u64))
+        .fold(0u64, u64::saturating_add)
+}
+
+/// The replay buffer's and the nets' memory for `cfg` (the CNN's nets are fixed in size and
+/// counted as small; its replay of frames is what matters).
+pub fn memory_estimate(cfg: &TrainConfig) -> MemoryEstimate {
+    let net = &cfg.policy.net;
+    let members = if cfg.method == Method::Ensemble {
+        cfg.policy.ensemble_size.max(1)
+    } else {
+        1
+    };
+    let dim = cfg.features.dim();
+    let action = 2 * members;
+    if cfg.method == Method::Cnn {
+        let replay =
+            PixelReplay::memory_bytes(cfg.pixels.replay_capacity).map_or(u64::MAX, |b| b as u64);
+        return MemoryEstimate {
+            replay,
+            nets: 64 << 20,
+        };
+    }
+    let per_transition = 4 * (2 * dim + action + 2) as u64;
+    let replay = (net.buffer_capacity as u64).saturating_mul(per_transition);
+    let actor = params(dim, &net.actor_hidden, 2);
+    let state_out = net.critic_state_hidden.last().copied().unwrap_or(dim);
+    let critic = params(dim, &net.critic_state_hidden, 0).saturating_add(params(
+        state_out + action,
+        &net.critic_joint_hidden,
+        1,
+    ));
+    let critics = if cfg.policy.backbone == super::agent::Backbone::Td3 {
+        2
+    } else {
+        1
+    };
+    // Weights, target, two Adam moments and the gradient: five copies of every parameter.
+    let per_member = actor.saturating_add(critic.saturating_mul(critics));
+    let nets = per_member
+        .saturating_mul(members as u64)
+        .saturating_mul(5 * 4);
+    MemoryEstimate { replay, nets }
+}
+
+fn gib(bytes: u64) -> String {
+    format!("{:.2} GiB", bytes as f64 / f64::from(1u32 << 30))
+}
+
+/// Refuses sizes that no run can afford: batch, layer widths and counts, and the memory budget.
+pub fn check_sizes(cfg: &TrainConfig) -> Result<(), TrainError> {
+    let net = &cfg.policy.net;
+    if net.batch_size > MAX_BATCH {
+        return Err(TrainError::Config(format!(
+            "policy.net.batch_size must be at most {MAX_BATCH}, got {}",
+            net.batch_size
+        )));
+    }
+    for (name, layers) in [
+        ("actor_hidden", &net.actor_hidden),
+        ("critic_state_hidden", &net.critic_state_hidden),
+        ("critic_joint_hidden", &net.critic_joint_hidden),
+    ] {
+        if layers.len() > MAX_LAYERS {
+            return Err(TrainError::Config(format!(
+                "policy.net.{name} has {} layers, at most {MAX_LAYERS}",
+                layers.len()
+            )));
+        }
+        if let Some(w) = layers.iter().find(|&&w| w > MAX_LAYER_WIDTH) {
+            return Err(TrainError::Config(format!(
+                "policy.net.{name}: a layer of {w} is wider than {MAX_LAYER_WIDTH}"
+            )));
+        }
+    }
+    if cfg.policy.ensemble_size > MAX_ENSEMBLE {
+        return Err(TrainError::Config(format!(
+            "policy.ensemble_size must be 1 to {MAX_ENSEMBLE}, got {}",
+            cfg.policy.ensemble_size
+        )));
+    }
+    let m = memory_estimate(cfg);
+    if m.total() > MEMORY_BUDGET_BYTES {
+        return Err(TrainError::Config(format!(
+            "this configuration needs about {} (replay {}, nets {}), more than the {} one run may \
+             use: lower {} or the net sizes",
+            gib(m.total()),
+            gib(m.replay),
+            gib(m.nets),
+            gib(MEMORY_BUDGET_BYTES),
+            if cfg.method == Method::Cnn {
+                "pixels.replay_capacity"
+            } else {
+                "policy.net.buffer_capacity"
+            }
+        )));
+    }
+    Ok(())
+}
+
+/// The start of `text` for an error message: at most 60 characters, so that a message never
+/// echoes a whole (possibly huge) input.
+pub fn excerpt(text: &str) -> String {
+    match text.char_indices().nth(60) {
+        Some((cut, _)) => format!("{}…", &text[..cut]),
+        None => text.to_string(),
+    }
+}
+
+fn kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+/// Edit distance between two keys (for "did you mean").
+fn distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
+/// Every key of `given` must be a key of `known` (recursively where both hold objects).
+fn check_keys(
+    given: &serde_json::Map<String, Value>,
+    known: &serde_json::Map<String, Value>,
+    path: &str,
+) -> Result<(), TrainError> {
+    for (key, value) in given {
+        let here = if path.is_empty() {
+            key.clone()
+        } else {
+            format!("{path}.{key}")
+        };
+        match known.get(key) {
+            None => {
+                // A key that contains the one typed (or is contained in it) first, then the
+                // fewest edits.
+                let nearest = known.keys().min_by_key(|k| {
+                    (
+                        !(k.contains(key.as_str()) || key.contains(k.as_str())),
+                        distance(key, k),
+                    )
+                });
+                let hint = nearest.map_or(String::new(), |k| {
+                    let full = if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    };
+                    format!(" (did you mean '{full}'?)")
+                });
+                return Err(TrainError::Config(format!("unknown key '{here}'{hint}")));
+            }
+            Some(Value::Object(inner)) => match value {
+                Value::Object(v) => check_keys(v, inner, &here)?,
+                other => {
+                    return Err(TrainError::Config(format!(
+                        "'{here}' must be an object, got {}",
+                        kind(other)
+                    )))
+                }
+            },
+            Some(_) => {}
+        }
+    }
+    Ok(())
+}
+
+fn merge(value: &mut Value, defaults: &Value) {
+    if let (Value::Object(v), Value::Object(d)) = (value, defaults) {
+        for (key, default) in d {
+            match v.get_mut(key) {
+                Some(existing) => merge(existing, default),
+                None => {
+                    v.insert(key.clone(), default.clone());
+                }
+            }
+        }
+    }
+}
+
+/// A full, validated configuration from a partial JSON object: `method` if given, else the
+/// object's own `"method"`; every field left out comes from that method's preset. Refuses text
+/// that is not a JSON object, unknown keys (naming the nearest known one), a `"method"` that
+/// contradicts `method`, wrong types, out-of-range values and sizes past the memory budget.
+pub fn config_from_json(text: &str, method: Option<Method>) -> Result<TrainConfig, TrainError> {
+    if text.len() > MAX_JSON_BYTES {
+        return Err(TrainError::Config(format!(
+            "a configuration of {} bytes is longer than the {MAX_JSON_BYTES} this reads",
+            text.len()
+        )));
+    }
+    let mut value: Value = serde_json::from_str(text)
+        .map_err(|e| TrainError::Config(format!("not valid JSON: {e}")))?;
+    let Value::Object(given) = &value else {
+        return Err(TrainError::Config(format!(
+            "a training configuration must be a JSON object, got {}",
+            kind(&value)
+        )));
+    };
+    let named = match given.get("method") {
+        None => None,
+        Some(m) => Some(serde_json::from_value::<Method>(m.clone()).map_err(|_| {
+            TrainError::Config(format!(
+                "'method' must be one of {}, got {m}",
+                Method::ALL.map(Method::name).join(", ")
+            ))
+        })?),
+    };
+    let method = match (method, named) {
+        (Some(a), Some(b)) if a != b => {
+            return Err(TrainError::Config(format!(
+                "the configuration says method '{}' but '{}' was asked for",
+                b.name(),
+                a.name()
+            )))
+        }
+        (Some(m), _) | (None, Some(m)) => m,
+        (None, None) => {
+            return Err(TrainError::Config(
+                "the configuration needs a 'method' (one of the presets)".into(),
+            ))
+        }
+    };
+    let preset = serde_json::to_value(TrainConfig::preset(method))
+        .map_err(|e| TrainError::Config(e.to_string()))?;
+    if let Value::Object(known) = &preset {
+        check_keys(given, known, "")?;
+    }
+    merge(&mut value, &preset);
+    value["method"] =
+        serde_json::to_value(method).map_err(|e| TrainError::Config(e.to_string()))?;
+    // The path names the field a wrong type or an out-of-range integer is in.
+    let cfg: TrainConfig = serde_path_to_error::deserialize(value)
+        .map_err(|e| TrainError::Config(format!("{}: {}", e.path(), e.inner())))?;
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(text: &str) -> String {
+        config_from_json(text, Some(Method::Sensor))
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn a_partial_object_takes_the_rest_from_the_methods_preset() {
+        let cfg = config_from_json(r#"{"episodes": 7}"#, Some(Method::Ensemble)).unwrap();
+        let mut want = TrainConfig::preset(Method::Ensemble);
+        want.episodes = 7;
+        assert_eq!(cfg, want);
+        let named = config_from_json(r#"{"method": "laps", "seed": 3}"#, None).unwrap();
+        assert_eq!(named.policy, TrainConfig::preset(Method::Laps).policy);
+        assert_eq!(named.seed, 3);
+    }
+
+    #[test]
+    fn what_is_not_an_object_or_not_a_key_is_refused_by_name() {
+        for (text, want) in [
+            ("5", "must be a JSON object, got a number"),
+            ("[]", "must be a JSON object, got an array"),
+            ("\"x\"", "must be a JSON object, got a string"),
+            ("{", "not valid JSON"),
+            (
+                r#"{"epsiodes": 5}"#,
+                "unknown key 'epsiodes' (did you mean 'episodes'?)",
+            ),
+            (
+                r#"{"policy": {"net": {"batch": 5}}}"#,
+                "unknown key 'policy.net.batch' (did you mean 'policy.net.batch_size'?)",
+            ),
+            (
+                r#"{"policy": 5}"#,
+                "'policy' must be an object, got a number",
+            ),
+            (r#"{"episodes": "5"}"#, "invalid type"),
+            (r#"{"method": "cnn"}"#, "says method 'cnn' but 'sensor'"),
+            (r#"{"method": "fast"}"#, "'method' must be one of"),
+        ] {
+            let e = err(text);
+            assert!(e.contains(want), "{text}: {e}");
+        }
+        assert!(config_from_json("{}", None)
+            .unwrap_err()
+            .to_string()
+            .contains("needs a 'method'"));
+    }
+
+    #[test]
+    fn sizes_past_the_budget_are_refused_with_the_limit() {
+        for (text, want) in [
+            (
+                r#"{"policy": {"net": {"batch_size": 100000000000}}}"#,
+                "at most 4096",
+            ),
+            (
+                r#"{"policy": {"net": {"buffer_capacity": 1000000000000}}}"#,
+                "GiB one run may use",
+            ),
+            (
+                r#"{"policy": {"net": {"actor_hidden": [100000, 100000]}}}"#,
+                "wider than 2048",
+            ),
+            (
+                r#"{"policy": {"net": {"actor_hidden": [8,8,8,8,8,8,8,8,8]}}}"#,
+                "at most 8",
+            ),
+        ] {
+            let e = err(text);
+            assert!(e.contains(want), "{text}: {e}");
+        }
+        let e = config_from_json(
+            r#"{"pixels": {"replay_capacity": 1000000}}"#,
+            Some(Method::Cnn),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("pixels.replay_capacity"), "{e}");
+        // Every preset fits.
+        for m in Method::ALL {
+            let cfg = TrainConfig::preset(m);
+            assert!(memory_estimate(&cfg).total() < MEMORY_BUDGET_BYTES, "{m:?}");
+        }
+    }
+
+    #[test]
+    fn the_estimate_grows_with_what_it_counts() {
+        let base = TrainConfig::preset(Method::Sensor);
+        let mut bigger = base.clone();
+        bigger.policy.net.buffer_capacity *= 2;
+        assert_eq!(
+            memory_estimate(&bigger).replay,
+            2 * memory_estimate(&base).replay
+        );
+        let mut wide = base.clone();
+        wide.policy.net.actor_hidden = vec![512];
+        assert!(memory_estimate(&wide).nets > memory_estimate(&base).nets);
+        // 7 sensors, 2 actions: (2·7 + 2 + 2) floats per transition.
+        assert_eq!(
+            memory_estimate(&base).replay,
+            base.policy.net.buffer_capacity as u64 * 4 * 18
+        );
+    }
+}
