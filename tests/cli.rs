@@ -480,3 +480,51 @@ fn version_help_and_repeated_flags_follow_conventions() {
         "--seed is given twice",
     );
 }
+
+#[test]
+fn init_refuses_a_shape_that_contradicts_the_agents_weights() {
+    let dir = std::env::temp_dir().join(format!("racer-cli-init-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let five = dir.join("five.json");
+    let out = racer(
+        &[
+            "train",
+            "--method",
+            "ensemble",
+            "--episodes",
+            "1",
+            "--seed",
+            "0",
+            "--out",
+            five.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let three = dir.join("three.json");
+    fails_with(
+        &[
+            "train",
+            "--method",
+            "ensemble",
+            "--episodes",
+            "1",
+            "--seed",
+            "0",
+            "--init",
+            five.to_str().unwrap(),
+            "--ensemble-size",
+            "3",
+            "--out",
+            three.to_str().unwrap(),
+        ],
+        "",
+        "the agent has 5 members; the run asks for policy.ensemble_size 3",
+    );
+    assert!(!three.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

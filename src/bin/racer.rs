@@ -388,13 +388,25 @@ fn read_bounded(path: &str, flag: &str) -> Result<String, UsageError> {
 
 /// One progress line on stderr: episode, last score, moving average, ETA.
 fn progress(log: &EpisodeLog, history: &[EpisodeLog], total: u32, elapsed_s: f64) {
-    let tail = &history[history.len().saturating_sub(20)..];
+    // The 20 episodes up to this one (a chunk of steps may have ended several).
+    let upto = (log.episode as usize + 1).min(history.len());
+    let tail = &history[upto.saturating_sub(20)..upto];
     let avg_len = tail.iter().map(|l| l.length as f64).sum::<f64>() / tail.len().max(1) as f64;
     let avg_reward = tail.iter().map(|l| l.stage_reward).sum::<f64>() / tail.len().max(1) as f64;
     let done = log.episode + 1;
     let eta = elapsed_s / done as f64 * (total - done) as f64;
     let width = 24;
     let filled = (done as usize * width) / total.max(1) as usize;
+    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        // Not a terminal (a cluster log, a pipe): a plain line every 10th episode and the last.
+        if done % 10 == 0 || done == total {
+            eprintln!(
+                "episode {done}/{total}: reward {:.0}, length {}, mean of the last 20: reward {avg_reward:.0}, length {avg_len:.1}, {elapsed_s:.0} s, ETA {eta:.0} s",
+                log.stage_reward, log.length
+            );
+        }
+        return;
+    }
     eprint!(
         "\r[{}{}] ep {done}/{total}  reward {:>9.0}  len {:>4}  avg20 reward {:>9.0} len {:>6.1}  ETA {:>5.0}s ",
         "#".repeat(filled),

@@ -54,6 +54,47 @@ impl Training {
         file.weights
             .check_fits(cfg.method, &cfg.policy)
             .map_err(TrainError::AgentFile)?;
+        // The weights fix the shape: a run that asks for another one would write an agent file
+        // whose configuration contradicts its weights.
+        let (p, q) = (&was.policy, &cfg.policy);
+        let shape = [
+            (
+                "ensemble_size",
+                cfg.method == super::agent::Method::Ensemble && p.ensemble_size != q.ensemble_size,
+                format!("{} members", p.ensemble_size),
+                format!("{}", q.ensemble_size),
+            ),
+            (
+                "ensemble_weights",
+                p.ensemble_weights != q.ensemble_weights,
+                format!("{:?} weights", p.ensemble_weights),
+                format!("{:?}", q.ensemble_weights),
+            ),
+            (
+                "net.actor_hidden",
+                p.net.actor_hidden != q.net.actor_hidden,
+                format!("actor layers {:?}", p.net.actor_hidden),
+                format!("{:?}", q.net.actor_hidden),
+            ),
+            (
+                "net.critic_state_hidden",
+                p.net.critic_state_hidden != q.net.critic_state_hidden,
+                format!("critic layers {:?}", p.net.critic_state_hidden),
+                format!("{:?}", q.net.critic_state_hidden),
+            ),
+            (
+                "net.critic_joint_hidden",
+                p.net.critic_joint_hidden != q.net.critic_joint_hidden,
+                format!("joint critic layers {:?}", p.net.critic_joint_hidden),
+                format!("{:?}", q.net.critic_joint_hidden),
+            ),
+        ];
+        if let Some((field, _, has, asked)) = shape.iter().find(|s| s.1) {
+            return Err(TrainError::AgentFile(format!(
+                "the agent has {has}; the run asks for policy.{field} {asked}: drop that setting \
+                 (the agent's shape is kept) or train from scratch"
+            )));
+        }
         Ok(match policy {
             Policy::Cnn(cnn) => Training::Pixels(PixelTrainer::with_learner(cfg, *cnn)?),
             other => Training::Vector(Trainer::with_policy(cfg, other)?),

@@ -1,0 +1,53 @@
+// The page's state on node, fed generated links: random keys (real and made up) with random
+// values (valid, out of range, NaN, not numbers, huge, repeated). Reading a link never throws,
+// every value it keeps is in its field's range (so nothing invalid reaches the worker or
+// localStorage), and the link written back from a state reads back as the same state.
+import assert from "node:assert/strict";
+import { readFileSync } from "node:fs";
+import { join } from "node:path";
+import { test } from "node:test";
+import { ROOT } from "./harness.mjs";
+import { CHOICES, FIELDS, checkField, hashFromState, hashProblems, stateFromHash } from "../../www/state.js";
+
+const wasm = await import(join(ROOT, "www", "pkg", "ensemble_racer.js"));
+wasm.initSync({ module: readFileSync(join(ROOT, "www", "pkg", "ensemble_racer_bg.wasm")) });
+const presets = Object.fromEntries(JSON.parse(wasm.methods()).map((m) => [m, JSON.parse(wasm.presetConfig(m))]));
+
+function rng(seed) {
+  let s = seed >>> 0 || 1;
+  return () => {
+    s ^= s << 13;
+    s ^= s >>> 17;
+    s ^= s << 5;
+    return (s >>> 0) / 2 ** 32;
+  };
+}
+
+test("generated links never throw, keep only in-range values and round-trip", () => {
+  const pick = rng(7);
+  const keys = [...Object.keys(FIELDS), ...Object.keys(CHOICES), "embed", "controls", "grassEnds", "bogus", ""];
+  const values = ["", "0", "1", "-1", "abc", "NaN", "Infinity", "1e308", "2.5", "99999999999999999999", "0x10",
+    "%E2%88%9E", "true", "false", "laps", "sensor", "td3", "max", "chase", " 7 ", "1,2"];
+  for (let i = 0; i < 3000; i++) {
+    const n = Math.floor(pick() * 6);
+    const parts = [];
+    for (let k = 0; k < n; k++) {
+      const key = keys[Math.floor(pick() * keys.length)];
+      const value = pick() < 0.3 ? String(Math.floor(pick() * 2e6) - 1e6) : values[Math.floor(pick() * values.length)];
+      parts.push(`${key}=${value}`);
+    }
+    const hash = "#" + parts.join("&");
+    const state = stateFromHash(hash, presets);
+    hashProblems(hash);
+    for (const key of Object.keys(FIELDS)) {
+      const checked = checkField(key, state[key], state);
+      // The stage switch is checked against the episode count only on the page's own edits.
+      if (key !== "stageSwitch") assert.ok(checked.ok, `${hash}: ${key} = ${state[key]}: ${checked.hint}`);
+    }
+    for (const [key, spec] of Object.entries(CHOICES)) {
+      assert.ok(spec.options.includes(state[key]), `${hash}: ${key} = ${state[key]}`);
+    }
+    const again = stateFromHash(hashFromState(state, presets), presets);
+    assert.deepEqual(again, state, hash);
+  }
+});
