@@ -399,7 +399,7 @@ fn progress(log: &EpisodeLog, history: &[EpisodeLog], total: u32, elapsed_s: f64
     let filled = (done as usize * width) / total.max(1) as usize;
     if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         // Not a terminal (a cluster log, a pipe): a plain line every 10th episode and the last.
-        if done % 10 == 0 || done == total {
+        if done.is_multiple_of(10) || done == total {
             eprintln!(
                 "episode {done}/{total}: reward {:.0}, length {}, mean of the last 20: reward {avg_reward:.0}, length {avg_len:.1}, {elapsed_s:.0} s, ETA {eta:.0} s",
                 log.stage_reward, log.length
