@@ -434,7 +434,7 @@ fn a_config_that_is_not_an_object_or_has_an_unknown_key_is_refused_in_one_line()
         ),
         (
             r#"{"policy": {"net": {"batch_size": 100000000000}}}"#,
-            "at most 4096",
+            "from 1 to 4096",
         ),
         (
             r#"{"policy": {"net": {"buffer_capacity": 1000000000000}}}"#,

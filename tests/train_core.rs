@@ -135,8 +135,8 @@ fn agent_files_round_trip_exactly_and_reject_damage() {
 #[test]
 fn divergence_stops_with_the_episode_named() {
     let mut cfg = small(Method::Sensor);
-    cfg.reward_scale = 1e30;
-    cfg.policy.net.critic_lr = 1e10;
+    cfg.reward_scale = 1e37;
+    cfg.policy.net.critic_lr = 0.1;
     cfg.episodes = 50;
     let mut t = Trainer::new(cfg).unwrap();
     let err = loop {

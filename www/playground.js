@@ -15,7 +15,7 @@ import { drawCurves, drawInsight, ghostColour, logMarks, summarise } from "./cha
 import { button, choiceField, driverInput, el, formulas, keyboardDriver, numberField, touchPad } from "./controls.js";
 import { MEMBER_COLOURS, carsFromViews, drawFrame, drawScene, overviewView, trackLayer } from "./render.js";
 import {
-  METHODS, createStore, defaultState, hashFromState, hashProblems, randomSeed, stageConfig, stateFromHash, trainConfig,
+  METHODS, applySchema, createStore, defaultState, hashFromState, hashProblems, randomSeed, stageConfig, stateFromHash, trainConfig,
 } from "./state.js";
 
 const STORAGE_AGENT = "ensemble-racer:agent";
@@ -163,6 +163,7 @@ export function mountPlayground(element, options = {}) {
   const onMessageHandlers = {
     ready(msg) {
       const first = !presets;
+      if (first) applySchema(msg.schema);
       presets = msg.presets;
       shape = msg.shape;
       fields = msg.fields;

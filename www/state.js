@@ -47,73 +47,65 @@ export const METHODS = {
 };
 
 /**
- * Every setting a control can change. Numbers carry their accepted range; a value outside it is
- * refused by the control with `hint`, never stored. `path` says where it goes in TrainConfig.
+ * Every setting a control can change. The training configuration's numbers (those with a `path`
+ * once `applySchema` has run) take their range, unit, path and help text from the library's
+ * schema (`configSchema()`), so no range is written here; the page only names them. The other
+ * three (the track seed, the episodes to add, the drawing rate) are the page's own. A value
+ * outside its range is refused by the control with `hint`, never stored.
  */
 export const FIELDS = {
   seed: { label: "Track seed", min: 0, max: 2 ** 53 - 1, int: true, def: 0,
     help: "Which track to watch, race or drive on (the same seed always gives the same track)." },
-  episodes: { label: "Episodes", min: 2, max: 100000, int: true, path: ["episodes"],
-    help: "How many training episodes to run." },
-  trainSeed: { label: "Training seed", min: 0, max: 2 ** 32 - 1, int: true, path: ["seed"],
-    help: "Seeds the nets, the noise and replay sampling: the same seed trains the same agent." },
-  members: { label: "Ensemble size K", min: 1, max: 8, int: true, path: ["policy", "ensemble_size"],
-    help: "Number of actors in the ensemble method (1–8)." },
-  speedCap: { label: "Speed cap", min: 0, max: 100, step: 1, unit: "m/s", optional: true,
-    path: ["stages", "speed_cap"], live: true,
-    help: "While faster than this the gas is cut (the paper's bootstrapping limit); 0 turns it off. Takes effect on the next tick." },
-  stage2SpeedCap: { label: "Stage-2 speed cap", min: 0, max: 100, step: 1, unit: "m/s", optional: true,
-    path: ["stages", "stage2_speed_cap"], live: true,
-    help: "Speed cap after the stage switch; 0 turns it off." },
-  stageSwitch: { label: "Stage switch", min: 0, max: 100000, int: true, optional: true,
-    path: ["stages", "stage_switch"], live: true,
-    help: "First episode trained on f2; 0 means a single stage (f1 throughout). Must be below the episode count." },
-  f1Speed: { label: "speed", min: -1e4, max: 1e4, path: ["stages", "f1", "speed"], live: true, sym: "w_v",
-    help: "f1: paid per m/s of speed." },
-  f1Angle: { label: "angle", min: -1e4, max: 1e4, path: ["stages", "f1", "angle"], live: true, sym: "w_ψ",
-    help: "f1: charged per radian of heading." },
-  f1Margin: { label: "margin", min: -1e4, max: 1e4, path: ["stages", "f1", "margin"], live: true, sym: "w_m",
-    help: "f1: charged per metre of |right − left| (being off-centre)." },
-  f1Grass: { label: "grass", min: -1e4, max: 1e4, path: ["stages", "f1", "grass"], live: true, sym: "w_g",
-    help: "f1: charged every tick on grass." },
-  f2A: { label: "a", min: -1e4, max: 1e4, path: ["stages", "f2", "a"], live: true, sym: "a",
-    help: "f2: weight of pointing along the road, a·(π/4 − |angle difference|)." },
-  f2B: { label: "b", min: -1e4, max: 1e4, path: ["stages", "f2", "b"], live: true, sym: "b",
-    help: "f2: weight of centring, b·(c − |right − left|)." },
-  f2C: { label: "c", min: -1e4, max: 1e4, path: ["stages", "f2", "c"], live: true, sym: "c",
-    help: "f2: the off-centre allowance in metres before centring costs." },
-  f2Grass: { label: "grass", min: -1e4, max: 1e4, path: ["stages", "f2", "grass"], live: true, sym: "g",
-    help: "f2: charged every tick on grass." },
-  progressLap: { label: "centre line", min: -1e5, max: 1e5, path: ["stages", "progress", "lap"], live: true,
-    help: "Progress reward: paid over one whole lap, in proportion to the distance driven along the centre line (gym's tiles pay 1000)." },
-  progressTiles: { label: "tiles", min: -1e5, max: 1e5, path: ["stages", "progress", "tiles"], live: true,
-    help: "Progress reward: paid over all of a lap's tiles, each on its first visit (gym's own reward, 1000), so a tile skipped by cutting a corner costs." },
-  progressTick: { label: "per tick", min: -1e4, max: 1e4, path: ["stages", "progress", "tick"], live: true,
-    help: "Progress reward: charged every tick of 1/50 s (gym's 0.1), so slower is worse." },
-  progressCrash: { label: "crash", min: -1e5, max: 1e5, path: ["stages", "progress", "crash"], live: true,
-    help: "Progress reward: charged once when the car leaves the road or stops making progress (gym's 100)." },
-  actorLr: { label: "Actor learning rate", min: 1e-7, max: 0.1, path: ["policy", "net", "actor_lr"],
-    help: "Adam step size of the actor(s)." },
-  criticLr: { label: "Critic learning rate", min: 1e-7, max: 0.1, path: ["policy", "net", "critic_lr"],
-    help: "Adam step size of the critic(s)." },
-  tau: { label: "τ (target rate)", min: 1e-5, max: 1, path: ["policy", "net", "tau"],
-    help: "How fast the target nets follow the learned nets (0 < τ ≤ 1)." },
-  gamma: { label: "γ (discount)", min: 0, max: 1, path: ["policy", "net", "gamma"],
-    help: "How much future reward counts (0 ≤ γ ≤ 1)." },
-  batch: { label: "Batch size", min: 1, max: 4096, int: true, path: ["policy", "net", "batch_size"],
-    help: "Transitions per gradient update." },
-  sigma: { label: "Noise σ", min: 0, max: 2, path: ["noise", "sigma"],
-    help: "Volatility of the Ornstein–Uhlenbeck exploration noise." },
-  theta: { label: "Noise θ", min: 0, max: 2, path: ["noise", "theta"],
-    help: "Mean reversion of the exploration noise." },
-  crashReplay: { label: "Crash replay ticks", min: 0, max: 1000, int: true,
-    path: ["crash_replay", "crash_replay_ticks"],
-    help: "Ticks before a crash stored again (the paper's 50; 0 = off)." },
+  episodes: { label: "Episodes" },
+  trainSeed: { label: "Training seed" },
+  members: { label: "Ensemble size K" },
+  speedCap: { label: "Speed cap", step: 1 },
+  stage2SpeedCap: { label: "Stage-2 speed cap", step: 1 },
+  stageSwitch: { label: "Stage switch" },
+  f1Speed: { label: "speed", sym: "w_v" },
+  f1Angle: { label: "angle", sym: "w_ψ" },
+  f1Margin: { label: "margin", sym: "w_m" },
+  f1Grass: { label: "grass", sym: "w_g" },
+  f2A: { label: "a", sym: "a" },
+  f2B: { label: "b", sym: "b" },
+  f2C: { label: "c", sym: "c" },
+  f2Grass: { label: "grass", sym: "g" },
+  progressLap: { label: "centre line" },
+  progressTiles: { label: "tiles" },
+  progressTick: { label: "per tick" },
+  progressCrash: { label: "crash" },
+  actorLr: { label: "Actor learning rate" },
+  criticLr: { label: "Critic learning rate" },
+  tau: { label: "τ (target rate)" },
+  gamma: { label: "γ (discount)" },
+  batch: { label: "Batch size" },
+  sigma: { label: "Noise σ" },
+  theta: { label: "Noise θ" },
+  crashReplay: { label: "Crash replay ticks" },
   moreEpisodes: { label: "Episodes to add when a run has finished", min: 1, max: 100000, int: true, def: 100,
     help: "When every episode has trained, Train gives the run this many more." },
   drawEvery: { label: "Draw every Nth episode", min: 1, max: 1000, int: true, def: 10,
     help: "At maximum speed only every Nth episode is drawn." },
 };
+
+/**
+ * Fills each configuration field of FIELDS from the library's schema (the facade's
+ * `configSchema()`): range, whole-number flag, unit, "0 = off", path and help text. Throws if
+ * the schema lacks a field the page shows, or names one the page does not know.
+ */
+export function applySchema(schema) {
+  const byKey = new Map(schema.map((f) => [f.key, f]));
+  for (const [key, spec] of Object.entries(FIELDS)) {
+    if ("def" in spec) continue; // the page's own
+    const f = byKey.get(key);
+    if (!f) throw new Error(`the configuration schema has no field ${key}`);
+    Object.assign(spec, { min: f.min, max: f.max, int: f.int, path: f.path, help: f.doc,
+      unit: f.unit || undefined, optional: f.optional || undefined, live: f.live || undefined });
+  }
+  for (const key of byKey.keys()) {
+    if (!FIELDS[key]) throw new Error(`the page has no field for the schema's ${key}`);
+  }
+}
 
 /** Choices (selects and radio groups); the first option is the default unless the preset says. */
 export const CHOICES = {
@@ -156,6 +148,7 @@ function presetValue(preset, spec) {
  */
 export function checkField(key, raw, state) {
   const spec = FIELDS[key];
+  if (spec.min === undefined) throw new Error(`field ${key} has no range: call applySchema first`);
   const value = typeof raw === "number" ? raw : Number(String(raw).trim());
   const range = `${spec.min} to ${spec.max}${spec.unit ? ` ${spec.unit}` : ""}`;
   if (String(raw).trim() === "" || !Number.isFinite(value)) {

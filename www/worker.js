@@ -5,7 +5,7 @@
 // of wasm memory, then copied), `track` geometry when the track changes, episode `logs`, `stats`,
 // evaluation progress and reports, and `error` messages.
 import init, {
-  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, lastPanic, methods, presetConfig, trackGeometry,
+  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, configSchema, lastPanic, methods, presetConfig, trackGeometry,
 } from "./pkg/ensemble_racer.js";
 
 const TICKS_PER_S = 50; // gym's FPS
@@ -366,7 +366,7 @@ try {
   const presets = Object.fromEntries(JSON.parse(methods())
     .map((m) => [m, JSON.parse(presetConfig(m))]));
   const fields = Object.fromEntries(carViewFields().map((name, i) => [name, i]));
-  post({ type: "ready", presets, shape: carShape(), fields });
+  post({ type: "ready", presets, schema: JSON.parse(configSchema()), shape: carShape(), fields });
 } catch (err) {
   post({ type: "error", context: "start", message: `could not start the simulation: ${err.message}`, fatal: true });
 }

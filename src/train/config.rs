@@ -8,7 +8,7 @@
 
 use serde_json::Value;
 
-use super::agent::{Method, MAX_ENSEMBLE};
+use super::agent::Method;
 use super::trainer::TrainConfig;
 use super::TrainError;
 use crate::rl::pixel_replay::PixelReplay;
@@ -21,7 +21,7 @@ pub const MEMORY_BUDGET_BYTES: u64 = if cfg!(target_arch = "wasm32") {
     2 << 30
 };
 
-/// Largest minibatch.
+/// Largest minibatch (the schema's range for `policy.net.batch_size`).
 pub const MAX_BATCH: usize = 4096;
 /// Widest hidden layer.
 pub const MAX_LAYER_WIDTH: usize = 2048;
@@ -103,13 +103,8 @@ fn gib(bytes: u64) -> String {
 
 /// Refuses sizes that no run can afford: batch, layer widths and counts, and the memory budget.
 pub fn check_sizes(cfg: &TrainConfig) -> Result<(), TrainError> {
+    // The batch and the ensemble size have their ranges in the schema (`train::schema`).
     let net = &cfg.policy.net;
-    if net.batch_size > MAX_BATCH {
-        return Err(TrainError::Config(format!(
-            "policy.net.batch_size must be at most {MAX_BATCH}, got {}",
-            net.batch_size
-        )));
-    }
     for (name, layers) in [
         ("actor_hidden", &net.actor_hidden),
         ("critic_state_hidden", &net.critic_state_hidden),
@@ -126,12 +121,6 @@ pub fn check_sizes(cfg: &TrainConfig) -> Result<(), TrainError> {
                 "policy.net.{name}: a layer of {w} is wider than {MAX_LAYER_WIDTH}"
             )));
         }
-    }
-    if cfg.policy.ensemble_size > MAX_ENSEMBLE {
-        return Err(TrainError::Config(format!(
-            "policy.ensemble_size must be 1 to {MAX_ENSEMBLE}, got {}",
-            cfg.policy.ensemble_size
-        )));
     }
     let m = memory_estimate(cfg);
     if m.total() > MEMORY_BUDGET_BYTES {
@@ -364,7 +353,7 @@ mod tests {
         for (text, want) in [
             (
                 r#"{"policy": {"net": {"batch_size": 100000000000}}}"#,
-                "at most 4096",
+                "from 1 to 4096",
             ),
             (
                 r#"{"policy": {"net": {"buffer_capacity": 1000000000000}}}"#,

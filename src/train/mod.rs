@@ -9,6 +9,7 @@ pub mod eval;
 pub mod features;
 pub mod insight;
 pub mod pixels;
+pub mod schema;
 pub mod stages;
 pub mod trainer;
 pub mod training;

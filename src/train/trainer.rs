@@ -191,8 +191,11 @@ impl TrainConfig {
     /// Replaces the shaped rewards, stage switch and caps after validating them against the
     /// episode count.
     pub(super) fn replace_stages(&mut self, stages: StageConfig) -> Result<(), TrainError> {
-        stages.validate(self.episodes).map_err(TrainError::Config)?;
-        self.stages = stages;
+        // The whole configuration with the new stages must hold, ranges included.
+        let mut next = self.clone();
+        next.stages = stages;
+        next.validate()?;
+        *self = next;
         Ok(())
     }
 
@@ -251,6 +254,9 @@ impl TrainConfig {
             .validate(self.method)
             .map_err(TrainError::Config)?;
         self.pixels.validate()?;
+        // Every tunable number in the range the schema gives it (the page's fields share it).
+        let json = serde_json::to_value(self).map_err(|e| TrainError::Config(e.to_string()))?;
+        super::schema::check(&json).map_err(TrainError::Config)?;
         // Sizes last: a config that is wrong in kind says so before it is told it is too big.
         super::config::check_sizes(self)
     }

@@ -19,6 +19,14 @@ pub fn preset_config(method: JsValue) -> Result<String, JsError> {
     to_json(&TrainConfig::preset(method))
 }
 
+/// Every tunable number of the training configuration (`train::schema::FIELDS`) as a JSON
+/// array of `{ key, path, doc, unit, min, max, int, optional, live }`: the page's fields and
+/// their validation come from it.
+#[wasm_bindgen(js_name = configSchema)]
+pub fn config_schema() -> Result<String, JsError> {
+    to_json(&crate::train::schema::schema_json())
+}
+
 /// Every method's name (`Method::ALL`), in the order the page lists them, as a JSON array.
 #[wasm_bindgen]
 pub fn methods() -> Result<String, JsError> {

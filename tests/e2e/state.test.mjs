@@ -7,10 +7,11 @@ import { readFileSync } from "node:fs";
 import { join } from "node:path";
 import { test } from "node:test";
 import { ROOT } from "./harness.mjs";
-import { CHOICES, FIELDS, checkField, hashFromState, hashProblems, stateFromHash } from "../../www/state.js";
+import { CHOICES, FIELDS, applySchema, checkField, hashFromState, hashProblems, stateFromHash } from "../../www/state.js";
 
 const wasm = await import(join(ROOT, "www", "pkg", "ensemble_racer.js"));
 wasm.initSync({ module: readFileSync(join(ROOT, "www", "pkg", "ensemble_racer_bg.wasm")) });
+applySchema(JSON.parse(wasm.configSchema()));
 const presets = Object.fromEntries(JSON.parse(wasm.methods()).map((m) => [m, JSON.parse(wasm.presetConfig(m))]));
 
 function rng(seed) {
@@ -50,4 +51,16 @@ test("generated links never throw, keep only in-range values and round-trip", ()
     const again = stateFromHash(hashFromState(state, presets), presets);
     assert.deepEqual(again, state, hash);
   }
+});
+
+test("the page's fields take their ranges from the library's schema, which the library enforces", () => {
+  const schema = JSON.parse(wasm.configSchema());
+  assert.equal(FIELDS.batch.max, schema.find((f) => f.key === "batch").max);
+  assert.deepEqual(FIELDS.speedCap.path, ["stages", "speed_cap"]);
+  // Just past the page's range is refused by the library too, naming the same field.
+  const cfg = JSON.parse(wasm.presetConfig("bootstrap"));
+  cfg.stages.speed_cap = FIELDS.speedCap.max + 1;
+  assert.throws(() => new wasm.WasmTrainer(JSON.stringify(cfg)), /stages\.speed_cap must be from 0 \(exclusive\) to 100 m\/s/);
+  assert.equal(checkField("speedCap", FIELDS.speedCap.max + 1, null).ok, false);
+  assert.throws(() => applySchema(schema.concat([{ key: "newThing" }])), /no field for the schema's newThing/);
 });
