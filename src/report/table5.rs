@@ -440,16 +440,24 @@ pub fn write_results(
     );
     for (v, runs) in results {
         if let Some((_, l, _)) = v.paper {
-            let ours = mean_std(&runs.iter().map(|r| r.eval.avg_length).collect::<Vec<_>>()).0;
+            let lengths: Vec<f64> = runs.iter().map(|r| r.eval.avg_length).collect();
+            let ours = mean_std(&lengths).0;
+            let (lo, hi) = bootstrap_mean_interval(&lengths);
+            let verdict = if lo > l {
+                "beats the paper's row: the whole interval of the mean is above it".to_string()
+            } else if ours > l {
+                format!(
+                    "above the paper's row in the mean, but the interval [{lo:.1}, {hi:.1}] \
+                     contains it: not a clear win"
+                )
+            } else {
+                "**misses** the paper's row".to_string()
+            };
             let _ = writeln!(
                 md,
-                "- {}: length {ours:.1} vs the paper's {l:.0} — {}",
+                "- {}: length {ours:.1} vs the paper's {l:.0} ({} seeds) — {verdict}",
                 v.label,
-                if ours > l {
-                    "beats the paper's row"
-                } else {
-                    "**misses** the paper's row"
-                }
+                runs.len()
             );
         }
     }
