@@ -528,3 +528,73 @@ fn init_refuses_a_shape_that_contradicts_the_agents_weights() {
     assert!(!three.exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_run_that_fails_exits_1_and_bad_input_exits_2() {
+    let dir = std::env::temp_dir().join(format!("racer-cli-exit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A file that cannot be written is a run-time failure.
+    let out = racer(
+        &[
+            "train",
+            "--method",
+            "sensor",
+            "--episodes",
+            "1",
+            "--seed",
+            "0",
+            "--out",
+            dir.join("missing-folder").join("a.json").to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Training that diverges is one too.
+    let cfg = dir.join("diverge.json");
+    std::fs::write(
+        &cfg,
+        r#"{"reward_scale": 1e37, "policy": {"net": {"critic_lr": 0.1}}, "warmup_steps": 50}"#,
+    )
+    .unwrap();
+    let out = racer(
+        &[
+            "train",
+            "--method",
+            "sensor",
+            "--episodes",
+            "50",
+            "--seed",
+            "0",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            dir.join("d.json").to_str().unwrap(),
+        ],
+        "",
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("diverged in episode"), "{err}");
+    // Bad input stays 2.
+    fails_with(
+        &[
+            "train",
+            "--method",
+            "sensor",
+            "--episodes",
+            "0",
+            "--seed",
+            "0",
+            "--out",
+            "x.json",
+        ],
+        "",
+        "--episodes must be a positive count",
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

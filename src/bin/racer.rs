@@ -40,8 +40,59 @@ commands:
                                          finished runs are cached in docs/runs/ and reused
 ";
 
-/// A user error: printed to stderr, exit code 2.
+/// A user error (usage or input): printed to stderr, exit code 2.
 struct UsageError(String);
+
+/// What a command ends with when it does not succeed: a usage or input error (exit 2) or a
+/// run-time failure such as diverged training or a file that cannot be written (exit 1).
+enum CliError {
+    Usage(String),
+    Failed(String),
+}
+
+impl From<UsageError> for CliError {
+    fn from(e: UsageError) -> Self {
+        CliError::Usage(e.0)
+    }
+}
+
+impl From<ensemble_racer::train::TrainError> for CliError {
+    fn from(e: ensemble_racer::train::TrainError) -> Self {
+        use ensemble_racer::train::TrainError;
+        match e {
+            // What the input asked for is wrong: an input error.
+            TrainError::Config(_) | TrainError::AgentFile(_) | TrainError::Env(_) => {
+                CliError::Usage(e.to_string())
+            }
+            // The run itself failed.
+            TrainError::Nn(_) | TrainError::Diverged { .. } => CliError::Failed(e.to_string()),
+        }
+    }
+}
+
+impl From<std::io::Error> for CliError {
+    fn from(e: std::io::Error) -> Self {
+        CliError::Failed(e.to_string())
+    }
+}
+
+impl From<serde_json::Error> for CliError {
+    fn from(e: serde_json::Error) -> Self {
+        CliError::Failed(e.to_string())
+    }
+}
+
+impl From<ensemble_racer::nn::NnError> for CliError {
+    fn from(e: ensemble_racer::nn::NnError) -> Self {
+        CliError::Failed(e.to_string())
+    }
+}
+
+impl From<ensemble_racer::env::EnvError> for CliError {
+    fn from(e: ensemble_racer::env::EnvError) -> Self {
+        CliError::Usage(e.to_string())
+    }
+}
 
 impl<E: std::fmt::Display> From<E> for UsageError {
     fn from(e: E) -> Self {
@@ -129,7 +180,7 @@ impl Options {
     }
 }
 
-fn cmd_track(opts: &Options) -> Result<(), UsageError> {
+fn cmd_track(opts: &Options) -> Result<(), CliError> {
     opts.only(&["seed"])?;
     let seed: u64 = opts.required("seed")?;
     let track = Track::generate(seed);
@@ -185,7 +236,7 @@ fn parse_action(line: &str, line_no: usize) -> Result<Action, UsageError> {
     })
 }
 
-fn cmd_rollout(opts: &Options) -> Result<(), UsageError> {
+fn cmd_rollout(opts: &Options) -> Result<(), CliError> {
     opts.only(&["seed", "actions"])?;
     let seed: u64 = opts.required("seed")?;
     let reader: Box<dyn BufRead> = match opts.str("actions") {
@@ -279,7 +330,7 @@ fn now_s() -> f64 {
     START.get_or_init(Instant::now).elapsed().as_secs_f64()
 }
 
-fn cmd_bench(rest: &[String]) -> Result<(), UsageError> {
+fn cmd_bench(rest: &[String]) -> Result<(), CliError> {
     let (what, rest) = rest
         .split_first()
         .ok_or_else(|| UsageError("bench needs 'env' or 'learn'".into()))?;
@@ -287,13 +338,15 @@ fn cmd_bench(rest: &[String]) -> Result<(), UsageError> {
     opts.only(&["json", "seconds"])?;
     let seconds: f64 = opts.get("seconds", 3.0)?;
     if !(seconds.is_finite() && seconds > 0.0) {
-        return Err(UsageError(format!("--seconds must be > 0, got {seconds}")));
+        return Err(CliError::Usage(format!(
+            "--seconds must be > 0, got {seconds}"
+        )));
     }
     let result = match what.as_str() {
         "env" => ensemble_racer::bench::bench_env(seconds, &now_s),
         "learn" => ensemble_racer::bench::bench_learn(seconds, &now_s)?,
         other => {
-            return Err(UsageError(format!(
+            return Err(CliError::Usage(format!(
                 "unknown benchmark '{other}' (env or learn)"
             )))
         }
@@ -428,7 +481,7 @@ fn scores(p: &ValidationPoint) -> String {
     )
 }
 
-fn cmd_train(opts: &Options) -> Result<(), UsageError> {
+fn cmd_train(opts: &Options) -> Result<(), CliError> {
     opts.only(&[
         "method",
         "episodes",
@@ -471,12 +524,12 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
             let every: i64 = opts.required("keep-best")?;
             let episodes: i64 = opts.get("validate-episodes", 20)?;
             if every <= 0 || every > total as i64 {
-                return Err(UsageError(format!(
+                return Err(CliError::Usage(format!(
                     "--keep-best must be 1..={total} episodes, got {every}"
                 )));
             }
             if episodes <= 0 || episodes > 10_000 {
-                return Err(UsageError(format!(
+                return Err(CliError::Usage(format!(
                     "--validate-episodes must be 1..=10000, got {episodes}"
                 )));
             }
@@ -485,7 +538,7 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
         }
         None => {
             if opts.str("validate-episodes").is_some() || opts.str("validate-seed").is_some() {
-                return Err(UsageError(
+                return Err(CliError::Usage(
                     "--validate-episodes and --validate-seed need --keep-best E".into(),
                 ));
             }
@@ -546,7 +599,7 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
         std::path::Path::new(&out_path),
         file.to_json()?.as_bytes(),
     )
-    .map_err(|e| UsageError(format!("--out {out_path}: {e}")))?;
+    .map_err(|e| CliError::Failed(format!("--out {out_path}: {e}")))?;
     eprintln!(
         "trained {} episodes, {} steps, {} updates in {:.1}s → {out_path}",
         total,
@@ -557,7 +610,7 @@ fn cmd_train(opts: &Options) -> Result<(), UsageError> {
     Ok(())
 }
 
-fn cmd_eval(opts: &Options) -> Result<(), UsageError> {
+fn cmd_eval(opts: &Options) -> Result<(), CliError> {
     opts.only(&[
         "agent",
         "episodes",
@@ -571,7 +624,7 @@ fn cmd_eval(opts: &Options) -> Result<(), UsageError> {
     let (file, policy) = AgentFile::from_json(&text)?;
     let episodes: i64 = opts.get("episodes", 100)?;
     if episodes <= 0 || episodes > u32::MAX as i64 {
-        return Err(UsageError(format!(
+        return Err(CliError::Usage(format!(
             "--episodes must be a positive count, got {episodes}"
         )));
     }
@@ -616,7 +669,7 @@ fn cmd_eval(opts: &Options) -> Result<(), UsageError> {
 
 /// `racer plot --logs A.jsonl,B.jsonl --out F.png [--names a,b]`: the runs' validations against
 /// wall time.
-fn cmd_plot(opts: &Options) -> Result<(), UsageError> {
+fn cmd_plot(opts: &Options) -> Result<(), CliError> {
     use ensemble_racer::report::runs::{read_validations, validation_charts};
     opts.only(&["logs", "names", "out"])?;
     let logs: String = opts.required("logs")?;
@@ -627,7 +680,7 @@ fn cmd_plot(opts: &Options) -> Result<(), UsageError> {
         None => paths.iter().map(|p| p.to_string()).collect(),
     };
     if names.len() != paths.len() {
-        return Err(UsageError(format!(
+        return Err(CliError::Usage(format!(
             "--names gives {} names for {} logs",
             names.len(),
             paths.len()
@@ -639,7 +692,7 @@ fn cmd_plot(opts: &Options) -> Result<(), UsageError> {
             std::fs::read_to_string(path).map_err(|e| UsageError(format!("--logs {path}: {e}")))?;
         let samples = read_validations(&text).map_err(|e| UsageError(format!("{path}: {e}")))?;
         if samples.is_empty() {
-            return Err(UsageError(format!(
+            return Err(CliError::Usage(format!(
                 "{path}: no validation lines (train with --keep-best and --log)"
             )));
         }
@@ -652,7 +705,7 @@ fn cmd_plot(opts: &Options) -> Result<(), UsageError> {
     Ok(())
 }
 
-fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
+fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), CliError> {
     use ensemble_racer::report::table5::{
         load_cached_run, save_run, train_and_evaluate, variants, write_results,
     };
@@ -675,7 +728,7 @@ fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
     let eval_episodes: u32 = opts.get("eval-episodes", 100)?;
     let threads: usize = opts.get("threads", 2)?;
     if seeds == 0 || episodes == 0 || eval_episodes == 0 || threads == 0 {
-        return Err(UsageError(
+        return Err(CliError::Usage(
             "--seeds, --episodes, --eval-episodes and --threads must be positive".into(),
         ));
     }
@@ -684,7 +737,7 @@ fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
     if let Some(list) = opts.str("methods") {
         let wanted: Vec<&str> = list.split(',').map(str::trim).collect();
         if let Some(bad) = wanted.iter().find(|w| !all.iter().any(|v| v.key == **w)) {
-            return Err(UsageError(format!(
+            return Err(CliError::Usage(format!(
                 "--methods: unknown '{bad}' (known: {})",
                 all.iter()
                     .map(|v| v.key.as_str())
@@ -779,7 +832,7 @@ fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), UsageError> {
     Ok(())
 }
 
-fn run(args: &[String]) -> Result<(), UsageError> {
+fn run(args: &[String]) -> Result<(), CliError> {
     let (command, rest) = args
         .split_first()
         .ok_or_else(|| UsageError("no command given".into()))?;
@@ -802,7 +855,7 @@ fn run(args: &[String]) -> Result<(), UsageError> {
             println!("racer {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
-        other => Err(UsageError(format!("unknown command '{other}'"))),
+        other => Err(CliError::Usage(format!("unknown command '{other}'"))),
     }
 }
 
@@ -815,10 +868,14 @@ fn main() -> ExitCode {
     }
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(UsageError(msg)) => {
+        Err(CliError::Usage(msg)) => {
             // One line, and where the usage is; never the whole input echoed back.
             eprintln!("racer: {msg} (racer --help for usage)");
             ExitCode::from(2)
+        }
+        Err(CliError::Failed(msg)) => {
+            eprintln!("racer: {msg}");
+            ExitCode::from(1)
         }
     }
 }
