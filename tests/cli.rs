@@ -21,6 +21,14 @@ fn racer(args: &[&str], stdin: &str) -> Output {
     child.wait_with_output().expect("racer finishes")
 }
 
+/// An empty folder of its own for one test, under the system's temporary folder.
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("racer-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    dir
+}
+
 fn fails_with(args: &[&str], stdin: &str, needle: &str) {
     let out = racer(args, stdin);
     let err = String::from_utf8_lossy(&out.stderr);
@@ -422,8 +430,7 @@ fn plot_draws_the_validations_of_a_log_and_names_a_log_without_any() {
 
 #[test]
 fn a_config_that_is_not_an_object_or_has_an_unknown_key_is_refused_in_one_line() {
-    let dir = std::env::temp_dir().join(format!("racer-cli-config-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("config");
     let out = dir.join("agent.json");
     for (text, needle) in [
         ("5", "must be a JSON object, got a number"),
@@ -483,8 +490,7 @@ fn version_help_and_repeated_flags_follow_conventions() {
 
 #[test]
 fn init_refuses_a_shape_that_contradicts_the_agents_weights() {
-    let dir = std::env::temp_dir().join(format!("racer-cli-init-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("init");
     let five = dir.join("five.json");
     let out = racer(
         &[
@@ -531,8 +537,7 @@ fn init_refuses_a_shape_that_contradicts_the_agents_weights() {
 
 #[test]
 fn a_run_that_fails_exits_1_and_bad_input_exits_2() {
-    let dir = std::env::temp_dir().join(format!("racer-cli-exit-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("exit");
     // A file that cannot be written is a run-time failure.
     let out = racer(
         &[

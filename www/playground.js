@@ -13,7 +13,7 @@
 // Returns { store, destroy() }.
 import { drawCurves, drawInsight, ghostColour, logMarks, summarise } from "./charts.js";
 import { button, choiceField, driverInput, el, formulas, keyboardDriver, numberField, touchPad } from "./controls.js";
-import { MEMBER_COLOURS, carsFromViews, drawFrame, drawScene, overviewView, trackLayer } from "./render.js";
+import { MEMBER_COLOURS, carColour, carsFromViews, drawFrame, drawScene, overviewView, trackLayer } from "./render.js";
 import {
   METHODS, applySchema, createStore, defaultState, hashFromState, hashProblems, randomSeed, stageConfig, stateFromHash, trainConfig,
 } from "./state.js";
@@ -222,11 +222,9 @@ export function mountPlayground(element, options = {}) {
       showCap(msg.speedCap);
     },
     replay(msg) {
-      const g = msg.geometry;
-      const view = overviewView(canvas, g.tiles);
-      const next = { episode: msg.episode, points: msg.path, scene: { key: g.key, geometry: g, view, layer: trackLayer(canvas, view, g) } };
-      if (!replay) startReplay(next);
-      else nextReplay = next;
+      // Kept as it came: most are replaced by a newer one before they are shown.
+      if (!replay) startReplay(msg);
+      else nextReplay = msg;
     },
     trainer(msg) {
       const previous = trainerConfig;
@@ -469,10 +467,6 @@ export function mountPlayground(element, options = {}) {
     const left = Math.max(0, total - logs.length);
     o.textContent = left ? `about ${duration(left / rate)} left at ${rate < 1 ? rate.toFixed(2) : rate.toFixed(1)} episodes/s` : "";
   }
-  function carColour(i) {
-    const c = shape?.colors?.[i % shape.colors.length] ?? [0.8, 0, 0];
-    return `rgb(${c.map((v) => Math.round(v * 255)).join(", ")})`;
-  }
   /** The ranked race: laps first (sooner is better), then tiles, then time; gym score shown. */
   function showRaceResults(msg) {
     const box = $("[data-out=race-result]");
@@ -483,13 +477,12 @@ export function mountPlayground(element, options = {}) {
     const head = el("tr");
     for (const h of ["#", "car", "result", "tiles", "time", "gym score"]) head.append(el("th", { text: h }));
     table.append(head);
-    const ending = ENDINGS;
     for (const r of rows) {
       const tr = el("tr", { "data-place": String(r.place), "data-ending": r.ending, "data-ticks": String(r.ticks) });
       const swatch = el("span", { class: "swatch" });
-      swatch.style.background = carColour(r.car);
+      swatch.style.background = carColour(shape, r.car);
       tr.append(el("td", { text: String(r.place) }), el("td", {}, swatch, names[r.car] ?? `car ${r.car + 1}`),
-        el("td", { text: ending[r.ending] ?? r.ending }), el("td", { text: `${r.tiles} / ${r.tileCount}` }),
+        el("td", { text: ENDINGS[r.ending] ?? r.ending }), el("td", { text: `${r.tiles} / ${r.tileCount}` }),
         el("td", { text: `${(r.ticks / 50).toFixed(1)} s` }), el("td", { text: r.gymScore.toFixed(0) }));
       table.append(tr);
     }
@@ -503,7 +496,7 @@ export function mountPlayground(element, options = {}) {
     box.dataset.names = names.join("|");
     box.replaceChildren(...names.map((name, i) => {
       const swatch = el("span", { class: "swatch" });
-      swatch.style.background = carColour(i);
+      swatch.style.background = carColour(shape, i);
       return el("span", { class: "er-car" }, swatch, name);
     }));
   }
@@ -819,8 +812,12 @@ export function mountPlayground(element, options = {}) {
     }
     box.replaceChildren(table);
   }
-  function startReplay(next) {
-    replay = { ...next, start: performance.now() };
+  /** Starts replaying a `replay` message: its track is drawn into a layer only now. */
+  function startReplay(msg) {
+    const g = msg.geometry;
+    const view = overviewView(canvas, g.tiles);
+    replay = { episode: msg.episode, points: msg.path, start: performance.now(),
+      scene: { key: g.key, geometry: g, view, layer: trackLayer(canvas, view, g) } };
     nextReplay = null;
   }
   /** The latest finished episode, replayed with the line it drove, while training runs flat out. */

@@ -133,6 +133,11 @@ function rgb([r, g, b]) {
   return `rgb(${Math.round(255 * r)}, ${Math.round(255 * g)}, ${Math.round(255 * b)})`;
 }
 
+/** The hull colour of car `id` (the legend and ranking use it too). */
+export function carColour(shape, id) {
+  return rgb(shape.colors[id % shape.colors.length]);
+}
+
 /** One proposed action as an arrow from the car's nose, in the hull frame (forward = +y). */
 function actionArrow(ctx, steer, axis, colour, width) {
   // Positive steer is to the right, which is clockwise: a negative angle in the hull frame.
@@ -184,7 +189,7 @@ function drawCar(ctx, shape, car, zoom) {
     ctx.fill();
     ctx.restore();
   });
-  ctx.fillStyle = rgb(shape.colors[car.id % shape.colors.length]);
+  ctx.fillStyle = carColour(shape, car.id);
   for (const polygon of shape.hull) {
     polygonPath(ctx, polygon);
     ctx.fill();

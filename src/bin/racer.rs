@@ -8,7 +8,9 @@ use std::io::{BufRead, Write};
 
 use ensemble_racer::env::track::Track;
 use ensemble_racer::env::{Action, Env, EnvConfig};
-use ensemble_racer::train::checkpoint::{BestKeeper, ValidationPoint, DEFAULT_VALIDATION_SEED};
+use ensemble_racer::train::checkpoint::{
+    train_to_end, BestKeeper, ValidationPoint, DEFAULT_VALIDATION_SEED,
+};
 use ensemble_racer::train::config::{config_from_json, excerpt, MAX_JSON_BYTES};
 use ensemble_racer::train::stages::cap_warning;
 use ensemble_racer::train::{
@@ -550,34 +552,28 @@ fn cmd_train(opts: &Options) -> Result<(), CliError> {
         eprintln!("validation of the --init agent: {}", scores(p));
     }
     let start = now_s();
-    // With validation, the run stops at every episode's end so the learner is validated exactly
-    // as that episode left it (the chunk size changes nothing else).
-    let chunk = if keeper.is_some() { 1 } else { 1000 };
-    while !trainer.finished() {
-        for log in trainer.run(chunk)? {
-            progress(&log, trainer.history(), total, now_s() - start);
+    train_to_end(&mut trainer, keeper.as_mut(), |trainer, log, validation| {
+        progress(log, trainer.history(), total, now_s() - start);
+        if let Some(f) = log_file.as_mut() {
+            // The episode's log plus where the run stood: env steps, updates, wall time.
+            let mut line = serde_json::to_value(log)?;
+            line["total_steps"] = trainer.total_steps().into();
+            line["updates"] = trainer.updates().into();
+            line["wall_s"] = (now_s() - start).into();
+            writeln!(f, "{line}")?;
+            f.flush()?;
+        }
+        if let Some(p) = validation {
+            eprintln!("\nvalidation after {} episodes: {}", p.episodes, scores(p));
             if let Some(f) = log_file.as_mut() {
-                // The episode's log plus where the run stood: env steps, updates, wall time.
-                let mut line = serde_json::to_value(&log)?;
-                line["total_steps"] = trainer.total_steps().into();
-                line["updates"] = trainer.updates().into();
-                line["wall_s"] = (now_s() - start).into();
+                let line = serde_json::json!({
+                    "validation": p, "wall_s": now_s() - start,
+                });
                 writeln!(f, "{line}")?;
-                f.flush()?;
-            }
-            if let Some(k) = keeper.as_mut() {
-                if let Some(p) = k.episode_ended(&trainer)? {
-                    eprintln!("\nvalidation after {} episodes: {}", p.episodes, scores(p));
-                    if let Some(f) = log_file.as_mut() {
-                        let line = serde_json::json!({
-                            "validation": p, "wall_s": now_s() - start,
-                        });
-                        writeln!(f, "{line}")?;
-                    }
-                }
             }
         }
-    }
+        Ok::<(), CliError>(())
+    })?;
     eprintln!();
     if let Some(mut f) = log_file {
         f.flush()?;

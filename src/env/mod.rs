@@ -425,6 +425,11 @@ impl Env {
         &self.sensors
     }
 
+    /// True once car `i` has visited every tile: its lap (what ends a gym episode).
+    pub fn lap_completed(&self, i: usize) -> bool {
+        self.ledger.all_visited(i)
+    }
+
     /// Tiles car `i` has visited (gym's `tile_visited_count`; 2 or 3 after reset).
     pub fn visited_count(&self, i: usize) -> usize {
         self.ledger.visited_count(i)

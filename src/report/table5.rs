@@ -8,12 +8,12 @@ use std::path::Path;
 
 use super::{hstack, BinChart, Canvas, LineChart, Series, PALETTE};
 use crate::train::agent::{Backbone, EnsembleWeights, Method};
-use crate::train::checkpoint::{BestKeeper, DEFAULT_VALIDATION_SEED};
+use crate::train::checkpoint::{train_to_end, BestKeeper, DEFAULT_VALIDATION_SEED};
 use crate::train::eval::Driver;
 use crate::train::features::FeatureSet;
 use crate::train::insight::{Binned, Insight};
 use crate::train::{
-    evaluate, AgentFile, EpisodeLog, EvalConfig, EvalReport, TrainConfig, TrainError, Training,
+    evaluate, EpisodeLog, EvalConfig, EvalReport, Policy, TrainConfig, TrainError, Training,
 };
 
 /// One row of the table: a method and its settings.
@@ -183,25 +183,14 @@ pub fn train_and_evaluate(
         Some(k) => Some(BestKeeper::new(k.every, k.episodes, k.seed_start)?),
         None => None,
     };
-    while !trainer.finished() {
-        match keeper.as_mut() {
-            // Validation sees the learner exactly as each episode left it, as in `racer train`.
-            Some(k) => {
-                if !trainer.run(1)?.is_empty() {
-                    k.episode_ended(&trainer)?;
-                }
-            }
-            None => {
-                trainer.run(10_000)?;
-            }
-        }
-    }
+    train_to_end(&mut trainer, keeper.as_mut(), |_, _, _| {
+        Ok::<(), TrainError>(())
+    })?;
     let train_s = now() - start;
     let (mut file, mut driver) = match keeper.as_ref().and_then(|k| k.best()) {
         Some((_, kept)) => {
-            let (file, policy) = AgentFile::from_json(&kept.to_json()?)?;
-            let driver = Driver::from_file(&file, policy);
-            (file, driver)
+            let policy = Policy::from_weights(&kept.weights)?;
+            (kept.clone(), Driver::from_file(kept, policy))
         }
         None => (trainer.agent_file()?, trainer.driver()?),
     };

@@ -9,6 +9,7 @@
 
 use super::agent::AgentFile;
 use super::eval::{evaluate, EvalConfig};
+use super::trainer::EpisodeLog;
 use super::training::Training;
 use super::TrainError;
 use serde::Serialize;
@@ -110,6 +111,28 @@ impl BestKeeper {
     pub fn eval_config(&self) -> &EvalConfig {
         &self.eval
     }
+}
+
+/// Trains `training` to its last episode and calls `on_episode` for each one that ends, with
+/// the validation `keeper` made after it, if any. With a keeper the run stops at every episode's
+/// end, so the learner is validated exactly as that episode left it (the chunk of steps changes
+/// nothing else). `racer train --keep-best` and `racer table5`'s laps row both train this way.
+pub fn train_to_end<E: From<TrainError>>(
+    training: &mut Training,
+    mut keeper: Option<&mut BestKeeper>,
+    mut on_episode: impl FnMut(&Training, &EpisodeLog, Option<&ValidationPoint>) -> Result<(), E>,
+) -> Result<(), E> {
+    let chunk = if keeper.is_some() { 1 } else { 1000 };
+    while !training.finished() {
+        for log in training.run(chunk)? {
+            let validation = match keeper.as_deref_mut() {
+                Some(k) => k.episode_ended(training)?.cloned(),
+                None => None,
+            };
+            on_episode(training, &log, validation.as_ref())?;
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -304,7 +304,7 @@ impl Evaluator {
                     length,
                     mean_speed: self.sums.2 / length.max(1) as f64,
                     gym_score: self.sums.1,
-                    lap_completed: self.env.visited_count(0) == self.env.track().len(),
+                    lap_completed: self.env.lap_completed(0),
                     tiles_fraction: self.env.visited_count(0) as f64
                         / self.env.track().len().max(1) as f64,
                     termination: outcome.termination,

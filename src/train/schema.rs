@@ -276,22 +276,22 @@ pub fn check(config: &Value) -> Result<(), String> {
         let x = v
             .as_f64()
             .ok_or_else(|| format!("{name} must be a number, got {v}"))?;
-        let unit = if f.unit.is_empty() {
-            String::new()
-        } else {
-            format!(" {}", f.unit)
-        };
-        // An optional field's "off" is null, so its range starts above 0.
-        let lo = if f.optional && f.min == 0.0 {
-            "0 (exclusive)".to_string()
-        } else {
-            f.min.to_string()
-        };
         // Single-precision fields (rates, weights) come back a hair off their decimal value:
         // 0.1f32 is 0.10000000149. A relative slack of 1e-6 accepts them and nothing else.
         let slack = |b: f64| b.abs() * 1e-6;
         let inside = x >= f.min - slack(f.min) && x <= f.max + slack(f.max);
         if !inside || (f.optional && x == 0.0) || (f.int && x.fract() != 0.0) {
+            // An optional field's "off" is null, so its range starts above 0.
+            let lo = if f.optional && f.min == 0.0 {
+                "0 (exclusive)".to_string()
+            } else {
+                f.min.to_string()
+            };
+            let unit = if f.unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", f.unit)
+            };
             return Err(format!(
                 "{name} must be {}from {lo} to {}{unit}{}, got {x}",
                 if f.int { "a whole number " } else { "" },

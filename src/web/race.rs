@@ -147,12 +147,11 @@ impl WasmRace {
             };
         }
         let outcome = env.step(&self.actions)?;
-        let tiles = env.track().len();
         for i in 0..self.seats.len() {
             if self.ended[i].is_some() {
                 continue;
             }
-            if env.visited_count(i) >= tiles {
+            if env.lap_completed(i) {
                 self.ended[i] = Some(Ended::now(env, i, "Lap"));
             } else if self.grass_terminates && env.sensors(i).on_grass {
                 self.ended[i] = Some(Ended::now(env, i, "Grass"));

@@ -133,7 +133,8 @@ impl WasmTrainer {
     /// so a finished run trains on.
     #[wasm_bindgen(js_name = addEpisodes)]
     pub fn add_episodes(&mut self, more: f64) -> Result<(), JsError> {
-        let more = whole_episodes(more).map_err(js_error)?;
+        let more =
+            super::count_from_js(more, "addEpisodes' episodes", 1, u32::MAX).map_err(js_error)?;
         self.trainer.add_episodes(more).map_err(js_error)
     }
 
@@ -294,17 +295,6 @@ impl WasmTrainer {
     }
 }
 
-/// A JS number of episodes as a count: a whole number from 1 that fits a u32.
-fn whole_episodes(more: f64) -> Result<u32, String> {
-    if more.fract() == 0.0 && (1.0..=f64::from(u32::MAX)).contains(&more) {
-        Ok(more as u32)
-    } else {
-        Err(format!(
-            "addEpisodes needs a whole number of episodes from 1, got {more}"
-        ))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -365,9 +355,15 @@ mod tests {
         assert_eq!(t.episodes_done(), 3);
         assert_eq!(t.trainer.config().episodes, 3);
         for bad in [0.0, -1.0, 1.5, f64::NAN, f64::INFINITY, 1e12] {
-            assert!(whole_episodes(bad).is_err(), "{bad}");
+            assert!(
+                super::super::count_from_js(bad, "episodes", 1, u32::MAX).is_err(),
+                "{bad}"
+            );
         }
-        assert_eq!(whole_episodes(7.0), Ok(7));
+        assert_eq!(
+            super::super::count_from_js(7.0, "episodes", 1, u32::MAX),
+            Ok(7)
+        );
         assert!(t.trainer.add_episodes(0).is_err());
         assert!(
             t.trainer.add_episodes(999_998).is_err(),

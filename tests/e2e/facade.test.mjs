@@ -6,21 +6,10 @@ import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
 import { join } from "node:path";
 import { test } from "node:test";
-import { ROOT } from "./harness.mjs";
+import { ROOT, loadFacade, rng } from "./harness.mjs";
 
-const wasm = await import(join(ROOT, "www", "pkg", "ensemble_racer.js"));
-wasm.initSync({ module: readFileSync(join(ROOT, "www", "pkg", "ensemble_racer_bg.wasm")) });
+const wasm = await loadFacade();
 
-/** A small deterministic generator (xorshift), so a failure can be replayed. */
-function rng(seed) {
-  let s = seed >>> 0 || 1;
-  return () => {
-    s ^= s << 13;
-    s ^= s >>> 17;
-    s ^= s << 5;
-    return (s >>> 0) / 2 ** 32;
-  };
-}
 
 const agentText = readFileSync(join(ROOT, "www", "agents", "sensor.json"), "utf8");
 const agent = JSON.parse(agentText);

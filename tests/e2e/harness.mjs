@@ -1,7 +1,7 @@
 // What every browser test needs: the static server `make serve` uses (on a free port) and Debian's
 // headless Chromium driven by playwright-core, with every console error and page error recorded.
 import { spawn } from "node:child_process";
-import { mkdirSync, mkdtempSync, rmSync } from "node:fs";
+import { mkdirSync, mkdtempSync, readFileSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { dirname, join } from "node:path";
 import { fileURLToPath } from "node:url";
@@ -146,4 +146,31 @@ export function useServerAndBrowser() {
     ctx.server?.close();
   });
   return ctx;
+}
+
+/** Opens the playground at `hash` (at `viewport` if given) in `ctx`'s browser; resolves once its track is drawn. */
+export async function openPlayground(ctx, hash, viewport) {
+  const page = await ctx.browser.newPage();
+  if (viewport) await page.setViewportSize(viewport);
+  await page.goto(`${ctx.server.url}${hash}`);
+  await page.waitForSelector(".er-root[data-ready=track]", { timeout: 20_000 });
+  return page;
+}
+
+/** The wasm facade of www/pkg, initialised on node from the .wasm file's bytes. */
+export async function loadFacade() {
+  const wasm = await import(join(ROOT, "www", "pkg", "ensemble_racer.js"));
+  wasm.initSync({ module: readFileSync(join(ROOT, "www", "pkg", "ensemble_racer_bg.wasm")) });
+  return wasm;
+}
+
+/** A small deterministic generator (xorshift) of numbers in [0, 1), so a failure can be replayed. */
+export function rng(seed) {
+  let s = seed >>> 0 || 1;
+  return () => {
+    s ^= s << 13;
+    s ^= s >>> 17;
+    s ^= s << 5;
+    return (s >>> 0) / 2 ** 32;
+  };
 }

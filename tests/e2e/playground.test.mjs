@@ -6,17 +6,11 @@ import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
 import { join } from "node:path";
 import { test } from "node:test";
-import { ROOT, screenshot, useServerAndBrowser } from "./harness.mjs";
+import { ROOT, openPlayground, screenshot, useServerAndBrowser } from "./harness.mjs";
 
 const ctx = useServerAndBrowser();
 
-async function open(hash, viewport) {
-  const page = await ctx.browser.newPage();
-  if (viewport) await page.setViewportSize(viewport);
-  await page.goto(`${ctx.server.url}${hash}`);
-  await page.waitForSelector(".er-root[data-ready=track]", { timeout: 20_000 });
-  return page;
-}
+const open = (hash, viewport) => openPlayground(ctx, hash, viewport);
 
 const dataOf = (page, name) => page.$eval(`[data-out=${name}]`, (el) => ({ ...el.dataset, text: el.textContent }));
 

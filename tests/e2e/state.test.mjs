@@ -3,26 +3,14 @@
 // every value it keeps is in its field's range (so nothing invalid reaches the worker or
 // localStorage), and the link written back from a state reads back as the same state.
 import assert from "node:assert/strict";
-import { readFileSync } from "node:fs";
-import { join } from "node:path";
 import { test } from "node:test";
-import { ROOT } from "./harness.mjs";
+import { loadFacade, rng } from "./harness.mjs";
 import { CHOICES, FIELDS, applySchema, checkField, hashFromState, hashProblems, stateFromHash } from "../../www/state.js";
 
-const wasm = await import(join(ROOT, "www", "pkg", "ensemble_racer.js"));
-wasm.initSync({ module: readFileSync(join(ROOT, "www", "pkg", "ensemble_racer_bg.wasm")) });
+const wasm = await loadFacade();
 applySchema(JSON.parse(wasm.configSchema()));
 const presets = Object.fromEntries(JSON.parse(wasm.methods()).map((m) => [m, JSON.parse(wasm.presetConfig(m))]));
 
-function rng(seed) {
-  let s = seed >>> 0 || 1;
-  return () => {
-    s ^= s << 13;
-    s ^= s >>> 17;
-    s ^= s << 5;
-    return (s >>> 0) / 2 ** 32;
-  };
-}
 
 test("generated links never throw, keep only in-range values and round-trip", () => {
   const pick = rng(7);

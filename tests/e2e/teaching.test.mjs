@@ -6,17 +6,11 @@
 import assert from "node:assert/strict";
 import { test } from "node:test";
 import { logMarks, summarise } from "../../www/charts.js";
-import { screenshot, useServerAndBrowser } from "./harness.mjs";
+import { openPlayground, screenshot, useServerAndBrowser } from "./harness.mjs";
 
 const ctx = useServerAndBrowser();
 
-async function open(hash, viewport) {
-  const page = await ctx.browser.newPage();
-  if (viewport) await page.setViewportSize(viewport);
-  await page.goto(`${ctx.server.url}${hash}`);
-  await page.waitForSelector(".er-root[data-ready=track]", { timeout: 20_000 });
-  return page;
-}
+const open = (hash, viewport) => openPlayground(ctx, hash, viewport);
 
 const box = (page, selector) => page.$eval(selector, (el) => {
   const r = el.getBoundingClientRect();
