@@ -2,6 +2,7 @@
 //! bootstrapped / multi-stage / ensemble methods, for native and WebAssembly targets.
 pub mod bench;
 pub mod env;
+pub mod experiment;
 pub mod files;
 pub mod nn;
 pub mod report;

@@ -103,7 +103,7 @@ fn bad_rollout_input_names_the_line() {
     fails_with(
         &["rollout", "--seed", "1"],
         "0,1e308,0\n",
-        "line 1: gas is 100000000",
+        "line 1: gas is 1e308; it must be in [0, 1]",
     );
     // A line past the bound is refused without reading it whole; the message stays short.
     let long = "0".repeat(100_000);
@@ -169,17 +169,20 @@ fn bad_training_input_is_refused() {
         ),
         (
             &["--method", "ensemble", "--ensemble-size", "9"],
-            "ensemble size",
+            "--ensemble-size must be a whole number from 1 to 8, got 9",
         ),
         (
             &["--method", "ensemble", "--ensemble-size", "0"],
-            "ensemble size",
+            "--ensemble-size must be a whole number from 1 to 8, got 0",
         ),
         (
             &["--method", "multistage", "--stage-switch", "7"],
             "stage switch",
         ),
-        (&["--method", "bootstrap", "--speed-cap", "0"], "speed cap"),
+        (
+            &["--method", "bootstrap", "--speed-cap", "150"],
+            "--speed-cap must be from 0 (exclusive) to 100 m/s (or 0 for off), got 150",
+        ),
         (&["--method", "sensor", "--keep-best", "0"], "--keep-best"),
         (
             &["--method", "sensor", "--validate-seed", "5"],
@@ -196,7 +199,10 @@ fn bad_training_input_is_refused() {
             ],
             "--validate-episodes",
         ),
-        (&["--method", "sensor", "--bogus", "1"], "unknown option"),
+        (
+            &["--method", "sensor", "--bogus", "1"],
+            "unexpected argument '--bogus'",
+        ),
     ];
     for (extra, needle) in cases {
         fails_with(&[&base[..], extra].concat(), "", needle);
@@ -478,14 +484,27 @@ fn version_help_and_repeated_flags_follow_conventions() {
     assert!(String::from_utf8(v.stdout).unwrap().starts_with("racer "));
     let h = racer(&["train", "--help"], "");
     assert!(h.status.success());
-    assert!(String::from_utf8(h.stdout)
-        .unwrap()
-        .contains("usage: racer"));
+    let help = String::from_utf8(h.stdout).unwrap();
+    assert!(help.contains("Usage: racer train"), "{help}");
+    // Every field of the configuration's schema is an option, with its range.
+    assert!(help.contains("--speed-cap <m/s>"), "{help}");
+    assert!(help.contains("--crash-replay-ticks <N>"), "{help}");
+    assert!(help.contains("[whole, 1 to 8]"), "{help}");
     fails_with(
         &["track", "--seed", "1", "--seed", "2"],
         "",
-        "--seed is given twice",
+        "'--seed <S>' cannot be used multiple times",
     );
+    // A typo is answered with the nearest option, in one line.
+    let out = racer(&["track", "--sed", "1"], "");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("'--seed'"), "{err}");
+    // A huge argument is never echoed whole.
+    let long = "9".repeat(100_000);
+    let out = racer(&["track", "--seed", &long], "");
+    assert!(out.stderr.len() < 300, "{} bytes", out.stderr.len());
 }
 
 #[test]
@@ -538,9 +557,11 @@ fn init_refuses_a_shape_that_contradicts_the_agents_weights() {
 #[test]
 fn a_run_that_fails_exits_1_and_bad_input_exits_2() {
     let dir = scratch("exit");
-    // A file that cannot be written is a run-time failure.
-    let out = racer(
-        &[
+    // An --out or --log that cannot be written is refused before any training.
+    for (flag, extra) in [("--out", false), ("--log", true)] {
+        let missing = dir.join("missing-folder").join("a.json");
+        let good = dir.join("a.json");
+        let mut args = vec![
             "train",
             "--method",
             "sensor",
@@ -549,21 +570,29 @@ fn a_run_that_fails_exits_1_and_bad_input_exits_2() {
             "--seed",
             "0",
             "--out",
-            dir.join("missing-folder").join("a.json").to_str().unwrap(),
-        ],
-        "",
-    );
-    assert_eq!(
-        out.status.code(),
-        Some(1),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    // Training that diverges is one too.
+            if extra {
+                good.to_str().unwrap()
+            } else {
+                missing.to_str().unwrap()
+            },
+        ];
+        if extra {
+            args.extend(["--log", missing.to_str().unwrap()]);
+        }
+        let out = racer(&args, "");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.starts_with(&format!("racer: {flag} ")), "{err}");
+        assert!(!err.contains("trained"), "refused before training: {err}");
+        assert!(!good.exists());
+    }
+    // Training that diverges is a run-time failure.
+    let log = dir.join("run.jsonl");
+    std::fs::write(&log, "an older run's log\n").unwrap();
     let cfg = dir.join("diverge.json");
     std::fs::write(
         &cfg,
-        r#"{"reward_scale": 1e37, "policy": {"net": {"critic_lr": 0.1}}, "warmup_steps": 50}"#,
+        r#"{"reward_scale": 1e37, "policy": {"net": {"critic_lr": 0.1}}, "warmup_steps": 1200}"#,
     )
     .unwrap();
     let out = racer(
@@ -579,12 +608,27 @@ fn a_run_that_fails_exits_1_and_bad_input_exits_2() {
             cfg.to_str().unwrap(),
             "--out",
             dir.join("d.json").to_str().unwrap(),
+            "--log",
+            log.to_str().unwrap(),
         ],
         "",
     );
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("diverged in episode"), "{err}");
+    // The failed run leaves the old log whole and says where its own lines are.
+    assert_eq!(
+        std::fs::read_to_string(&log).unwrap(),
+        "an older run's log\n"
+    );
+    let partial = err
+        .lines()
+        .find_map(|l| l.strip_prefix("racer: the log so far is in "))
+        .and_then(|l| l.split(" (").next())
+        .expect("names the partial log");
+    let lines = std::fs::read_to_string(partial).unwrap();
+    assert!(lines.lines().count() >= 1, "flushed every episode: {lines}");
+    assert!(lines.lines().all(|l| l.starts_with('{')), "{lines}");
     // Bad input stays 2.
     fails_with(
         &[
@@ -599,7 +643,138 @@ fn a_run_that_fails_exits_1_and_bad_input_exits_2() {
             "x.json",
         ],
         "",
-        "--episodes must be a positive count",
+        "--episodes must be a whole number from 1 to",
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The lines of a generated table5.md that do not depend on wall time or on the command that
+/// wrote it: the command line and the train-time column are dropped.
+fn timeless(md: &str) -> Vec<String> {
+    md.lines()
+        .filter(|l| !l.starts_with("Generated by"))
+        .map(|l| match l.rfind(" | ") {
+            Some(i) if l.ends_with(" s |") => l[..i].to_string(),
+            _ => l.to_string(),
+        })
+        .collect()
+}
+
+#[test]
+fn table5_jobs_run_as_separate_processes_in_any_order_give_the_same_report() {
+    let dir = scratch("jobs");
+    let common = [
+        "table5",
+        "--episodes",
+        "2",
+        "--eval-episodes",
+        "2",
+        "--methods",
+        "sensor,bootstrap,laps",
+        "--seeds",
+        "2",
+        "--extension-seeds",
+        "1",
+        "--out",
+    ];
+    let with = |out: &std::path::Path, extra: &[&str]| {
+        let mut args: Vec<String> = common.iter().map(|s| s.to_string()).collect();
+        args.push(out.to_str().unwrap().into());
+        args.extend(extra.iter().map(|s| s.to_string()));
+        args
+    };
+    let run = |args: Vec<String>| {
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        racer(&refs, "")
+    };
+    // One process for the whole table.
+    let single = dir.join("single");
+    let out = run(with(&single, &[]));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The same plan, one process per job, in reverse order, two at a time.
+    let spread = dir.join("spread");
+    let listed = run(with(&spread, &["--list-jobs"]));
+    let listing = String::from_utf8(listed.stdout).unwrap();
+    let jobs: Vec<String> = listing
+        .lines()
+        .map(|l| {
+            let cols: Vec<&str> = l.split('\t').collect();
+            assert_eq!(cols.len(), 3, "{l}");
+            assert_eq!(cols[2], "missing", "{l}");
+            cols[0].to_string()
+        })
+        .collect();
+    assert_eq!(
+        jobs,
+        [
+            "sensor:0",
+            "bootstrap:0",
+            "laps:0",
+            "sensor:1",
+            "bootstrap:1"
+        ]
+    );
+    // Before any job ran, the report names what is missing.
+    let early = run(with(&spread, &["--report-only"]));
+    let err = String::from_utf8_lossy(&early.stderr);
+    assert!(early.status.success(), "{err}");
+    assert!(err.contains("left out of the report"), "{err}");
+    assert!(
+        err.contains("sensor:0, bootstrap:0, laps:0, sensor:1, bootstrap:1"),
+        "{err}"
+    );
+    for pair in jobs.iter().rev().collect::<Vec<_>>().chunks(2) {
+        std::thread::scope(|s| {
+            for job in pair {
+                let args = with(&spread, &["--job", job]);
+                s.spawn(move || {
+                    let out = run(args);
+                    assert!(
+                        out.status.success(),
+                        "{job}: {}",
+                        String::from_utf8_lossy(&out.stderr)
+                    );
+                });
+            }
+        });
+    }
+    let merged = run(with(&spread, &["--report-only"]));
+    let err = String::from_utf8_lossy(&merged.stderr);
+    assert!(merged.status.success(), "{err}");
+    assert!(!err.contains("left out"), "{err}");
+    for job in &jobs {
+        let (key, seed) = job.split_once(':').unwrap();
+        let name = format!("{key}-seed{seed}");
+        let agent = |d: &std::path::Path| {
+            std::fs::read(d.join("runs").join(format!("{name}.agent.json"))).unwrap()
+        };
+        assert_eq!(
+            agent(&single),
+            agent(&spread),
+            "{job}: the same agent, bit for bit"
+        );
+        let record = |d: &std::path::Path| {
+            let text =
+                std::fs::read_to_string(d.join("runs").join(format!("{name}.json"))).unwrap();
+            let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            v.as_object_mut().unwrap().remove("train_s");
+            v
+        };
+        assert_eq!(record(&single), record(&spread), "{job}");
+    }
+    let md = |d: &std::path::Path| timeless(&std::fs::read_to_string(d.join("table5.md")).unwrap());
+    assert_eq!(md(&single), md(&spread));
+    for png in ["learning_reward.png", "insight_laps.png"] {
+        let img = |d: &std::path::Path| std::fs::read(d.join("img").join(png)).unwrap();
+        assert_eq!(img(&single), img(&spread), "{png}");
+    }
+    // A job that is not in the plan is refused by name.
+    let out = run(with(&spread, &["--job", "cnn:0"]));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no job 'cnn:0'"));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,4 +1,4 @@
-//! The car against the numbers measured on gym + Box2D (spec §4.5) and against simple physics.
+//! The car against the numbers measured on gym + Box2D (docs/env.md §4.5) and against simple physics.
 //! All runs start "from rest with contacts settled": one step without an action first, as gym's
 //! reset does, so the wheels' tile sets are filled before the first real step.
 

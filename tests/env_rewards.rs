@@ -1,4 +1,4 @@
-//! gym's reward and termination rules (spec §5, §8) through the public `Env` API.
+//! gym's reward and termination rules (docs/env.md §5, §8) through the public `Env` API.
 
 use ensemble_racer::env::consts::*;
 use ensemble_racer::env::{Action, Env, EnvConfig, EnvError, Termination};

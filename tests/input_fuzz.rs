@@ -120,3 +120,47 @@ proptest! {
         }
     }
 }
+
+/// A field of a rollout line: a number in or out of range, a special float, or junk.
+fn action_field() -> impl Strategy<Value = String> {
+    prop_oneof![
+        (-2.0f64..2.0).prop_map(|x| x.to_string()),
+        any::<f64>().prop_map(|x| x.to_string()),
+        Just("NaN".to_string()),
+        Just("inf".to_string()),
+        Just("-0".to_string()),
+        Just("1e308".to_string()),
+        Just(String::new()),
+        "[ a-z0-9.eE+-]{0,12}",
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 4000, ..ProptestConfig::default() })]
+
+    /// `racer rollout`'s reader: a line is an action inside its ranges exactly when it has three
+    /// numbers inside them; anything else is refused with one short line naming the problem.
+    #[test]
+    fn any_rollout_line_is_an_action_in_range_or_refused_with_a_message(
+        fields in proptest::collection::vec(action_field(), 0..6),
+        sep in prop_oneof![Just(","), Just(" , "), Just(";")],
+    ) {
+        use ensemble_racer::env::Action;
+        let line = fields.join(sep);
+        let numbers: Vec<Option<f64>> = line.split(',').map(|f| f.trim().parse::<f64>().ok()).collect();
+        let valid = numbers.len() == 3
+            && numbers.iter().zip(Action::RANGES).all(|(x, (_, lo, hi))| x.is_some_and(|x| (lo..=hi).contains(&x)));
+        match Action::from_csv(&line) {
+            Ok(a) => {
+                prop_assert!(valid, "accepted {line:?}");
+                for (x, (_, lo, hi)) in [a.steer, a.gas, a.brake].into_iter().zip(Action::RANGES) {
+                    prop_assert!((lo..=hi).contains(&x));
+                }
+            }
+            Err(e) => {
+                prop_assert!(!valid, "refused {line:?}: {e}");
+                prop_assert!(!e.is_empty() && !e.contains('\n') && e.len() < 200, "{e}");
+            }
+        }
+    }
+}

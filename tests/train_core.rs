@@ -182,10 +182,20 @@ fn evaluation_reports_the_table_v_metrics() {
 }
 
 #[test]
-fn the_reference_run_is_pinned() {
-    use ensemble_racer::train::trainer::{reference_run_fingerprint, REFERENCE_RUN_FINGERPRINT};
+fn every_reference_run_is_pinned() {
+    use ensemble_racer::train::fingerprint::{reference_fingerprint, REFERENCE_RUNS};
+    let got: Vec<(&str, u64)> = REFERENCE_RUNS
+        .iter()
+        .map(|(name, _)| (*name, reference_fingerprint(name).unwrap()))
+        .collect();
+    let shown: Vec<String> = got
+        .iter()
+        .map(|(n, f)| format!("(\"{n}\", 0x{f:016x})"))
+        .collect();
     assert_eq!(
-        reference_run_fingerprint().unwrap(),
-        REFERENCE_RUN_FINGERPRINT
+        got,
+        REFERENCE_RUNS,
+        "this build's fingerprints: {}",
+        shown.join(", ")
     );
 }

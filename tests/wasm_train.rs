@@ -35,9 +35,12 @@ fn trains_a_few_episodes_and_round_trips_the_agent() {
 
 #[wasm_bindgen_test]
 fn wasm_trains_exactly_what_native_trains() {
-    use ensemble_racer::train::trainer::{reference_run_fingerprint, REFERENCE_RUN_FINGERPRINT};
-    assert_eq!(
-        reference_run_fingerprint().expect("runs"),
-        REFERENCE_RUN_FINGERPRINT
-    );
+    use ensemble_racer::train::fingerprint::{reference_fingerprint, REFERENCE_RUNS};
+    for (name, expected) in REFERENCE_RUNS {
+        assert_eq!(
+            reference_fingerprint(name).expect("runs"),
+            *expected,
+            "{name}"
+        );
+    }
 }

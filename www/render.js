@@ -1,4 +1,4 @@
-// Draws the track in gym CarRacing's colours (spec §6.2): field and grass patches, road tiles,
+// Draws the track in gym CarRacing's colours (docs/env.md §6.2): field and grass patches, road tiles,
 // red/white kerbs, visited tiles, the cars with steered front wheels and, for cars an agent
 // drives, each ensemble member's proposed action beside the executed mean. Two cameras: the whole
 // track (cached in an offscreen layer) or a chase camera behind the first car. Everything is

@@ -1,61 +1,35 @@
-//! `racer`: the native command line of ensemble-racer. Thin: it parses arguments, calls the
-//! library and prints JSON on stdout; progress and errors go to stderr; bad input exits 2.
-
-use std::collections::BTreeMap;
-use std::process::ExitCode;
+//! `racer`: the native command line of ensemble-racer. Thin: it parses arguments (clap; the
+//! training options come from the configuration's schema, `train::schema::FIELDS`), calls the
+//! library and prints JSON on stdout; progress and errors go to stderr. Bad input exits 2 with
+//! one line, a failed run exits 1.
 
 use std::io::{BufRead, Write};
+use std::path::Path;
+use std::process::ExitCode;
+
+use clap::{Arg, ArgAction, ArgMatches, Command};
+use serde_json::Value;
 
 use ensemble_racer::env::track::Track;
 use ensemble_racer::env::{Action, Env, EnvConfig};
+use ensemble_racer::experiment::{Outcome, Plan};
+use ensemble_racer::files::{check_writable, write_atomic, PartialFile};
 use ensemble_racer::train::checkpoint::{
     train_to_end, BestKeeper, ValidationPoint, DEFAULT_VALIDATION_SEED,
 };
-use ensemble_racer::train::config::{config_from_json, excerpt, MAX_JSON_BYTES};
+use ensemble_racer::train::config::{config_from_value, excerpt, json_object, MAX_JSON_BYTES};
+use ensemble_racer::train::features::FeatureSet;
+use ensemble_racer::train::schema::{self, FIELDS};
 use ensemble_racer::train::stages::cap_warning;
 use ensemble_racer::train::{
     evaluate, AgentFile, Driver, EpisodeLog, EvalConfig, Method, TrainConfig, Training,
 };
-
-const USAGE: &str = "usage: racer <command> [options]
-commands:
-  track    --seed S                      one track's summary as JSON
-  rollout  --seed S [--actions FILE]     step one car through CSV actions (steer,gas,brake per line;
-                                         stdin without --actions); one JSON object per step
-  train    --method M --episodes N --seed S --out FILE [--config FILE] [--log FILE.jsonl] [--init AGENT]
-           [--backbone ddpg|td3] [--ensemble-size K] [--ensemble-weights mean|learned]
-           [--features paper|lookahead|track] [--speed-cap V] [--stage-switch E] [--track-seed T]
-           [--keep-best E [--validate-episodes 20] [--validate-seed 1000000]]
-                                         methods: sensor, bootstrap, multistage, ensemble, cnn,
-                                         laps (ours: TD3, track features, progress reward);
-                                         --keep-best: drive the validation tracks every E episodes
-                                         (no grass termination) and write the best agent to --out
-  eval     --agent FILE [--episodes 100] [--seed S] [--json] [--per-episode] [--no-grass-termination]
-                                         --per-episode: one JSON line per episode first
-  bench    env|learn [--json] [--seconds T]
-  plot     --logs A.jsonl,B.jsonl --out F.png [--names a,b]
-                                         validation gym score and laps against wall time of
-                                         racer train --keep-best --log runs
-  table5   [--seeds 3] [--extension-seeds 1] [--episodes 400] [--eval-episodes 100]
-           [--methods a,b,..] [--out docs] [--threads 2] [--report-only]
-                                         trains and evaluates every method, writes docs/table5.md;
-                                         finished runs are cached in docs/runs/ and reused
-";
-
-/// A user error (usage or input): printed to stderr, exit code 2.
-struct UsageError(String);
 
 /// What a command ends with when it does not succeed: a usage or input error (exit 2) or a
 /// run-time failure such as diverged training or a file that cannot be written (exit 1).
 enum CliError {
     Usage(String),
     Failed(String),
-}
-
-impl From<UsageError> for CliError {
-    fn from(e: UsageError) -> Self {
-        CliError::Usage(e.0)
-    }
 }
 
 impl From<ensemble_racer::train::TrainError> for CliError {
@@ -96,95 +70,200 @@ impl From<ensemble_racer::env::EnvError> for CliError {
     }
 }
 
-impl<E: std::fmt::Display> From<E> for UsageError {
-    fn from(e: E) -> Self {
-        UsageError(e.to_string())
+/// A usage or input error.
+fn usage(msg: impl Into<String>) -> CliError {
+    CliError::Usage(msg.into())
+}
+
+// ---------------------------------------------------------------------------------------------
+// The command line's shape.
+
+/// An option that takes a value. Negative numbers are taken as values, so that `--seed -4` is
+/// refused by the number's own check ("--seed '-4': …"), not as an unknown option.
+fn opt(name: &'static str, value: &'static str, help: impl Into<String>) -> Arg {
+    Arg::new(name)
+        .long(name)
+        .value_name(value)
+        .help(help.into())
+        .allow_negative_numbers(true)
+}
+
+/// An option that takes no value.
+fn flag(name: &'static str, help: &'static str) -> Arg {
+    Arg::new(name)
+        .long(name)
+        .help(help)
+        .action(ArgAction::SetTrue)
+}
+
+fn names<T: Copy>(all: &[T], name: fn(T) -> &'static str) -> String {
+    all.iter().map(|&x| name(x)).collect::<Vec<_>>().join(", ")
+}
+
+/// `racer train`: its own options, then one option per field of the configuration's schema.
+fn train_command() -> Command {
+    let mut cmd = Command::new("train")
+        .about("Train an agent and write its file (progress on stderr)")
+        .arg(
+            opt(
+                "method",
+                "M",
+                format!(
+                    "The method and its preset: {} (laps is ours: TD3, track features, progress reward)",
+                    names(&Method::ALL, Method::name)
+                ),
+            )
+            .required(true),
+        )
+        .arg(opt("out", "FILE", "Where the agent file goes (written atomically)").required(true))
+        .arg(opt(
+            "config",
+            "FILE",
+            "A partial configuration (JSON object): fields left out come from the method's preset; options below override it",
+        ))
+        .arg(opt("log", "FILE", "One JSON line per episode (and per validation), flushed as written; replaces FILE when the run succeeds"))
+        .arg(opt("init", "AGENT", "Go on training this agent file (its weights and learner state)"))
+        .arg(opt("backbone", "B", "Learning algorithm: ddpg or td3"))
+        .arg(opt("features", "F", format!("What the nets see: {}", names(&FeatureSet::ALL, FeatureSet::name))))
+        .arg(opt("ensemble-weights", "W", "How the ensemble combines its actors: mean or learned"))
+        .arg(opt("track-seed", "T", "Seed of the first training track [default: --seed + 1]"))
+        .arg(opt("keep-best", "E", "Drive the validation tracks every E episodes (no grass termination) and write the best agent to --out"))
+        .arg(opt("validate-episodes", "N", "Validation tracks [default: 20]"))
+        .arg(opt("validate-seed", "S", format!("Seed of the first validation track [default: {DEFAULT_VALIDATION_SEED}]")));
+    for f in FIELDS {
+        let value = match (f.unit, f.int) {
+            ("", true) => "N",
+            ("", false) => "X",
+            (unit, _) => unit,
+        };
+        let mut arg = opt(f.flag, value, f.help());
+        if f.flag == "episodes" || f.flag == "seed" {
+            arg = arg.required(true);
+        }
+        cmd = cmd.arg(arg);
+    }
+    cmd
+}
+
+fn cli() -> Command {
+    Command::new("racer")
+        .version(env!("CARGO_PKG_VERSION"))
+        .about("ensemble-racer's command line: the CarRacing environment, training, evaluation, benchmarks and Table V")
+        .subcommand_required(true)
+        .arg_required_else_help(true)
+        .subcommand(
+            Command::new("track")
+                .about("One track's summary as JSON")
+                .arg(opt("seed", "S", "Track seed").required(true)),
+        )
+        .subcommand(
+            Command::new("rollout")
+                .about("Step one car through CSV actions (steer,gas,brake per line); one JSON object per step, written as it happens")
+                .arg(opt("seed", "S", "Track seed").required(true))
+                .arg(opt("actions", "FILE", "The actions [default: standard input]")),
+        )
+        .subcommand(train_command())
+        .subcommand(
+            Command::new("eval")
+                .about("Evaluate an agent file on unseen tracks, without exploration noise")
+                .arg(opt("agent", "FILE", "The agent file").required(true))
+                .arg(opt("episodes", "N", "Tracks [default: 100]"))
+                .arg(opt("seed", "S", "Seed of the first track [default: 0]"))
+                .arg(flag("json", "The summary as one JSON object"))
+                .arg(flag("per-episode", "One JSON line per episode before the summary"))
+                .arg(flag("no-grass-termination", "Episodes go on when the car leaves the road (as gym scores them)")),
+        )
+        .subcommand(
+            Command::new("bench")
+                .about("The environment's or the learner's speed on this machine")
+                .arg(
+                    Arg::new("what")
+                        .required(true)
+                        .value_parser(["env", "learn"])
+                        .help("env or learn"),
+                )
+                .arg(flag("json", "One JSON object"))
+                .arg(opt("seconds", "T", "How long each measurement runs [default: 3]")),
+        )
+        .subcommand(
+            Command::new("plot")
+                .about("Validation gym score and laps against wall time of `racer train --keep-best --log` runs, as a PNG")
+                .arg(opt("logs", "A.jsonl,B.jsonl", "The runs' logs").required(true))
+                .arg(opt("out", "FILE.png", "The image").required(true))
+                .arg(opt("names", "a,b", "The runs' names in the legend [default: the paths]")),
+        )
+        .subcommand(
+            Command::new("table5")
+                .about("Train and evaluate every method over several seeds and write docs/table5.md; finished runs are cached in <out>/runs/ and reused")
+                .arg(opt("seeds", "N", "Training seeds of each paper row [default: 3]"))
+                .arg(opt("extension-seeds", "N", "Training seeds of each row that is not the paper's [default: 1]"))
+                .arg(opt("episodes", "N", "Training episodes of the paper rows (the CNN gets 5/8, laps 5/2) [default: 400]"))
+                .arg(opt("eval-episodes", "N", "Evaluation tracks [default: 100]"))
+                .arg(opt("methods", "a,b,..", "Only these rows"))
+                .arg(opt("out", "DIR", "Where table5.md and runs/ are [default: docs]"))
+                .arg(opt("threads", "N", "Jobs run at once [default: 2]"))
+                .arg(flag("report-only", "Train nothing: build the report from the cached runs and name the missing ones"))
+                .arg(flag("list-jobs", "Print one line per job (name, cache file, state) and stop"))
+                .arg(opt("job", "NAME", "Run only this job (method:seed, as --list-jobs names it) and write its cache entry; no report")),
+        )
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reading option values.
+
+/// The value of option `name`, parsed; `None` when it is absent.
+fn value<T: std::str::FromStr>(m: &ArgMatches, name: &str) -> Result<Option<T>, CliError>
+where
+    T::Err: std::fmt::Display,
+{
+    match m.get_one::<String>(name) {
+        None => Ok(None),
+        Some(s) => s
+            .parse()
+            .map(Some)
+            .map_err(|e| usage(format!("--{name} '{}': {e}", excerpt(s)))),
     }
 }
 
-/// `--name value` and `--flag` options after the command word.
-struct Options {
-    values: BTreeMap<String, Option<String>>,
+/// The value of an option that must be given.
+fn required<T: std::str::FromStr>(m: &ArgMatches, name: &str) -> Result<T, CliError>
+where
+    T::Err: std::fmt::Display,
+{
+    value(m, name)?.ok_or_else(|| usage(format!("--{name} is required")))
 }
 
-impl Options {
-    /// Parses `args`; `flags` are the options that take no value.
-    fn parse(args: &[String], flags: &[&str]) -> Result<Options, UsageError> {
-        let mut values = BTreeMap::new();
-        let mut i = 0;
-        while i < args.len() {
-            let name = args[i].strip_prefix("--").ok_or_else(|| {
-                UsageError(format!("unexpected argument '{}'", excerpt(&args[i])))
-            })?;
-            if values.contains_key(name) {
-                return Err(UsageError(format!("--{name} is given twice")));
-            }
-            if flags.contains(&name) {
-                values.insert(name.to_string(), None);
-                i += 1;
-            } else {
-                let value = args
-                    .get(i + 1)
-                    .ok_or_else(|| UsageError(format!("--{name} needs a value")))?;
-                values.insert(name.to_string(), Some(value.clone()));
-                i += 2;
-            }
-        }
-        Ok(Options { values })
+/// A count in `lo..=hi`, `default` when absent.
+fn count(m: &ArgMatches, name: &str, default: u64, lo: u64, hi: u64) -> Result<u64, CliError> {
+    let n: i128 = value(m, name)?.unwrap_or(default as i128);
+    if n < lo as i128 || n > hi as i128 {
+        return Err(usage(format!("--{name} must be {lo}..={hi}, got {n}")));
     }
-
-    /// Rejects any option not in `known`.
-    fn only(&self, known: &[&str]) -> Result<(), UsageError> {
-        match self.values.keys().find(|k| !known.contains(&k.as_str())) {
-            Some(k) => Err(UsageError(format!(
-                "unknown option --{k} (known: {})",
-                known
-                    .iter()
-                    .map(|k| format!("--{k}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ))),
-            None => Ok(()),
-        }
-    }
-
-    fn flag(&self, name: &str) -> bool {
-        self.values.contains_key(name)
-    }
-
-    fn str(&self, name: &str) -> Option<&str> {
-        self.values.get(name).and_then(|v| v.as_deref())
-    }
-
-    /// A parsed value, or `default` when the option is absent.
-    fn get<T: std::str::FromStr>(&self, name: &str, default: T) -> Result<T, UsageError>
-    where
-        T::Err: std::fmt::Display,
-    {
-        match self.str(name) {
-            None => Ok(default),
-            Some(s) => s
-                .parse()
-                .map_err(|e| UsageError(format!("--{name} '{s}': {e}"))),
-        }
-    }
-
-    /// A parsed value that must be given.
-    fn required<T: std::str::FromStr>(&self, name: &str) -> Result<T, UsageError>
-    where
-        T::Err: std::fmt::Display,
-    {
-        let s = self
-            .str(name)
-            .ok_or_else(|| UsageError(format!("--{name} is required")))?;
-        s.parse()
-            .map_err(|e| UsageError(format!("--{name} '{s}': {e}")))
-    }
+    Ok(n as u64)
 }
 
-fn cmd_track(opts: &Options) -> Result<(), CliError> {
-    opts.only(&["seed"])?;
-    let seed: u64 = opts.required("seed")?;
+fn text(m: &ArgMatches, name: &str) -> Option<String> {
+    m.get_one::<String>(name).cloned()
+}
+
+/// The text of the file at `path`, refused past [`MAX_JSON_BYTES`] before it is read.
+fn read_bounded(path: &str, flag: &str) -> Result<String, CliError> {
+    let len = std::fs::metadata(path)
+        .map_err(|e| usage(format!("{flag} {path}: {e}")))?
+        .len();
+    if len > MAX_JSON_BYTES as u64 {
+        return Err(usage(format!(
+            "{flag} {path}: {len} bytes is longer than the {MAX_JSON_BYTES} bytes this reads"
+        )));
+    }
+    std::fs::read_to_string(path).map_err(|e| usage(format!("{flag} {path}: {e}")))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Commands.
+
+fn cmd_track(m: &ArgMatches) -> Result<(), CliError> {
+    let seed: u64 = required(m, "seed")?;
     let track = Track::generate(seed);
     let (start, angle) = track.start();
     let out = serde_json::json!({
@@ -198,52 +277,11 @@ fn cmd_track(opts: &Options) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Parses one CSV action line `steer,gas,brake`; `line_no` is 1-based for the message.
-fn parse_action(line: &str, line_no: usize) -> Result<Action, UsageError> {
-    let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-    if fields.len() != 3 {
-        return Err(UsageError(format!(
-            "actions line {line_no}: expected 3 numbers steer,gas,brake, got {} fields: '{}'",
-            fields.len(),
-            excerpt(line)
-        )));
-    }
-    let mut v = [0.0f64; 3];
-    for (slot, (field, name)) in v
-        .iter_mut()
-        .zip(fields.iter().zip(["steer", "gas", "brake"]))
-    {
-        let x: f64 = field.parse().map_err(|_| {
-            UsageError(format!(
-                "actions line {line_no}: {name} '{}' is not a number",
-                excerpt(field)
-            ))
-        })?;
-        let (lo, hi) = if name == "steer" {
-            (-1.0, 1.0)
-        } else {
-            (0.0, 1.0)
-        };
-        if !(lo..=hi).contains(&x) {
-            return Err(UsageError(format!(
-                "actions line {line_no}: {name} is {x}; it must be in [{lo}, {hi}]"
-            )));
-        }
-        *slot = x;
-    }
-    Ok(Action {
-        steer: v[0],
-        gas: v[1],
-        brake: v[2],
-    })
-}
-
-fn cmd_rollout(opts: &Options) -> Result<(), CliError> {
-    opts.only(&["seed", "actions"])?;
-    let seed: u64 = opts.required("seed")?;
-    let reader: Box<dyn BufRead> = match opts.str("actions") {
+fn cmd_rollout(m: &ArgMatches) -> Result<(), CliError> {
+    let seed: u64 = required(m, "seed")?;
+    let reader: Box<dyn BufRead> = match text(m, "actions") {
         Some(path) => Box::new(std::io::BufReader::new(
-            std::fs::File::open(path).map_err(|e| UsageError(format!("--actions {path}: {e}")))?,
+            std::fs::File::open(&path).map_err(|e| usage(format!("--actions {path}: {e}")))?,
         )),
         None => Box::new(std::io::BufReader::new(std::io::stdin())),
     };
@@ -260,7 +298,8 @@ fn cmd_rollout(opts: &Options) -> Result<(), CliError> {
         if line.trim().is_empty() {
             continue;
         }
-        let action = parse_action(&line, i + 1)?;
+        let action =
+            Action::from_csv(&line).map_err(|e| usage(format!("actions line {}: {e}", i + 1)))?;
         if env.is_done() {
             eprintln!(
                 "racer: the episode ended at step {step}; actions from line {} on are ignored",
@@ -270,7 +309,7 @@ fn cmd_rollout(opts: &Options) -> Result<(), CliError> {
         }
         let outcome = env
             .step(&[action])
-            .map_err(|e| UsageError(format!("actions line {}: {e}", i + 1)))?;
+            .map_err(|e| usage(format!("actions line {}: {e}", i + 1)))?;
         step += 1;
         let car = env.car(0);
         let s = env.sensors(0);
@@ -303,25 +342,25 @@ const MAX_ACTION_LINE: usize = 4096;
 fn read_line_bounded(
     reader: &mut Box<dyn BufRead>,
     line_no: usize,
-) -> Result<Option<String>, UsageError> {
+) -> Result<Option<String>, CliError> {
     let mut buf = Vec::new();
     let inner: &mut dyn BufRead = &mut **reader;
     let read = std::io::Read::take(inner, MAX_ACTION_LINE as u64 + 1)
         .read_until(b'\n', &mut buf)
-        .map_err(|e| UsageError(format!("reading actions: {e}")))?;
+        .map_err(|e| usage(format!("reading actions: {e}")))?;
     if read == 0 {
         return Ok(None);
     }
     if buf.last() == Some(&b'\n') {
         buf.pop();
     } else if buf.len() > MAX_ACTION_LINE {
-        return Err(UsageError(format!(
+        return Err(usage(format!(
             "actions line {line_no}: longer than {MAX_ACTION_LINE} bytes"
         )));
     }
     String::from_utf8(buf)
         .map(Some)
-        .map_err(|_| UsageError(format!("actions line {line_no}: not UTF-8 text")))
+        .map_err(|_| usage(format!("actions line {line_no}: not UTF-8 text")))
 }
 
 /// Seconds since the first call, for the library's benchmark and progress clocks.
@@ -332,28 +371,18 @@ fn now_s() -> f64 {
     START.get_or_init(Instant::now).elapsed().as_secs_f64()
 }
 
-fn cmd_bench(rest: &[String]) -> Result<(), CliError> {
-    let (what, rest) = rest
-        .split_first()
-        .ok_or_else(|| UsageError("bench needs 'env' or 'learn'".into()))?;
-    let opts = Options::parse(rest, &["json"])?;
-    opts.only(&["json", "seconds"])?;
-    let seconds: f64 = opts.get("seconds", 3.0)?;
-    if !(seconds.is_finite() && seconds > 0.0) {
-        return Err(CliError::Usage(format!(
-            "--seconds must be > 0, got {seconds}"
+fn cmd_bench(m: &ArgMatches) -> Result<(), CliError> {
+    let seconds: f64 = value(m, "seconds")?.unwrap_or(3.0);
+    if !(seconds.is_finite() && seconds > 0.0 && seconds <= 3600.0) {
+        return Err(usage(format!(
+            "--seconds must be in (0, 3600], got {seconds}"
         )));
     }
-    let result = match what.as_str() {
-        "env" => ensemble_racer::bench::bench_env(seconds, &now_s),
-        "learn" => ensemble_racer::bench::bench_learn(seconds, &now_s)?,
-        other => {
-            return Err(CliError::Usage(format!(
-                "unknown benchmark '{other}' (env or learn)"
-            )))
-        }
+    let result = match m.get_one::<String>("what").map(String::as_str) {
+        Some("learn") => ensemble_racer::bench::bench_learn(seconds, &now_s)?,
+        _ => ensemble_racer::bench::bench_env(seconds, &now_s),
     };
-    if opts.flag("json") {
+    if m.get_flag("json") {
         println!("{result}");
     } else {
         for (k, v) in result.as_object().into_iter().flatten() {
@@ -363,54 +392,84 @@ fn cmd_bench(rest: &[String]) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Overrides from the command line on top of a preset or config file.
-fn train_config(opts: &Options) -> Result<TrainConfig, UsageError> {
-    let method: Method = opts.required("method")?;
-    let mut cfg = match opts.str("config") {
-        // Fields the file leaves out come from the method's preset; unknown keys are refused.
-        Some(path) => config_from_json(&read_bounded(path, "--config")?, Some(method))
-            .map_err(|e| UsageError(format!("--config {path}: {e}")))?,
-        None => TrainConfig::preset(method),
+/// `--config` (or nothing) with the options on top, resolved against the method's preset by
+/// the library's one function for partial configurations.
+fn train_config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
+    let method: Method = required(m, "method")?;
+    let file = text(m, "config");
+    let mut partial = match &file {
+        Some(path) => json_object(&read_bounded(path, "--config")?)
+            .map_err(|e| usage(format!("--config {path}: {e}")))?,
+        None => Value::Object(Default::default()),
     };
-    let episodes: i64 = opts.required("episodes")?;
-    if episodes <= 0 || episodes > u32::MAX as i64 {
-        return Err(UsageError(format!(
-            "--episodes must be a positive count, got {episodes}"
-        )));
-    }
-    cfg.episodes = episodes as u32;
-    if cfg.method == Method::Multistage && opts.str("stage-switch").is_none() {
-        cfg.stages.stage_switch = Some(cfg.episodes / 2);
-    }
-    cfg.seed = opts.required("seed")?;
-    cfg.track_seed = opts.get("track-seed", cfg.seed.wrapping_add(1))?;
-    if cfg.method == Method::Laps {
-        for flag in ["ensemble-size", "ensemble-weights", "stage-switch"] {
-            if opts.str(flag).is_some() {
-                return Err(UsageError(format!(
-                    "--method laps trains one TD3 learner in one stage: drop --{flag}"
+    if method == Method::Laps {
+        for name in ["ensemble-size", "ensemble-weights", "stage-switch"] {
+            if m.contains_id(name) && m.get_one::<String>(name).is_some() {
+                return Err(usage(format!(
+                    "--method laps trains one TD3 learner in one stage: drop --{name}"
                 )));
             }
         }
     }
-    cfg.policy.backbone = opts.get("backbone", cfg.policy.backbone)?;
-    cfg.policy.ensemble_size = opts.get("ensemble-size", cfg.policy.ensemble_size)?;
-    cfg.policy.ensemble_weights = opts.get("ensemble-weights", cfg.policy.ensemble_weights)?;
-    cfg.features = opts.get("features", cfg.features)?;
-    if let Some(v) = opts.str("speed-cap") {
-        let cap: f64 = v
-            .parse()
-            .map_err(|e| UsageError(format!("--speed-cap '{v}': {e}")))?;
-        cfg.stages.speed_cap = Some(cap);
+    // Every schema field given as an option, checked against its range by its option's name.
+    for f in FIELDS {
+        if let Some(x) = value::<f64>(m, f.flag)? {
+            if !x.is_finite() {
+                return Err(usage(format!(
+                    "--{} must be a finite number, got {x}",
+                    f.flag
+                )));
+            }
+            let off = f.optional && x == 0.0;
+            if !off {
+                f.check_value(x, &format!("--{}", f.flag), "0")
+                    .map_err(usage)?;
+            }
+            schema::set(&mut partial, f, x);
+        }
     }
-    if let Some(v) = opts.str("stage-switch") {
-        let sw: u32 = v
-            .parse()
-            .map_err(|e| UsageError(format!("--stage-switch '{v}': {e}")))?;
-        cfg.stages.stage_switch = Some(sw);
+    let seed = partial["seed"].as_u64().unwrap_or(0);
+    if m.get_one::<String>("track-seed").is_some() {
+        let t: u64 = required(m, "track-seed")?;
+        partial["track_seed"] = t.into();
+    } else if partial.get("track_seed").is_none() {
+        partial["track_seed"] = seed.wrapping_add(1).into();
     }
-    cfg.validate()?;
-    Ok(cfg)
+    if let Some(b) = value::<ensemble_racer::train::agent::Backbone>(m, "backbone")? {
+        schema::set_at(
+            &mut partial,
+            &["policy", "backbone"],
+            serde_json::to_value(b)?,
+        );
+    }
+    if let Some(w) = value::<ensemble_racer::train::agent::EnsembleWeights>(m, "ensemble-weights")?
+    {
+        schema::set_at(
+            &mut partial,
+            &["policy", "ensemble_weights"],
+            serde_json::to_value(w)?,
+        );
+    }
+    if let Some(f) = value::<FeatureSet>(m, "features")? {
+        partial["features"] = serde_json::to_value(f)?;
+    }
+    // Multi-stage switches half-way unless told otherwise.
+    let switch_given = partial
+        .get("stages")
+        .and_then(|s| s.get("stage_switch"))
+        .is_some();
+    if method == Method::Multistage && !switch_given {
+        let episodes = partial["episodes"].as_u64().unwrap_or(0);
+        schema::set_at(
+            &mut partial,
+            &["stages", "stage_switch"],
+            (episodes / 2).into(),
+        );
+    }
+    config_from_value(partial, Some(method)).map_err(|e| match &file {
+        Some(path) => usage(format!("--config {path}: {e}")),
+        None => CliError::from(e),
+    })
 }
 
 /// A note on stderr for each speed cap too slow to finish a lap of the first training track.
@@ -425,20 +484,6 @@ fn warn_about_caps(cfg: &TrainConfig) {
             eprintln!("note: {name}: {w} (the first training track)");
         }
     }
-}
-
-/// Fills the fields of `value` that `defaults` has and `value` lacks, recursively.
-/// The text of the file at `path`, refused past [`MAX_JSON_BYTES`] before it is read.
-fn read_bounded(path: &str, flag: &str) -> Result<String, UsageError> {
-    let len = std::fs::metadata(path)
-        .map_err(|e| UsageError(format!("{flag} {path}: {e}")))?
-        .len();
-    if len > MAX_JSON_BYTES as u64 {
-        return Err(UsageError(format!(
-            "{flag} {path}: {len} bytes is longer than the {MAX_JSON_BYTES} bytes this reads"
-        )));
-    }
-    std::fs::read_to_string(path).map_err(|e| UsageError(format!("{flag} {path}: {e}")))
 }
 
 /// One progress line on stderr: episode, last score, moving average, ETA.
@@ -483,76 +528,52 @@ fn scores(p: &ValidationPoint) -> String {
     )
 }
 
-fn cmd_train(opts: &Options) -> Result<(), CliError> {
-    opts.only(&[
-        "method",
-        "episodes",
-        "seed",
-        "out",
-        "config",
-        "log",
-        "backbone",
-        "ensemble-size",
-        "ensemble-weights",
-        "features",
-        "speed-cap",
-        "stage-switch",
-        "track-seed",
-        "init",
-        "keep-best",
-        "validate-episodes",
-        "validate-seed",
-    ])?;
-    let out_path: String = opts.required("out")?;
-    let cfg = train_config(opts)?;
-    warn_about_caps(&cfg);
-    let mut log_file = match opts.str("log") {
-        Some(path) => Some(std::io::BufWriter::new(
-            std::fs::File::create(path).map_err(|e| UsageError(format!("--log {path}: {e}")))?,
-        )),
+fn cmd_train(m: &ArgMatches) -> Result<(), CliError> {
+    let out_path: String = required(m, "out")?;
+    let cfg = train_config(m)?;
+    // Found now, not after the training: an --out or --log that cannot be written.
+    check_writable(Path::new(&out_path)).map_err(|e| usage(format!("--out {out_path}: {e}")))?;
+    let mut log_file = match text(m, "log") {
+        Some(path) => Some(
+            PartialFile::create(Path::new(&path))
+                .map_err(|e| usage(format!("--log {path}: {e}")))?,
+        ),
         None => None,
     };
+    warn_about_caps(&cfg);
     let total = cfg.episodes;
-    let mut trainer = match opts.str("init") {
+    let mut trainer = match text(m, "init") {
         Some(path) => {
-            let text = read_bounded(path, "--init")?;
+            let text = read_bounded(&path, "--init")?;
             let (file, policy) = AgentFile::from_json(&text)?;
             Training::from_agent(cfg, &file, policy)?
         }
         None => Training::new(cfg)?,
     };
-    let mut keeper = match opts.str("keep-best") {
+    let mut keeper = match m.get_one::<String>("keep-best") {
         Some(_) => {
-            let every: i64 = opts.required("keep-best")?;
-            let episodes: i64 = opts.get("validate-episodes", 20)?;
-            if every <= 0 || every > total as i64 {
-                return Err(CliError::Usage(format!(
-                    "--keep-best must be 1..={total} episodes, got {every}"
-                )));
-            }
-            if episodes <= 0 || episodes > 10_000 {
-                return Err(CliError::Usage(format!(
-                    "--validate-episodes must be 1..=10000, got {episodes}"
-                )));
-            }
-            let seed = opts.get("validate-seed", DEFAULT_VALIDATION_SEED)?;
+            let every = count(m, "keep-best", 0, 1, total as u64)?;
+            let episodes = count(m, "validate-episodes", 20, 1, 10_000)?;
+            let seed = value(m, "validate-seed")?.unwrap_or(DEFAULT_VALIDATION_SEED);
             Some(BestKeeper::new(every as u32, episodes as u32, seed)?)
         }
         None => {
-            if opts.str("validate-episodes").is_some() || opts.str("validate-seed").is_some() {
-                return Err(CliError::Usage(
-                    "--validate-episodes and --validate-seed need --keep-best E".into(),
+            if m.get_one::<String>("validate-episodes").is_some()
+                || m.get_one::<String>("validate-seed").is_some()
+            {
+                return Err(usage(
+                    "--validate-episodes and --validate-seed need --keep-best E",
                 ));
             }
             None
         }
     };
-    if let (Some(k), Some(_)) = (keeper.as_mut(), opts.str("init")) {
+    if let (Some(k), Some(_)) = (keeper.as_mut(), text(m, "init")) {
         let p = k.validate(&trainer)?;
         eprintln!("validation of the --init agent: {}", scores(p));
     }
     let start = now_s();
-    train_to_end(&mut trainer, keeper.as_mut(), |trainer, log, validation| {
+    let trained = train_to_end(&mut trainer, keeper.as_mut(), |trainer, log, validation| {
         progress(log, trainer.history(), total, now_s() - start);
         if let Some(f) = log_file.as_mut() {
             // The episode's log plus where the run stood: env steps, updates, wall time.
@@ -570,13 +591,20 @@ fn cmd_train(opts: &Options) -> Result<(), CliError> {
                     "validation": p, "wall_s": now_s() - start,
                 });
                 writeln!(f, "{line}")?;
+                f.flush()?;
             }
         }
         Ok::<(), CliError>(())
-    })?;
+    });
     eprintln!();
-    if let Some(mut f) = log_file {
-        f.flush()?;
+    if let Err(e) = trained {
+        if let Some(f) = &log_file {
+            eprintln!(
+                "racer: the log so far is in {} (--log is left as it was)",
+                f.temporary_path().display()
+            );
+        }
+        return Err(e);
     }
     let file = match keeper
         .as_ref()
@@ -591,11 +619,11 @@ fn cmd_train(opts: &Options) -> Result<(), CliError> {
         }
         None => trainer.agent_file()?,
     };
-    ensemble_racer::files::write_atomic(
-        std::path::Path::new(&out_path),
-        file.to_json()?.as_bytes(),
-    )
-    .map_err(|e| CliError::Failed(format!("--out {out_path}: {e}")))?;
+    write_atomic(Path::new(&out_path), file.to_json()?.as_bytes())
+        .map_err(|e| CliError::Failed(format!("--out {out_path}: {e}")))?;
+    if let Some(f) = log_file {
+        f.commit()?;
+    }
     eprintln!(
         "trained {} episodes, {} steps, {} updates in {:.1}s → {out_path}",
         total,
@@ -606,33 +634,19 @@ fn cmd_train(opts: &Options) -> Result<(), CliError> {
     Ok(())
 }
 
-fn cmd_eval(opts: &Options) -> Result<(), CliError> {
-    opts.only(&[
-        "agent",
-        "episodes",
-        "seed",
-        "json",
-        "per-episode",
-        "no-grass-termination",
-    ])?;
-    let path: String = opts.required("agent")?;
+fn cmd_eval(m: &ArgMatches) -> Result<(), CliError> {
+    let path: String = required(m, "agent")?;
     let text = read_bounded(&path, "--agent")?;
     let (file, policy) = AgentFile::from_json(&text)?;
-    let episodes: i64 = opts.get("episodes", 100)?;
-    if episodes <= 0 || episodes > u32::MAX as i64 {
-        return Err(CliError::Usage(format!(
-            "--episodes must be a positive count, got {episodes}"
-        )));
-    }
     let cfg = EvalConfig {
-        episodes: episodes as u32,
-        seed_start: opts.get("seed", 0)?,
-        grass_terminates: !opts.flag("no-grass-termination"),
+        episodes: count(m, "episodes", 100, 1, u32::MAX as u64)? as u32,
+        seed_start: value(m, "seed")?.unwrap_or(0),
+        grass_terminates: !m.get_flag("no-grass-termination"),
         ..EvalConfig::default()
     };
     let mut driver = Driver::from_file(&file, policy);
     let report = evaluate(&mut driver, &cfg)?;
-    if opts.flag("per-episode") {
+    if m.get_flag("per-episode") {
         for e in &report.per_episode {
             println!("{}", serde_json::to_string(e)?);
         }
@@ -646,7 +660,7 @@ fn cmd_eval(opts: &Options) -> Result<(), CliError> {
         "episodes": report.episodes,
         "terminations": report.terminations,
     });
-    if opts.flag("json") {
+    if m.get_flag("json") {
         println!("{summary}");
     } else {
         println!(
@@ -663,20 +677,17 @@ fn cmd_eval(opts: &Options) -> Result<(), CliError> {
     Ok(())
 }
 
-/// `racer plot --logs A.jsonl,B.jsonl --out F.png [--names a,b]`: the runs' validations against
-/// wall time.
-fn cmd_plot(opts: &Options) -> Result<(), CliError> {
+fn cmd_plot(m: &ArgMatches) -> Result<(), CliError> {
     use ensemble_racer::report::runs::{read_validations, validation_charts};
-    opts.only(&["logs", "names", "out"])?;
-    let logs: String = opts.required("logs")?;
-    let out: String = opts.required("out")?;
+    let logs: String = required(m, "logs")?;
+    let out: String = required(m, "out")?;
     let paths: Vec<&str> = logs.split(',').filter(|p| !p.is_empty()).collect();
-    let names: Vec<String> = match opts.str("names") {
+    let names: Vec<String> = match text(m, "names") {
         Some(n) => n.split(',').map(str::to_string).collect(),
         None => paths.iter().map(|p| p.to_string()).collect(),
     };
     if names.len() != paths.len() {
-        return Err(CliError::Usage(format!(
+        return Err(usage(format!(
             "--names gives {} names for {} logs",
             names.len(),
             paths.len()
@@ -684,189 +695,193 @@ fn cmd_plot(opts: &Options) -> Result<(), CliError> {
     }
     let mut runs = Vec::new();
     for (path, name) in paths.iter().zip(names) {
-        let text =
-            std::fs::read_to_string(path).map_err(|e| UsageError(format!("--logs {path}: {e}")))?;
-        let samples = read_validations(&text).map_err(|e| UsageError(format!("{path}: {e}")))?;
+        let text = read_bounded(path, "--logs")?;
+        let samples = read_validations(&text).map_err(|e| usage(format!("{path}: {e}")))?;
         if samples.is_empty() {
-            return Err(CliError::Usage(format!(
+            return Err(usage(format!(
                 "{path}: no validation lines (train with --keep-best and --log)"
             )));
         }
         runs.push((name, samples));
     }
     validation_charts(&runs)
-        .save_png(std::path::Path::new(&out))
-        .map_err(UsageError)?;
+        .save_png(Path::new(&out))
+        .map_err(usage)?;
     eprintln!("wrote {out}");
     Ok(())
 }
 
-fn cmd_table5(opts: &Options, args: &[String]) -> Result<(), CliError> {
-    use ensemble_racer::report::table5::{
-        load_cached_run, save_run, train_and_evaluate, variants, write_results,
-    };
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    use std::sync::Mutex;
-    opts.only(&[
-        "seeds",
-        "extension-seeds",
+fn cmd_table5(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
+    use ensemble_racer::report::table5::write_results;
+    let seeds = count(m, "seeds", 3, 1, 1000)?;
+    let extension_seeds = count(m, "extension-seeds", 1, 0, 1000)?;
+    let episodes = count(
+        m,
         "episodes",
-        "eval-episodes",
-        "methods",
-        "out",
-        "threads",
-        "report-only",
-    ])?;
-    let seeds: u64 = opts.get("seeds", 3)?;
-    let extension_seeds: u64 = opts.get("extension-seeds", 1)?;
-    let report_only = opts.flag("report-only");
-    let episodes: u32 = opts.get("episodes", 400)?;
-    let eval_episodes: u32 = opts.get("eval-episodes", 100)?;
-    let threads: usize = opts.get("threads", 2)?;
-    if seeds == 0 || episodes == 0 || eval_episodes == 0 || threads == 0 {
-        return Err(CliError::Usage(
-            "--seeds, --episodes, --eval-episodes and --threads must be positive".into(),
-        ));
-    }
-    let out_dir = std::path::PathBuf::from(opts.str("out").unwrap_or("docs"));
-    let mut all = variants(episodes);
-    if let Some(list) = opts.str("methods") {
-        let wanted: Vec<&str> = list.split(',').map(str::trim).collect();
-        if let Some(bad) = wanted.iter().find(|w| !all.iter().any(|v| v.key == **w)) {
-            return Err(CliError::Usage(format!(
-                "--methods: unknown '{bad}' (known: {})",
-                all.iter()
-                    .map(|v| v.key.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )));
-        }
-        all.retain(|v| wanted.contains(&v.key.as_str()));
-    }
+        400,
+        1,
+        ensemble_racer::train::training::MAX_EPISODES as u64 / 3,
+    )? as u32;
     let eval = EvalConfig {
-        episodes: eval_episodes,
+        episodes: count(m, "eval-episodes", 100, 1, 100_000)? as u32,
         ..EvalConfig::default()
     };
-    // Paper rows get every seed; our extensions fewer (they are the slowest to train).
-    let jobs: Vec<(usize, u64)> = (0..seeds)
-        .flat_map(|s| (0..all.len()).map(move |v| (v, s)))
-        .filter(|&(v, s)| all[v].paper.is_some() || s < extension_seeds)
-        .collect();
-    let next = AtomicUsize::new(0);
-    let results = Mutex::new(Vec::new());
+    let threads = count(m, "threads", 2, 1, 256)? as usize;
+    let out_dir = std::path::PathBuf::from(text(m, "out").unwrap_or_else(|| "docs".into()));
+    let methods = text(m, "methods");
+    let wanted: Option<Vec<&str>> = methods
+        .as_deref()
+        .map(|l| l.split(',').map(str::trim).collect());
+    let plan = Plan::new(
+        episodes,
+        seeds,
+        extension_seeds,
+        wanted.as_deref(),
+        eval.clone(),
+        &out_dir,
+    )
+    .map_err(usage)?;
+    if m.get_flag("list-jobs") {
+        for &job in &plan.jobs {
+            let state = match plan.cached(job) {
+                Ok(Some(_)) => "cached".to_string(),
+                Ok(None) => "missing".to_string(),
+                Err(why) => format!("stale ({why})"),
+            };
+            println!(
+                "{}\t{}\t{state}",
+                plan.name(job),
+                plan.cache_path(job).display()
+            );
+        }
+        return Ok(());
+    }
+    let (jobs, one) = match text(m, "job") {
+        Some(name) => (vec![plan.find(&name).map_err(usage)?], true),
+        None => (plan.jobs.clone(), false),
+    };
+    let report_only = m.get_flag("report-only");
+    if one && report_only {
+        return Err(usage(
+            "--job runs one job; --report-only runs none: give one of them",
+        ));
+    }
     let start = now_s();
-    std::thread::scope(|scope| {
-        for _ in 0..threads.min(jobs.len()) {
-            scope.spawn(|| loop {
-                let j = next.fetch_add(1, Ordering::SeqCst);
-                let Some(&(v, seed)) = jobs.get(j) else { break };
-                let variant = &all[v];
-                let cached = load_cached_run(&out_dir, variant, seed, &eval).unwrap_or_else(|why| {
-                    eprintln!("racer: not reusing the cached run: {why}");
-                    None
-                });
-                let run = match cached {
-                    Some(r) => Ok(r),
-                    None if report_only => continue,
-                    None => {
-                        let run = train_and_evaluate(variant, seed, &eval, &now_s);
-                        if let Ok(r) = &run {
-                            if let Err(e) = save_run(&out_dir, &variant.key, r) {
-                                eprintln!("racer: could not cache {} seed {seed}: {e}", variant.key);
-                            }
-                        }
-                        run
-                    }
-                };
-                if let Ok(r) = &run {
-                    eprintln!(
-                        "[{:>6.0}s] {} seed {seed}: length {:.1}, reward {:.0}, speed {:.1}, gym {:.1} (trained in {:.0}s)",
-                        now_s() - start,
-                        variant.key,
-                        r.eval.avg_length,
-                        r.eval.avg_reward,
-                        r.eval.avg_speed,
-                        r.eval.avg_gym_score,
-                        r.train_s
-                    );
-                }
-                if let Ok(mut guard) = results.lock() {
-                    guard.push((v, seed, run));
-                }
-            });
+    let outcomes = plan.run(&jobs, threads, !report_only, &now_s, &|job, outcome| {
+        if let Outcome::Done(r) = outcome {
+            eprintln!(
+                "[{:>6.0}s] {}: length {:.1}, reward {:.0}, speed {:.1}, gym {:.1} (trained in {:.0}s)",
+                now_s() - start,
+                plan.name(job),
+                r.eval.avg_length,
+                r.eval.avg_reward,
+                r.eval.avg_speed,
+                r.eval.avg_gym_score,
+                r.train_s
+            );
         }
     });
-    let mut results = results
-        .into_inner()
-        .map_err(|_| UsageError("a worker thread panicked".into()))?;
-    results.sort_by_key(|(v, s, _)| (*v, *s));
-    let mut grouped = Vec::new();
-    let mut failed = 0;
-    for (i, variant) in all.iter().enumerate() {
-        let mut runs = Vec::new();
-        for (v, seed, run) in results.iter().filter(|(v, _, _)| *v == i) {
-            match run {
-                Ok(r) => runs.push(r.clone()),
-                Err(e) => {
-                    failed += 1;
-                    eprintln!("racer: {} seed {seed} failed: {e}", all[*v].key);
-                }
-            }
-        }
-        if !runs.is_empty() {
-            grouped.push((variant.clone(), runs));
-        }
+    let total = outcomes.len();
+    let table = plan.table(outcomes);
+    for (name, why) in &table.failed {
+        eprintln!("racer: {name} failed: {why}");
     }
-    let command = format!("racer table5 {}", args.join(" "));
-    write_results(&out_dir, &grouped, command.trim(), &eval).map_err(UsageError)?;
-    eprintln!("wrote {}", out_dir.join("table5.md").display());
-    if failed > 0 {
-        // What succeeded is written; the failures make the run a failure (exit 1).
-        eprintln!("racer: {failed} of {} runs failed", results.len());
-        std::process::exit(1);
+    if !one {
+        if !table.missing.is_empty() {
+            eprintln!(
+                "racer: left out of the report, not in {}: {}",
+                out_dir.join("runs").display(),
+                table.missing.join(", ")
+            );
+        }
+        let command = format!("racer table5 {}", args.join(" "));
+        write_results(&out_dir, &table.rows, command.trim(), &eval).map_err(CliError::Failed)?;
+        eprintln!("wrote {}", out_dir.join("table5.md").display());
+    }
+    if !table.failed.is_empty() {
+        // What succeeded is written; the failures make the run a failure.
+        return Err(CliError::Failed(format!(
+            "{} of {total} runs failed",
+            table.failed.len()
+        )));
     }
     Ok(())
 }
 
-fn run(args: &[String]) -> Result<(), CliError> {
-    let (command, rest) = args
-        .split_first()
-        .ok_or_else(|| UsageError("no command given".into()))?;
-    match command.as_str() {
-        "track" => cmd_track(&Options::parse(rest, &[])?),
-        "rollout" => cmd_rollout(&Options::parse(rest, &[])?),
-        "train" => cmd_train(&Options::parse(rest, &[])?),
-        "eval" => cmd_eval(&Options::parse(
-            rest,
-            &["json", "per-episode", "no-grass-termination"],
-        )?),
-        "bench" => cmd_bench(rest),
-        "table5" => cmd_table5(&Options::parse(rest, &["report-only"])?, rest),
-        "plot" => cmd_plot(&Options::parse(rest, &[])?),
-        "help" | "--help" | "-h" => {
-            print!("{USAGE}");
-            Ok(())
+// ---------------------------------------------------------------------------------------------
+
+/// A clap error as one line: what it says before its usage block, each quoted piece of the
+/// input cut to an excerpt, so a huge argument is never echoed whole.
+fn one_line(e: &clap::Error) -> String {
+    let text = e.to_string();
+    let parts: Vec<&str> = text
+        .lines()
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    let joined = parts.join(" ");
+    let line = joined.strip_prefix("error: ").unwrap_or(&joined);
+    let line = line.replace(": tip:", "; tip:").replace(" tip: ", "; ");
+    let mut out = String::new();
+    for (i, piece) in line.split('\'').enumerate() {
+        if i > 0 {
+            out.push('\'');
         }
-        "--version" | "-V" => {
-            println!("racer {}", env!("CARGO_PKG_VERSION"));
-            Ok(())
-        }
-        other => Err(CliError::Usage(format!("unknown command '{other}'"))),
+        out.push_str(&if i % 2 == 1 {
+            excerpt(piece)
+        } else {
+            piece.to_string()
+        });
     }
+    out
 }
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    // `racer <command> --help` (or -h) prints the usage whatever else is given.
-    if args.len() > 1 && args[1..].iter().any(|a| a == "--help" || a == "-h") {
-        print!("{USAGE}");
-        return ExitCode::SUCCESS;
-    }
-    match run(&args) {
+    let matches = match cli()
+        .try_get_matches_from(std::iter::once("racer".to_string()).chain(args.iter().cloned()))
+    {
+        Ok(m) => m,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            return match e.kind() {
+                ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+                    let _ = e.print();
+                    ExitCode::SUCCESS
+                }
+                ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+                    let _ = e.print();
+                    ExitCode::from(2)
+                }
+                _ => {
+                    // Point at the command's own help when the command word was right.
+                    let command = args
+                        .first()
+                        .filter(|a| cli().get_subcommands().any(|c| c.get_name() == a.as_str()))
+                        .map_or(String::new(), |a| format!("{a} "));
+                    eprintln!("racer: {} (racer {command}--help for usage)", one_line(&e));
+                    ExitCode::from(2)
+                }
+            };
+        }
+    };
+    let (command, m) = matches.subcommand().expect("a subcommand is required");
+    let result = match command {
+        "track" => cmd_track(m),
+        "rollout" => cmd_rollout(m),
+        "train" => cmd_train(m),
+        "eval" => cmd_eval(m),
+        "bench" => cmd_bench(m),
+        "plot" => cmd_plot(m),
+        "table5" => cmd_table5(m, &args[1..]),
+        other => Err(usage(format!("unknown command '{other}'"))),
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(CliError::Usage(msg)) => {
             // One line, and where the usage is; never the whole input echoed back.
-            eprintln!("racer: {msg} (racer --help for usage)");
+            eprintln!("racer: {msg} (racer {command} --help for usage)");
             ExitCode::from(2)
         }
         Err(CliError::Failed(msg)) => {

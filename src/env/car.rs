@@ -1,4 +1,4 @@
-//! The car of spec §4: hull plus four wheels, simulated as the single rigid body of §4.6 instead
+//! The car of docs/env.md §4: hull plus four wheels, simulated as the single rigid body of §4.6 instead
 //! of Box2D's five bodies and four joints. Every per-wheel rule of gym's `car_dynamics.py`
 //! (§4.3, §4.4) is kept, and so are the Box2D behaviours that shape the trajectory (§4.5): the
 //! one-step lag of the wheel velocities, contacts judged on the pose before integration, the

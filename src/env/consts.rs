@@ -1,6 +1,6 @@
-//! Every constant of the environment, named as in the spec
-//! (../shared/spec/car-racing-env.md §1 unless another section is cited). Units: metres, seconds,
-//! radians; "per step" means per physics step of `DT` seconds.
+//! Every constant of the environment, named as in gym. docs/env.md gives each one's origin and
+//! meaning in its section "1. Constants"; a "§" below cites another section of that page.
+//! Units: metres, seconds, radians; "per step" means per physics step of `DT` seconds.
 
 use core::f64::consts::PI;
 

@@ -1,4 +1,4 @@
-//! Car/tile sensor contacts (spec §4.2, §4.5, §5.1): which tiles a wheel box touches (friction
+//! Car/tile sensor contacts (docs/env.md §4.2, §4.5, §5.1): which tiles a wheel box touches (friction
 //! and tile reward) and which tiles the hull touches (recolouring only).
 //!
 //! The test is gym's: shapes closer than CONTACT_TOLERANCE (two 0.01 m polygon skins) touch,

@@ -1,5 +1,6 @@
-//! The CarRacing environment (spec: ../shared/spec/car-racing-env.md): CarRacing-v0 for one car,
-//! MultiCarRacing-v0 for 2–8, without Box2D.
+//! The CarRacing environment: CarRacing-v0 for one car, MultiCarRacing-v0 for 2–8, without
+//! Box2D. docs/env.md states every rule it follows; a "§" in this module's docs cites a section
+//! of that page (e.g. §5.2, "Step reward and termination").
 //!
 //! [`Env`] owns a track, the cars and gym's reward bookkeeping. `reset(seed)` builds the track and
 //! the cars and runs gym's reset step (one physics step without an action, whose reward is never
@@ -37,6 +38,47 @@ pub struct Action {
     pub gas: f64,
     /// Brake, 0..1 (≥ 0.9 locks the wheels).
     pub brake: f64,
+}
+
+impl Action {
+    /// The ranges each control takes: steer in [−1, 1], gas and brake in [0, 1].
+    pub const RANGES: [(&'static str, f64, f64); 3] =
+        [("steer", -1.0, 1.0), ("gas", 0.0, 1.0), ("brake", 0.0, 1.0)];
+
+    /// Parses one CSV line `steer,gas,brake` (spaces around the numbers allowed). Refuses a
+    /// line with another number of fields, a field that is not a number, NaN and values out of
+    /// [`Action::RANGES`]; the message quotes at most a short excerpt of the line.
+    pub fn from_csv(line: &str) -> Result<Action, String> {
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != 3 {
+            return Err(format!(
+                "expected 3 numbers steer,gas,brake, got {} fields: '{}'",
+                fields.len(),
+                crate::train::config::excerpt(line)
+            ));
+        }
+        let mut v = [0.0f64; 3];
+        for (slot, (field, (name, lo, hi))) in v.iter_mut().zip(fields.iter().zip(Self::RANGES)) {
+            let x: f64 = field.parse().map_err(|_| {
+                format!(
+                    "{name} '{}' is not a number",
+                    crate::train::config::excerpt(field)
+                )
+            })?;
+            if !(lo..=hi).contains(&x) {
+                return Err(format!(
+                    "{name} is {}; it must be in [{lo}, {hi}]",
+                    crate::train::config::excerpt(field)
+                ));
+            }
+            *slot = x;
+        }
+        Ok(Action {
+            steer: v[0],
+            gas: v[1],
+            brake: v[2],
+        })
+    }
 }
 
 /// What kind of episode the env runs.

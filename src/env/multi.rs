@@ -1,4 +1,4 @@
-//! Several cars on one track (spec §8, \[MCR\]): the start grid, and solid contacts between cars
+//! Several cars on one track (docs/env.md §8, \[MCR\]): the start grid, and solid contacts between cars
 //! (in Box2D hull vs hull and wheel vs another car's hull, §4.2).
 //!
 //! Box2D solves those contacts inside its iterative solver; here each touching pair is pushed

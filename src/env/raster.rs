@@ -1,4 +1,4 @@
-//! The 96 × 96 × 3 state observation of spec §6, rasterised the way CarRacing-v0 /
+//! The 96 × 96 × 3 state observation of docs/env.md §6, rasterised the way CarRacing-v0 /
 //! MultiCarRacing draw `state_pixels`: the 1000 × 800 canvas squeezed onto 96 × 96 without
 //! anti-aliasing, a camera that follows the car (and its velocity), the layers of §6.2 and the
 //! indicator bar of §6.3.

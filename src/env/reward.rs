@@ -1,4 +1,4 @@
-//! Rewards: gym's tile reward (spec §5, with the multi-car sharing of §8) and the paper's shaped
+//! Rewards: gym's tile reward (docs/env.md §5, with the multi-car sharing of §8) and the paper's shaped
 //! rewards f1 and f2, which are pure functions of the sensors (§9).
 
 use core::f64::consts::PI;

@@ -1,4 +1,4 @@
-//! The 7 "sensor" features of spec §9, computed from the post-step state, plus what a UI shows
+//! The 7 "sensor" features of docs/env.md §9, computed from the post-step state, plus what a UI shows
 //! (nearest point, wheel spins, steer angle, per-wheel grass) and optional look-ahead features.
 
 use core::f64::consts::PI;
@@ -12,7 +12,7 @@ use super::track::Track;
 const TAU: f64 = 2.0 * PI;
 
 /// How close to a tile, m, the hull origin must be to count as on the road although it is not
-/// strictly inside any road polygon. The spec's test is shapely's strict `within` (§9), and in
+/// strictly inside any road polygon. docs/env.md's test is shapely's strict `within` (§9), and in
 /// f64 the start pose sits exactly on the edge that tiles 0 and 1 share, so a car that has not
 /// moved yet would read as "on grass" (with `grass_terminates`, a dead episode). In \[MCR\] the
 /// position is Box2D's float32, ~1e-5 m off that edge, so it reads as road; this tolerance keeps

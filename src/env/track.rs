@@ -1,4 +1,4 @@
-//! Track generation (spec §3): twelve random checkpoints, a proportional-steering walk around
+//! Track generation (docs/env.md §3): twelve random checkpoints, a proportional-steering walk around
 //! them, the last complete lap cut out of the walk, gym's element-wise "well glued" check,
 //! retries, road tiles and the red/white kerbs. Also a spatial grid so that wheel/tile contacts
 //! and the grass test only look at nearby polygons.
@@ -220,7 +220,7 @@ impl Track {
     }
 
     /// Index of the first nearest centre-line point to `p` (brute force, first minimum, as the
-    /// spec's sensors define it, §9).
+    /// sensors define it in docs/env.md, §9).
     pub fn nearest_point(&self, p: DVec2) -> usize {
         let mut best = 0;
         let mut best_d = f64::INFINITY;
@@ -522,7 +522,7 @@ mod tests {
     }
 
     #[test]
-    fn tile_counts_and_spacing_match_the_spec() {
+    fn tile_counts_and_spacing_match_docs_env() {
         let mut counts = Vec::new();
         let mut attempts = 0;
         let mut gaps = 0.0;

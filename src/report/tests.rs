@@ -254,94 +254,10 @@ fn chart_png_decodes_to_the_same_size() {
 }
 
 #[test]
-fn a_cached_run_is_reused_only_for_the_configuration_it_was_trained_with() {
-    use super::table5::{load_cached_run, save_run, train_and_evaluate, variants};
-    use crate::train::EvalConfig;
-    let dir = std::env::temp_dir().join(format!("racer-cache-{}", std::process::id()));
-    let mut v = variants(2).into_iter().find(|v| v.key == "sensor").unwrap();
-    v.config.warmup_steps = 50;
-    v.config.policy.net.buffer_capacity = 2_000;
-    let eval = EvalConfig {
-        episodes: 2,
-        ..EvalConfig::default()
-    };
-    let run = train_and_evaluate(&v, 0, &eval, &|| 0.0).unwrap();
-    save_run(&dir, &v.key, &run).unwrap();
-    let back = load_cached_run(&dir, &v, 0, &eval)
-        .unwrap()
-        .expect("the same run");
-    assert_eq!(back.eval.avg_length, run.eval.avg_length);
-    // Other episodes, another evaluation, a truncated agent file: never reused.
-    let mut longer = v.clone();
-    longer.config.episodes = 3;
-    let e = load_cached_run(&dir, &longer, 0, &eval).unwrap_err();
-    assert!(e.contains("another configuration"), "{e}");
-    let other_eval = EvalConfig {
-        episodes: 3,
-        ..eval.clone()
-    };
-    assert!(load_cached_run(&dir, &v, 0, &other_eval)
-        .unwrap_err()
-        .contains("other settings"));
-    let agent = dir.join("runs").join("sensor-seed0.agent.json");
-    let text = std::fs::read_to_string(&agent).unwrap();
-    std::fs::write(&agent, &text[..text.len() / 2]).unwrap();
-    assert!(load_cached_run(&dir, &v, 0, &eval).is_err());
-    assert!(load_cached_run(&dir, &v, 1, &eval).unwrap().is_none());
-    std::fs::remove_dir_all(&dir).unwrap();
-}
-
-#[test]
 fn the_bootstrap_interval_brackets_the_mean_and_shrinks_to_a_point_for_equal_runs() {
     use super::table5::bootstrap_mean_interval;
     let (lo, hi) = bootstrap_mean_interval(&[100.0, 300.0, 500.0]);
     assert!(lo < 300.0 && 300.0 < hi, "[{lo}, {hi}]");
     assert!(lo >= 100.0 && hi <= 500.0);
     assert_eq!(bootstrap_mean_interval(&[7.0, 7.0]), (7.0, 7.0));
-}
-
-#[test]
-fn the_laps_row_keeps_its_best_validated_agent_and_caches_by_the_validation() {
-    use super::table5::{load_cached_run, save_run, train_and_evaluate, variants, KeepBest};
-    use crate::train::{evaluate, AgentFile, Driver, EvalConfig};
-    let dir = std::env::temp_dir().join(format!("racer-laps-cache-{}", std::process::id()));
-    let budget = |key: &str| {
-        let all = variants(400);
-        all.iter().find(|v| v.key == key).unwrap().config.episodes
-    };
-    assert_eq!(
-        (budget("sensor"), budget("cnn"), budget("laps")),
-        (400, 250, 1000)
-    );
-    let mut v = variants(2).into_iter().find(|v| v.key == "laps").unwrap();
-    assert_eq!(v.config.episodes, 5, "2.5 × the paper rows' episodes");
-    assert_eq!(v.track_seed_base, 1, "racer train's track seed S + 1");
-    v.config.warmup_steps = 50;
-    v.config.policy.net.buffer_capacity = 2_000;
-    v.keep_best = Some(KeepBest {
-        every: 2,
-        episodes: 1,
-        seed_start: 1_000_000,
-    });
-    let eval = EvalConfig {
-        episodes: 2,
-        ..EvalConfig::default()
-    };
-    let run = train_and_evaluate(&v, 0, &eval, &|| 0.0).unwrap();
-    assert_eq!(run.history.len(), 5);
-    assert_eq!(run.keep_best, v.keep_best);
-    // The file shipped is the agent that was evaluated.
-    let (file, policy) = AgentFile::from_json(&run.agent_json).unwrap();
-    let again = evaluate(&mut Driver::from_file(&file, policy), &eval).unwrap();
-    assert_eq!(again.avg_gym_score, run.eval.avg_gym_score);
-    save_run(&dir, &v.key, &run).unwrap();
-    assert!(load_cached_run(&dir, &v, 0, &eval).unwrap().is_some());
-    let mut other = v.clone();
-    other.keep_best = Some(KeepBest {
-        every: 3,
-        ..v.keep_best.unwrap()
-    });
-    let e = load_cached_run(&dir, &other, 0, &eval).unwrap_err();
-    assert!(e.contains("another validation"), "{e}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -242,14 +242,36 @@ fn merge(value: &mut Value, defaults: &Value) {
 /// that is not a JSON object, unknown keys (naming the nearest known one), a `"method"` that
 /// contradicts `method`, wrong types, out-of-range values and sizes past the memory budget.
 pub fn config_from_json(text: &str, method: Option<Method>) -> Result<TrainConfig, TrainError> {
+    config_from_value(json_object(text)?, method)
+}
+
+/// The JSON object in `text`: refuses text past [`MAX_JSON_BYTES`], text that is not JSON and
+/// JSON that is not an object.
+pub fn json_object(text: &str) -> Result<Value, TrainError> {
     if text.len() > MAX_JSON_BYTES {
         return Err(TrainError::Config(format!(
             "a configuration of {} bytes is longer than the {MAX_JSON_BYTES} this reads",
             text.len()
         )));
     }
-    let mut value: Value = serde_json::from_str(text)
+    let value: Value = serde_json::from_str(text)
         .map_err(|e| TrainError::Config(format!("not valid JSON: {e}")))?;
+    if !value.is_object() {
+        return Err(TrainError::Config(format!(
+            "a training configuration must be a JSON object, got {}",
+            kind(&value)
+        )));
+    }
+    Ok(value)
+}
+
+/// [`config_from_json`] for a partial configuration already parsed: the one function the CLI
+/// (a `--config` file with its options set on top) and the facade both turn a partial
+/// configuration into a full one with.
+pub fn config_from_value(
+    mut value: Value,
+    method: Option<Method>,
+) -> Result<TrainConfig, TrainError> {
     let Value::Object(given) = &value else {
         return Err(TrainError::Config(format!(
             "a training configuration must be a JSON object, got {}",

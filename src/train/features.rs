@@ -54,6 +54,9 @@ pub const TRACK_LOOKAHEAD_DISTANCES_M: [f64; 12] = [
 pub const MOTION_FEATURES: usize = 3;
 
 impl FeatureSet {
+    /// Every feature set.
+    pub const ALL: [FeatureSet; 3] = [FeatureSet::Paper, FeatureSet::Lookahead, FeatureSet::Track];
+
     /// The name used on the command line and in files.
     pub fn name(self) -> &'static str {
         match self {
@@ -84,7 +87,7 @@ pub struct Normalisation {
 }
 
 impl Normalisation {
-    /// The fixed scales, from the spec's units, that bring each feature to roughly [−1, 1]:
+    /// The fixed scales, from docs/env.md's units, that bring each feature to roughly [−1, 1]:
     /// headings /π (car_angle is wrapped to (−π, π] first), angle_difference /(π/4)
     /// (a quarter turn off the road direction is already a crash), flags as 0/1, distances
     /// to the edges centred on the half-width and divided by it (so ±1 at the edges), speed

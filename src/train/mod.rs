@@ -7,6 +7,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod eval;
 pub mod features;
+pub mod fingerprint;
 pub mod insight;
 pub mod pixels;
 pub mod schema;

@@ -13,6 +13,8 @@ use serde_json::Value;
 pub struct FieldSpec {
     /// The page's and the link's name for it.
     pub key: &'static str,
+    /// The `racer train` option that sets it (`--speed-cap`).
+    pub flag: &'static str,
     /// Where it is in the configuration's JSON.
     pub path: &'static [&'static str],
     /// What it does, in a sentence.
@@ -33,6 +35,7 @@ pub struct FieldSpec {
 
 const fn field(
     key: &'static str,
+    flag: &'static str,
     path: &'static [&'static str],
     doc: &'static str,
     unit: &'static str,
@@ -40,6 +43,7 @@ const fn field(
 ) -> FieldSpec {
     FieldSpec {
         key,
+        flag,
         path,
         doc,
         unit,
@@ -73,6 +77,7 @@ const PROGRESS_WEIGHT: (f64, f64) = (-1e5, 1e5);
 pub const FIELDS: &[FieldSpec] = &[
     int(field(
         "episodes",
+        "episodes",
         &["episodes"],
         "How many training episodes to run.",
         "",
@@ -80,6 +85,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     int(field(
         "trainSeed",
+        "seed",
         &["seed"],
         "Seeds the nets, the noise and replay sampling: the same seed trains the same agent.",
         "",
@@ -87,6 +93,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     int(field(
         "members",
+        "ensemble-size",
         &["policy", "ensemble_size"],
         "Number of actors in the ensemble method.",
         "",
@@ -94,6 +101,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     live(optional(field(
         "speedCap",
+        "speed-cap",
         &["stages", "speed_cap"],
         "While faster than this the gas is cut (the paper's bootstrapping limit); 0 turns it off.",
         "m/s",
@@ -101,6 +109,7 @@ pub const FIELDS: &[FieldSpec] = &[
     ))),
     live(optional(field(
         "stage2SpeedCap",
+        "stage2-speed-cap",
         &["stages", "stage2_speed_cap"],
         "Speed cap after the stage switch; 0 turns it off.",
         "m/s",
@@ -108,6 +117,7 @@ pub const FIELDS: &[FieldSpec] = &[
     ))),
     live(optional(int(field(
         "stageSwitch",
+        "stage-switch",
         &["stages", "stage_switch"],
         "First episode trained on f2; 0 means a single stage. Must be below the episode count.",
         "",
@@ -115,6 +125,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )))),
     live(field(
         "f1Speed",
+        "f1-speed",
         &["stages", "f1", "speed"],
         "f1: paid per m/s of speed.",
         "",
@@ -122,6 +133,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     live(field(
         "f1Angle",
+        "f1-angle",
         &["stages", "f1", "angle"],
         "f1: charged per radian of heading.",
         "",
@@ -129,6 +141,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     live(field(
         "f1Margin",
+        "f1-margin",
         &["stages", "f1", "margin"],
         "f1: charged per metre of |right − left| (being off-centre).",
         "",
@@ -136,6 +149,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     live(field(
         "f1Grass",
+        "f1-grass",
         &["stages", "f1", "grass"],
         "f1: charged every tick on grass.",
         "",
@@ -143,6 +157,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     live(field(
         "f2A",
+        "f2-a",
         &["stages", "f2", "a"],
         "f2: weight of pointing along the road, a·(π/4 − |angle difference|).",
         "",
@@ -150,6 +165,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     live(field(
         "f2B",
+        "f2-b",
         &["stages", "f2", "b"],
         "f2: weight of centring, b·(c − |right − left|).",
         "",
@@ -157,6 +173,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     live(field(
         "f2C",
+        "f2-c",
         &["stages", "f2", "c"],
         "f2: the off-centre allowance in metres before centring costs.",
         "m",
@@ -164,6 +181,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     live(field(
         "f2Grass",
+        "f2-grass",
         &["stages", "f2", "grass"],
         "f2: charged every tick on grass.",
         "",
@@ -171,6 +189,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     live(field(
         "progressLap",
+        "progress-lap",
         &["stages", "progress", "lap"],
         "Progress reward: paid over one whole lap, in proportion to the distance driven along the \
          centre line (gym's tiles pay 1000).",
@@ -179,6 +198,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     live(field(
         "progressTiles",
+        "progress-tiles",
         &["stages", "progress", "tiles"],
         "Progress reward: paid over all of a lap's tiles, each on its first visit (gym's own \
          reward, 1000), so a tile skipped by cutting a corner costs.",
@@ -187,6 +207,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     live(field(
         "progressTick",
+        "progress-tick",
         &["stages", "progress", "tick"],
         "Progress reward: charged every tick of 1/50 s (gym's 0.1), so slower is worse.",
         "",
@@ -194,6 +215,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     live(field(
         "progressCrash",
+        "progress-crash",
         &["stages", "progress", "crash"],
         "Progress reward: charged once when the car leaves the road or stops making progress \
          (gym's 100).",
@@ -202,6 +224,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     field(
         "actorLr",
+        "actor-lr",
         &["policy", "net", "actor_lr"],
         "Adam step size of the actor(s).",
         "",
@@ -209,12 +232,14 @@ pub const FIELDS: &[FieldSpec] = &[
     ),
     field(
         "criticLr",
+        "critic-lr",
         &["policy", "net", "critic_lr"],
         "Adam step size of the critic(s).",
         "",
         (1e-7, 0.1),
     ),
     field(
+        "tau",
         "tau",
         &["policy", "net", "tau"],
         "How fast the target nets follow the learned nets (0 < τ ≤ 1).",
@@ -223,6 +248,7 @@ pub const FIELDS: &[FieldSpec] = &[
     ),
     field(
         "gamma",
+        "gamma",
         &["policy", "net", "gamma"],
         "How much future reward counts (0 ≤ γ ≤ 1).",
         "",
@@ -230,6 +256,7 @@ pub const FIELDS: &[FieldSpec] = &[
     ),
     int(field(
         "batch",
+        "batch-size",
         &["policy", "net", "batch_size"],
         "Transitions per gradient update.",
         "",
@@ -237,6 +264,7 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
     field(
         "sigma",
+        "noise-sigma",
         &["noise", "sigma"],
         "Volatility of the Ornstein–Uhlenbeck exploration noise.",
         "",
@@ -244,6 +272,7 @@ pub const FIELDS: &[FieldSpec] = &[
     ),
     field(
         "theta",
+        "noise-theta",
         &["noise", "theta"],
         "Mean reversion of the exploration noise.",
         "",
@@ -251,6 +280,7 @@ pub const FIELDS: &[FieldSpec] = &[
     ),
     int(field(
         "crashReplay",
+        "crash-replay-ticks",
         &["crash_replay", "crash_replay_ticks"],
         "Ticks before a crash stored again (the paper's 50; 0 = off).",
         "",
@@ -260,6 +290,92 @@ pub const FIELDS: &[FieldSpec] = &[
 
 fn at<'a>(value: &'a Value, path: &[&str]) -> Option<&'a Value> {
     path.iter().try_fold(value, |v, k| v.get(k))
+}
+
+impl FieldSpec {
+    /// Checks one value of this field; `name` is how the message names the field (its path in
+    /// a configuration, its option on the command line) and `off` how "off" is spelt there
+    /// (`null`, `0`).
+    pub fn check_value(&self, x: f64, name: &str, off: &str) -> Result<(), String> {
+        // Single-precision fields (rates, weights) come back a hair off their decimal value:
+        // 0.1f32 is 0.10000000149. A relative slack of 1e-6 accepts them and nothing else.
+        let slack = |b: f64| b.abs() * 1e-6;
+        let inside = x >= self.min - slack(self.min) && x <= self.max + slack(self.max);
+        if inside && !(self.optional && x == 0.0) && !(self.int && x.fract() != 0.0) {
+            return Ok(());
+        }
+        // An optional field's "off" is null, so its range starts above 0.
+        let lo = if self.optional && self.min == 0.0 {
+            "0 (exclusive)".to_string()
+        } else {
+            self.min.to_string()
+        };
+        let unit = if self.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", self.unit)
+        };
+        Err(format!(
+            "{name} must be {}from {lo} to {}{unit}{}, got {x}",
+            if self.int { "a whole number " } else { "" },
+            self.max,
+            if self.optional {
+                format!(" (or {off} for off)")
+            } else {
+                String::new()
+            }
+        ))
+    }
+
+    /// The option's help line for `racer train --help`: the doc, the unit and the range.
+    pub fn help(&self) -> String {
+        let unit = if self.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", self.unit)
+        };
+        let off = if self.optional { "; 0 = off" } else { "" };
+        format!(
+            "{} [{}{} to {}{unit}{off}]",
+            self.doc,
+            if self.int { "whole, " } else { "" },
+            self.min,
+            self.max
+        )
+    }
+}
+
+/// The field set by the `racer train` option `flag`.
+pub fn by_flag(flag: &str) -> Option<&'static FieldSpec> {
+    FIELDS.iter().find(|f| f.flag == flag)
+}
+
+/// Sets the field `spec` to `x` in `config` (a partial configuration as JSON), creating the
+/// objects on its path; an optional field's 0 becomes `null` (off).
+pub fn set(config: &mut Value, spec: &FieldSpec, x: f64) {
+    let value = if spec.optional && x == 0.0 {
+        Value::Null
+    } else if spec.int {
+        Value::from(x as u64)
+    } else {
+        Value::from(x)
+    };
+    set_at(config, spec.path, value);
+}
+
+/// Sets `path` in `config` to `value`, creating the objects on the way.
+pub fn set_at(config: &mut Value, path: &[&str], value: Value) {
+    let Some((last, parents)) = path.split_last() else {
+        return;
+    };
+    let mut at = config;
+    for key in parents {
+        if !at.get(key).is_some_and(Value::is_object) {
+            at[*key] = Value::Object(Default::default());
+        }
+        at = &mut at[*key];
+    }
+    at[*last] = value;
 }
 
 /// Checks every field of `config` (a TrainConfig as JSON) against its range; the error names
@@ -276,29 +392,7 @@ pub fn check(config: &Value) -> Result<(), String> {
         let x = v
             .as_f64()
             .ok_or_else(|| format!("{name} must be a number, got {v}"))?;
-        // Single-precision fields (rates, weights) come back a hair off their decimal value:
-        // 0.1f32 is 0.10000000149. A relative slack of 1e-6 accepts them and nothing else.
-        let slack = |b: f64| b.abs() * 1e-6;
-        let inside = x >= f.min - slack(f.min) && x <= f.max + slack(f.max);
-        if !inside || (f.optional && x == 0.0) || (f.int && x.fract() != 0.0) {
-            // An optional field's "off" is null, so its range starts above 0.
-            let lo = if f.optional && f.min == 0.0 {
-                "0 (exclusive)".to_string()
-            } else {
-                f.min.to_string()
-            };
-            let unit = if f.unit.is_empty() {
-                String::new()
-            } else {
-                format!(" {}", f.unit)
-            };
-            return Err(format!(
-                "{name} must be {}from {lo} to {}{unit}{}, got {x}",
-                if f.int { "a whole number " } else { "" },
-                f.max,
-                if f.optional { " (or null for off)" } else { "" }
-            ));
-        }
+        f.check_value(x, &name, "null")?;
     }
     Ok(())
 }

@@ -46,19 +46,23 @@ pub fn cap_warning(speed_cap: f64, max_steps: f64, track_length_m: f64) -> Strin
     crate::train::stages::cap_warning(speed_cap, max_steps, track_length_m).unwrap_or_default()
 }
 
-/// The pinned reference training run (5 bootstrap episodes) in this engine, as JSON
-/// `{"fingerprint": "…", "expected": "…"}` (16 hex digits each): `expected` is the value the
-/// native and node tests assert, so equal strings show this browser trains bit for bit what
-/// native code trains.
-#[wasm_bindgen(js_name = referenceRun)]
-pub fn reference_run() -> Result<String, JsError> {
-    use crate::train::trainer::{reference_run_fingerprint, REFERENCE_RUN_FINGERPRINT};
-    let got = reference_run_fingerprint().map_err(js_error)?;
-    Ok(serde_json::json!({
-        "fingerprint": format!("{got:016x}"),
-        "expected": format!("{REFERENCE_RUN_FINGERPRINT:016x}"),
-    })
-    .to_string())
+/// Every pinned reference training run (one per method and option, `train::fingerprint`) in
+/// this engine, as JSON `[{"name": "…", "fingerprint": "…", "expected": "…"}, …]` (16 hex digits
+/// each): `expected` is the value the native and node tests assert, so equal strings show this
+/// browser trains bit for bit what native code trains.
+#[wasm_bindgen(js_name = referenceRuns)]
+pub fn reference_runs() -> Result<String, JsError> {
+    use crate::train::fingerprint::{reference_fingerprint, REFERENCE_RUNS};
+    let mut runs = Vec::new();
+    for (name, expected) in REFERENCE_RUNS {
+        let got = reference_fingerprint(name).map_err(js_error)?;
+        runs.push(serde_json::json!({
+            "name": name,
+            "fingerprint": format!("{got:016x}"),
+            "expected": format!("{expected:016x}"),
+        }));
+    }
+    Ok(serde_json::Value::from(runs).to_string())
 }
 
 /// A training run the worker advances slice by slice.

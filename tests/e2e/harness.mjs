@@ -1,6 +1,6 @@
 // What every browser test needs: the static server `make serve` uses (on a free port) and Debian's
 // headless Chromium driven by playwright-core, with every console error and page error recorded.
-import { spawn } from "node:child_process";
+import { execFileSync, spawn } from "node:child_process";
 import { mkdirSync, mkdtempSync, readFileSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { dirname, join } from "node:path";
@@ -173,4 +173,13 @@ export function rng(seed) {
     s ^= s << 5;
     return (s >>> 0) / 2 ** 32;
   };
+}
+
+/**
+ * Runs the native `racer` CLI (the debug build `cargo test` makes; built here if it is missing
+ * or stale) with `args` and returns its standard output.
+ */
+export function nativeRacer(args) {
+  execFileSync("cargo", ["build", "--quiet", "--bin", "racer"], { cwd: ROOT, stdio: ["ignore", "ignore", "inherit"] });
+  return execFileSync(join(ROOT, "target", "debug", "racer"), args, { cwd: ROOT, encoding: "utf8" });
 }

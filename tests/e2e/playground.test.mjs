@@ -6,7 +6,7 @@ import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
 import { join } from "node:path";
 import { test } from "node:test";
-import { ROOT, openPlayground, screenshot, useServerAndBrowser } from "./harness.mjs";
+import { ROOT, nativeRacer, openPlayground, screenshot, useServerAndBrowser } from "./harness.mjs";
 
 const ctx = useServerAndBrowser();
 
@@ -175,6 +175,12 @@ test("Evaluate runs the Table V metrics in the worker and draws the Fig. 4 panel
   assert.equal(await page.$eval(".er-eval progress", (p) => p.value), 1);
   assert.match(await page.textContent("[data-out=report]"), /pretrained Sensor DDPG.*: 100 episodes on tracks 0–99 · laps completed \d+ % · gym score -?\d+\.\d · endings:/);
   assert.ok(await redPixels(page, ".er-insight") > 50, "Fig. 4 curves are drawn");
+  // The same numbers as native `racer eval` of the same agent file on the same tracks.
+  const native = JSON.parse(nativeRacer(["eval", "--agent", "www/agents/sensor.json", "--episodes", "100", "--seed", "0", "--json"]));
+  const report = await dataOf(page, "report");
+  assert.equal(Number(report.avgLength), native.avg_length);
+  assert.equal(Number(report.gymScore), native.avg_gym_score);
+  assert.equal(Number(report.laps), native.laps_completed);
   await screenshot(page, "evaluation");
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();

@@ -95,10 +95,14 @@ test("arrow keys drive the car: gas moves it forward, left turns it", async () =
   await page.close();
 });
 
-test("Chromium trains bit for bit what native code trains (the pinned reference run)", async () => {
-  const run = JSON.parse(await inFacadePage(ctx.browser, ctx.server, (wasm) => wasm.referenceRun()));
-  assert.match(run.expected, /^[0-9a-f]{16}$/);
-  assert.equal(run.fingerprint, run.expected);
+test("Chromium trains bit for bit what native code trains (every pinned reference run)", async () => {
+  const runs = JSON.parse(await inFacadePage(ctx.browser, ctx.server, (wasm) => wasm.referenceRuns()));
+  assert.deepEqual(runs.map((r) => r.name),
+    ["bootstrap", "sensor", "multistage", "ensemble", "ensemble-td3", "ensemble-learned", "lookahead", "cnn", "laps"]);
+  for (const run of runs) {
+    assert.match(run.expected, /^[0-9a-f]{16}$/);
+    assert.equal(run.fingerprint, run.expected, run.name);
+  }
   assert.deepEqual(ctx.browser.errors, []);
 });
 

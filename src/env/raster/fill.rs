@@ -1,7 +1,7 @@
 //! The rasteriser under the observation: 2-D affine maps and a pixel-centre scanline fill of
 //! convex polygons into a palette-indexed 96 × 96 canvas.
 //!
-//! v0 draws through a 96 × 96 GL viewport with no anti-aliasing (spec §6.1), so a pixel takes a
+//! v0 draws through a 96 × 96 GL viewport with no anti-aliasing (docs/env.md §6.1), so a pixel takes a
 //! polygon's colour exactly when its centre lies inside the polygon. Layers overdraw each other
 //! in draw order (§6.2), which makes a one-byte palette index per pixel the cheap choice: every
 //! span is a `memset`, and the indices are expanded to RGB once at the end.
