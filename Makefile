@@ -32,7 +32,8 @@ RUST_SOURCES := $(shell find src -name '*.rs') Cargo.toml Cargo.lock
 NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
-        setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e
+        setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e \
+        test-package
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -91,7 +92,7 @@ serve: wasm
 # ---------------------------------------------------------------------------------------------
 # Tests: native (test profile, no lto), wasm on node, then the page in headless Chromium.
 
-test: setup setup-chromium test-native test-wasm-node test-e2e
+test: setup setup-chromium test-native test-wasm-node test-e2e test-package
 
 test-native:
 	cargo test
@@ -113,9 +114,13 @@ test-e2e: wasm setup-chromium
 # ---------------------------------------------------------------------------------------------
 # Package: pkg/ as wasm-pack emits it, then the fields pkg-config/ owns merged into package.json.
 
-package: setup
-	wasm-pack build --target web --release --out-dir pkg
-	node pkg-config/shape.mjs pkg/package.json
+package: wasm
+	node pkg-config/shape.mjs pkg
+
+# The package as a teacher installs it: npm pack, installed into fresh projects built by Vite and
+# webpack, loaded in Chromium; the facade imported in Node.
+test-package: package setup-npm setup-chromium
+	node --test tests/package/
 
 bench:
 	cargo run --release --bin racer -- bench env --json

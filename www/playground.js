@@ -5,9 +5,10 @@
 // options:
 //   hash      keep the state in location.hash (default true on the page, false when embedded)
 //   state     initial settings as a hash string, e.g. "#method=bootstrap&controls=0"
-//   base      URL of the folder holding worker.js and pkg/ (default: this module's folder)
-//   agents    URL of the folder holding index.json and the agent files (default: base + "agents/";
-//             null: no pretrained agents)
+//   base      URL of the folder holding worker.js and pkg/, relative to the page (default: this
+//             module's folder)
+//   agents    URL of the folder holding index.json and the agent files, relative to the page
+//             (default: base + "agents/"; null: no pretrained agents)
 //   storage   keep the last agent and settings in localStorage (default true)
 //   autoplay  watch the best pretrained agent at once (default true)
 // Returns { store, destroy() }.
@@ -103,8 +104,12 @@ function layout() {
 
 /** Mounts the playground into `element`; see the options above. */
 export function mountPlayground(element, options = {}) {
-  const base = new URL(options.base ?? ".", import.meta.url);
-  const agentsBase = options.agents === null ? null : new URL(options.agents ?? "agents/", base);
+  // What the caller gives is relative to the page; the defaults to this module (a bundler may
+  // replace this module's URL by its source file's, so bundled pages pass `agents`).
+  const here = import.meta.url;
+  const base = options.base === undefined ? new URL(".", here) : new URL(options.base, document.baseURI);
+  const agentsBase = options.agents === null ? null
+    : options.agents === undefined ? new URL("agents/", base) : new URL(options.agents, document.baseURI);
   const useHash = options.hash ?? false;
   const storage = options.storage ?? true;
   const { root } = layout();
@@ -155,7 +160,11 @@ export function mountPlayground(element, options = {}) {
 
   // ---------------------------------------------------------------- worker
   function startWorker() {
-    worker = new Worker(new URL("worker.js", base), { type: "module" });
+    // The literal `new URL("./worker.js", import.meta.url)` is what bundlers (Vite, webpack,
+    // Rollup) recognise and emit the worker for; a computed URL only when `base` is given.
+    worker = options.base === undefined
+      ? new Worker(new URL("./worker.js", import.meta.url), { type: "module" })
+      : new Worker(new URL("worker.js", base), { type: "module" });
     worker.onmessage = (event) => onMessage(event.data);
     worker.onerror = (event) => showError(`simulation worker failed: ${event.message ?? "unknown error"}`);
   }

@@ -361,12 +361,13 @@ self.onmessage = (event) => {
   schedule();
 };
 
-try {
-  wasm = await init();
+// A promise, not a top-level await: bundlers emit workers in formats (iife) that have none.
+init().then((instance) => {
+  wasm = instance;
   const presets = Object.fromEntries(JSON.parse(methods())
     .map((m) => [m, JSON.parse(presetConfig(m))]));
   const fields = Object.fromEntries(carViewFields().map((name, i) => [name, i]));
   post({ type: "ready", presets, schema: JSON.parse(configSchema()), shape: carShape(), fields });
-} catch (err) {
+}).catch((err) => {
   post({ type: "error", context: "start", message: `could not start the simulation: ${err.message}`, fatal: true });
-}
+});

@@ -22,10 +22,13 @@ const CHROMIUM_FLAGS = [
   "--disable-quic",
 ];
 
-/** Serves www/ with python's http.server on a port the OS picks; resolves to { url, close }. */
-export function startServer() {
+/**
+ * Serves `directory` (default www/) with python's http.server on a port the OS picks; resolves
+ * to { url, close }.
+ */
+export function startServer(directory = join(ROOT, "www")) {
   const server = spawn("python3", ["-u", "-m", "http.server", "0", "--bind", "127.0.0.1",
-    "--directory", join(ROOT, "www")], { stdio: ["ignore", "pipe", "pipe"] });
+    "--directory", directory], { stdio: ["ignore", "pipe", "pipe"] });
   return new Promise((resolve, reject) => {
     let out = "";
     const timer = setTimeout(() => fail(new Error(`http.server did not start: ${out}`)), 10_000);

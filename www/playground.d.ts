@@ -1,0 +1,163 @@
+// Types of the playground (`import { mountPlayground } from "ensemble-racer"`) and of the JSON
+// the wasm facade (`ensemble-racer/facade`) takes and returns as text.
+
+/** The methods a configuration names: the paper's five and the project's laps recipe. */
+export type Method = "sensor" | "bootstrap" | "multistage" | "ensemble" | "cnn" | "laps";
+
+/** Every setting of the playground, as the URL hash and `store.get()` hold them. */
+export interface PlaygroundState {
+  /** Track seed of the track on screen. */
+  seed: number;
+  method: Method;
+  backbone: "ddpg" | "td3";
+  weights: "mean" | "learned";
+  features: "paper" | "lookahead" | "track";
+  members: number;
+  episodes: number;
+  trainSeed: number;
+  /** m/s; 0 = off. */
+  speedCap: number;
+  stage2SpeedCap: number;
+  stageSwitch: number;
+  sim: "realtime" | "4x" | "max";
+  drawEvery: number;
+  camera: "overview" | "chase";
+  /** Every other field of the configuration's schema (`configSchema()`), by its key. */
+  [key: string]: unknown;
+}
+
+/** The playground's state: the one owner of every setting. */
+export interface PlaygroundStore {
+  get(): PlaygroundState;
+  /** Changes settings exactly as the controls would (not range-checked here). */
+  set(patch: Partial<PlaygroundState>): void;
+  /** Calls `fn` after every change with the keys that changed; returns the unsubscribe. */
+  subscribe(fn: (state: PlaygroundState, changed: string[]) => void): () => void;
+}
+
+export interface MountOptions {
+  /** Initial settings as a URL-hash string, e.g. `"#method=bootstrap&speedCap=45&seed=7"`. */
+  state?: string;
+  /** Keep the settings in the page's `location.hash` (default false). */
+  hash?: boolean;
+  /** Keep the last trained agent and the settings in `localStorage` (default true). */
+  storage?: boolean;
+  /** Watch the best pretrained agent of the manifest at once (default true). */
+  autoplay?: boolean;
+  /** Where `worker.js` and `pkg/` are (default: this module's folder). */
+  base?: string | URL;
+  /**
+   * Folder with `index.json` and the agent files it lists (default: `agents/` beside this
+   * module, which holds the laps agent); `null` for none.
+   */
+  agents?: string | URL | null;
+}
+
+export interface Playground {
+  /** The settings; `null` until the worker has sent the presets. */
+  readonly store: PlaygroundStore | null;
+  /** Frames drawn so far. */
+  frames(): number;
+  /** Stops the worker and removes the playground and its listeners. */
+  destroy(): void;
+}
+
+/** Builds the whole playground inside `element` and starts its worker. */
+export function mountPlayground(element: HTMLElement, options?: MountOptions): Playground;
+
+// ------------------------------------------------------------------------------------------
+// The JSON the facade speaks (configurations, logs, reports, agent files), by field.
+
+export interface NetConfig {
+  actor_lr: number;
+  critic_lr: number;
+  gamma: number;
+  tau: number;
+  batch_size: number;
+  buffer_capacity: number;
+  actor_hidden: number[];
+  critic_state_hidden: number[];
+  critic_joint_hidden: number[];
+}
+
+export interface RewardWeights {
+  [term: string]: number;
+}
+
+/** A training configuration (`presetConfig(method)`, `new WasmTrainer(json)`); a partial one is
+ *  filled from the method's preset, unknown keys are refused. */
+export interface TrainConfig {
+  method: Method;
+  episodes: number;
+  seed: number;
+  track_seed: number;
+  features: "paper" | "lookahead" | "track";
+  policy: {
+    backbone: "ddpg" | "td3";
+    ensemble_size: number;
+    ensemble_weights: "mean" | "learned";
+    net: NetConfig;
+    [key: string]: unknown;
+  };
+  stages: {
+    speed_cap: number | null;
+    stage2_speed_cap: number | null;
+    stage_switch: number | null;
+    f1: RewardWeights;
+    f2: RewardWeights;
+    progress: RewardWeights;
+    [key: string]: unknown;
+  };
+  noise: { sigma: number; theta: number; [key: string]: unknown };
+  crash_replay: { crash_replay_ticks: number; [key: string]: unknown };
+  warmup_steps: number;
+  max_steps: number;
+  [key: string]: unknown;
+}
+
+export type Termination = "Running" | "AllTilesVisited" | "OutOfBounds" | "Grass" | "TimeLimit" | "Stalled";
+
+/** One finished training episode. */
+export interface EpisodeLog {
+  episode: number;
+  stage: 1 | 2;
+  stage_reward: number;
+  f1_terms: [number, number, number, number];
+  gym_score: number;
+  length: number;
+  mean_speed: number;
+  tiles_fraction: number;
+  termination: Termination;
+  speed_cap: number | null;
+  noise_sigma: number;
+}
+
+/** An evaluation's report (`WasmEvaluator.reportJson()`, `racer eval --json`). */
+export interface EvalReport {
+  avg_reward: number;
+  avg_length: number;
+  avg_speed: number;
+  avg_gym_score: number;
+  laps_completed: number;
+  episodes: number;
+  terminations: Record<string, number>;
+  [key: string]: unknown;
+}
+
+/** An agent file (docs/formats.md in the repository). */
+export interface AgentFile {
+  format: "ensemble-racer-agent";
+  version: 1;
+  config: TrainConfig;
+  normalisation: { offset: number[]; scale: number[] };
+  weights: { kind: "ddpg" | "td3" | "ensemble" | "cnn"; [key: string]: unknown };
+  summary: {
+    episodes: number;
+    steps: number;
+    updates: number;
+    last20_stage_reward: number;
+    last20_length: number;
+    last20_gym_score: number;
+    evaluation?: EvalReport;
+  };
+}
