@@ -778,3 +778,33 @@ fn table5_jobs_run_as_separate_processes_in_any_order_give_the_same_report() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("no job 'cnn:0'"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_reader_that_goes_away_ends_the_output_quietly() {
+    use std::io::{BufRead, BufReader};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_racer"))
+        .args(["rollout", "--seed", "1"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("racer starts");
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "0,1,0").unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert!(first.contains("\"step\":1,"), "{first}");
+    // The reader is gone (its end of the pipe dropped); the next lines cannot be written.
+    for _ in 0..200 {
+        if writeln!(stdin, "0,1,0").is_err() {
+            break;
+        }
+    }
+    drop(stdin);
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}

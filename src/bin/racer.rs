@@ -48,6 +48,10 @@ impl From<ensemble_racer::train::TrainError> for CliError {
 
 impl From<std::io::Error> for CliError {
     fn from(e: std::io::Error) -> Self {
+        // The reader of our output has gone away (`racer rollout … | head -1`): stop quietly.
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
         CliError::Failed(e.to_string())
     }
 }
@@ -68,6 +72,19 @@ impl From<ensemble_racer::env::EnvError> for CliError {
     fn from(e: ensemble_racer::env::EnvError) -> Self {
         CliError::Usage(e.to_string())
     }
+}
+
+/// One line on standard output. A reader that has gone away (`racer … | head -1`) ends the
+/// command quietly, as it would end `cat`: no panic, no message.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        if let Err(e) = writeln!(std::io::stdout(), $($arg)*) {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                std::process::exit(0);
+            }
+            return Err(CliError::Failed(format!("standard output: {e}")));
+        }
+    };
 }
 
 /// A usage or input error.
@@ -273,7 +290,7 @@ fn cmd_track(m: &ArgMatches) -> Result<(), CliError> {
         "start": {"x": start.x, "y": start.y, "angle": angle},
         "kerb_tiles": track.kerbs.len(),
     });
-    println!("{out}");
+    out!("{out}");
     Ok(())
 }
 
@@ -383,10 +400,10 @@ fn cmd_bench(m: &ArgMatches) -> Result<(), CliError> {
         _ => ensemble_racer::bench::bench_env(seconds, &now_s),
     };
     if m.get_flag("json") {
-        println!("{result}");
+        out!("{result}");
     } else {
         for (k, v) in result.as_object().into_iter().flatten() {
-            println!("{k:<28} {v}");
+            out!("{k:<28} {v}");
         }
     }
     Ok(())
@@ -648,7 +665,7 @@ fn cmd_eval(m: &ArgMatches) -> Result<(), CliError> {
     let report = evaluate(&mut driver, &cfg)?;
     if m.get_flag("per-episode") {
         for e in &report.per_episode {
-            println!("{}", serde_json::to_string(e)?);
+            out!("{}", serde_json::to_string(e)?);
         }
     }
     let summary = serde_json::json!({
@@ -661,9 +678,9 @@ fn cmd_eval(m: &ArgMatches) -> Result<(), CliError> {
         "terminations": report.terminations,
     });
     if m.get_flag("json") {
-        println!("{summary}");
+        out!("{summary}");
     } else {
-        println!(
+        out!(
             "{} on {} unseen tracks: avg reward {:.0}, avg length {:.1} ticks, avg speed {:.1} m/s, gym score {:.1}, laps {:.0}%",
             file.config.method.name(),
             report.episodes,
@@ -748,7 +765,7 @@ fn cmd_table5(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
                 Ok(None) => "missing".to_string(),
                 Err(why) => format!("stale ({why})"),
             };
-            println!(
+            out!(
                 "{}\t{}\t{state}",
                 plan.name(job),
                 plan.cache_path(job).display()

@@ -1,0 +1,188 @@
+"""ensemble-racer's CarRacing environment for Python, written in Rust.
+
+``gymnasium.make("EnsembleRacer-v0")`` is CarRacing with the paper's 7 sensors as the
+observation (``observation="lookahead"`` or ``"track"`` adds the centre line ahead);
+``"EnsembleRacerPixels-v0"`` gives 96 × 96 × 3 pictures. ``reset(seed=S)`` drives the track
+``racer track --seed S`` describes. ``RacerVecEnv`` steps N environments in one call, and
+``load_agent`` acts with an agent file trained by ``racer train`` or the playground.
+"""
+
+import json
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from ._ensemble_racer import Envs
+
+__all__ = ["Envs", "RacerEnv", "RacerVecEnv", "Agent", "load_agent"]
+
+_ACTIONS = spaces.Box(
+    low=np.array([-1.0, 0.0, 0.0]), high=np.array([1.0, 1.0, 1.0]), dtype=np.float64
+)
+
+
+def _observation_space(envs, num_cars):
+    if envs.obs_len == 96 * 96 * 3:
+        shape = (96, 96, 3)
+        one = spaces.Box(0, 255, shape=shape, dtype=np.uint8)
+    else:
+        shape = (envs.obs_len,)
+        one = spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float32)
+    if num_cars == 1:
+        return one
+    return spaces.Box(
+        np.broadcast_to(one.low, (num_cars,) + shape),
+        np.broadcast_to(one.high, (num_cars,) + shape),
+        dtype=one.dtype,
+    )
+
+
+def _action_space(num_cars):
+    if num_cars == 1:
+        return _ACTIONS
+    return spaces.Box(
+        np.tile(_ACTIONS.low, (num_cars, 1)), np.tile(_ACTIONS.high, (num_cars, 1)), dtype=np.float64
+    )
+
+
+class RacerEnv(gymnasium.Env):
+    """One CarRacing environment.
+
+    Options: ``observation`` ("paper", "lookahead", "track" or "pixels"), ``reward`` ("gym",
+    or the paper's stage rewards "f1" and "f2"), ``speed_cap`` (m/s: the gas is cut above it),
+    ``num_cars`` (1–8 on one track; observations, actions and rewards then carry a car axis),
+    ``grass_terminates`` (the paper's rule) and ``max_steps`` (the time limit, 1000).
+    An episode is *terminated* when a car finished the lap, left the playfield or (with
+    ``grass_terminates``) touched the grass, and *truncated* at ``max_steps``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(self, observation="paper", reward="gym", speed_cap=None, num_cars=1,
+                 grass_terminates=False, max_steps=1000, render_mode=None):
+        self._envs = Envs(1, num_cars, grass_terminates, max_steps, observation, reward, speed_cap)
+        self._num_cars = num_cars
+        self.render_mode = render_mode
+        self.observation_space = _observation_space(self._envs, num_cars)
+        self.action_space = _action_space(num_cars)
+        self._last = None
+
+    def _one(self, obs):
+        return obs[0] if self._num_cars == 1 else obs
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        track = seed if seed is not None else int(self.np_random.integers(0, 2**62))
+        obs = self._one(self._envs.reset(0, track))
+        self._last = obs
+        return obs, {"track_seed": track, **self._envs.track(0)}
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64).reshape(1, self._num_cars, 3)
+        obs, rewards, terminated, truncated = self._envs.step(a)
+        obs = self._one(obs[0])
+        reward = float(rewards[0, 0]) if self._num_cars == 1 else rewards[0]
+        self._last = obs
+        return obs, reward, bool(terminated[0]), bool(truncated[0]), {
+            "termination": self._envs.termination(0)
+        }
+
+    def render(self):
+        if self.render_mode == "rgb_array" and self._last is not None and self._last.dtype == np.uint8:
+            return self._last if self._num_cars == 1 else self._last[0]
+        return None
+
+
+class RacerVecEnv(gymnasium.vector.VectorEnv):
+    """``num_envs`` environments stepped by one call into Rust, resetting each as its episode
+    ends (the next ``step`` after the end starts a new track, as gymnasium's next-step autoreset
+    does). Single car; the options are RacerEnv's."""
+
+    metadata = {"autoreset_mode": gymnasium.vector.AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs, observation="paper", reward="gym", speed_cap=None,
+                 grass_terminates=False, max_steps=1000):
+        self._envs = Envs(num_envs, 1, grass_terminates, max_steps, observation, reward, speed_cap)
+        self.num_envs = num_envs
+        self.single_observation_space = _observation_space(self._envs, 1)
+        self.single_action_space = _ACTIONS
+        self.observation_space = gymnasium.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self.action_space = gymnasium.vector.utils.batch_space(_ACTIONS, num_envs)
+        self._ended = np.zeros(num_envs, dtype=bool)
+        self._rng = np.random.default_rng()
+
+    def reset(self, *, seed=None, options=None):
+        self._rng = np.random.default_rng(seed)
+        seeds = [seed + i for i in range(self.num_envs)] if seed is not None else \
+            [int(s) for s in self._rng.integers(0, 2**62, self.num_envs)]
+        obs = np.stack([self._envs.reset(i, s)[0] for i, s in enumerate(seeds)])
+        self._ended[:] = False
+        return obs, {"track_seed": np.array(seeds)}
+
+    def step(self, actions):
+        a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 1, 3)
+        restarted = {}
+        for i in np.flatnonzero(self._ended):
+            restarted[i] = self._envs.reset(int(i), int(self._rng.integers(0, 2**62)))[0]
+            a[i] = 0.0
+        obs, rewards, terminated, truncated = self._envs.step(a) if not restarted or len(restarted) < self.num_envs \
+            else (None, None, None, None)
+        if obs is None:
+            obs = np.stack([restarted[i] for i in range(self.num_envs)])
+            rewards = np.zeros((self.num_envs, 1))
+            terminated = truncated = np.zeros(self.num_envs, dtype=bool)
+        obs = obs[:, 0]
+        rewards = rewards[:, 0].copy()
+        for i, first in restarted.items():
+            obs[i] = first
+            rewards[i] = 0.0
+            terminated[i] = truncated[i] = False
+        self._ended = terminated | truncated
+        return obs, rewards, terminated, truncated, {}
+
+
+class Agent:
+    """An agent file's actor as a numpy forward pass (ddpg and td3 agents; docs/formats.md)."""
+
+    def __init__(self, agent):
+        weights = agent["weights"]
+        if weights["kind"] not in ("ddpg", "td3"):
+            raise ValueError(f"load_agent reads ddpg and td3 agents, not {weights['kind']}")
+        self.features = agent["config"]["features"]
+        self.speed_cap = agent["config"]["stages"].get("speed_cap")
+        self._offset = np.asarray(agent["normalisation"]["offset"], np.float32)
+        self._scale = np.asarray(agent["normalisation"]["scale"], np.float32)
+        self._layers = [
+            (np.asarray(l["weights"], np.float32).reshape(l["in_dim"], l["out_dim"]),
+             np.asarray(l["bias"], np.float32), l["activation"])
+            for l in weights["actor"]["net"]["layers"]
+        ]
+
+    def outputs(self, observation):
+        """The actor's two outputs in [−1, 1]: steer and the gas (> 0) / brake (< 0) axis."""
+        x = (np.asarray(observation, np.float32) - self._offset) * self._scale
+        for w, b, activation in self._layers:
+            x = x @ w + b
+            x = np.maximum(x, 0) if activation == "Relu" else np.tanh(x) if activation == "Tanh" else x
+        return x
+
+    def act(self, observation):
+        """The env action ``[steer, gas, brake]`` for one observation of the agent's features."""
+        steer, axis = (float(v) for v in np.clip(self.outputs(observation), -1.0, 1.0))
+        return np.array([steer, max(axis, 0.0), max(-axis, 0.0)])
+
+
+def load_agent(path):
+    """Reads an agent file (``racer train --out``, ``www/agents/*.json``)."""
+    with open(path) as f:
+        agent = json.load(f)
+    if agent.get("format") != "ensemble-racer-agent":
+        raise ValueError(f"{path}: not an ensemble-racer agent file")
+    return Agent(agent)
+
+
+gymnasium.register(id="EnsembleRacer-v0", entry_point="ensemble_racer:RacerEnv", max_episode_steps=None)
+gymnasium.register(
+    id="EnsembleRacerPixels-v0", entry_point="ensemble_racer:RacerEnv", kwargs={"observation": "pixels"}
+)
