@@ -140,8 +140,11 @@ export function driverInput(onChange) {
   };
 }
 
-/** Listens on `target` for driving keys while `enabled()`, feeding `input` (driverInput). */
-export function keyboardDriver(target, enabled, input) {
+/**
+ * Listens on `target` for driving keys while `enabled()`, feeding `input` (driverInput), until
+ * `signal` (an AbortSignal) aborts.
+ */
+export function keyboardDriver(target, enabled, input, { signal } = {}) {
   function onKey(event, down) {
     const control = KEYS[event.code];
     const t = event.target;
@@ -150,17 +153,18 @@ export function keyboardDriver(target, enabled, input) {
     event.preventDefault();
     input.set(control, down);
   }
-  target.addEventListener("keydown", (e) => onKey(e, true));
-  target.addEventListener("keyup", (e) => onKey(e, false));
+  target.addEventListener("keydown", (e) => onKey(e, true), { signal });
+  target.addEventListener("keyup", (e) => onKey(e, false), { signal });
   // Keys released while the tab was in the background never send keyup.
-  target.addEventListener("blur", () => input.clear());
+  target.addEventListener("blur", () => input.clear(), { signal });
 }
 
 /**
  * On-screen driving controls for touch screens (and mice): hold ◀ / ▶ to steer, Gas and Brake.
- * Each button is held while a pointer presses it; several can be held at once (two thumbs).
+ * Each button is held while a pointer presses it; several can be held at once (two thumbs). Its
+ * listeners end when `signal` (an AbortSignal) aborts.
  */
-export function touchPad(input) {
+export function touchPad(input, { signal } = {}) {
   const pad = el("div", { class: "er-touch", role: "group", "aria-label": "Driving controls" });
   const buttons = [["left", "◀", "steer left"], ["right", "▶", "steer right"], ["brake", "Brake", "brake"], ["gas", "Gas", "gas"]];
   for (const [control, text, label] of buttons) {
@@ -174,9 +178,9 @@ export function touchPad(input) {
       b.setPointerCapture?.(e.pointerId);
       b.classList.add("held");
       input.set(control, true);
-    });
-    for (const type of ["pointerup", "pointercancel", "lostpointercapture"]) b.addEventListener(type, release);
-    b.addEventListener("contextmenu", (e) => e.preventDefault());
+    }, { signal });
+    for (const type of ["pointerup", "pointercancel", "lostpointercapture"]) b.addEventListener(type, release, { signal });
+    b.addEventListener("contextmenu", (e) => e.preventDefault(), { signal });
     pad.append(b);
   }
   return pad;

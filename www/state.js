@@ -1,8 +1,10 @@
-// All of the playground's UI state and its (de)serialisation to the URL hash, as in TensorFlow
-// Playground's state.ts: controls read and write this state, never each other, and a link
-// reproduces every setting. Method-dependent defaults (speed caps, stage switch, ensemble size,
-// net settings) come from the Rust presets (`presetConfig`), so no number of the paper is
-// repeated here; the hash only carries what differs from them.
+// All of the playground's UI state, as in TensorFlow Playground's state.ts: controls and views
+// read and write this state, never each other. Two stores: the settings (`createStore`), which a
+// link reproduces through the URL hash, and the run (`createRunStore`): what the worker is doing,
+// the logs, agents, track and frame on screen, which no link carries. Method-dependent defaults
+// (speed caps, stage switch, ensemble size, net settings) come from the Rust presets
+// (`presetConfig`), so no number of the paper is repeated here; the hash only carries what
+// differs from them.
 
 /** The methods of Table V and our laps recipe, with our own two or three sentences on each. */
 export const METHODS = {
@@ -87,6 +89,13 @@ export const FIELDS = {
   drawEvery: { label: "Draw every Nth episode", min: 1, max: 1000, int: true, def: 10,
     help: "At maximum speed only every Nth episode is drawn." },
 };
+
+/**
+ * What Evaluate runs: 100 episodes on the tracks of seeds 0–99, as `racer eval` and the pretrained
+ * agents' metrics use. Training tracks live above 2^63 and `--keep-best` selects agents on seeds
+ * from 1,000,000, so no agent was trained or chosen on these.
+ */
+export const EVALUATION = { episodes: 100, seedStart: 0 };
 
 /**
  * Fills each configuration field of FIELDS from the library's schema (the facade's
@@ -181,23 +190,17 @@ export function defaultState(presets, method = CHOICES.method.def) {
 }
 
 /**
- * The store: `get()`, `set(patch)` (notifies subscribers with the changed keys), `subscribe(fn)`.
- * Choosing another method resets every preset-driven field to that method's preset.
+ * A store: `get()`, `set(patch)` (notifies subscribers with the new state and the keys whose value
+ * changed), `subscribe(fn)` (returns the function that unsubscribes). `merge(state, patch)` makes
+ * the next state. Values are replaced, never changed in place, so that `!==` finds what changed.
  */
-export function createStore(presets, initial) {
+function observable(initial, merge = (state, patch) => ({ ...state, ...patch })) {
   let state = initial;
   const subscribers = new Set();
   return {
     get: () => state,
     set(patch) {
-      let next = { ...state, ...patch };
-      if (patch.method && patch.method !== state.method) {
-        const fresh = defaultState(presets, patch.method);
-        const keep = Object.fromEntries(Object.keys(FIELDS).filter((k) => !FIELDS[k].path)
-          .map((k) => [k, next[k]]).concat(Object.keys(FLAGS).map((k) => [k, next[k]]),
-            [["sim", next.sim], ["camera", next.camera]]));
-        next = { ...fresh, ...keep };
-      }
+      const next = merge(state, patch);
       const changed = Object.keys(next).filter((k) => next[k] !== state[k]);
       state = next;
       if (changed.length) for (const fn of subscribers) fn(state, changed);
@@ -207,6 +210,86 @@ export function createStore(presets, initial) {
       return () => subscribers.delete(fn);
     },
   };
+}
+
+/**
+ * The settings store (see `observable`). Choosing another method resets every preset-driven
+ * field to that method's preset.
+ */
+export function createStore(presets, initial) {
+  return observable(initial, (state, patch) => {
+    const next = { ...state, ...patch };
+    if (!patch.method || patch.method === state.method) return next;
+    const fresh = defaultState(presets, patch.method);
+    const keep = Object.fromEntries(Object.keys(FIELDS).filter((k) => !FIELDS[k].path)
+      .map((k) => [k, next[k]]).concat(Object.keys(FLAGS).map((k) => [k, next[k]]),
+        [["sim", next.sim], ["camera", next.camera]]));
+    return { ...fresh, ...keep };
+  });
+}
+
+/** The agent Watch and Evaluate use before any other is picked: the one the worker trains. */
+export const CURRENT_AGENT = "current";
+
+/**
+ * The run store (see `observable`): everything the playground does and shows beyond its settings.
+ * The worker's events write it, the actions write it, and each view draws from it.
+ */
+export function createRunStore() {
+  return observable({
+    /** { presets, shape, fields } from the worker's ready event, or null before it. */
+    library: null,
+    /** What the page has asked the worker to do: idle, train, watch, race or drive. */
+    running: "idle",
+    /** The configuration the worker's trainer was built with, or null (no run). */
+    trainerConfig: null,
+    /** The run has trained every episode it was given. */
+    finished: false,
+    /** The latest stats event (episodes, steps and updates per second), or null. */
+    trainStats: null,
+    /** { speedCap } the trainer reported (m/s; not finite: off), or null when none is shown. */
+    workerCap: null,
+    /** The run's EpisodeLogs, in order. */
+    logs: [],
+    /** [{ x, label }]: reward edits while training, marked on the learning curves. */
+    settingMarks: [],
+    /** Said after the episodes line until the run moves on (training paused by a watch, …). */
+    episodesNote: "",
+    /** Earlier runs' learning curves: [{ label, summary, hidden }] (charts.js `summarise`). */
+    ghosts: [],
+    /** The track on screen: the worker's track event (key, geometry), or null. */
+    track: null,
+    /** The latest frame event to draw, or null. */
+    frame: null,
+    /** performance.now() when the latest training frame came. */
+    liveFrameAt: 0,
+    /** The finished episode being replayed: its replay event and `startedAt` (performance.now()). */
+    replay: null,
+    /** The newest replay event, shown when the current replay ends. */
+    nextReplay: null,
+    /** Why the speed cap cannot finish a lap of the track on screen ("" when it can). */
+    capWarning: "",
+    /** A person drives in the race that runs. */
+    raceHasHuman: false,
+    /** The latest race-over event (a watch, race or drive ended), or null since one was started. */
+    raceOver: null,
+    /** name → { label, name?, json?, file?, source, method?, info? }, in the order they are listed. */
+    agents: new Map([[CURRENT_AGENT, { label: "the agent training here (live)", source: "live" }]]),
+    /** The name (in `agents`) of the agent Watch drives and Evaluate tests. */
+    agent: CURRENT_AGENT,
+    /** The names ticked for a race (agents, and "you" for the person). */
+    racePicks: [],
+    /** What the last uploaded agent file is ("" before any). */
+    agentInfo: "",
+    /** { label, started } while an evaluation runs, else null. */
+    evaluating: null,
+    /** { progress } of the evaluation that runs (a new object per event), or null. */
+    evalProgress: null,
+    /** { label, report }: the last evaluation's EvalReport, or null. */
+    report: null,
+    /** The message the error box shows, or null (hidden). */
+    error: null,
+  });
 }
 
 /** Reads a state from a hash like "#method=bootstrap&speedCap=45"; bad entries are ignored. */

@@ -1,9 +1,10 @@
 // The simulation thread: training, watching, racing, driving and evaluation all run here, so the
 // page's thread only draws. Training is paced by the worker's own clock, not by
-// requestAnimationFrame, so it keeps going in a background tab. The page sends commands (see
-// `handlers`); the worker sends back `frame` snapshots (car views read through typed-array views
-// of wasm memory, then copied), `track` geometry when the track changes, episode `logs`, `stats`,
-// evaluation progress and reports, and `error` messages.
+// requestAnimationFrame, so it keeps going in a background tab. The page sends the commands of
+// protocol.js (one handler each, below); the worker sends back its events: frame snapshots (car
+// views read through typed-array views of wasm memory, then copied), track geometry when the
+// track changes, episode logs, stats, evaluation progress and reports, and errors.
+import { COMMAND, EVENT, STARTUP } from "./protocol.js";
 import init, {
   WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, configSchema, lastPanic, methods, presetConfig, trackGeometry,
 } from "./pkg/ensemble_racer.js";
@@ -49,12 +50,12 @@ function reportError(err, context) {
   // After a Rust panic the instance has trapped: its message is in lastPanic, and the page
   // restarts the worker.
   const panic = err instanceof WebAssembly.RuntimeError ? lastPanic() : "";
-  post({ type: "error", context, message: panic || err.message || String(err), fatal: Boolean(panic) });
+  post({ type: EVENT.ERROR, context, message: panic || err.message || String(err), fatal: Boolean(panic) });
 }
 
 function geometryMessage(geometry, key) {
   const msg = {
-    type: "track", key,
+    type: EVENT.TRACK, key,
     tiles: geometry.tiles, kerbs: geometry.kerbs, kerbRed: geometry.kerbRed,
     playfieldM: geometry.playfieldM, tileCount: geometry.tileCount,
     lengthM: geometry.lengthM, attempts: geometry.attempts,
@@ -85,7 +86,7 @@ function postFrame(now) {
     scene = new Uint8Array(wasm.memory.buffer, scenePtr, 84 * 96 * 3).slice();
   }
   const frame = {
-    type: "frame", mode, key, views, touched, scene,
+    type: EVENT.FRAME, mode, key, views, touched, scene,
     steps: mode === "train" ? trainer.episodeSteps : race.steps,
     // 1-based number of the episode on screen (a finished one until the next begins).
     episode: trainer ? trainer.episodesDone + (mode === "train" && trainer.termination !== "Running" ? 0 : 1) : 0,
@@ -99,7 +100,7 @@ function postFrame(now) {
 
 function flushLogs(now, force) {
   if (!pendingLogs.length || (!force && now - lastFlush < LOG_FLUSH_MS)) return;
-  post({ type: "logs", logs: pendingLogs });
+  post({ type: EVENT.LOGS, logs: pendingLogs });
   pendingLogs = [];
   lastFlush = now;
 }
@@ -108,7 +109,7 @@ function postStats(now) {
   if (now - stats.t < 1000 || !trainer) return;
   const dt = (now - stats.t) / 1000;
   post({
-    type: "stats",
+    type: EVENT.STATS,
     episodesPerS: (trainer.episodesDone - stats.episodes) / dt,
     stepsPerS: (trainer.totalSteps - stats.steps) / dt,
     updatesPerS: (trainer.updates - stats.updates) / dt,
@@ -145,7 +146,7 @@ function trainSlice(now) {
   if (trainer.finished || (stopAfterEpisode && trainer.episodesDone > before)) {
     training = false;
     stopAfterEpisode = false;
-    post({ type: "paused", finished: trainer.finished });
+    post({ type: EVENT.PAUSED, finished: trainer.finished });
   }
 }
 
@@ -158,7 +159,7 @@ function postReplay(now) {
   if (episode <= lastReplay.episode || now - lastReplay.t < REPLAY_EVERY_MS) return;
   const path = trainer.lastPath();
   const geometry = geometryMessage(trainer.lastPathGeometry(), `replay-${episode}`);
-  post({ type: "replay", episode: episode + 1, path, geometry }, [path.buffer]);
+  post({ type: EVENT.REPLAY, episode: episode + 1, path, geometry }, [path.buffer]);
   lastReplay = { episode, t: now };
 }
 
@@ -181,7 +182,7 @@ function raceSlice(now) {
   for (let i = 0; i < n; i++) {
     if (race.step(Float32Array.from(keys))) {
       postFrame(now);
-      post({ type: "race-over", kind: mode, termination: race.termination, steps: race.steps,
+      post({ type: EVENT.RACE_OVER, kind: mode, termination: race.termination, steps: race.steps,
         results: JSON.parse(race.resultsJson()) });
       if (mode === "watch") restartAt = now + RESTART_PAUSE_MS;
       else mode = "idle";
@@ -193,9 +194,9 @@ function raceSlice(now) {
 function evalSlice(now) {
   const end = now + EVAL_SLICE_MS;
   while (!evaluator.finished && performance.now() < end) evaluator.run(200);
-  post({ type: "eval-progress", progress: evaluator.progress });
+  post({ type: EVENT.EVAL_PROGRESS, progress: evaluator.progress });
   if (evaluator.finished) {
-    post({ type: "eval-done", report: JSON.parse(evaluator.reportJson()) });
+    post({ type: EVENT.EVAL_DONE, report: JSON.parse(evaluator.reportJson()) });
     evaluator.free();
     evaluator = null;
   }
@@ -254,60 +255,57 @@ function startRace(spec) {
   tickDebt = 0;
 }
 
+// One handler per COMMAND of protocol.js, which documents each one's fields.
 const handlers = {
-  /** { config }: a fresh trainer (replacing any) and start training. */
-  train({ config, resume }) {
+  [COMMAND.TRAIN]({ config, resume }) {
     if (!trainer || !resume) {
       const next = new WasmTrainer(JSON.stringify(config));
       trainer?.free();
       trainer = next;
       stats = { t: performance.now(), episodes: 0, steps: 0, updates: 0 };
       lastReplay = { episode: -1, t: 0 };
-      post({ type: "trainer", config: JSON.parse(trainer.configJson()) });
-      // The one channel the page's cap status listens to (also after every `stages`).
-      post({ type: "cap", speedCap: trainer.speedCap() });
+      post({ type: EVENT.TRAINER, config: JSON.parse(trainer.configJson()) });
+      // The one channel the page's cap status listens to (also after every STAGES).
+      post({ type: EVENT.CAP, speedCap: trainer.speedCap() });
     }
     mode = "train";
     training = true;
     lastTick = performance.now();
     tickDebt = 0;
   },
-  pause() {
+  [COMMAND.PAUSE]() {
     if (!training) return;
     training = false;
-    post({ type: "paused", finished: trainer.finished });
+    post({ type: EVENT.PAUSED, finished: trainer.finished });
   },
-  /** { episodes }: a finished run gets that many more episodes (Train then goes on). */
-  more({ episodes }) {
+  [COMMAND.MORE]({ episodes }) {
     if (!trainer) throw new Error("train first: there is no run to extend");
     trainer.addEpisodes(episodes);
-    post({ type: "trainer", config: JSON.parse(trainer.configJson()) });
+    post({ type: EVENT.TRAINER, config: JSON.parse(trainer.configJson()) });
   },
-  stepEpisode({ config }) {
-    handlers.train({ config, resume: true });
+  [COMMAND.STEP_EPISODE]({ config }) {
+    handlers[COMMAND.TRAIN]({ config, resume: true });
     stopAfterEpisode = true;
   },
-  reset() {
+  [COMMAND.RESET]() {
     trainer?.free();
     trainer = null;
     training = false;
     pendingLogs = [];
     if (mode === "train") mode = "idle";
-    post({ type: "trainer", config: null });
+    post({ type: EVENT.TRAINER, config: null });
   },
-  /** { stages }: new rewards / caps / switch for the running trainer, from the next tick. */
-  stages({ stages }) {
+  [COMMAND.STAGES]({ stages }) {
     if (!trainer) return;
     trainer.setStages(JSON.stringify(stages));
-    post({ type: "cap", speedCap: trainer.speedCap() });
+    post({ type: EVENT.CAP, speedCap: trainer.speedCap() });
   },
-  settings(msg) {
+  [COMMAND.SETTINGS](msg) {
     if (msg.sim) sim = msg.sim;
     if (msg.drawEvery) drawEvery = msg.drawEvery;
     if (msg.wantScene !== undefined) wantScene = msg.wantScene;
   },
-  /** { cars: [{ kind: "agent", json, name } | { kind: "trainer" } | { kind: "human" }], seed, watch } */
-  race({ cars, seed, grassEnds, kind, scene }) {
+  [COMMAND.RACE]({ cars, seed, grassEnds, kind, scene }) {
     if (cars.some((c) => c.kind === "trainer") && !trainer) {
       throw new Error("train an agent first (or pick a pretrained one)");
     }
@@ -318,15 +316,15 @@ const handlers = {
     armed = kind !== "drive";
     raceScene = Boolean(scene);
   },
-  stop() {
+  [COMMAND.STOP]() {
     if (mode !== "train") mode = "idle";
     training = false;
   },
-  keys({ action }) {
+  [COMMAND.KEYS]({ action }) {
     keys = action;
     if (action.some((a) => a !== 0)) armed = true;
   },
-  evaluate({ source, json, episodes, seedStart }) {
+  [COMMAND.EVALUATE]({ source, json, episodes, seedStart }) {
     if (source === "trainer" && !trainer) {
       throw new Error("train first: there is no agent training here yet (or pick a pretrained one)");
     }
@@ -335,18 +333,17 @@ const handlers = {
       ? WasmEvaluator.forTrainer(trainer, episodes, seedStart)
       : WasmEvaluator.forAgent(json, episodes, seedStart);
   },
-  save({ purpose }) {
+  [COMMAND.SAVE]({ purpose }) {
     if (!trainer) throw new Error("nothing trained yet");
-    post({ type: "agent", purpose, json: trainer.agentJson() });
+    post({ type: EVENT.AGENT, purpose, json: trainer.agentJson() });
   },
-  /** { json, name }: checks an agent file; replies with its summary or an error. */
-  inspect({ json, name, purpose }) {
-    post({ type: "inspected", name, purpose, json, info: JSON.parse(agentInfo(json)) });
+  [COMMAND.INSPECT]({ json, name, purpose }) {
+    post({ type: EVENT.INSPECTED, name, purpose, json, info: JSON.parse(agentInfo(json)) });
   },
-  capWarning({ speedCap, lengthM }) {
-    post({ type: "cap-warning", text: speedCap > 0 ? capWarning(speedCap, WATCH_MAX_STEPS, lengthM) : "" });
+  [COMMAND.CAP_WARNING]({ speedCap, lengthM }) {
+    post({ type: EVENT.CAP_WARNING, text: speedCap > 0 ? capWarning(speedCap, WATCH_MAX_STEPS, lengthM) : "" });
   },
-  geometry({ seed }) {
+  [COMMAND.GEOMETRY]({ seed }) {
     post(geometryMessage(trackGeometry(seed), `seed-${seed}`));
   },
 };
@@ -366,7 +363,7 @@ try {
   const presets = Object.fromEntries(JSON.parse(methods())
     .map((m) => [m, JSON.parse(presetConfig(m))]));
   const fields = Object.fromEntries(carViewFields().map((name, i) => [name, i]));
-  post({ type: "ready", presets, schema: JSON.parse(configSchema()), shape: carShape(), fields });
+  post({ type: EVENT.READY, presets, schema: JSON.parse(configSchema()), shape: carShape(), fields });
 } catch (err) {
-  post({ type: "error", context: "start", message: `could not start the simulation: ${err.message}`, fatal: true });
+  post({ type: EVENT.ERROR, context: STARTUP, message: `could not start the simulation: ${err.message}`, fatal: true });
 }

@@ -1,7 +1,8 @@
 // The playground in headless Chromium: training in the worker moves the counter and the charts,
 // the speed cap reaches the worker, the pretrained agent drives most of a lap, settings survive a
 // reload through the hash, drawing keeps ≥ 30 FPS while the worker trains flat out, the embed
-// mounts, and bad input (numbers out of range, files that are not agents) is refused on the page.
+// mounts and unmounts without a trace, and bad input (numbers out of range, files that are not
+// agents) is refused on the page.
 import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
 import { join } from "node:path";
@@ -261,6 +262,54 @@ test("the embed page mounts the playground without its controls", async () => {
   assert.equal(await page.isVisible(".er-panel"), false);
   assert.equal(await page.isVisible(".er-track"), true);
   await screenshot(page, "embed");
+  assert.deepEqual(ctx.browser.errors, []);
+  await page.close();
+});
+
+test("destroy stops the worker and the drawing and leaves no listener behind", async () => {
+  const page = await ctx.browser.newPage();
+  await page.goto(`${ctx.server.url}embed.html`);
+  await page.waitForSelector(".er-root[data-ready=track]", { timeout: 20_000 });
+  const workers = async (n) => {
+    for (let i = 0; i < 50 && page.workers().length !== n; i++) await page.waitForTimeout(100);
+    return page.workers().length;
+  };
+  assert.equal(await workers(1), 1);
+  // While a person drives, the driving keys are the playground's: their default is prevented.
+  await page.evaluate(() => document.querySelector("[data-action=drive]").click());
+  await page.waitForSelector("[data-out=telemetry][data-mode=drive]");
+  const press = (code) => page.evaluate((code) => {
+    const down = new KeyboardEvent("keydown", { code, cancelable: true });
+    window.dispatchEvent(down);
+    window.dispatchEvent(new KeyboardEvent("keyup", { code, cancelable: true }));
+    window.dispatchEvent(new Event("blur"));
+    return down.defaultPrevented;
+  }, code);
+  assert.equal(await press("ArrowUp"), true);
+
+  await page.evaluate(() => window.racer.destroy());
+  assert.equal(await workers(0), 0, "the worker is terminated");
+  assert.equal(await page.$eval("#racer", (el) => el.childElementCount), 0);
+  const frames = await page.evaluate(() => window.racer.frames());
+  await page.waitForTimeout(300);
+  assert.equal(await page.evaluate(() => window.racer.frames()), frames, "drawing stopped");
+  assert.equal(await press("ArrowUp"), false, "no keyboard listener is left");
+  assert.equal(await press("KeyR"), false);
+  assert.equal(await workers(0), 0, "R did not restart a drive");
+
+  // A playground that follows the hash stops following it.
+  await page.evaluate(async () => {
+    const { mountPlayground } = await import("./playground.js");
+    const box = document.body.appendChild(document.createElement("div"));
+    box.id = "second";
+    window.second = mountPlayground(box, { hash: true, storage: false, autoplay: false });
+  });
+  await page.waitForSelector("#second .er-root[data-ready=track]", { timeout: 20_000 });
+  await page.evaluate(() => window.second.destroy());
+  await page.evaluate(() => { location.hash = "#seed=9&method=sensor"; });
+  await page.waitForTimeout(300);
+  assert.equal(await page.$eval("#second", (el) => el.childElementCount), 0);
+  assert.equal(await workers(0), 0);
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });

@@ -1,0 +1,87 @@
+// The messages between the page (playground.js) and the simulation worker (worker.js), declared
+// once for both. Every message is an object `{ type, ...fields }`; each entry below names its
+// type and the fields it carries. Configurations, logs, reports and agent files cross as the
+// library's JSON (parsed), car views, visited tiles and pictures as transferred typed arrays.
+
+/** Page → worker. The worker handles one at a time; a command that fails answers with EVENT.ERROR. */
+export const COMMAND = Object.freeze({
+  /** { config, resume }: build a trainer from the TrainConfig `config` (kept when `resume` and one exists), then train. */
+  TRAIN: "train",
+  /** {}: pause training; the trainer is kept. */
+  PAUSE: "pause",
+  /** { episodes }: give a finished run that many more episodes. */
+  MORE: "more",
+  /** { config }: as TRAIN with `resume`, but pause at the end of the current episode. */
+  STEP_EPISODE: "stepEpisode",
+  /** {}: forget the trainer. */
+  RESET: "reset",
+  /** { stages }: new StageConfig (rewards, caps, switch) for the running trainer, from the next tick. */
+  STAGES: "stages",
+  /** { sim, drawEvery, wantScene }: simulation speed, which episodes are drawn, whether to send the CNN's picture. */
+  SETTINGS: "settings",
+  /** { kind: "watch"|"race"|"drive", cars: [{ kind: "agent", json, name } | { kind: "trainer" } | { kind: "human" }], seed, grassEnds, scene }: start a run on track `seed`. */
+  RACE: "race",
+  /** {}: stop watching, racing or driving. */
+  STOP: "stop",
+  /** { action: [steer, gas, brake] }: what the person driving holds. */
+  KEYS: "keys",
+  /** { source: "trainer"|"agent", json?, episodes, seedStart }: evaluate on tracks seedStart… without noise. */
+  EVALUATE: "evaluate",
+  /** { purpose: PURPOSE.STORE|PURPOSE.DOWNLOAD }: send the trainer's agent file back (EVENT.AGENT). */
+  SAVE: "save",
+  /** { json, name, purpose }: check an agent file (EVENT.INSPECTED or EVENT.ERROR). */
+  INSPECT: "inspect",
+  /** { speedCap, lengthM }: whether the cap can finish a lap of that length (EVENT.CAP_WARNING). */
+  CAP_WARNING: "capWarning",
+  /** { seed }: the geometry of track `seed` (EVENT.TRACK). */
+  GEOMETRY: "geometry",
+});
+
+/** Worker → page. */
+export const EVENT = Object.freeze({
+  /** { presets, schema, shape, fields }: the facade loaded: each method's preset, the config schema, the car's shape, the car-view field offsets. */
+  READY: "ready",
+  /** { key, tiles, kerbs, kerbRed, playfieldM, tileCount, lengthM, attempts }: the track that the next frames (or `key`) are on. */
+  TRACK: "track",
+  /** { text }: why the speed cap cannot finish a lap ("" when it can). */
+  CAP_WARNING: "cap-warning",
+  /** { mode, key, views, touched, scene, steps, episode, stage, termination, seats }: a snapshot to draw. */
+  FRAME: "frame",
+  /** { logs }: EpisodeLogs of the episodes that ended, in order. */
+  LOGS: "logs",
+  /** { episodesPerS, stepsPerS, updatesPerS, episodes, steps, updates, finished, training }: once a second while a trainer exists. */
+  STATS: "stats",
+  /** { speedCap }: the cap the trainer applies now (after TRAIN and every STAGES). */
+  CAP: "cap",
+  /** { episode, path, geometry }: the latest finished episode's path (x, y, angle per tick) and its track, for the replay. */
+  REPLAY: "replay",
+  /** { config }: the trainer's config (a new or extended run), or null after RESET. */
+  TRAINER: "trainer",
+  /** { finished }: training paused (asked, one episode stepped, or every episode trained). */
+  PAUSED: "paused",
+  /** { kind, termination, steps, results }: a watch, race or drive ended; `results` ranks the cars. */
+  RACE_OVER: "race-over",
+  /** { progress }: the share of the evaluation done. */
+  EVAL_PROGRESS: "eval-progress",
+  /** { report }: the EvalReport (Table V metrics and the Fig. 4 bins). */
+  EVAL_DONE: "eval-done",
+  /** { purpose, json }: the agent file SAVE asked for. */
+  AGENT: "agent",
+  /** { name, purpose, json, info }: an agent file INSPECT accepted, with its summary. */
+  INSPECTED: "inspected",
+  /** { context, message, fatal }: `context` is the command or mode that failed, or STARTUP; `fatal`: the instance trapped. */
+  ERROR: "error",
+});
+
+/** What an agent file is saved for (COMMAND.SAVE, EVENT.AGENT) or inspected for (COMMAND.INSPECT). */
+export const PURPOSE = Object.freeze({
+  /** Kept in localStorage as "last trained here". */
+  STORE: "store",
+  /** Offered to the person as a file. */
+  DOWNLOAD: "download",
+  /** Uploaded by the person, to drive. */
+  LOAD: "load",
+});
+
+/** EVENT.ERROR's context when the worker could not load the facade at all. */
+export const STARTUP = "start";
