@@ -1,10 +1,10 @@
-// All of the playground's UI state, as in TensorFlow Playground's state.ts: controls and views
-// read and write this state, never each other. Two stores: the settings (`createStore`), which a
-// link reproduces through the URL hash, and the run (`createRunStore`): what the worker is doing,
-// the logs, agents, track and frame on screen, which no link carries. Method-dependent defaults
-// (speed caps, stage switch, ensemble size, net settings) come from the Rust presets
-// (`presetConfig`), so no number of the paper is repeated here; the hash only carries what
-// differs from them.
+// All of the playground's UI state, as in TensorFlow Playground's state.ts: controls read and
+// write this state, views draw from it, and neither talks to another. Two stores: the settings
+// (`createStore`), which a link reproduces through the URL hash, and the run (`createRunStore`):
+// what the worker is doing, the logs, agents, track and frame on screen, which no link carries.
+// Method-dependent defaults (speed caps, stage switch, ensemble size, net settings) come from the
+// Rust presets (`presetConfig`), so no number of the paper is repeated here; the hash only
+// carries what differs from them.
 
 /** The methods of Table V and our laps recipe, with our own two or three sentences on each. */
 export const METHODS = {
