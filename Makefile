@@ -3,7 +3,7 @@
 #   make serve [PORT=8080]   install what is missing, build the wasm (release), serve www/
 #   make test                the same setup plus Chromium, then cargo test, wasm tests on node, e2e
 #   make package             the npm package in pkg/, fields shaped by pkg-config/
-#   make bench | bench-wasm | bench-browser | bench-laps | fmt | lint
+#   make bench | bench-wasm | bench-browser | bench-laps | bench-python | fmt | lint
 #
 # Every install step checks what is already there (exact versions where a version matters) and
 # does nothing when it is, so a re-run goes straight to building and testing.
@@ -33,7 +33,7 @@ NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
         setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e \
-        test-package
+        test-package setup-python test-python bench-python
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -92,7 +92,7 @@ serve: wasm
 # ---------------------------------------------------------------------------------------------
 # Tests: native (test profile, no lto), wasm on node, then the page in headless Chromium.
 
-test: setup setup-chromium test-native test-wasm-node test-e2e test-package
+test: setup setup-chromium test-native test-wasm-node test-e2e test-package test-python
 
 test-native:
 	cargo test
@@ -142,6 +142,32 @@ bench-browser: wasm setup-npm setup-chromium
 # Evaluate the agent trained here on 100 tracks; one JSON line (laps completed, gym score, rates).
 bench-laps: wasm setup-npm setup-chromium
 	node tests/bench/laps.mjs 5
+
+# ---------------------------------------------------------------------------------------------
+# Python: the Gymnasium binding (python/), built by maturin into a virtual environment.
+
+VENV := .venv
+PY_STAMP := $(VENV)/.installed-$(shell cksum python/pyproject.toml | cut -d' ' -f1)
+
+setup-python: $(PY_STAMP)
+$(PY_STAMP): python/pyproject.toml
+	@echo '==> python virtual environment in $(VENV)'
+	python3 -m venv $(VENV) || { $(SUDO) apt-get install -y python3-venv && python3 -m venv $(VENV); }
+	$(VENV)/bin/pip install --quiet --disable-pip-version-check 'maturin>=1.5,<2' 'gymnasium>=1.0,<2' numpy pytest
+	@touch $@
+
+# The binding (a debug build is enough for the tests), then its pytest suite; the suite compares
+# tracks with the racer binary `cargo test` built.
+test-python: setup-python
+	cd python && VIRTUAL_ENV=$(CURDIR)/$(VENV) PATH=$(CURDIR)/$(VENV)/bin:$$PATH maturin develop --quiet
+	test -x target/debug/racer || cargo build --bin racer
+	$(VENV)/bin/python -m pytest -q python/tests
+
+# Steps per second from Python against gymnasium's own CarRacing-v3 (Box2D), one run.
+bench-python: setup-python
+	$(VENV)/bin/pip install --quiet --disable-pip-version-check 'gymnasium[box2d]>=1.0,<2'
+	cd python && VIRTUAL_ENV=$(CURDIR)/$(VENV) PATH=$(CURDIR)/$(VENV)/bin:$$PATH maturin develop --release --quiet
+	$(VENV)/bin/python python/bench.py
 
 fmt:
 	cargo fmt --all -- --check

@@ -122,22 +122,11 @@ class RacerVecEnv(gymnasium.vector.VectorEnv):
 
     def step(self, actions):
         a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 1, 3)
-        restarted = {}
-        for i in np.flatnonzero(self._ended):
-            restarted[i] = self._envs.reset(int(i), int(self._rng.integers(0, 2**62)))[0]
-            a[i] = 0.0
-        obs, rewards, terminated, truncated = self._envs.step(a) if not restarted or len(restarted) < self.num_envs \
-            else (None, None, None, None)
-        if obs is None:
-            obs = np.stack([restarted[i] for i in range(self.num_envs)])
-            rewards = np.zeros((self.num_envs, 1))
-            terminated = truncated = np.zeros(self.num_envs, dtype=bool)
-        obs = obs[:, 0]
-        rewards = rewards[:, 0].copy()
-        for i, first in restarted.items():
-            obs[i] = first
-            rewards[i] = 0.0
-            terminated[i] = truncated[i] = False
+        restart = self._ended.copy()
+        for i in np.flatnonzero(restart):
+            self._envs.reset(int(i), int(self._rng.integers(0, 2**62)))
+        obs, rewards, terminated, truncated = self._envs.step(a, restart.tolist())
+        obs, rewards = obs[:, 0], rewards[:, 0]
         self._ended = terminated | truncated
         return obs, rewards, terminated, truncated, {}
 

@@ -160,12 +160,16 @@ impl Envs {
     /// Steps every environment with `actions` of shape `[n_envs, num_cars, 3]` (steer in
     /// [−1, 1], gas and brake in [0, 1]). Returns `(observations, rewards [n_envs, num_cars],
     /// terminated [n_envs], truncated [n_envs])`. An environment whose episode has ended must be
-    /// reset before it is stepped again.
+    /// reset before it is stepped again. Environments marked in `skip` (a list of n_envs
+    /// booleans) are not stepped: their current observation comes back with reward 0 (a vector
+    /// env's next-step autoreset).
     #[allow(clippy::type_complexity)]
+    #[pyo3(signature = (actions, skip=None))]
     fn step(
         &mut self,
         py: Python<'_>,
         actions: PyReadonlyArray3<'_, f64>,
+        skip: Option<Vec<bool>>,
     ) -> PyResult<(PyObject, PyObject, PyObject, PyObject)> {
         let a = actions.as_array();
         let shape = a.shape();
@@ -179,8 +183,23 @@ impl Envs {
         let mut rewards = Vec::with_capacity(self.envs.len() * self.num_cars);
         let mut terminated = Vec::with_capacity(self.envs.len());
         let mut truncated = Vec::with_capacity(self.envs.len());
+        if let Some(mask) = &skip {
+            if mask.len() != self.envs.len() {
+                return Err(value_error(format!(
+                    "skip must have {} entries, got {}",
+                    self.envs.len(),
+                    mask.len()
+                )));
+            }
+        }
         let mut step_actions = Vec::with_capacity(self.num_cars);
         for (i, env) in self.envs.iter_mut().enumerate() {
+            if skip.as_ref().is_some_and(|m| m[i]) {
+                rewards.extend(std::iter::repeat_n(0.0, self.num_cars));
+                terminated.push(false);
+                truncated.push(false);
+                continue;
+            }
             step_actions.clear();
             for car in 0..self.num_cars {
                 let mut v = [0.0; 3];

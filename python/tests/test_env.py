@@ -1,0 +1,154 @@
+"""The Gymnasium environment: gymnasium's own checker, the spaces, terminated vs truncated,
+the tracks `racer track` describes, several cars, the vectorised step, and an agent file."""
+
+import json
+import os
+import pathlib
+import subprocess
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import ensemble_racer
+from ensemble_racer import Envs, RacerEnv, RacerVecEnv, load_agent
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def racer(*args):
+    """The native CLI (the build `cargo test` or `cargo build` made)."""
+    for build in ("debug", "release"):
+        binary = ROOT / "target" / build / "racer"
+        if binary.exists():
+            return subprocess.run([binary, *args], check=True, capture_output=True, text=True).stdout
+    pytest.skip("no racer binary: cargo build --bin racer")
+
+
+@pytest.mark.parametrize("env_id", ["EnsembleRacer-v0", "EnsembleRacerPixels-v0"])
+def test_gymnasiums_checker_passes(env_id):
+    check_env(gymnasium.make(env_id).unwrapped, skip_render_check=True)
+
+
+def test_spaces_are_what_gymnasium_declares_for_each_observation():
+    for observation, shape, dtype in [("paper", (7,), np.float32), ("lookahead", (15,), np.float32),
+                                      ("track", (34,), np.float32), ("pixels", (96, 96, 3), np.uint8)]:
+        env = RacerEnv(observation=observation)
+        assert env.observation_space.shape == shape and env.observation_space.dtype == dtype
+        obs, _ = env.reset(seed=1)
+        assert obs.shape == shape and obs.dtype == dtype
+        assert env.observation_space.contains(obs)
+    assert RacerEnv().action_space.shape == (3,)
+    np.testing.assert_array_equal(RacerEnv().action_space.low, [-1, 0, 0])
+
+
+def test_reset_with_a_seed_drives_the_track_racer_track_describes():
+    for seed in (0, 3, 41):
+        _, info = RacerEnv().reset(seed=seed)
+        track = json.loads(racer("track", "--seed", str(seed)))
+        assert info["tiles"] == track["tiles"]
+        assert info["length"] == track["length"]
+
+
+def test_the_same_seed_and_actions_give_the_same_episode():
+    def run():
+        env = RacerEnv()
+        obs, _ = env.reset(seed=5)
+        out = [obs]
+        for k in range(200):
+            obs, *_ = env.step([np.sin(k / 9), 0.6, 0.0])
+            out.append(obs)
+        return np.array(out)
+    np.testing.assert_array_equal(run(), run())
+
+
+def test_the_time_limit_truncates_and_the_grass_terminates():
+    env = RacerEnv(max_steps=5)
+    env.reset(seed=2)
+    for _ in range(4):
+        assert env.step([0, 0.5, 0])[2:4] == (False, False)
+    _, _, terminated, truncated, info = env.step([0, 0.5, 0])
+    assert (terminated, truncated, info["termination"]) == (False, True, "TimeLimit")
+    env = RacerEnv(grass_terminates=True)
+    env.reset(seed=2)
+    for _ in range(1000):
+        _, reward, terminated, truncated, info = env.step([1.0, 1.0, 0.0])
+        if terminated or truncated:
+            break
+    assert (terminated, truncated, info["termination"]) == (True, False, "Grass")
+    assert reward == -100
+
+
+def test_the_paper_rewards_and_the_speed_cap_are_options():
+    def drive(**options):
+        env = RacerEnv(**options)
+        env.reset(seed=4)
+        speeds, rewards = [], []
+        for _ in range(80):
+            obs, reward, *_ = env.step([0, 1, 0])
+            speeds.append(float(obs[6]))
+            rewards.append(reward)
+        return max(speeds), rewards
+    free, gym = drive()
+    capped, _ = drive(speed_cap=10.0)
+    # The gas is cut above the cap (the car still coasts past it a little).
+    assert capped < 20.0 < free, (capped, free)
+    _, f1 = drive(reward="f1")
+    _, f2 = drive(reward="f2")
+    assert f1 != gym and f2 != gym and f1 != f2
+
+
+def test_several_cars_share_a_track_with_a_car_axis():
+    env = RacerEnv(num_cars=3)
+    obs, _ = env.reset(seed=1)
+    assert obs.shape == (3, 7)
+    obs, rewards, *_ = env.step(np.tile([0, 0.5, 0], (3, 1)))
+    assert obs.shape == (3, 7) and rewards.shape == (3,)
+
+
+def test_the_vectorised_step_is_the_single_envs_step_and_resets_ended_envs():
+    vec = RacerVecEnv(4, max_steps=30)
+    obs, info = vec.reset(seed=10)
+    assert obs.shape == (4, 7)
+    singles = [RacerEnv(max_steps=30) for _ in range(4)]
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(env.reset(seed=10 + i)[0], obs[i])
+    for k in range(30):
+        actions = np.array([[np.cos(k + i), 0.5, 0.0] for i in range(4)])
+        obs, rewards, terminated, truncated, _ = vec.step(actions)
+        for i, env in enumerate(singles):
+            o, r, te, tr, _ = env.step(actions[i])
+            np.testing.assert_array_equal(o, obs[i])
+            assert r == rewards[i] and te == terminated[i] and tr == truncated[i]
+    assert truncated.all()
+    obs, rewards, terminated, truncated, _ = vec.step(np.zeros((4, 3)))
+    assert not truncated.any() and (rewards == 0).all(), "each ended env starts a new track"
+
+
+def test_bad_input_is_a_value_error_with_a_message():
+    env = RacerEnv()
+    env.reset(seed=0)
+    for action in ([2.0, 0, 0], [0, np.nan, 0], [0, 0, -1]):
+        with pytest.raises(ValueError, match="must be in"):
+            env.step(action)
+    with pytest.raises(ValueError, match="shape"):
+        Envs(2).step(np.zeros((1, 1, 3)))
+    for kwargs, match in [({"observation": "radar"}, "feature set"), ({"reward": "fast"}, "reward"),
+                          ({"speed_cap": -5.0}, "speed_cap"), ({"num_cars": 0}, "car")]:
+        with pytest.raises(ValueError, match=match):
+            RacerEnv(**kwargs)
+
+
+def test_an_agent_file_drives_a_lap_in_python():
+    agent = load_agent(ROOT / "www" / "agents" / "laps.json")
+    env = RacerEnv(observation=agent.features)
+    obs, _ = env.reset(seed=0)
+    score = 0.0
+    for _ in range(1000):
+        obs, reward, terminated, truncated, info = env.step(agent.act(obs))
+        score += reward
+        if terminated or truncated:
+            break
+    assert info["termination"] == "AllTilesVisited"
+    assert score > 900, score
