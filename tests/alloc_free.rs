@@ -10,7 +10,7 @@ use ensemble_racer::rl::ddpg::{Ddpg, DdpgConfig};
 use ensemble_racer::rl::ensemble::{Backbone, Ensemble, EnsembleConfig};
 use ensemble_racer::rl::replay::{Batch, ReplayBuffer};
 use ensemble_racer::rng::Rng;
-use ensemble_racer::train::{Method, TrainConfig, Training};
+use ensemble_racer::train::{Method, TrainConfig, Trainer};
 
 thread_local! {
     static ALLOCS: Cell<usize> = const { Cell::new(0) };
@@ -124,7 +124,7 @@ fn updates_and_steps_inside_an_episode_allocate_nothing() {
             cfg.policy.net.batch_size = 8;
             cfg.pixels.replay_capacity = 500;
         }
-        let mut t = Training::new(cfg).unwrap();
+        let mut t = Trainer::new(cfg).unwrap();
         for _ in 0..steps {
             t.run(1).unwrap();
         }

@@ -3,11 +3,10 @@
 
 use ensemble_racer::env::reward::{lap_position, progress_reward, ProgressWeights};
 use ensemble_racer::env::{Action, Env, EnvConfig, Termination};
-use ensemble_racer::train::agent::{Backbone, Method};
-use ensemble_racer::train::features::FeatureSet;
+use ensemble_racer::train::features::{observe, FeatureSet};
 use ensemble_racer::train::fingerprint::history_fingerprint;
+use ensemble_racer::train::preset::{Backbone, Method};
 use ensemble_racer::train::stages::StageReward;
-use ensemble_racer::train::trainer::observe;
 use ensemble_racer::train::{evaluate, AgentFile, Driver, EvalConfig, TrainConfig, Trainer};
 
 fn small() -> TrainConfig {

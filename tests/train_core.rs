@@ -1,7 +1,7 @@
 //! Integration tests of the learning core: configuration checks, the chunked trainer, agent files
 //! and evaluation.
 
-use ensemble_racer::train::agent::Method;
+use ensemble_racer::train::Method;
 use ensemble_racer::train::{
     evaluate, AgentFile, Driver, EvalConfig, TrainConfig, TrainError, Trainer,
 };

@@ -2,7 +2,7 @@
 //! training episodes run, the learning curve moves, and an agent file round-trips exactly.
 #![cfg(target_arch = "wasm32")]
 
-use ensemble_racer::train::agent::Method;
+use ensemble_racer::train::Method;
 use ensemble_racer::train::{AgentFile, TrainConfig, Trainer};
 use wasm_bindgen_test::wasm_bindgen_test;
 

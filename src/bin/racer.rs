@@ -22,7 +22,7 @@ use ensemble_racer::train::features::FeatureSet;
 use ensemble_racer::train::schema::{self, FIELDS};
 use ensemble_racer::train::stages::cap_warning;
 use ensemble_racer::train::{
-    evaluate, AgentFile, Driver, EpisodeLog, EvalConfig, Method, TrainConfig, Training,
+    evaluate, AgentFile, Driver, EpisodeLog, EvalConfig, Method, TrainConfig, Trainer,
 };
 
 /// What a command ends with when it does not succeed: a usage or input error (exit 2) or a
@@ -435,14 +435,14 @@ fn train_config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
     } else if partial.get("track_seed").is_none() {
         partial["track_seed"] = seed.wrapping_add(1).into();
     }
-    if let Some(b) = value::<ensemble_racer::train::agent::Backbone>(m, "backbone")? {
+    if let Some(b) = value::<ensemble_racer::train::preset::Backbone>(m, "backbone")? {
         schema::set_at(
             &mut partial,
             &["policy", "backbone"],
             serde_json::to_value(b)?,
         );
     }
-    if let Some(w) = value::<ensemble_racer::train::agent::EnsembleWeights>(m, "ensemble-weights")?
+    if let Some(w) = value::<ensemble_racer::train::preset::EnsembleWeights>(m, "ensemble-weights")?
     {
         schema::set_at(
             &mut partial,
@@ -474,7 +474,7 @@ fn train_config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
 
 /// A note on stderr for each speed cap too slow to finish a lap of the first training track.
 fn warn_about_caps(cfg: &TrainConfig) {
-    let seed = ensemble_racer::train::trainer::train_track_seed(cfg.track_seed, 0);
+    let seed = ensemble_racer::train::episode::train_track_seed(cfg.track_seed, 0);
     let length = Track::generate(seed).length_m();
     for (name, cap) in [
         ("--speed-cap", cfg.stages.speed_cap),
@@ -546,9 +546,9 @@ fn cmd_train(m: &ArgMatches) -> Result<(), CliError> {
         Some(path) => {
             let text = read_bounded(&path, "--init")?;
             let (file, policy) = AgentFile::from_json(&text)?;
-            Training::from_agent(cfg, &file, policy)?
+            Trainer::from_agent(cfg, &file, policy)?
         }
-        None => Training::new(cfg)?,
+        None => Trainer::new(cfg)?,
     };
     let mut keeper = match m.get_one::<String>("keep-best") {
         Some(_) => {
@@ -720,7 +720,7 @@ fn cmd_table5(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
         "episodes",
         400,
         1,
-        ensemble_racer::train::training::MAX_EPISODES as u64 / 3,
+        ensemble_racer::train::preset::MAX_EPISODES as u64 / 3,
     )? as u32;
     let eval = EvalConfig {
         episodes: count(m, "eval-episodes", 100, 1, 100_000)? as u32,

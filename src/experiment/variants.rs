@@ -1,12 +1,12 @@
 //! The rows of Table V: each method with its settings ([`Variant`]), and one training seed of
 //! one row trained and evaluated ([`train_and_evaluate`]) into a [`Run`].
 
-use crate::train::agent::{Backbone, EnsembleWeights, Method};
 use crate::train::checkpoint::{train_to_end, BestKeeper, DEFAULT_VALIDATION_SEED};
 use crate::train::eval::Driver;
 use crate::train::features::FeatureSet;
+use crate::train::preset::{Backbone, EnsembleWeights, Method};
 use crate::train::{
-    evaluate, EpisodeLog, EvalConfig, EvalReport, Policy, TrainConfig, TrainError, Training,
+    evaluate, EpisodeLog, EvalConfig, EvalReport, Policy, TrainConfig, TrainError, Trainer,
 };
 
 /// One row of the table: a method and its settings.
@@ -171,7 +171,7 @@ pub fn train_and_evaluate(
 ) -> Result<Run, TrainError> {
     let cfg = run_config(variant, seed);
     let start = now();
-    let mut trainer = Training::new(cfg.clone())?;
+    let mut trainer = Trainer::new(cfg.clone())?;
     let mut keeper = match variant.keep_best {
         Some(k) => Some(BestKeeper::new(k.every, k.episodes, k.seed_start)?),
         None => None,

@@ -1,165 +1,26 @@
-//! Agents: the learner behind a method (one DDPG/TD3 pair or an ensemble), and the versioned
-//! JSON agent file shared by the CLI and the browser.
+//! The agent's learner: [`Policy`], the DDPG or TD3 pair, the ensemble or the CNN baseline
+//! behind a method, how it acts (with exploration noise while training) and learns, and its
+//! weights as agent files store them ([`PolicyWeights`]; the file itself is
+//! [`crate::train::agent_file`]).
 
-use serde::{Deserialize, Serialize};
-
-use super::features::Normalisation;
-use super::trainer::{EpisodeLog, TrainConfig};
+use super::preset::{Backbone, EnsembleWeights, Method, PolicyConfig, MAX_ENSEMBLE};
 use super::TrainError;
 use crate::rl::cnn_ddpg::CnnDdpg;
 use crate::rl::ensemble::{Backbone as EnsembleBackbone, Ensemble, EnsembleConfig};
 use crate::rl::noise::OrnsteinUhlenbeck;
+use crate::rl::pixel_replay::PixelBatch;
 use crate::rl::td3::{Td3, Td3Config};
-use crate::rl::{Batch, Ddpg, DdpgConfig, UpdateStats};
+use crate::rl::{Batch, Ddpg, UpdateStats};
 use crate::rng::Rng;
+use serde::{Deserialize, Serialize};
 
-/// The methods of the paper's Table V, and the project's own lap-driving recipe.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// Sensor-net DDPG baseline (§III-A).
-    Sensor,
-    /// Sensor net + crash replay + speed cap (§III-B).
-    Bootstrap,
-    /// Bootstrapping + two reward stages (§III-C).
-    Multistage,
-    /// Bootstrapping + MADDPG-style ensemble (§III-D).
-    Ensemble,
-    /// CNN baseline on pixels (§III-A, Tables I–II).
-    Cnn,
-    /// The project's lap-driving recipe (not the paper's; docs/methods.md): TD3 on the track
-    /// features with gym's own reward.
-    Laps,
-}
-
-impl Method {
-    /// Every method, in Table V order, then the laps recipe.
-    pub const ALL: [Method; 6] = [
-        Method::Cnn,
-        Method::Sensor,
-        Method::Bootstrap,
-        Method::Multistage,
-        Method::Ensemble,
-        Method::Laps,
-    ];
-
-    /// The name used on the command line and in files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Sensor => "sensor",
-            Method::Bootstrap => "bootstrap",
-            Method::Multistage => "multistage",
-            Method::Ensemble => "ensemble",
-            Method::Cnn => "cnn",
-            Method::Laps => "laps",
-        }
-    }
-}
-
-impl std::str::FromStr for Method {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Method::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
-                format!(
-                    "unknown method '{}' (expected one of {})",
-                    super::config::excerpt(s),
-                    names.join(", ")
-                )
-            })
-    }
-}
-
-/// The learning algorithm under every method.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Backbone {
-    /// DDPG, the paper's choice.
-    Ddpg,
-    /// TD3 (twin critics, target smoothing, delayed actor): the paper's §VII question 1.
-    Td3,
-}
-
-impl std::str::FromStr for Backbone {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "ddpg" => Ok(Backbone::Ddpg),
-            "td3" => Ok(Backbone::Td3),
-            _ => Err(format!(
-                "unknown backbone '{}' (expected ddpg or td3)",
-                super::config::excerpt(s)
-            )),
-        }
-    }
-}
-
-/// How the ensemble combines its members' actions.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum EnsembleWeights {
-    /// The paper's plain mean.
-    Mean,
-    /// Softmax weights trained to maximise the critics' value (§VII question 2).
-    Learned,
-}
-
-impl std::str::FromStr for EnsembleWeights {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "mean" => Ok(EnsembleWeights::Mean),
-            "learned" => Ok(EnsembleWeights::Learned),
-            _ => Err(format!(
-                "unknown ensemble weights '{}' (expected mean or learned)",
-                super::config::excerpt(s)
-            )),
-        }
-    }
-}
-
-/// Largest ensemble.
-pub const MAX_ENSEMBLE: usize = 8;
-
-/// The learner's settings.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-pub struct PolicyConfig {
-    /// DDPG or TD3.
-    pub backbone: Backbone,
-    /// Members of the ensemble method (1–8; the other methods use one).
-    pub ensemble_size: usize,
-    /// Plain mean or learned weights.
-    pub ensemble_weights: EnsembleWeights,
-    /// Net sizes, learning rates, γ, τ, batch, buffer.
-    pub net: DdpgConfig,
-}
-
-impl Default for PolicyConfig {
-    fn default() -> Self {
-        PolicyConfig {
-            backbone: Backbone::Ddpg,
-            ensemble_size: 5,
-            ensemble_weights: EnsembleWeights::Mean,
-            net: DdpgConfig::default(),
-        }
-    }
-}
-
-impl PolicyConfig {
-    /// Rejects an ensemble size outside 1–8 and bad net settings.
-    pub fn validate(&self, _method: Method) -> Result<(), String> {
-        if !(1..=MAX_ENSEMBLE).contains(&self.ensemble_size) {
-            return Err(format!(
-                "ensemble size must be 1 to {MAX_ENSEMBLE}, got {}",
-                self.ensemble_size
-            ));
-        }
-        self.net.validate().map_err(|e| e.to_string())
-    }
+/// What a policy acts on.
+#[derive(Clone, Copy, Debug)]
+pub enum Observation<'a> {
+    /// The normalised state vector (every method but the CNN).
+    State(&'a [f32]),
+    /// The 84×96×3 frame (the CNN baseline).
+    Frame(&'a [u8]),
 }
 
 /// The learner behind an agent. (Variants differ in size; there is one per agent, so boxing
@@ -320,12 +181,12 @@ impl Policy {
         self.combine(&members[..2 * k])
     }
 
-    /// The exploring action the car executes: every member's action plus its own noise, then
-    /// combined. `replay_row` receives what the replay buffer stores for it (the action itself,
-    /// or every member's noisy action and the executed mean for the ensemble).
+    /// The exploring action the car executes: every member's action on `seen` plus its own
+    /// noise, then combined. `replay_row` receives what the replay buffer stores for it (the
+    /// action itself, or every member's noisy action and the executed mean for the ensemble).
     pub fn act_explore(
         &mut self,
-        state: &[f32],
+        seen: Observation<'_>,
         noise: &mut [OrnsteinUhlenbeck],
         rng: &mut Rng,
         replay_row: &mut [f32],
@@ -333,7 +194,13 @@ impl Policy {
         let mut members = [0.0f32; 2 * MAX_ENSEMBLE];
         let k = self.members();
         let members = &mut members[..2 * k];
-        self.member_actions(state, members)?;
+        match (&mut *self, seen) {
+            (Policy::Cnn(cnn), Observation::Frame(frame)) => {
+                members.copy_from_slice(&cnn.act(frame)?)
+            }
+            (_, Observation::Frame(_)) => return Err(states_only()),
+            (policy, Observation::State(state)) => policy.member_actions(state, members)?,
+        }
         for (a, process) in members.chunks_exact_mut(2).zip(noise.iter_mut()) {
             let mut n = [0.0f32; 2];
             process.sample(rng, &mut n);
@@ -349,7 +216,7 @@ impl Policy {
         Ok(executed)
     }
 
-    /// One gradient update.
+    /// One gradient update on a batch of state vectors.
     pub fn update(&mut self, batch: &Batch) -> Result<UpdateStats, TrainError> {
         Ok(match self {
             Policy::Ddpg(d) => d.update(batch)?,
@@ -357,6 +224,14 @@ impl Policy {
             Policy::Ensemble(e) => e.update(batch)?,
             Policy::Cnn(_) => return Err(frames_only()),
         })
+    }
+
+    /// One gradient update of the CNN baseline on a batch of frames.
+    pub fn update_on_frames(&mut self, batch: &PixelBatch) -> Result<UpdateStats, TrainError> {
+        match self {
+            Policy::Cnn(cnn) => Ok(cnn.update(batch)?),
+            _ => Err(states_only()),
+        }
     }
 
     /// Per-member weights of the combined action (1 for a single learner).
@@ -390,156 +265,10 @@ impl Policy {
 
 /// The error for asking the CNN learner about state vectors.
 fn frames_only() -> TrainError {
-    TrainError::Config("the CNN baseline acts on frames: use Driver or PixelTrainer".into())
+    TrainError::Config("the CNN baseline acts on frames: use Driver or Trainer".into())
 }
 
-/// What the file says about the run that produced it.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct TrainingSummary {
-    /// Episodes trained.
-    pub episodes: u32,
-    /// Env steps taken.
-    pub steps: u64,
-    /// Gradient updates made.
-    pub updates: u64,
-    /// Mean stage reward of the last (up to) 20 episodes.
-    pub last20_stage_reward: f64,
-    /// Mean episode length of the last (up to) 20 episodes.
-    pub last20_length: f64,
-    /// Mean gym score of the last (up to) 20 episodes.
-    pub last20_gym_score: f64,
-    /// Evaluation metrics, when the file was evaluated after training.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub evaluation: Option<super::eval::EvalReport>,
-}
-
-impl TrainingSummary {
-    /// Summarises a run's history.
-    pub fn from_history(history: &[EpisodeLog], steps: u64, updates: u64) -> TrainingSummary {
-        let tail = &history[history.len().saturating_sub(20)..];
-        let mean = |f: &dyn Fn(&EpisodeLog) -> f64| {
-            if tail.is_empty() {
-                0.0
-            } else {
-                tail.iter().map(f).sum::<f64>() / tail.len() as f64
-            }
-        };
-        TrainingSummary {
-            episodes: history.len() as u32,
-            steps,
-            updates,
-            last20_stage_reward: mean(&|l| l.stage_reward),
-            last20_length: mean(&|l| l.length as f64),
-            last20_gym_score: mean(&|l| l.gym_score),
-            evaluation: None,
-        }
-    }
-}
-
-/// Identifies our agent files.
-pub const AGENT_FORMAT: &str = "ensemble-racer-agent";
-/// The agent file version this build reads and writes.
-pub const AGENT_VERSION: u32 = 1;
-
-/// A saved agent: everything needed to drive exactly as it did after training.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct AgentFile {
-    /// Always [`AGENT_FORMAT`].
-    pub format: String,
-    /// Always [`AGENT_VERSION`] for files this build writes.
-    pub version: u32,
-    /// The training configuration (method, features, stages, …).
-    pub config: TrainConfig,
-    /// Feature normalisation the nets were trained with.
-    pub normalisation: Normalisation,
-    /// The learner's weights.
-    pub weights: PolicyWeights,
-    /// How it was trained.
-    pub summary: TrainingSummary,
-}
-
-impl AgentFile {
-    /// Wraps a trained learner.
-    pub fn new(
-        config: TrainConfig,
-        normalisation: Normalisation,
-        weights: PolicyWeights,
-        summary: TrainingSummary,
-    ) -> AgentFile {
-        AgentFile {
-            format: AGENT_FORMAT.into(),
-            version: AGENT_VERSION,
-            config,
-            normalisation,
-            weights,
-            summary,
-        }
-    }
-
-    /// Serialises to JSON.
-    pub fn to_json(&self) -> Result<String, TrainError> {
-        serde_json::to_string(self).map_err(|e| TrainError::AgentFile(e.to_string()))
-    }
-
-    /// Parses and checks a file: format, version, configuration, normalisation and every
-    /// weight shape. Any mismatch is an error naming what is wrong.
-    pub fn from_json(json: &str) -> Result<(AgentFile, Policy), TrainError> {
-        let max = super::config::MAX_JSON_BYTES;
-        if json.len() > max {
-            return Err(TrainError::AgentFile(format!(
-                "{} bytes is longer than the {max} an agent file may be",
-                json.len()
-            )));
-        }
-        let value: serde_json::Value = serde_json::from_str(json)
-            .map_err(|e| TrainError::AgentFile(format!("not valid JSON: {e}")))?;
-        let format = value.get("format").and_then(|f| f.as_str());
-        if format != Some(AGENT_FORMAT) {
-            return Err(TrainError::AgentFile(format!(
-                "not an ensemble-racer agent (format is {:?}, expected \"{AGENT_FORMAT}\")",
-                format.unwrap_or("missing")
-            )));
-        }
-        match value.get("version") {
-            Some(v) if v.as_u64() == Some(AGENT_VERSION as u64) => {}
-            Some(v) if v.as_u64().is_some() => {
-                return Err(TrainError::AgentFile(format!(
-                    "agent file version {v} is not supported (this build reads version {AGENT_VERSION})"
-                )))
-            }
-            Some(v) => {
-                return Err(TrainError::AgentFile(format!(
-                    "agent file version must be a whole number, got {}",
-                    super::config::excerpt(&v.to_string())
-                )))
-            }
-            None => {
-                return Err(TrainError::AgentFile(format!(
-                    "agent file version is missing (this build reads version {AGENT_VERSION})"
-                )))
-            }
-        }
-        let file: AgentFile = serde_path_to_error::deserialize(value).map_err(|e| {
-            TrainError::AgentFile(format!("malformed agent file: {}: {}", e.path(), e.inner()))
-        })?;
-        file.config.validate()?;
-        file.normalisation
-            .validate(file.config.features)
-            .map_err(TrainError::AgentFile)?;
-        file.weights
-            .check_fits(file.config.method, &file.config.policy)
-            .map_err(TrainError::AgentFile)?;
-        if !matches!(file.weights, PolicyWeights::Cnn(_))
-            && file.weights.state_dim() != file.config.features.dim()
-        {
-            return Err(TrainError::AgentFile(format!(
-                "the nets take {} state inputs but the {:?} feature set has {}",
-                file.weights.state_dim(),
-                file.config.features,
-                file.config.features.dim()
-            )));
-        }
-        let policy = Policy::from_weights(&file.weights)?;
-        Ok((file, policy))
-    }
+/// The error for giving a state-vector learner a frame.
+fn states_only() -> TrainError {
+    TrainError::Config("only the CNN baseline acts on frames; the other methods take states".into())
 }

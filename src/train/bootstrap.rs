@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::rl::pixel_replay::PixelReplay;
 use crate::rl::ReplayBuffer;
 
 /// How much of a crash is replayed.
@@ -34,9 +35,9 @@ impl CrashReplay {
         }
     }
 
-    /// Re-inserts the crash's last ticks, never reaching back into the previous episode
-    /// (`episode_len` bounds it). Returns how many transitions were added.
-    pub fn apply(&self, replay: &mut ReplayBuffer, episode_len: usize) -> usize {
+    /// Re-inserts the crash's last transitions, never reaching back into the previous episode
+    /// (`episode_len`, the transitions it stored, bounds them). Returns how many were added.
+    pub fn apply(&self, replay: &mut dyn RecentCopies, episode_len: usize) -> usize {
         let n = self.crash_replay_ticks.min(episode_len);
         if n == 0 {
             return 0;
@@ -44,6 +45,25 @@ impl CrashReplay {
         (0..self.crash_replay_copies)
             .map(|_| replay.duplicate_recent(n))
             .sum()
+    }
+}
+
+/// A replay that can store its most recent transitions once more: the state-vector replay, and
+/// the pixel replay (which copies frame handles, not frames).
+pub trait RecentCopies {
+    /// Pushes the `n` most recent transitions again, oldest first; returns how many were added.
+    fn duplicate_recent(&mut self, n: usize) -> usize;
+}
+
+impl RecentCopies for ReplayBuffer {
+    fn duplicate_recent(&mut self, n: usize) -> usize {
+        ReplayBuffer::duplicate_recent(self, n)
+    }
+}
+
+impl RecentCopies for PixelReplay {
+    fn duplicate_recent(&mut self, n: usize) -> usize {
+        PixelReplay::duplicate_recent(self, n)
     }
 }
 

@@ -7,10 +7,10 @@
 //! report) and from training tracks (≥ 2^63). Validation drives as gym evaluates: no grass
 //! termination, the 1000-tick limit.
 
-use super::agent::AgentFile;
+use super::agent_file::AgentFile;
+use super::episode::EpisodeLog;
 use super::eval::{evaluate, EvalConfig};
-use super::trainer::EpisodeLog;
-use super::training::Training;
+use super::trainer::Trainer;
 use super::TrainError;
 use serde::Serialize;
 
@@ -63,7 +63,7 @@ impl BestKeeper {
     /// this is a validation point (every `every` episodes, and when training has finished).
     pub fn episode_ended(
         &mut self,
-        training: &Training,
+        training: &Trainer,
     ) -> Result<Option<&ValidationPoint>, TrainError> {
         let done = training.episodes_done();
         let due = done.is_multiple_of(self.every) || training.finished();
@@ -76,7 +76,7 @@ impl BestKeeper {
     /// Validates the learner as it is now, whatever the episode count: before training, this
     /// makes a run that continues an agent (`--init`) keep the agent it started from unless
     /// training beats it.
-    pub fn validate(&mut self, training: &Training) -> Result<&ValidationPoint, TrainError> {
+    pub fn validate(&mut self, training: &Trainer) -> Result<&ValidationPoint, TrainError> {
         let done = training.episodes_done();
         let mut driver = training.driver()?;
         let report = evaluate(&mut driver, &self.eval)?;
@@ -118,9 +118,9 @@ impl BestKeeper {
 /// end, so the learner is validated exactly as that episode left it (the chunk of steps changes
 /// nothing else). `racer train --keep-best` and `racer table5`'s laps row both train this way.
 pub fn train_to_end<E: From<TrainError>>(
-    training: &mut Training,
+    training: &mut Trainer,
     mut keeper: Option<&mut BestKeeper>,
-    mut on_episode: impl FnMut(&Training, &EpisodeLog, Option<&ValidationPoint>) -> Result<(), E>,
+    mut on_episode: impl FnMut(&Trainer, &EpisodeLog, Option<&ValidationPoint>) -> Result<(), E>,
 ) -> Result<(), E> {
     let chunk = if keeper.is_some() { 1 } else { 1000 };
     while !training.finished() {
@@ -138,22 +138,22 @@ pub fn train_to_end<E: From<TrainError>>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::agent::Method;
     use crate::train::eval::Driver;
-    use crate::train::trainer::TrainConfig;
+    use crate::train::preset::Method;
+    use crate::train::preset::TrainConfig;
 
-    fn short_run(episodes: u32) -> Training {
+    fn short_run(episodes: u32) -> Trainer {
         let mut cfg = TrainConfig::preset(Method::Sensor);
         cfg.episodes = episodes;
         cfg.max_steps = 60;
         cfg.warmup_steps = 20;
         cfg.seed = 3;
         cfg.track_seed = 4;
-        Training::new(cfg).unwrap()
+        Trainer::new(cfg).unwrap()
     }
 
     /// Steps `t` one tick at a time, calling the keeper whenever an episode ends.
-    fn train_with(t: &mut Training, keeper: &mut BestKeeper) {
+    fn train_with(t: &mut Trainer, keeper: &mut BestKeeper) {
         while !t.finished() {
             if !t.run(1).unwrap().is_empty() {
                 keeper.episode_ended(t).unwrap();

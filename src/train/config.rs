@@ -8,8 +8,7 @@
 
 use serde_json::Value;
 
-use super::agent::Method;
-use super::trainer::TrainConfig;
+use super::preset::{Backbone, Method, TrainConfig};
 use super::TrainError;
 use crate::rl::pixel_replay::PixelReplay;
 
@@ -84,7 +83,7 @@ pub fn memory_estimate(cfg: &TrainConfig) -> MemoryEstimate {
         &net.critic_joint_hidden,
         1,
     ));
-    let critics = if cfg.policy.backbone == super::agent::Backbone::Td3 {
+    let critics = if cfg.policy.backbone == Backbone::Td3 {
         2
     } else {
         1

@@ -7,11 +7,11 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::agent::{AgentFile, Policy};
-use super::features::{to_env_action, FeatureSet, Normalisation};
+use super::agent::Policy;
+use super::agent_file::AgentFile;
+use super::features::{observe, to_env_action, FeatureSet, Normalisation};
 use super::insight::Insight;
 use super::pixels::PixelObserver;
-use super::trainer::observe;
 use super::TrainError;
 use crate::env::reward::{f1, F1Weights};
 use crate::env::{Action, Env, EnvConfig, Termination};

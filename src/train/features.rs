@@ -1,11 +1,13 @@
-//! What the nets see and what their outputs do: the normalised state features (the paper's 7
-//! sensors, optionally with lookahead sensors that are *not* in the paper) and the mapping from
-//! the actor's two outputs to the environment's [steer, gas, brake].
+//! What the nets see and what their outputs do: the state features (the paper's 7 sensors,
+//! optionally with lookahead sensors that are *not* in the paper), read from the env by
+//! [`observe`] and normalised by [`Normalisation`], and the mapping from the actor's two outputs
+//! to the environment's [steer, gas, brake].
 
 use serde::{Deserialize, Serialize};
 
 use crate::env::consts::{TRACK_WIDTH, VELOCITY_HEADING_MIN_SPEED};
-use crate::env::Action;
+use crate::env::sensors::Lookahead;
+use crate::env::{Action, Env};
 
 /// Which sensors feed the nets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -150,6 +152,40 @@ impl Normalisation {
     pub fn apply(&self, raw: &[f32], out: &mut [f32]) {
         for (((o, x), off), s) in out.iter_mut().zip(raw).zip(&self.offset).zip(&self.scale) {
             *o = (x - off) * s;
+        }
+    }
+}
+
+/// Raw (unnormalised) features of car `car` into `out`.
+pub fn observe(env: &Env, car: usize, features: FeatureSet, out: &mut [f32]) {
+    let s = env.sensors(car);
+    out[..7].copy_from_slice(&s.to_array());
+    // The paper's car_angle is a global heading in [0, 2π); wrapped to (−π, π] it is continuous
+    // around north, which f1 also assumes.
+    out[0] = wrap_pi(s.car_angle) as f32;
+    let write_pairs = |out: &mut [f32], ahead: &[Lookahead]| {
+        for (pair, l) in out.chunks_exact_mut(2).zip(ahead) {
+            pair[0] = l.heading_change as f32;
+            pair[1] = l.lateral_m as f32;
+        }
+    };
+    match features {
+        FeatureSet::Paper => {}
+        FeatureSet::Lookahead => {
+            let ahead = s.lookahead(env.track(), &LOOKAHEAD_DISTANCES_M);
+            write_pairs(&mut out[7..], &ahead);
+        }
+        FeatureSet::Track => {
+            let car = env.car(car);
+            let (sin, cos) = (libm::sin(s.hull_angle), libm::cos(s.hull_angle));
+            let v = car.velocity();
+            // The car frame of Sensors::lookahead: forward (−sin, cos), right (cos, sin).
+            out[7] = (-v.x * sin + v.y * cos) as f32;
+            out[8] = (v.x * cos + v.y * sin) as f32;
+            out[9] = car.angular_velocity() as f32;
+            let m = 7 + MOTION_FEATURES;
+            let ahead = s.lookahead(env.track(), &TRACK_LOOKAHEAD_DISTANCES_M);
+            write_pairs(&mut out[m..], &ahead);
         }
     }
 }

@@ -3,9 +3,9 @@
 //! tests on node and the page in Chromium (`referenceRuns()`) all assert the same values, so a
 //! change in the env, the nets, a learner or the trainer that changes behaviour anywhere shows.
 
-use super::agent::{Backbone, EnsembleWeights, Method};
 use super::features::FeatureSet;
-use super::{EpisodeLog, TrainConfig, TrainError, Training};
+use super::preset::{Backbone, EnsembleWeights, Method};
+use super::{EpisodeLog, TrainConfig, TrainError, Trainer};
 
 /// FNV-1a over the bit patterns of every episode's stage reward, gym score and length: a
 /// fingerprint of a whole training run.
@@ -86,7 +86,7 @@ pub fn reference_config(name: &str) -> Option<TrainConfig> {
 pub fn reference_fingerprint(name: &str) -> Result<u64, TrainError> {
     let cfg = reference_config(name)
         .ok_or_else(|| TrainError::Config(format!("no reference run '{name}'")))?;
-    let mut t = Training::new(cfg)?;
+    let mut t = Trainer::new(cfg)?;
     while !t.finished() {
         t.run(1000)?;
     }

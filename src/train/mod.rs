@@ -1,24 +1,30 @@
-//! Training and evaluation: the episode loop, the paper's stages and bootstrapping, evaluation
-//! with the Table V metrics and the Fig. 4 state→action bins, and agent files.
+//! Training and evaluation: one episode loop for every method, the paper's stages and
+//! bootstrapping, evaluation with the Table V metrics and the Fig. 4 state→action bins, and
+//! agent files.
 
 pub mod agent;
+pub mod agent_file;
 pub mod bootstrap;
 pub mod checkpoint;
 pub mod config;
+pub mod episode;
 pub mod eval;
 pub mod features;
 pub mod fingerprint;
 pub mod insight;
 pub mod pixels;
+pub mod preset;
 pub mod schema;
+mod senses;
 pub mod stages;
 pub mod trainer;
-pub mod training;
 
-pub use agent::{AgentFile, Method, Policy};
+pub use agent::Policy;
+pub use agent_file::AgentFile;
+pub use episode::EpisodeLog;
 pub use eval::{evaluate, Driver, EvalConfig, EvalReport, Evaluator};
-pub use trainer::{EpisodeLog, TrainConfig, Trainer};
-pub use training::Training;
+pub use preset::{Method, TrainConfig};
+pub use trainer::Trainer;
 
 use crate::env::EnvError;
 use crate::nn::NnError;

@@ -81,7 +81,7 @@ pub const FIELDS: &[FieldSpec] = &[
         &["episodes"],
         "How many training episodes to run.",
         "",
-        (1.0, super::training::MAX_EPISODES as f64),
+        (1.0, super::preset::MAX_EPISODES as f64),
     )),
     int(field(
         "trainSeed",
@@ -97,7 +97,7 @@ pub const FIELDS: &[FieldSpec] = &[
         &["policy", "ensemble_size"],
         "Number of actors in the ensemble method.",
         "",
-        (1.0, super::agent::MAX_ENSEMBLE as f64),
+        (1.0, super::preset::MAX_ENSEMBLE as f64),
     )),
     live(optional(field(
         "speedCap",
@@ -121,7 +121,7 @@ pub const FIELDS: &[FieldSpec] = &[
         &["stages", "stage_switch"],
         "First episode trained on f2; 0 means a single stage. Must be below the episode count.",
         "",
-        (0.0, super::training::MAX_EPISODES as f64),
+        (0.0, super::preset::MAX_EPISODES as f64),
     )))),
     live(field(
         "f1Speed",

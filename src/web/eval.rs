@@ -12,11 +12,11 @@ use crate::train::{AgentFile, Driver, EvalConfig, Evaluator, Method, Policy};
 #[derive(Serialize)]
 struct AgentInfo {
     method: Method,
-    backbone: crate::train::agent::Backbone,
+    backbone: crate::train::preset::Backbone,
     members: usize,
     features: crate::train::features::FeatureSet,
     speed_cap: Option<f64>,
-    summary: crate::train::agent::TrainingSummary,
+    summary: crate::train::agent_file::TrainingSummary,
 }
 
 fn info(file: &AgentFile, policy: &Policy) -> AgentInfo {

@@ -6,9 +6,8 @@
 
 use crate::env::raster::crop_scene;
 use crate::env::Env;
-use crate::train::agent::MAX_ENSEMBLE;
-use crate::train::features::{FeatureSet, Normalisation};
-use crate::train::trainer::observe;
+use crate::train::features::{observe, FeatureSet, Normalisation};
+use crate::train::preset::MAX_ENSEMBLE;
 use crate::train::{Policy, TrainError};
 
 /// Names of the per-car entries, in buffer order, with units. Member actions follow as
@@ -142,7 +141,7 @@ impl CarView {
 mod tests {
     use super::*;
     use crate::env::EnvConfig;
-    use crate::train::agent::{Method, PolicyConfig};
+    use crate::train::preset::{Method, PolicyConfig};
 
     #[test]
     fn views_hold_pose_and_every_member() {

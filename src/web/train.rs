@@ -1,4 +1,4 @@
-//! Training for the page's worker: a [`Training`] (any method, the CNN included) advanced in time slices on the browser's clock,
+//! Training for the page's worker: a [`Trainer`] (any method, the CNN included) advanced in time slices on the browser's clock,
 //! with its configuration and episode logs crossing as JSON and its car drawn through
 //! [`CarView`].
 
@@ -8,7 +8,7 @@ use super::snapshot::{CarView, Proposer};
 use super::{from_json, js_error, to_json};
 use crate::train::features::Normalisation;
 use crate::train::stages::StageConfig;
-use crate::train::{Method, TrainConfig, Training};
+use crate::train::{Method, TrainConfig, Trainer};
 
 /// The preset of `method` (one of `methods()`: the paper's settings, or the laps recipe's)
 /// as TrainConfig JSON: the page edits this object and passes it to `new WasmTrainer`.
@@ -68,7 +68,7 @@ pub fn reference_runs() -> Result<String, JsError> {
 /// A training run the worker advances slice by slice.
 #[wasm_bindgen]
 pub struct WasmTrainer {
-    trainer: Training,
+    trainer: Trainer,
     norm: Normalisation,
     view: CarView,
 }
@@ -78,14 +78,14 @@ impl WasmTrainer {
     pub fn from_config(cfg: TrainConfig) -> Result<WasmTrainer, crate::train::TrainError> {
         let norm = Normalisation::for_features(cfg.features);
         Ok(WasmTrainer {
-            trainer: Training::new(cfg)?,
+            trainer: Trainer::new(cfg)?,
             norm,
             view: CarView::default(),
         })
     }
 
     /// The library trainer, for the other facade pieces (watching, evaluating the current agent).
-    pub fn trainer(&self) -> &Training {
+    pub fn trainer(&self) -> &Trainer {
         &self.trainer
     }
 }
@@ -248,7 +248,7 @@ impl WasmTrainer {
         // Member actions need the nets' scratch space (&mut); the trainer lends its policy only
         // immutably, so a copy proposes them. A few times per drawn frame at most. The CNN
         // proposes nothing: it has one member and acts on frames.
-        let mut policy = (!self.trainer.is_pixels()).then(|| self.trainer.policy());
+        let mut policy = (!self.trainer.is_pixels()).then(|| self.trainer.policy().clone());
         let cfg = self.trainer.config();
         let proposer = policy.as_mut().map(|policy| Proposer {
             policy,

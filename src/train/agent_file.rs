@@ -1,0 +1,227 @@
+//! The agent file: a versioned JSON document with everything needed to drive exactly as the
+//! agent did after training (its configuration, feature normalisation and weights) and a summary
+//! of the run that produced it. The CLI and the browser read and write the same files.
+
+use serde::{Deserialize, Serialize};
+
+use super::agent::{Policy, PolicyWeights};
+use super::episode::EpisodeLog;
+use super::features::Normalisation;
+use super::preset::{Method, TrainConfig};
+use super::TrainError;
+
+/// What the file says about the run that produced it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrainingSummary {
+    /// Episodes trained.
+    pub episodes: u32,
+    /// Env steps taken.
+    pub steps: u64,
+    /// Gradient updates made.
+    pub updates: u64,
+    /// Mean stage reward of the last (up to) 20 episodes.
+    pub last20_stage_reward: f64,
+    /// Mean episode length of the last (up to) 20 episodes.
+    pub last20_length: f64,
+    /// Mean gym score of the last (up to) 20 episodes.
+    pub last20_gym_score: f64,
+    /// Evaluation metrics, when the file was evaluated after training.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evaluation: Option<super::eval::EvalReport>,
+}
+
+impl TrainingSummary {
+    /// Summarises a run's history.
+    pub fn from_history(history: &[EpisodeLog], steps: u64, updates: u64) -> TrainingSummary {
+        let tail = &history[history.len().saturating_sub(20)..];
+        let mean = |f: &dyn Fn(&EpisodeLog) -> f64| {
+            if tail.is_empty() {
+                0.0
+            } else {
+                tail.iter().map(f).sum::<f64>() / tail.len() as f64
+            }
+        };
+        TrainingSummary {
+            episodes: history.len() as u32,
+            steps,
+            updates,
+            last20_stage_reward: mean(&|l| l.stage_reward),
+            last20_length: mean(&|l| l.length as f64),
+            last20_gym_score: mean(&|l| l.gym_score),
+            evaluation: None,
+        }
+    }
+}
+
+/// Identifies our agent files.
+pub const AGENT_FORMAT: &str = "ensemble-racer-agent";
+/// The agent file version this build reads and writes.
+pub const AGENT_VERSION: u32 = 1;
+
+/// A saved agent: everything needed to drive exactly as it did after training.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct AgentFile {
+    /// Always [`AGENT_FORMAT`].
+    pub format: String,
+    /// Always [`AGENT_VERSION`] for files this build writes.
+    pub version: u32,
+    /// The training configuration (method, features, stages, …).
+    pub config: TrainConfig,
+    /// Feature normalisation the nets were trained with.
+    pub normalisation: Normalisation,
+    /// The learner's weights.
+    pub weights: PolicyWeights,
+    /// How it was trained.
+    pub summary: TrainingSummary,
+}
+
+impl AgentFile {
+    /// Wraps a trained learner.
+    pub fn new(
+        config: TrainConfig,
+        normalisation: Normalisation,
+        weights: PolicyWeights,
+        summary: TrainingSummary,
+    ) -> AgentFile {
+        AgentFile {
+            format: AGENT_FORMAT.into(),
+            version: AGENT_VERSION,
+            config,
+            normalisation,
+            weights,
+            summary,
+        }
+    }
+
+    /// Serialises to JSON.
+    pub fn to_json(&self) -> Result<String, TrainError> {
+        serde_json::to_string(self).map_err(|e| TrainError::AgentFile(e.to_string()))
+    }
+
+    /// Parses and checks a file: format, version, configuration, normalisation and every
+    /// weight shape. Any mismatch is an error naming what is wrong.
+    pub fn from_json(json: &str) -> Result<(AgentFile, Policy), TrainError> {
+        let max = super::config::MAX_JSON_BYTES;
+        if json.len() > max {
+            return Err(TrainError::AgentFile(format!(
+                "{} bytes is longer than the {max} an agent file may be",
+                json.len()
+            )));
+        }
+        let value: serde_json::Value = serde_json::from_str(json)
+            .map_err(|e| TrainError::AgentFile(format!("not valid JSON: {e}")))?;
+        let format = value.get("format").and_then(|f| f.as_str());
+        if format != Some(AGENT_FORMAT) {
+            return Err(TrainError::AgentFile(format!(
+                "not an ensemble-racer agent (format is {:?}, expected \"{AGENT_FORMAT}\")",
+                format.unwrap_or("missing")
+            )));
+        }
+        match value.get("version") {
+            Some(v) if v.as_u64() == Some(AGENT_VERSION as u64) => {}
+            Some(v) if v.as_u64().is_some() => {
+                return Err(TrainError::AgentFile(format!(
+                    "agent file version {v} is not supported (this build reads version {AGENT_VERSION})"
+                )))
+            }
+            Some(v) => {
+                return Err(TrainError::AgentFile(format!(
+                    "agent file version must be a whole number, got {}",
+                    super::config::excerpt(&v.to_string())
+                )))
+            }
+            None => {
+                return Err(TrainError::AgentFile(format!(
+                    "agent file version is missing (this build reads version {AGENT_VERSION})"
+                )))
+            }
+        }
+        let file: AgentFile = serde_path_to_error::deserialize(value).map_err(|e| {
+            TrainError::AgentFile(format!("malformed agent file: {}: {}", e.path(), e.inner()))
+        })?;
+        file.config.validate()?;
+        file.normalisation
+            .validate(file.config.features)
+            .map_err(TrainError::AgentFile)?;
+        file.weights
+            .check_fits(file.config.method, &file.config.policy)
+            .map_err(TrainError::AgentFile)?;
+        if !matches!(file.weights, PolicyWeights::Cnn(_))
+            && file.weights.state_dim() != file.config.features.dim()
+        {
+            return Err(TrainError::AgentFile(format!(
+                "the nets take {} state inputs but the {:?} feature set has {}",
+                file.weights.state_dim(),
+                file.config.features,
+                file.config.features.dim()
+            )));
+        }
+        let policy = Policy::from_weights(&file.weights)?;
+        Ok((file, policy))
+    }
+
+    /// Checks that training may continue from this agent under `cfg`: the same method, backbone
+    /// and features, weights that fit, and no setting that contradicts the weights' shape.
+    /// Anything else is an error naming the mismatch.
+    pub fn check_continues_with(&self, cfg: &TrainConfig) -> Result<(), TrainError> {
+        let was = &self.config;
+        if was.method != cfg.method {
+            return Err(TrainError::AgentFile(format!(
+                "the agent was trained with method {}, not {}",
+                was.method.name(),
+                cfg.method.name()
+            )));
+        }
+        if was.features != cfg.features || was.policy.backbone != cfg.policy.backbone {
+            return Err(TrainError::AgentFile(format!(
+                "the agent uses {:?} features and the {:?} backbone; the run asks for {:?} and {:?}",
+                was.features, was.policy.backbone, cfg.features, cfg.policy.backbone
+            )));
+        }
+        self.weights
+            .check_fits(cfg.method, &cfg.policy)
+            .map_err(TrainError::AgentFile)?;
+        // The weights fix the shape: a run that asks for another one would write an agent file
+        // whose configuration contradicts its weights.
+        let (p, q) = (&was.policy, &cfg.policy);
+        let shape = [
+            (
+                "ensemble_size",
+                cfg.method == Method::Ensemble && p.ensemble_size != q.ensemble_size,
+                format!("{} members", p.ensemble_size),
+                format!("{}", q.ensemble_size),
+            ),
+            (
+                "ensemble_weights",
+                p.ensemble_weights != q.ensemble_weights,
+                format!("{:?} weights", p.ensemble_weights),
+                format!("{:?}", q.ensemble_weights),
+            ),
+            (
+                "net.actor_hidden",
+                p.net.actor_hidden != q.net.actor_hidden,
+                format!("actor layers {:?}", p.net.actor_hidden),
+                format!("{:?}", q.net.actor_hidden),
+            ),
+            (
+                "net.critic_state_hidden",
+                p.net.critic_state_hidden != q.net.critic_state_hidden,
+                format!("critic layers {:?}", p.net.critic_state_hidden),
+                format!("{:?}", q.net.critic_state_hidden),
+            ),
+            (
+                "net.critic_joint_hidden",
+                p.net.critic_joint_hidden != q.net.critic_joint_hidden,
+                format!("joint critic layers {:?}", p.net.critic_joint_hidden),
+                format!("{:?}", q.net.critic_joint_hidden),
+            ),
+        ];
+        if let Some((field, _, has, asked)) = shape.iter().find(|s| s.1) {
+            return Err(TrainError::AgentFile(format!(
+                "the agent has {has}; the run asks for policy.{field} {asked}: drop that setting \
+                 (the agent's shape is kept) or train from scratch"
+            )));
+        }
+        Ok(())
+    }
+}
