@@ -3,6 +3,8 @@
 //! weights as agent files store them ([`PolicyWeights`]; the file itself is
 //! [`crate::train::agent_file`]).
 
+use serde::{Deserialize, Serialize};
+
 use super::preset::{Backbone, EnsembleWeights, Method, PolicyConfig, MAX_ENSEMBLE};
 use super::TrainError;
 use crate::rl::cnn_ddpg::CnnDdpg;
@@ -12,7 +14,6 @@ use crate::rl::pixel_replay::PixelBatch;
 use crate::rl::td3::{Td3, Td3Config};
 use crate::rl::{Batch, Ddpg, UpdateStats};
 use crate::rng::Rng;
-use serde::{Deserialize, Serialize};
 
 /// What a policy acts on.
 #[derive(Clone, Copy, Debug)]

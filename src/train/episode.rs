@@ -1,5 +1,5 @@
 //! One training episode: the track it trains on ([`train_track_seed`]), its running sums
-//! ([`EpisodeSums`]: the stage reward, f1 terms, gym score, speed and the car's path) and the
+//! (`EpisodeSums`: the stage reward, f1 terms, gym score, speed and the car's path) and the
 //! log the learning curves plot ([`EpisodeLog`]).
 
 use serde::{Deserialize, Serialize};

@@ -1,8 +1,8 @@
 //! Training and driving on pixels: the paper's CNN baseline (§III-A, Tables I–II). The
 //! episode loop is the one [`crate::train::Trainer`] runs for every method, with frames for
-//! states ([`PixelSenses`]): the same tracks, noise, stage rewards, speed caps, grass
-//! termination, crash replay, reward scale, warm-up and time-limit handling, so the CNN row of
-//! Table V differs from the sensor rows only in what the nets see.
+//! states (`PixelSenses`): the same tracks, noise, stage rewards, speed caps, action repeat,
+//! stalls, grass termination, crash replay, reward scale, warm-up and time-limit handling, so
+//! the CNN row of Table V differs from the sensor rows only in what the nets see.
 //!
 //! What pixels change:
 //! - After every decision the car's 96×96×3 observation is rendered and cropped to the 84×96×3

@@ -1,9 +1,9 @@
 //! The one list of the training configuration's tunable numbers: each field's key (as the page
-//! and its links name it), where it lives in [`TrainConfig`]'s JSON, what it means, its unit,
-//! its range, and whether 0 means "off" (`null` in the configuration). [`check`] enforces the
-//! ranges for every configuration (`TrainConfig::validate`); the facade exports the list as
-//! `configSchema()`, from which the page builds its fields and their validation, so no range
-//! is written twice.
+//! and its links name it), where it lives in [`crate::train::TrainConfig`]'s JSON, what it
+//! means, its unit, its range, and whether 0 means "off" (`null` in the configuration).
+//! [`check`] enforces the ranges for every configuration (`TrainConfig::validate`); the facade
+//! exports the list as `configSchema()`, from which the page builds its fields and their
+//! validation, so no range is written twice.
 
 use serde::Serialize;
 use serde_json::Value;

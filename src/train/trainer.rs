@@ -1,9 +1,9 @@
 //! The episode loop (paper Algorithm 1 around a learner), one for every method: act with
 //! exploration noise, step the environment, pay the stage reward, store the transition, replay
 //! crashes, update. What the agent observes (a sensor vector, or the CNN's frames) is the one
-//! part that differs, behind [`Senses`]. Chunked (`run(steps)`, `run_for(seconds)`) so a
-//! browser worker can interleave training with messages; the CLI, the Table V runs and the
-//! browser facade all train through [`Trainer`].
+//! part that differs, behind `train::senses::Senses`. Chunked (`run(steps)`,
+//! `run_for(seconds)`) so a browser worker can interleave training with messages; the CLI, the
+//! Table V runs and the browser facade all train through [`Trainer`].
 
 use super::agent::Policy;
 use super::agent_file::{AgentFile, TrainingSummary};
