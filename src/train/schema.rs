@@ -1,9 +1,9 @@
 //! The one list of the training configuration's tunable numbers: each field's key (as the page
-//! and its links name it), where it lives in [`TrainConfig`]'s JSON, what it means, its unit,
-//! its range, and whether 0 means "off" (`null` in the configuration). [`check`] enforces the
-//! ranges for every configuration (`TrainConfig::validate`); the facade exports the list as
-//! `configSchema()`, from which the page builds its fields and their validation, so no range
-//! is written twice.
+//! and its links name it), where it lives in [`crate::train::TrainConfig`]'s JSON, what it
+//! means, its unit, its range, and whether 0 means "off" (`null` in the configuration).
+//! [`check`] enforces the ranges for every configuration (`TrainConfig::validate`); the facade
+//! exports the list as `configSchema()`, from which the page builds its fields and their
+//! validation, so no range is written twice.
 
 use serde::Serialize;
 use serde_json::Value;
@@ -81,7 +81,7 @@ pub const FIELDS: &[FieldSpec] = &[
         &["episodes"],
         "How many training episodes to run.",
         "",
-        (1.0, super::training::MAX_EPISODES as f64),
+        (1.0, super::preset::MAX_EPISODES as f64),
     )),
     int(field(
         "trainSeed",
@@ -97,7 +97,7 @@ pub const FIELDS: &[FieldSpec] = &[
         &["policy", "ensemble_size"],
         "Number of actors in the ensemble method.",
         "",
-        (1.0, super::agent::MAX_ENSEMBLE as f64),
+        (1.0, super::preset::MAX_ENSEMBLE as f64),
     )),
     live(optional(field(
         "speedCap",
@@ -121,7 +121,7 @@ pub const FIELDS: &[FieldSpec] = &[
         &["stages", "stage_switch"],
         "First episode trained on f2; 0 means a single stage. Must be below the episode count.",
         "",
-        (0.0, super::training::MAX_EPISODES as f64),
+        (0.0, super::preset::MAX_EPISODES as f64),
     )))),
     live(field(
         "f1Speed",
