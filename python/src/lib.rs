@@ -5,8 +5,8 @@
 
 use ensemble_racer::env::reward::{f1, f2, F1Weights, F2Weights};
 use ensemble_racer::env::{Action, Env, EnvConfig, Termination};
+use ensemble_racer::train::features::observe;
 use ensemble_racer::train::features::FeatureSet;
-use ensemble_racer::train::trainer::observe;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -46,7 +46,12 @@ impl Envs {
         self.features.map_or(PIXELS, FeatureSet::dim)
     }
 
-    fn observe_into(&self, env: &Env, out_f32: &mut Vec<f32>, out_u8: &mut Vec<u8>) -> PyResult<()> {
+    fn observe_into(
+        &self,
+        env: &Env,
+        out_f32: &mut Vec<f32>,
+        out_u8: &mut Vec<u8>,
+    ) -> PyResult<()> {
         for car in 0..self.num_cars {
             match self.features {
                 Some(set) => {
@@ -57,7 +62,8 @@ impl Envs {
                 None => {
                     let start = out_u8.len();
                     out_u8.resize(start + PIXELS, 0);
-                    env.observation(car, &mut out_u8[start..]).map_err(value_error)?;
+                    env.observation(car, &mut out_u8[start..])
+                        .map_err(value_error)?;
                 }
             }
         }
@@ -102,7 +108,9 @@ impl Envs {
         speed_cap: Option<f64>,
     ) -> PyResult<Envs> {
         if !(1..=4096).contains(&n_envs) {
-            return Err(value_error(format!("n_envs must be 1..=4096, got {n_envs}")));
+            return Err(value_error(format!(
+                "n_envs must be 1..=4096, got {n_envs}"
+            )));
         }
         let features = match observation {
             "pixels" => None,
@@ -112,11 +120,17 @@ impl Envs {
             "gym" => Reward::Gym,
             "f1" => Reward::F1,
             "f2" => Reward::F2,
-            other => return Err(value_error(format!("unknown reward '{other}' (gym, f1 or f2)"))),
+            other => {
+                return Err(value_error(format!(
+                    "unknown reward '{other}' (gym, f1 or f2)"
+                )))
+            }
         };
         if let Some(cap) = speed_cap {
             if !(cap.is_finite() && cap > 0.0 && cap <= 100.0) {
-                return Err(value_error(format!("speed_cap must be in (0, 100] m/s, got {cap}")));
+                return Err(value_error(format!(
+                    "speed_cap must be in (0, 100] m/s, got {cap}"
+                )));
             }
         }
         let cfg = EnvConfig {
