@@ -7,8 +7,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use ensemble_racer::rl::ddpg::{Ddpg, DdpgConfig};
-use ensemble_racer::rl::ensemble::{Backbone, Ensemble, EnsembleConfig};
+use ensemble_racer::rl::ensemble::{Ensemble, EnsembleConfig};
 use ensemble_racer::rl::replay::{Batch, ReplayBuffer};
+use ensemble_racer::rl::Backbone;
 use ensemble_racer::rng::Rng;
 use ensemble_racer::train::{Method, TrainConfig, Training};
 

@@ -20,9 +20,9 @@ fn bench_sensor_steps_per_second() {
     let wall = move || t0.elapsed().as_secs_f64();
     if cpu_seconds().is_some() {
         let cpu = || cpu_seconds().unwrap_or(0.0);
-        let rate = ensemble_racer::env::bench_env_sensor(3.0, &cpu);
+        let rate = ensemble_racer::bench::env::sensor_steps_per_s(3.0, &cpu);
         println!("env sensor-only steps per CPU second: {rate:.0}");
     }
-    let rate = ensemble_racer::env::bench_env_sensor(3.0, &wall);
+    let rate = ensemble_racer::bench::env::sensor_steps_per_s(3.0, &wall);
     println!("env sensor-only steps per wall second: {rate:.0}");
 }

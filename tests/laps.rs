@@ -3,7 +3,8 @@
 
 use ensemble_racer::env::reward::{lap_position, progress_reward, ProgressWeights};
 use ensemble_racer::env::{Action, Env, EnvConfig, Termination};
-use ensemble_racer::train::agent::{Backbone, Method};
+use ensemble_racer::rl::Backbone;
+use ensemble_racer::train::agent::Method;
 use ensemble_racer::train::features::FeatureSet;
 use ensemble_racer::train::fingerprint::history_fingerprint;
 use ensemble_racer::train::stages::StageReward;

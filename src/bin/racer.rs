@@ -435,7 +435,7 @@ fn train_config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
     } else if partial.get("track_seed").is_none() {
         partial["track_seed"] = seed.wrapping_add(1).into();
     }
-    if let Some(b) = value::<ensemble_racer::train::agent::Backbone>(m, "backbone")? {
+    if let Some(b) = value::<ensemble_racer::rl::Backbone>(m, "backbone")? {
         schema::set_at(
             &mut partial,
             &["policy", "backbone"],

@@ -11,7 +11,7 @@
 use glam::DVec2;
 
 use super::consts::*;
-use super::geom;
+use super::geom::{self, sign};
 use super::Action;
 
 /// Index of the front-left wheel (§2); wheels 0 and 1 steer, 2 and 3 are driven.
@@ -82,18 +82,6 @@ pub struct Car {
 #[inline]
 fn rotate(local: DVec2, sin: f64, cos: f64) -> DVec2 {
     DVec2::new(local.x * cos - local.y * sin, local.x * sin + local.y * cos)
-}
-
-/// numpy's `sign`: 0 for 0.
-#[inline]
-fn sign(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
 }
 
 #[inline]

@@ -1,7 +1,20 @@
 //! Small 2-D geometry for convex polygons: the wheel-box/tile overlap test and the
-//! "strictly inside a road polygon" test of the grass sensor.
+//! "strictly inside a road polygon" test of the grass sensor; and numpy's `sign`, which the
+//! car, the track and the renderer share.
 
 use glam::DVec2;
+
+/// numpy's `sign`: −1, 0 or +1 (0 for ±0; NaN gives 0), as gym's formulas use it.
+#[inline]
+pub fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
 
 /// The corners of a box of half-extents (`half_w`, `half_h`) centred at `centre` and rotated by
 /// `angle` (gym convention: local +y is forward along (−sin, cos)). Corners are counter-clockwise.

@@ -578,48 +578,6 @@ pub fn rollout_hash(seed: u64, steps: u64) -> u64 {
     hash
 }
 
-/// Sensor-only throughput, steps per second: one car, uniformly random actions from a seeded
-/// [`Rng`], resets (new seeds) included, measured for `seconds` after a warm-up (at least
-/// [`crate::bench::WARMUP_SECONDS`]). `now` returns a
-/// clock in seconds (the library has no clock: native passes `Instant`, wasm `performance.now`).
-pub fn bench_env_sensor(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
-    let Ok(mut env) = Env::new(EnvConfig::default()) else {
-        return 0.0;
-    };
-    let mut rng = Rng::new(1);
-    let mut seed = 1;
-    let mut run = |steps: u64, env: &mut Env| {
-        for _ in 0..steps {
-            let action = Action {
-                steer: rng.uniform(-1.0, 1.0),
-                gas: rng.uniform(0.0, 1.0),
-                brake: rng.uniform(0.0, 0.3),
-            };
-            let done = env.step(&[action]).map_or(true, |o| o.done);
-            let s = env.sensors(0);
-            core::hint::black_box(s.to_array());
-            if done {
-                seed += 1;
-                env.reset(seed);
-            }
-        }
-    };
-    let Ok(()) = crate::bench::warm_up(now, 2, || -> Result<(), std::convert::Infallible> {
-        run(10_000, &mut env);
-        Ok(())
-    });
-    let start = now();
-    let mut steps = 0u64;
-    loop {
-        run(10_000, &mut env);
-        steps += 10_000;
-        let elapsed = now() - start;
-        if elapsed >= seconds || !elapsed.is_finite() {
-            return steps as f64 / elapsed.max(1e-9);
-        }
-    }
-}
-
 impl Env {
     /// Renders car `car`'s 96×96×3 observation (§6) into `out` (96·96·3 bytes). All cars are
     /// drawn; tiles any car touched are drawn in plain road grey.

@@ -22,6 +22,7 @@ mod tests;
 use glam::DVec2;
 
 use super::consts::*;
+use super::geom::sign;
 use super::track::Track;
 use fill::{Affine, Canvas};
 
@@ -187,45 +188,6 @@ pub fn crop_scene(frame: &[u8], out: &mut [u8]) -> Result<(), String> {
     }
     out.copy_from_slice(&frame[..scene_len]);
     Ok(())
-}
-
-/// Measures full renders per second of a settled, driving view (one car on track 1, camera
-/// following it round the lap) for about `seconds` of the clock `now` (seconds). The clock is
-/// passed in so that the library needs no `std::time`, which wasm lacks.
-pub fn bench_render(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
-    let track = Track::generate(1);
-    let touched = vec![false; track.len()];
-    let mut out = vec![0u8; FRAME_LEN];
-    let mut frames = 0u64;
-    let start = now();
-    let mut elapsed = 0.0;
-    while elapsed < seconds || frames == 0 {
-        for _ in 0..64 {
-            let p = track.points[frames as usize % track.len()];
-            let car = RenderCar {
-                position: p.pos(),
-                angle: p.beta,
-                velocity: 30.0 * DVec2::new(-libm::sin(p.beta), libm::cos(p.beta)),
-                angular_velocity: 0.5,
-                steer_angle: 0.1,
-                wheel_omega: [50.0; 4],
-                wheel_phase: [frames as f64 * 0.3; 4],
-                color: [204, 0, 0],
-            };
-            // A render of a finite car into a right-sized buffer cannot fail.
-            let _ = render_state(
-                &track,
-                &touched,
-                &[car],
-                0,
-                1.0 + frames as f64 * DT,
-                &mut out,
-            );
-            frames += 1;
-        }
-        elapsed = now() - start;
-    }
-    frames as f64 / elapsed.max(f64::MIN_POSITIVE)
 }
 
 /// The world → state-pixel map of §6.1: zoom ramp, follow the hull origin to canvas (500, 200),
@@ -435,17 +397,6 @@ fn tread_patch(phase: f64) -> Option<[DVec2; 4]> {
         DVec2::new(x, r * c2),
         DVec2::new(-x, r * c2),
     ])
-}
-
-/// numpy's sign: −1, 0 or +1.
-fn sign(v: f64) -> f64 {
-    if v > 0.0 {
-        1.0
-    } else if v < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
 }
 
 /// The bars of §6.3, in canvas space (not rotated) over the black HUD rows: true speed, the four

@@ -8,7 +8,7 @@ use core::f64::consts::PI;
 use glam::DVec2;
 
 use super::consts::*;
-use super::geom;
+use super::geom::{self, sign};
 use crate::rng::Rng;
 
 /// One centre-line point: polar angle about the origin (as the walk stored it), heading β
@@ -232,16 +232,6 @@ impl Track {
             }
         }
         best
-    }
-}
-
-fn sign(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
     }
 }
 

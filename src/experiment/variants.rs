@@ -1,7 +1,8 @@
 //! The rows of Table V: each method with its settings ([`Variant`]), and one training seed of
 //! one row trained and evaluated ([`train_and_evaluate`]) into a [`Run`].
 
-use crate::train::agent::{Backbone, EnsembleWeights, Method};
+use crate::rl::Backbone;
+use crate::train::agent::{EnsembleWeights, Method};
 use crate::train::checkpoint::{train_to_end, BestKeeper, DEFAULT_VALIDATION_SEED};
 use crate::train::eval::Driver;
 use crate::train::features::FeatureSet;

@@ -9,10 +9,17 @@
 //!
 //! The pass is im2col followed by a matrix product: each output position's receptive field is
 //! copied into one row of a `[positions × k·k·in_c]` matrix, and multiplied by the kernel seen
-//! as a `[k·k·in_c × out_c]` matrix. Every output element is accumulated in one fixed order and
-//! no fused multiply-add is used, so native (scalar, SSE, AVX2) and wasm builds are
-//! bit-identical.
+//! as a `[k·k·in_c × out_c]` matrix. The forward product and the input gradient `δ·Wᵀ` are
+//! [`gemm_acc`], the dense layers' kernels, and the ReLU and its mask are theirs too. That
+//! kernel skips the terms whose `A` value is exactly zero, which here changes no bit: both
+//! products accumulate onto a buffer cleared to +0, an accumulator that starts at +0 never
+//! holds −0 (a sum is −0 only when both terms are), and the weights are finite (checked after
+//! every update). The kernel gradient keeps its own loop (`weight_grad_acc` says why). Every
+//! output element is accumulated in one fixed order and no fused multiply-add is used, so native
+//! and wasm builds are bit-identical.
 
+use super::dense::{relu, relu_backprop};
+use super::matmul::{gemm_acc, multiversion, transpose};
 use super::{check_len, NnError};
 
 /// The geometry of one convolution: input height, width and channels, output channels, kernel
@@ -218,7 +225,7 @@ impl Conv2d {
             gemm_acc(end - start, patch, out_c, cols, weights, out_rows);
         }
         if self.relu {
-            out.iter_mut().for_each(|v| *v = v.max(0.0));
+            relu(out);
         }
         self.batch = batch;
         Ok(out)
@@ -255,10 +262,7 @@ impl Conv2d {
         grow(&mut self.delta, rows * out_c);
         let delta = &mut self.delta[..rows * out_c];
         if self.relu {
-            let y = &self.out[..rows * out_c];
-            for (d, (&y, &g)) in delta.iter_mut().zip(y.iter().zip(grad_out)) {
-                *d = if y > 0.0 { g } else { 0.0 };
-            }
+            relu_backprop(&self.out[..rows * out_c], grad_out, delta);
         } else {
             delta.copy_from_slice(grad_out);
         }
@@ -266,11 +270,7 @@ impl Conv2d {
             check_len("conv weight gradients", g, s.param_len())?;
         }
         if want_grad_in {
-            for (i, wrow) in weights.chunks_exact(out_c).enumerate() {
-                for (o, &v) in wrow.iter().enumerate() {
-                    self.wt[o * patch + i] = v;
-                }
-            }
+            transpose(patch, out_c, weights, &mut self.wt);
             grow(&mut self.grad_in, batch * s.input_len());
             self.grad_in[..batch * s.input_len()].fill(0.0);
         }
@@ -343,10 +343,10 @@ impl Saved<'_> {
     }
 }
 
-/// Output rows per im2col chunk: about [`CHUNK_VALUES`] values, a multiple of the matrix
-/// product's row tile.
+/// Output rows per im2col chunk: about [`CHUNK_VALUES`] values, a multiple of the
+/// [`GRAD_ROWS`] the kernel gradient groups (so chunking never changes its sums).
 fn chunk_rows(s: &ConvShape) -> usize {
-    (CHUNK_VALUES / s.patch_len() / TILE_ROWS * TILE_ROWS).max(TILE_ROWS)
+    (CHUNK_VALUES / s.patch_len() / GRAD_ROWS * GRAD_ROWS).max(GRAD_ROWS)
 }
 
 /// The first input value (sample, row, column, channel 0) of kernel row `ky` of output row `r`
@@ -393,145 +393,44 @@ fn col2im(s: &ConvShape, dcols: &[f32], start: usize, end: usize, grad_in: &mut 
     }
 }
 
-/// Rows and columns of the output tile kept in registers by [`gemm_acc`].
-const TILE_ROWS: usize = 4;
-const TILE_COLS: usize = 16;
+/// im2col rows the kernel gradient adds into `dw` at a time.
+const GRAD_ROWS: usize = 4;
 
-/// `c[m×n] += a[m×k] · b[k×n]`, all row-major.
-fn gemm_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU was just checked to support AVX2.
-            unsafe { gemm_acc_avx2(m, k, n, a, b, c) };
-            return;
-        }
-    }
-    gemm_acc_generic(m, k, n, a, b, c)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn gemm_acc_avx2(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    gemm_acc_generic(m, k, n, a, b, c)
-}
-
-/// A `TILE_ROWS × TILE_COLS` block of `c` stays in registers while the shared index walks
-/// ascending; the column loop is over contiguous memory and independent per element, so LLVM
-/// vectorises it without reassociating any sum. Leftover rows and columns take the same order.
-#[inline(always)]
-fn gemm_acc_generic(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    let mut i0 = 0;
-    while i0 + TILE_ROWS <= m {
-        let a4 = &a[i0 * k..(i0 + TILE_ROWS) * k];
-        let (a01, a23) = a4.split_at(2 * k);
-        let (a0, a1) = a01.split_at(k);
-        let (a2, a3) = a23.split_at(k);
-        let mut j0 = 0;
-        while j0 + TILE_COLS <= n {
-            let mut acc = [[0f32; TILE_COLS]; TILE_ROWS];
-            for (r, row) in acc.iter_mut().enumerate() {
-                row.copy_from_slice(&c[(i0 + r) * n + j0..][..TILE_COLS]);
-            }
-            let a_cols = a0.iter().zip(a1).zip(a2.iter().zip(a3));
-            for (brow, ((&x0, &x1), (&x2, &x3))) in b.chunks_exact(n).zip(a_cols) {
-                // A fixed-size view lets LLVM drop the bounds checks and keep `acc` in registers.
-                let Ok(brow) = <&[f32; TILE_COLS]>::try_from(&brow[j0..j0 + TILE_COLS]) else {
-                    continue;
-                };
-                for (row, x) in acc.iter_mut().zip([x0, x1, x2, x3]) {
-                    for (cq, &bq) in row.iter_mut().zip(brow) {
-                        *cq += x * bq;
-                    }
+multiversion! {
+    /// `dw[k×n] += colsᵀ · delta` with `cols` `[m×k]` and `delta` `[m×n]`: the kernel gradient.
+    ///
+    /// Walks the (many) im2col rows once, [`GRAD_ROWS`] at a time, adding their outer products
+    /// into `dw`, which is small enough to stay in cache. (A register-tiled `colsᵀ·delta` would
+    /// instead stream the whole im2col matrix once per tile of `dw`.) Each `dw` element receives
+    /// the rows in ascending order, grouped by four, on every platform.
+    ///
+    /// Not [`super::matmul::gemm_tn_acc`], although it is the same product: that one adds each
+    /// term to the accumulator on its own, and this one first sums four rows' terms and adds
+    /// the sum, which rounds differently. The pinned training runs (`train::fingerprint`, whose
+    /// `cnn` run trains these layers) fix this grouping; changing it changes their values.
+    fn weight_grad_acc(m: usize, k: usize, n: usize, cols: &[f32], delta: &[f32], dw: &mut [f32]) {
+        let dw = &mut dw[..k * n];
+        let mut i0 = 0;
+        while i0 + GRAD_ROWS <= m {
+            let c4 = &cols[i0 * k..(i0 + GRAD_ROWS) * k];
+            let d4 = &delta[i0 * n..(i0 + GRAD_ROWS) * n];
+            let (d0, rest) = d4.split_at(n);
+            let (d1, rest) = rest.split_at(n);
+            let (d2, d3) = rest.split_at(n);
+            for (p, row) in dw.chunks_exact_mut(n).enumerate() {
+                let (a0, a1, a2, a3) = (c4[p], c4[k + p], c4[2 * k + p], c4[3 * k + p]);
+                for j in 0..n {
+                    row[j] += a0 * d0[j] + a1 * d1[j] + a2 * d2[j] + a3 * d3[j];
                 }
             }
-            for (r, row) in acc.iter().enumerate() {
-                c[(i0 + r) * n + j0..][..TILE_COLS].copy_from_slice(row);
-            }
-            j0 += TILE_COLS;
+            i0 += GRAD_ROWS;
         }
-        for i in i0..i0 + TILE_ROWS {
-            gemm_row_tail(i, j0, k, n, a, b, c);
-        }
-        i0 += TILE_ROWS;
-    }
-    for i in i0..m {
-        gemm_row_tail(i, 0, k, n, a, b, c);
-    }
-}
-
-/// Columns `j0..n` of row `i` of [`gemm_acc_generic`], in the same accumulation order.
-#[inline(always)]
-fn gemm_row_tail(i: usize, j0: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    let arow = &a[i * k..(i + 1) * k];
-    let crow = &mut c[i * n + j0..(i + 1) * n];
-    for (p, &av) in arow.iter().enumerate() {
-        for (cq, &bq) in crow.iter_mut().zip(&b[p * n + j0..(p + 1) * n]) {
-            *cq += av * bq;
-        }
-    }
-}
-
-/// `dw[k×n] += colsᵀ · delta` with `cols` `[m×k]` and `delta` `[m×n]`: the kernel gradient.
-fn weight_grad_acc(m: usize, k: usize, n: usize, cols: &[f32], delta: &[f32], dw: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU was just checked to support AVX2.
-            unsafe { weight_grad_acc_avx2(m, k, n, cols, delta, dw) };
-            return;
-        }
-    }
-    weight_grad_acc_generic(m, k, n, cols, delta, dw)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn weight_grad_acc_avx2(
-    m: usize,
-    k: usize,
-    n: usize,
-    cols: &[f32],
-    delta: &[f32],
-    dw: &mut [f32],
-) {
-    weight_grad_acc_generic(m, k, n, cols, delta, dw)
-}
-
-/// Walks the (many) im2col rows once, four at a time, adding their outer products into `dw`,
-/// which is small enough to stay in cache. (A register-tiled `colsᵀ·delta` would instead stream
-/// the whole im2col matrix once per tile of `dw`.) Each `dw` element receives the rows in
-/// ascending order, grouped by four, on every platform.
-#[inline(always)]
-fn weight_grad_acc_generic(
-    m: usize,
-    k: usize,
-    n: usize,
-    cols: &[f32],
-    delta: &[f32],
-    dw: &mut [f32],
-) {
-    let dw = &mut dw[..k * n];
-    let mut i0 = 0;
-    while i0 + 4 <= m {
-        let c4 = &cols[i0 * k..(i0 + 4) * k];
-        let d4 = &delta[i0 * n..(i0 + 4) * n];
-        let (d0, rest) = d4.split_at(n);
-        let (d1, rest) = rest.split_at(n);
-        let (d2, d3) = rest.split_at(n);
-        for (p, row) in dw.chunks_exact_mut(n).enumerate() {
-            let (a0, a1, a2, a3) = (c4[p], c4[k + p], c4[2 * k + p], c4[3 * k + p]);
-            for j in 0..n {
-                row[j] += a0 * d0[j] + a1 * d1[j] + a2 * d2[j] + a3 * d3[j];
-            }
-        }
-        i0 += 4;
-    }
-    for i in i0..m {
-        let (ci, di) = (&cols[i * k..(i + 1) * k], &delta[i * n..(i + 1) * n]);
-        for (row, &a) in dw.chunks_exact_mut(n).zip(ci) {
-            for (w, &d) in row.iter_mut().zip(di) {
-                *w += a * d;
+        for i in i0..m {
+            let (ci, di) = (&cols[i * k..(i + 1) * k], &delta[i * n..(i + 1) * n]);
+            for (row, &a) in dw.chunks_exact_mut(n).zip(ci) {
+                for (w, &d) in row.iter_mut().zip(di) {
+                    *w += a * d;
+                }
             }
         }
     }
@@ -587,7 +486,7 @@ mod tests {
     #[test]
     fn forward_matches_a_naive_convolution_across_strides_and_tile_edges() {
         let mut rng = Rng::new(11);
-        // out_c 19 and 5 positions exercise both the tiled and the leftover paths.
+        // Odd channel counts and few positions: the products' narrow and leftover columns.
         for &(h, w, c, o, k, st) in &[
             (9, 11, 3, 19, 3, 1),
             (13, 10, 2, 32, 5, 4),

@@ -48,14 +48,14 @@ impl Activation {
 
 multiversion! {
     /// `y ← max(0, y)` in place.
-    fn relu(y: &mut [f32]) {
+    pub(super) fn relu(y: &mut [f32]) {
         y.iter_mut().for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 });
     }
 }
 
 multiversion! {
     /// `delta = grad_out` where the ReLU was on (`y > 0`), 0 elsewhere.
-    fn relu_backprop(y: &[f32], grad_out: &[f32], delta: &mut [f32]) {
+    pub(super) fn relu_backprop(y: &[f32], grad_out: &[f32], delta: &mut [f32]) {
         let it = delta.iter_mut().zip(y.iter().zip(grad_out));
         it.for_each(|(d, (&y, &g))| *d = if y > 0.0 { g } else { 0.0 });
     }

@@ -24,10 +24,11 @@
 //!    ([`CnnDdpg::set_pre_tanh_l2`]; the trainer's `PixelConfig::pre_tanh_l2`), which keeps the
 //!    actions out of tanh's flat tails, where DDPG's actor gradient vanishes.
 
-use super::pixel_replay::{PixelBatch, PixelReplay, PixelTransition};
+use super::pixel_replay::PixelBatch;
 use super::{DdpgConfig, UpdateStats};
-use crate::nn::cnn::{CnnActor, CnnCritic, CnnWeights, ACTION_DIM, CRITIC_ACTION_INPUTS};
-use crate::nn::cnn::{FRAME_LEN, FRAME_W};
+use crate::nn::cnn::{
+    CnnActor, CnnCritic, CnnWeights, ACTION_DIM, CRITIC_ACTION_INPUTS, FRAME_LEN,
+};
 use crate::nn::{check_len, mse_loss, Adam, NnError};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -260,70 +261,10 @@ fn grow(v: &mut Vec<f32>, n: usize) {
     }
 }
 
-/// Transitions of random frames the benchmark samples from.
-const BENCH_REPLAY: usize = 256;
-/// Minibatch of the benchmark (the paper's N).
-const BENCH_BATCH: usize = 64;
-
-/// Measures full pixel DDPG updates per second at batch 64 for about `seconds` of the clock
-/// `now` (seconds, any origin: the library has no clock so it builds for wasm), after an
-/// untimed warm-up of at least one update and [`crate::bench::WARMUP_SECONDS`]. One update is
-/// what training pays: sampling 3·64 frames from a
-/// pixel replay pre-filled with random frames, then [`CnnDdpg::update`].
-pub fn bench_cnn_updates(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnError> {
-    let mut rng = Rng::new(1);
-    let mut learner = CnnDdpg::new(DdpgConfig::default(), 1)?;
-    let mut replay = PixelReplay::new(BENCH_REPLAY)?;
-    let mut frame = vec![0u8; FRAME_LEN];
-    let mut random_frame = |rng: &mut Rng, replay: &mut PixelReplay| {
-        // Random rows of a random grey: varied enough that no ReLU pattern is degenerate.
-        for row in frame.chunks_exact_mut(FRAME_W * 3) {
-            row.fill((rng.next_u64() >> 56) as u8);
-        }
-        replay.push_frame(&frame)
-    };
-    let (mut prev, mut cur) = {
-        let first = random_frame(&mut rng, &mut replay)?;
-        (first, first)
-    };
-    for _ in 0..BENCH_REPLAY {
-        let next = random_frame(&mut rng, &mut replay)?;
-        let mut action = [0.0; 2];
-        action
-            .iter_mut()
-            .for_each(|a| *a = rng.uniform_f32(-1.0, 1.0));
-        replay.push(&PixelTransition {
-            prev_frame: prev,
-            frame: cur,
-            next_frame: next,
-            prev_action: [0.0, 0.5],
-            action,
-            reward: rng.uniform_f32(-1.0, 1.0),
-            done: false,
-        })?;
-        (prev, cur) = (cur, next);
-    }
-    let mut batch = PixelBatch::new(BENCH_BATCH);
-    let mut step = |rng: &mut Rng| -> Result<(), NnError> {
-        replay.sample(&mut batch, rng)?;
-        learner.update(&batch).map(|_| ())
-    };
-    crate::bench::warm_up(now, 1, || step(&mut rng))?;
-    let start = now();
-    let mut updates = 0u64;
-    loop {
-        step(&mut rng)?;
-        updates += 1;
-        let elapsed = now() - start;
-        if elapsed >= seconds || !elapsed.is_finite() {
-            return Ok(updates as f64 / elapsed.max(1e-9));
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nn::cnn::FRAME_W;
 
     /// A frame lit on its left or right half (noise around a bright and a dark grey): the
     /// bandit's one feature. Both kinds have the same brightness, so the actor can only tell
@@ -483,15 +424,5 @@ mod tests {
         b.rewards[0] = f32::INFINITY;
         let err = d.update(&b).unwrap_err();
         assert!(err.0.contains("NaN or infinite"), "{err}");
-    }
-
-    /// `cargo test --release --lib bench_cnn -- --ignored --nocapture`
-    #[test]
-    #[ignore]
-    fn bench_cnn_prints_update_rate() {
-        let t0 = std::time::Instant::now();
-        let now = move || t0.elapsed().as_secs_f64();
-        let rate = bench_cnn_updates(10.0, &now).unwrap();
-        println!("CNN DDPG updates at batch 64 (sample + update): {rate:.2} per second");
     }
 }

@@ -12,7 +12,7 @@
 
 use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
 use super::replay::Batch;
-use super::{Agent, UpdateStats};
+use super::UpdateStats;
 use crate::nn::{mse_loss, NnError};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -250,35 +250,6 @@ impl Ddpg {
         d.critic.load_params("critic", &w.critic)?;
         Ok(d)
     }
-
-    /// The weights as JSON.
-    pub fn to_json(&self) -> Result<String, NnError> {
-        serde_json::to_string(&self.weights())
-            .map_err(|e| NnError(format!("cannot serialise DDPG weights: {e}")))
-    }
-
-    /// A learner from JSON written by [`Ddpg::to_json`].
-    pub fn from_json(json: &str) -> Result<Self, NnError> {
-        let w: DdpgWeights = serde_json::from_str(json)
-            .map_err(|e| NnError(format!("not a DDPG agent file: {e}")))?;
-        Ddpg::from_weights(&w)
-    }
-}
-
-impl Agent for Ddpg {
-    fn act(&mut self, state: &[f32]) -> Result<[f32; 2], NnError> {
-        let mut out = [0.0; 2];
-        self.act_into(state, &mut out)?;
-        Ok(out)
-    }
-
-    fn update(&mut self, batch: &Batch) -> Result<UpdateStats, NnError> {
-        Ddpg::update(self, batch)
-    }
-
-    fn replay_action_dim(&self) -> usize {
-        self.action_dim
-    }
 }
 
 /// Test helpers shared by the DDPG, TD3 and ensemble tests: a one-step bandit whose best
@@ -306,6 +277,13 @@ pub(crate) mod bandit {
             b.r[i] = -((a[0] - TARGET[0]).powi(2) + (a[1] - TARGET[1]).powi(2));
             b.done[i] = 1.0;
         }
+    }
+
+    /// The deterministic action `act_into` writes, as an array.
+    pub(crate) fn act(act_into: impl FnOnce(&mut [f32]) -> Result<(), NnError>) -> [f32; 2] {
+        let mut a = [0.0; 2];
+        act_into(&mut a).unwrap();
+        a
     }
 
     /// Distance of an action from TARGET.
@@ -339,12 +317,12 @@ mod tests {
         let mut rng = Rng::new(8);
         let mut b = Batch::new(64, 3, 2);
         let s = [0.2, -0.4, 0.1];
-        let before = bandit::miss(d.act(&s).unwrap());
+        let before = bandit::miss(bandit::act(|a| d.act_into(&s, a)));
         for _ in 0..1500 {
             bandit::fill(&mut b, &mut rng, 0);
             d.update(&b).unwrap();
         }
-        let after = bandit::miss(d.act(&s).unwrap());
+        let after = bandit::miss(bandit::act(|a| d.act_into(&s, a)));
         assert!(
             before > 0.5,
             "initial action already at the target: {before}"
@@ -384,11 +362,12 @@ mod tests {
             bandit::fill(&mut b, &mut rng, 0);
             d.update(&b).unwrap();
         }
-        let json = d.to_json().unwrap();
-        let mut e = Ddpg::from_json(&json).unwrap();
+        let json = serde_json::to_string(&d.weights()).unwrap();
+        let mut e = Ddpg::from_weights(&serde_json::from_str(&json).unwrap()).unwrap();
         for k in 0..50 {
             let s: Vec<f32> = (0..7).map(|i| ((k * 7 + i) as f32 * 0.37).sin()).collect();
-            let (x, y) = (d.act(&s).unwrap(), e.act(&s).unwrap());
+            let x = bandit::act(|a| d.act_into(&s, a));
+            let y = bandit::act(|a| e.act_into(&s, a));
             assert_eq!(x.map(f32::to_bits), y.map(f32::to_bits));
         }
         assert_eq!(e.weights(), d.weights());
@@ -408,7 +387,6 @@ mod tests {
             err.0.contains("actor layer 0") && err.0.contains("expected shape 9×64"),
             "{err}"
         );
-        assert!(Ddpg::from_json("{\"nope\": 1}").is_err());
     }
 
     #[test]

@@ -1,7 +1,6 @@
 //! Reinforcement learning on top of [`crate::nn`]: the replay buffer, exploration noise, DDPG
 //! (the paper's Algorithm 1), the TD3 backbone and the MADDPG-style ensemble of §III-D.
 
-pub mod bench;
 pub mod cnn_ddpg;
 pub mod ddpg;
 pub mod ensemble;
@@ -11,14 +10,13 @@ pub mod pixel_replay;
 pub mod replay;
 pub mod td3;
 
-pub use bench::{bench_learn, BenchLearn};
 pub use ddpg::{Ddpg, DdpgConfig, DdpgWeights};
-pub use ensemble::{Backbone, Ensemble, EnsembleConfig, EnsembleWeights};
+pub use ensemble::{Ensemble, EnsembleConfig, EnsembleParams};
 pub use noise::{Gaussian, OrnsteinUhlenbeck, OuConfig};
 pub use replay::{Batch, ReplayBuffer};
 pub use td3::{Td3, Td3Config, Td3Params, Td3Weights};
 
-use crate::nn::NnError;
+use serde::{Deserialize, Serialize};
 
 /// What one gradient update reports, for training curves.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -29,13 +27,17 @@ pub struct UpdateStats {
     pub actor_q: f32,
 }
 
-/// What the trainer needs from any agent: a deterministic action, one update from a batch,
-/// and the width of the actions it wants stored in the replay buffer.
-pub trait Agent {
-    /// The deterministic action for one state (exploration noise is the trainer's job).
-    fn act(&mut self, state: &[f32]) -> Result<[f32; 2], NnError>;
-    /// One gradient update from a replay batch.
-    fn update(&mut self, batch: &Batch) -> Result<UpdateStats, NnError>;
-    /// Width of the action rows this agent's replay buffer must store.
-    fn replay_action_dim(&self) -> usize;
+/// The single-agent algorithm a learner runs: the one learner of a sensor method, or every
+/// member of the ensemble.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backbone {
+    /// DDPG, the paper's choice: one critic, the actor updated every step.
+    // Older agent files spell the ensemble's backbone capitalised (www/agents/ensemble.json,
+    // gym-best.json); the aliases keep them loading.
+    #[serde(alias = "Ddpg")]
+    Ddpg,
+    /// TD3 (twin critics, target smoothing, delayed actor updates): the paper's §VII question 1.
+    #[serde(alias = "Td3")]
+    Td3,
 }

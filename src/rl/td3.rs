@@ -14,7 +14,7 @@
 use super::ddpg::DdpgConfig;
 use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
 use super::replay::Batch;
-use super::{Agent, UpdateStats};
+use super::UpdateStats;
 use crate::nn::{check_len, mse_loss, NnError};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -257,35 +257,6 @@ impl Td3 {
         t.critics[1].load_params("critic 2", &w.critics[1])?;
         Ok(t)
     }
-
-    /// The weights as JSON.
-    pub fn to_json(&self) -> Result<String, NnError> {
-        serde_json::to_string(&self.weights())
-            .map_err(|e| NnError(format!("cannot serialise TD3 weights: {e}")))
-    }
-
-    /// A learner from JSON written by [`Td3::to_json`].
-    pub fn from_json(json: &str) -> Result<Self, NnError> {
-        let w: Td3Weights = serde_json::from_str(json)
-            .map_err(|e| NnError(format!("not a TD3 agent file: {e}")))?;
-        Td3::from_weights(&w)
-    }
-}
-
-impl Agent for Td3 {
-    fn act(&mut self, state: &[f32]) -> Result<[f32; 2], NnError> {
-        let mut out = [0.0; 2];
-        self.act_into(state, &mut out)?;
-        Ok(out)
-    }
-
-    fn update(&mut self, batch: &Batch) -> Result<UpdateStats, NnError> {
-        Td3::update(self, batch)
-    }
-
-    fn replay_action_dim(&self) -> usize {
-        self.action_dim
-    }
 }
 
 #[cfg(test)]
@@ -310,12 +281,12 @@ mod tests {
         let mut rng = Rng::new(8);
         let mut b = Batch::new(64, 3, 2);
         let s = [0.2, -0.4, 0.1];
-        let before = bandit::miss(t.act(&s).unwrap());
+        let before = bandit::miss(bandit::act(|a| t.act_into(&s, a)));
         for _ in 0..2000 {
             bandit::fill(&mut b, &mut rng, 0);
             t.update(&b).unwrap();
         }
-        let after = bandit::miss(t.act(&s).unwrap());
+        let after = bandit::miss(bandit::act(|a| t.act_into(&s, a)));
         assert!(
             after < 0.15 && after < before,
             "actor did not move to the target: {before} → {after}"
@@ -364,11 +335,12 @@ mod tests {
         for _ in 0..4 {
             t.update(&b).unwrap();
         }
-        let mut u = Td3::from_json(&t.to_json().unwrap()).unwrap();
+        let json = serde_json::to_string(&t.weights()).unwrap();
+        let mut u = Td3::from_weights(&serde_json::from_str(&json).unwrap()).unwrap();
         let s = [0.1, 0.2, -0.3, 0.4, 0.5, -0.6, 0.7];
         assert_eq!(
-            t.act(&s).unwrap().map(f32::to_bits),
-            u.act(&s).unwrap().map(f32::to_bits)
+            bandit::act(|a| t.act_into(&s, a)).map(f32::to_bits),
+            bandit::act(|a| u.act_into(&s, a)).map(f32::to_bits)
         );
         let bad = Td3Config {
             td3: Td3Params {

@@ -7,10 +7,10 @@ use super::features::Normalisation;
 use super::trainer::{EpisodeLog, TrainConfig};
 use super::TrainError;
 use crate::rl::cnn_ddpg::CnnDdpg;
-use crate::rl::ensemble::{Backbone as EnsembleBackbone, Ensemble, EnsembleConfig};
+use crate::rl::ensemble::{Ensemble, EnsembleConfig};
 use crate::rl::noise::OrnsteinUhlenbeck;
 use crate::rl::td3::{Td3, Td3Config};
-use crate::rl::{Batch, Ddpg, DdpgConfig, UpdateStats};
+use crate::rl::{Backbone, Batch, Ddpg, DdpgConfig, UpdateStats};
 use crate::rng::Rng;
 
 /// The methods of the paper's Table V, and the project's own lap-driving recipe.
@@ -73,16 +73,8 @@ impl std::str::FromStr for Method {
     }
 }
 
-/// The learning algorithm under every method.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Backbone {
-    /// DDPG, the paper's choice.
-    Ddpg,
-    /// TD3 (twin critics, target smoothing, delayed actor): the paper's §VII question 1.
-    Td3,
-}
-
+/// The backbone a user names (`racer train --backbone`): parsed here, beside the rest of the
+/// configuration's text, so the message quotes the input the way every config error does.
 impl std::str::FromStr for Backbone {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
@@ -151,7 +143,7 @@ impl Default for PolicyConfig {
 
 impl PolicyConfig {
     /// Rejects an ensemble size outside 1–8 and bad net settings.
-    pub fn validate(&self, _method: Method) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), String> {
         if !(1..=MAX_ENSEMBLE).contains(&self.ensemble_size) {
             return Err(format!(
                 "ensemble size must be 1 to {MAX_ENSEMBLE}, got {}",
@@ -186,7 +178,7 @@ pub enum PolicyWeights {
     /// One TD3 learner.
     Td3(crate::rl::td3::Td3Weights),
     /// An ensemble.
-    Ensemble(crate::rl::ensemble::EnsembleWeights),
+    Ensemble(crate::rl::ensemble::EnsembleParams),
     /// The CNN baseline's four nets.
     Cnn(Box<crate::rl::cnn_ddpg::CnnDdpgWeights>),
 }
@@ -253,10 +245,7 @@ impl Policy {
             (Method::Ensemble, backbone) => Policy::Ensemble(Ensemble::new(
                 EnsembleConfig {
                     members: cfg.ensemble_size,
-                    backbone: match backbone {
-                        Backbone::Ddpg => EnsembleBackbone::Ddpg,
-                        Backbone::Td3 => EnsembleBackbone::Td3,
-                    },
+                    backbone,
                     ddpg: cfg.net.clone(),
                     learned_weights: cfg.ensemble_weights == EnsembleWeights::Learned,
                     ..EnsembleConfig::default()

@@ -84,7 +84,7 @@ pub fn memory_estimate(cfg: &TrainConfig) -> MemoryEstimate {
         &net.critic_joint_hidden,
         1,
     ));
-    let critics = if cfg.policy.backbone == super::agent::Backbone::Td3 {
+    let critics = if cfg.policy.backbone == crate::rl::Backbone::Td3 {
         2
     } else {
         1

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::env::consts::{TRACK_WIDTH, VELOCITY_HEADING_MIN_SPEED};
+use crate::env::consts::TRACK_WIDTH;
 use crate::env::Action;
 
 /// Which sensors feed the nets.
@@ -154,16 +154,6 @@ impl Normalisation {
     }
 }
 
-/// Wraps an angle into (−π, π].
-pub fn wrap_pi(a: f64) -> f64 {
-    let two_pi = 2.0 * core::f64::consts::PI;
-    let mut w = a - two_pi * libm::floor(a / two_pi);
-    if w > core::f64::consts::PI {
-        w -= two_pi;
-    }
-    w
-}
-
 /// Maps the actor's two outputs in [−1, 1] onto the environment's action. Output 0 is steer
 /// (+1 = right, as gym's action). Output 1 is one gas/brake axis: positive is gas, negative is
 /// brake, so the net cannot press both at once. `speed_cap` (the paper's bootstrapping speed
@@ -183,9 +173,6 @@ pub fn to_env_action(out: [f32; 2], speed_m_per_s: f64, speed_cap: Option<f64>) 
     }
     Action { steer, gas, brake }
 }
-
-/// Lowest speed at which the heading sensor follows the velocity (re-exported for the UI).
-pub const HEADING_FOLLOWS_VELOCITY_ABOVE: f64 = VELOCITY_HEADING_MIN_SPEED;
 
 #[cfg(test)]
 mod tests {
@@ -221,14 +208,5 @@ mod tests {
         let mut bad = n.clone();
         bad.scale[0] = f32::NAN;
         assert!(bad.validate(FeatureSet::Paper).is_err());
-    }
-
-    #[test]
-    fn wrap_pi_lands_in_the_half_open_interval() {
-        let pi = core::f64::consts::PI;
-        assert!((wrap_pi(3.0 * pi) - pi).abs() < 1e-12);
-        assert!((wrap_pi(-pi) - pi).abs() < 1e-12);
-        assert!((wrap_pi(0.5) - 0.5).abs() < 1e-12);
-        assert!((wrap_pi(2.0 * pi - 0.1) + 0.1).abs() < 1e-12);
     }
 }

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::stages::StageConfig;
 use super::trainer::{run_seconds, run_steps, train_track_seed, EpisodeLog, EpisodeSums};
 use super::trainer::{Ticking, TrainConfig};
-use super::{agent::Backbone, features::to_env_action, Method, TrainError};
+use super::{features::to_env_action, Method, TrainError};
 use crate::env::consts::{STATE_H, STATE_W};
 use crate::env::raster::crop_scene;
 use crate::env::{Env, EnvConfig, EnvError, Termination};
@@ -28,6 +28,7 @@ use crate::rl::noise::OrnsteinUhlenbeck;
 use crate::rl::pixel_replay::{
     FrameId, PixelBatch, PixelReplay, PixelTransition, DEFAULT_PIXEL_REPLAY_CAPACITY,
 };
+use crate::rl::Backbone;
 use crate::rng::Rng;
 
 /// The settings only pixel training has. One-line doc per field.
@@ -509,29 +510,5 @@ mod tests {
         );
         assert_eq!(action, to_env_action(out, env.sensors(0).speed, Some(60.0)));
         assert!(driver.act(&env, 1).is_err(), "no second car");
-    }
-
-    /// Env steps per second of the `cnn` preset (render, crop, act, step, store, one batch-64
-    /// update every 4 steps) after a warm-up that fills a batch, and without any update:
-    /// `cargo test --release --lib bench_pixel -- --ignored --nocapture`
-    #[test]
-    #[ignore]
-    fn bench_pixel_trainer_prints_step_rate() {
-        let t0 = std::time::Instant::now();
-        let now = || t0.elapsed().as_secs_f64();
-        for (label, warmup_steps) in [("update every 4", 64), ("no updates", u32::MAX)] {
-            let cfg = TrainConfig {
-                warmup_steps,
-                ..TrainConfig::preset(Method::Cnn)
-            };
-            let mut t = PixelTrainer::new(cfg).unwrap();
-            t.run(64).unwrap();
-            let (start, steps0) = (now(), t.total_steps());
-            while now() - start < 15.0 {
-                t.run(4).unwrap();
-            }
-            let rate = (t.total_steps() - steps0) as f64 / (now() - start);
-            println!("PixelTrainer env steps per second ({label}): {rate:.2}");
-        }
     }
 }

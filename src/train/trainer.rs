@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::agent::{AgentFile, Backbone, Method, Policy, PolicyConfig, TrainingSummary};
+use super::agent::{AgentFile, Method, Policy, PolicyConfig, TrainingSummary};
 use super::bootstrap::CrashReplay;
 use super::features::{to_env_action, FeatureSet, Normalisation};
 use super::stages::{StageConfig, StageReward};
@@ -12,7 +12,7 @@ use super::TrainError;
 use crate::env::reward::{f1, f2, lap_position, progress_reward};
 use crate::env::{Env, EnvConfig, Termination};
 use crate::rl::noise::{OrnsteinUhlenbeck, OuConfig};
-use crate::rl::{Batch, ReplayBuffer};
+use crate::rl::{Backbone, Batch, ReplayBuffer};
 use crate::rng::Rng;
 
 /// Everything that defines a training run. One-line doc per field; `racer train --config FILE`
@@ -250,9 +250,7 @@ impl TrainConfig {
                 ));
             }
         }
-        self.policy
-            .validate(self.method)
-            .map_err(TrainError::Config)?;
+        self.policy.validate().map_err(TrainError::Config)?;
         self.pixels.validate()?;
         // Every tunable number in the range the schema gives it (the page's fields share it).
         let json = serde_json::to_value(self).map_err(|e| TrainError::Config(e.to_string()))?;
@@ -725,7 +723,7 @@ pub fn observe(env: &Env, car: usize, features: FeatureSet, out: &mut [f32]) {
     out[..7].copy_from_slice(&s.to_array());
     // The paper's car_angle is a global heading in [0, 2π); wrapped to (−π, π] it is continuous
     // around north, which f1 also assumes.
-    out[0] = super::features::wrap_pi(s.car_angle) as f32;
+    out[0] = crate::env::sensors::wrap_pi(s.car_angle) as f32;
     let write_pairs = |out: &mut [f32], ahead: &[crate::env::sensors::Lookahead]| {
         for (pair, l) in out.chunks_exact_mut(2).zip(ahead) {
             pair[0] = l.heading_change as f32;

@@ -12,7 +12,7 @@ use crate::train::{AgentFile, Driver, EvalConfig, Evaluator, Method, Policy};
 #[derive(Serialize)]
 struct AgentInfo {
     method: Method,
-    backbone: crate::train::agent::Backbone,
+    backbone: crate::rl::Backbone,
     members: usize,
     features: crate::train::features::FeatureSet,
     speed_cap: Option<f64>,

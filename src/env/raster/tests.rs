@@ -315,14 +315,11 @@ fn the_same_inputs_give_the_same_bytes() {
     assert_eq!(render(&track, &[car], 0.5), render(&track, &[car], 0.5));
 }
 
-/// `cargo test --release --lib env::raster -- --ignored --nocapture`
+/// Writes two frames to /tmp/raster_first.ppm and /tmp/raster_settled.ppm, to look at:
+/// `cargo test --release --lib env::raster -- --ignored`
 #[test]
 #[ignore]
-fn bench_and_save_frames() {
-    let clock = std::time::Instant::now();
-    let now = || clock.elapsed().as_secs_f64();
-    println!("renders/s: {:.0}", bench_render(2.0, &now));
-
+fn save_frames() {
     let track = Track::generate(3);
     let (pos, beta) = track.start();
     let mut car = parked(pos, beta);

@@ -36,7 +36,7 @@ use super::ddpg::DdpgConfig;
 use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
 use super::replay::Batch;
 use super::td3::{smooth_target_actions, Td3Params};
-use super::{Agent, UpdateStats};
+use super::{Backbone, UpdateStats};
 use crate::nn::{check_len, copy_row, mse_loss, Adam, NnError};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -45,15 +45,6 @@ use serde::{Deserialize, Serialize};
 pub const ACTION_DIM: usize = 2;
 /// Largest ensemble allowed.
 pub const MAX_MEMBERS: usize = 8;
-
-/// The single-agent algorithm each member runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Backbone {
-    /// One critic per member, actor updated every step (the paper).
-    Ddpg,
-    /// Twin critics, target smoothing, delayed actor updates.
-    Td3,
-}
 
 /// Every hyper-parameter of the ensemble.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -134,7 +125,7 @@ pub struct MemberParams {
 
 /// Everything needed to rebuild a trained ensemble (an agent file).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct EnsembleWeights {
+pub struct EnsembleParams {
     /// The configuration it was trained with.
     pub config: EnsembleConfig,
     /// State width.
@@ -170,8 +161,7 @@ pub struct Ensemble {
     /// Scratch, `[N×2]`: dL/da_k; ā and dL/dā for the weight step.
     da: Vec<f32>,
     abar: Vec<f32>,
-    /// Scratch for acting, `[K×2]`, and for the logit gradient, `[K]`.
-    act_buf: Vec<f32>,
+    /// Scratch for the logit gradient, `[K]`.
     grad_z: Vec<f32>,
 }
 
@@ -236,7 +226,6 @@ impl Ensemble {
             qmin: Vec::new(),
             da: Vec::new(),
             abar: Vec::new(),
-            act_buf: vec![0.0; k * ACTION_DIM],
             grad_z: vec![0.0; k],
         })
     }
@@ -441,8 +430,8 @@ impl Ensemble {
     }
 
     /// The weights and configuration, for an agent file.
-    pub fn weights(&self) -> EnsembleWeights {
-        EnsembleWeights {
+    pub fn weights(&self) -> EnsembleParams {
+        EnsembleParams {
             config: self.cfg.clone(),
             state_dim: self.state_dim,
             members: self
@@ -458,7 +447,7 @@ impl Ensemble {
     }
 
     /// Rebuilds an ensemble from saved weights, validating every shape.
-    pub fn from_weights(w: &EnsembleWeights) -> Result<Self, NnError> {
+    pub fn from_weights(w: &EnsembleParams) -> Result<Self, NnError> {
         let mut e = Ensemble::new(w.config.clone(), w.state_dim, 0)?;
         if w.members.len() != e.members.len() || w.logits.len() != e.members.len() {
             return Err(NnError(format!(
@@ -489,39 +478,6 @@ impl Ensemble {
         }
         e.logits.copy_from_slice(&w.logits);
         Ok(e)
-    }
-
-    /// The weights as JSON.
-    pub fn to_json(&self) -> Result<String, NnError> {
-        serde_json::to_string(&self.weights())
-            .map_err(|e| NnError(format!("cannot serialise ensemble weights: {e}")))
-    }
-
-    /// An ensemble from JSON written by [`Ensemble::to_json`].
-    pub fn from_json(json: &str) -> Result<Self, NnError> {
-        let w: EnsembleWeights = serde_json::from_str(json)
-            .map_err(|e| NnError(format!("not an ensemble agent file: {e}")))?;
-        Ensemble::from_weights(&w)
-    }
-}
-
-impl Agent for Ensemble {
-    /// The aggregated deterministic action (mean or learned weighted mean of μ_k(s)).
-    fn act(&mut self, state: &[f32]) -> Result<[f32; 2], NnError> {
-        let mut buf = std::mem::take(&mut self.act_buf);
-        let r = self
-            .member_actions(state, &mut buf)
-            .and_then(|_| self.combine(&buf));
-        self.act_buf = buf;
-        r
-    }
-
-    fn update(&mut self, batch: &Batch) -> Result<UpdateStats, NnError> {
-        Ensemble::update(self, batch)
-    }
-
-    fn replay_action_dim(&self) -> usize {
-        Ensemble::replay_action_dim(self)
     }
 }
 

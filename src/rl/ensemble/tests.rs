@@ -18,6 +18,13 @@ pub(super) fn cfg(k: usize, backbone: Backbone) -> EnsembleConfig {
     }
 }
 
+/// The executed deterministic action: every member's action, combined.
+fn act(e: &mut Ensemble, s: &[f32]) -> [f32; 2] {
+    let mut members = vec![0.0; ACTION_DIM * e.members()];
+    e.member_actions(s, &mut members).unwrap();
+    e.combine(&members).unwrap()
+}
+
 /// Bandit batches for an ensemble: random member actions, executed = their mean, reward
 /// −|executed − TARGET|².
 fn fill(b: &mut Batch, rng: &mut Rng, k: usize) {
@@ -92,7 +99,7 @@ fn action_is_the_mean_of_member_actions() {
     let s = [0.3, -0.1, 0.8, 0.0];
     let mut m = [0.0; 6];
     e.member_actions(&s, &mut m).unwrap();
-    let a = e.act(&s).unwrap();
+    let a = act(&mut e, &s);
     let w = 1.0f32 / 3.0;
     assert_eq!(a[0], 0.0 + w * m[0] + w * m[2] + w * m[4]);
     assert_ne!(m[0], m[2], "members should start from different weights");
@@ -113,12 +120,12 @@ fn learns_bandit(backbone: Backbone, learned_weights: bool) {
     let mut rng = Rng::new(8);
     let mut b = Batch::new(64, 3, e.replay_action_dim());
     let s = [0.2, -0.4, 0.1];
-    let before = bandit::miss(e.act(&s).unwrap());
+    let before = bandit::miss(act(&mut e, &s));
     for _ in 0..1000 {
         fill_on_policy(&mut b, &mut rng, &mut e);
         e.update(&b).unwrap();
     }
-    let after = bandit::miss(e.act(&s).unwrap());
+    let after = bandit::miss(act(&mut e, &s));
     assert!(
         after < 0.15 && after < before,
         "{backbone:?}: mean action did not reach the target: {before} → {after}"
@@ -160,11 +167,12 @@ fn save_load_round_trip_gives_bit_identical_actions() {
         fill(&mut b, &mut rng, 2);
         e.update(&b).unwrap();
     }
-    let mut f = Ensemble::from_json(&e.to_json().unwrap()).unwrap();
+    let json = serde_json::to_string(&e.weights()).unwrap();
+    let mut f = Ensemble::from_weights(&serde_json::from_str(&json).unwrap()).unwrap();
     let s = [0.1, 0.2, -0.3, 0.4, 0.5, -0.6, 0.7];
     assert_eq!(
-        e.act(&s).unwrap().map(f32::to_bits),
-        f.act(&s).unwrap().map(f32::to_bits)
+        act(&mut e, &s).map(f32::to_bits),
+        act(&mut f, &s).map(f32::to_bits)
     );
     assert_eq!(e.weights(), f.weights());
     let mut w = e.weights();

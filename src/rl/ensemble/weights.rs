@@ -92,8 +92,9 @@ impl Ensemble {
 #[cfg(test)]
 mod tests {
     use super::super::tests::cfg;
-    use super::super::{Backbone, EnsembleConfig};
+    use super::super::EnsembleConfig;
     use super::*;
+    use crate::rl::Backbone;
     use crate::rng::Rng;
 
     #[test]

@@ -1,0 +1,157 @@
+//! Every benchmark, native and wasm alike: what `racer bench env|learn` prints and what the
+//! facade's `benchEnv` and `benchLearn` return. Time comes in as a closure (seconds), so the same
+//! code runs natively (`Instant`) and in wasm (`Date.now()`); the library itself reads no clock.
+//!
+//! [`env`] times the environment (sensor steps, rendered steps, resets, renders), [`learn`] the
+//! learners' updates. Both follow the same rule: an untimed `warm_up`, then `per_second`.
+
+pub mod env;
+pub mod learn;
+
+use serde_json::{json, Value};
+
+use crate::nn::NnError;
+
+/// Every benchmark's untimed warm-up lasts at least this long: a wasm engine starts in its
+/// baseline compiler and swaps in optimised code a while later. With a warm-up of 20 updates
+/// alone, the first `benchLearn(4)` in a node process read 5,252 DDPG updates/s and the next
+/// two 5,795 and 5,803 (in one Chromium page 5,028–5,276 against 5,703–5,835).
+pub const WARMUP_SECONDS: f64 = 0.5;
+
+/// Every benchmark's untimed warm-up: `round` runs at least `min_rounds` times and until
+/// [`WARMUP_SECONDS`] have passed on `now`; the first error stops it.
+pub(crate) fn warm_up<E>(
+    now: &dyn Fn() -> f64,
+    min_rounds: usize,
+    mut round: impl FnMut() -> Result<(), E>,
+) -> Result<(), E> {
+    let start = now();
+    let mut rounds = 0;
+    while rounds < min_rounds || now() - start < WARMUP_SECONDS {
+        round()?;
+        rounds += 1;
+    }
+    Ok(())
+}
+
+/// Every benchmark's timed part: `round` does some work and says how many units (steps,
+/// updates, renders) it did; it runs at least once and until `seconds` have passed on `now`.
+/// Returns units per second; the first error stops it. The clock is read once per round, since
+/// reading it can be slow in browsers.
+pub(crate) fn per_second<E>(
+    seconds: f64,
+    now: &dyn Fn() -> f64,
+    mut round: impl FnMut() -> Result<u64, E>,
+) -> Result<f64, E> {
+    let start = now();
+    let mut units = 0u64;
+    loop {
+        units += round()?;
+        let elapsed = now() - start;
+        if elapsed >= seconds || !elapsed.is_finite() {
+            return Ok(units as f64 / elapsed.max(1e-9));
+        }
+    }
+}
+
+/// `racer bench env`: sensor-only and pixel steps per second, reset time.
+pub fn bench_env(seconds: f64, now: &dyn Fn() -> f64) -> Value {
+    let third = seconds / 3.0;
+    json!({
+        "env_sensor_steps_per_s": env::sensor_steps_per_s(third, now).round(),
+        "env_pixel_steps_per_s": env::pixel_steps_per_s(third, now).round(),
+        "reset_ms": (env::reset_ms(third, now) * 1000.0).round() / 1000.0,
+    })
+}
+
+/// `racer bench learn`: updates per second of the paper's nets at batch 64 (DDPG and the
+/// 5-member ensemble), of the laps recipe's TD3 learner, and of the CNN, one thread.
+pub fn bench_learn(seconds: f64, now: &dyn Fn() -> f64) -> Result<Value, NnError> {
+    let ddpg = learn::ddpg_updates_per_s(seconds * 0.3, now)?;
+    let ensemble5 = learn::ensemble5_updates_per_s(seconds * 0.3, now)?;
+    let laps_td3 = learn::laps_td3_updates_per_s(seconds * 0.2, now)?;
+    let cnn = learn::cnn_updates_per_s(seconds * 0.2, now)?;
+    Ok(json!({
+        "ddpg_updates_per_s": ddpg.round(),
+        "ensemble5_updates_per_s": ensemble5.round(),
+        "laps_td3_updates_per_s": laps_td3.round(),
+        "cnn_updates_per_s": (cnn * 100.0).round() / 100.0,
+    }))
+}
+
+/// A clock for tests that advances by `step` seconds at every reading.
+#[cfg(test)]
+fn ticking(step: f64) -> impl Fn() -> f64 {
+    let t = std::cell::Cell::new(0.0);
+    move || {
+        t.set(t.get() + step);
+        t.get()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn warm_up_runs_the_minimum_and_until_the_warm_up_time() {
+        let mut rounds = 0;
+        warm_up(&ticking(1.0), 3, || -> Result<(), ()> {
+            rounds += 1;
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(rounds, 3);
+        let mut rounds = 0;
+        warm_up(&ticking(0.01), 0, || -> Result<(), ()> {
+            rounds += 1;
+            Ok(())
+        })
+        .unwrap();
+        assert!(rounds >= 49, "{rounds}");
+    }
+
+    #[test]
+    fn per_second_counts_units_over_the_elapsed_time_and_stops_at_an_error() {
+        let rate = per_second(0.5, &ticking(0.25), || -> Result<u64, ()> { Ok(10) }).unwrap();
+        assert_eq!(rate, 20.0 / 0.5);
+        assert_eq!(
+            per_second(9.0, &ticking(1.0), || Err::<u64, _>("no")),
+            Err("no")
+        );
+    }
+
+    #[test]
+    fn racer_bench_prints_its_keys_each_a_positive_number() {
+        // 0.3 s per reading of the clock: every warm-up and timing ends after its minimum.
+        let now = ticking(0.3);
+        for (json, want) in [
+            (
+                bench_env(0.1, &now),
+                &[
+                    "env_pixel_steps_per_s",
+                    "env_sensor_steps_per_s",
+                    "reset_ms",
+                ][..],
+            ),
+            (
+                bench_learn(0.1, &now).unwrap(),
+                &[
+                    "cnn_updates_per_s",
+                    "ddpg_updates_per_s",
+                    "ensemble5_updates_per_s",
+                    "laps_td3_updates_per_s",
+                ],
+            ),
+        ] {
+            let map = json.as_object().unwrap();
+            let mut keys: Vec<&str> = map.keys().map(String::as_str).collect();
+            keys.sort_unstable();
+            assert_eq!(keys, want);
+            for (k, v) in map {
+                let x = v.as_f64().unwrap_or(f64::NAN);
+                assert!(x.is_finite() && x > 0.0, "{k}: {v}");
+            }
+        }
+    }
+}
