@@ -150,7 +150,7 @@ pub fn cnn_updates_per_s(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnE
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::pixels::PixelTrainer;
+    use crate::train::Trainer;
 
     /// `cargo test --release --lib bench::learn -- --ignored --nocapture` prints every rate, by
     /// the wall clock and by this thread's CPU time (Linux), since the build machine is shared.
@@ -190,14 +190,14 @@ mod tests {
                 warmup_steps,
                 ..TrainConfig::preset(Method::Cnn)
             };
-            let mut t = PixelTrainer::new(cfg).unwrap();
+            let mut t = Trainer::new(cfg).unwrap();
             t.run(64).unwrap();
             let (start, steps0) = (now(), t.total_steps());
             while now() - start < 15.0 {
                 t.run(4).unwrap();
             }
             let rate = (t.total_steps() - steps0) as f64 / (now() - start);
-            println!("PixelTrainer env steps per second ({label}): {rate:.2}");
+            println!("CNN training env steps per second ({label}): {rate:.2}");
         }
     }
 }

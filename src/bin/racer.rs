@@ -22,7 +22,7 @@ use ensemble_racer::train::features::FeatureSet;
 use ensemble_racer::train::schema::{self, FIELDS};
 use ensemble_racer::train::stages::cap_warning;
 use ensemble_racer::train::{
-    evaluate, AgentFile, Driver, EpisodeLog, EvalConfig, Method, TrainConfig, Training,
+    evaluate, AgentFile, Driver, EpisodeLog, EvalConfig, Method, TrainConfig, Trainer,
 };
 
 /// What a command ends with when it does not succeed: a usage or input error (exit 2) or a
@@ -48,6 +48,10 @@ impl From<ensemble_racer::train::TrainError> for CliError {
 
 impl From<std::io::Error> for CliError {
     fn from(e: std::io::Error) -> Self {
+        // The reader of our output has gone away (`racer rollout … | head -1`): stop quietly.
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
         CliError::Failed(e.to_string())
     }
 }
@@ -68,6 +72,19 @@ impl From<ensemble_racer::env::EnvError> for CliError {
     fn from(e: ensemble_racer::env::EnvError) -> Self {
         CliError::Usage(e.to_string())
     }
+}
+
+/// One line on standard output. A reader that has gone away (`racer … | head -1`) ends the
+/// command quietly, as it would end `cat`: no panic, no message.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        if let Err(e) = writeln!(std::io::stdout(), $($arg)*) {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                std::process::exit(0);
+            }
+            return Err(CliError::Failed(format!("standard output: {e}")));
+        }
+    };
 }
 
 /// A usage or input error.
@@ -273,7 +290,7 @@ fn cmd_track(m: &ArgMatches) -> Result<(), CliError> {
         "start": {"x": start.x, "y": start.y, "angle": angle},
         "kerb_tiles": track.kerbs.len(),
     });
-    println!("{out}");
+    out!("{out}");
     Ok(())
 }
 
@@ -383,10 +400,10 @@ fn cmd_bench(m: &ArgMatches) -> Result<(), CliError> {
         _ => ensemble_racer::bench::bench_env(seconds, &now_s),
     };
     if m.get_flag("json") {
-        println!("{result}");
+        out!("{result}");
     } else {
         for (k, v) in result.as_object().into_iter().flatten() {
-            println!("{k:<28} {v}");
+            out!("{k:<28} {v}");
         }
     }
     Ok(())
@@ -435,14 +452,14 @@ fn train_config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
     } else if partial.get("track_seed").is_none() {
         partial["track_seed"] = seed.wrapping_add(1).into();
     }
-    if let Some(b) = value::<ensemble_racer::rl::Backbone>(m, "backbone")? {
+    if let Some(b) = value::<ensemble_racer::train::preset::Backbone>(m, "backbone")? {
         schema::set_at(
             &mut partial,
             &["policy", "backbone"],
             serde_json::to_value(b)?,
         );
     }
-    if let Some(w) = value::<ensemble_racer::train::agent::EnsembleWeights>(m, "ensemble-weights")?
+    if let Some(w) = value::<ensemble_racer::train::preset::EnsembleWeights>(m, "ensemble-weights")?
     {
         schema::set_at(
             &mut partial,
@@ -474,7 +491,7 @@ fn train_config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
 
 /// A note on stderr for each speed cap too slow to finish a lap of the first training track.
 fn warn_about_caps(cfg: &TrainConfig) {
-    let seed = ensemble_racer::train::trainer::train_track_seed(cfg.track_seed, 0);
+    let seed = ensemble_racer::train::episode::train_track_seed(cfg.track_seed, 0);
     let length = Track::generate(seed).length_m();
     for (name, cap) in [
         ("--speed-cap", cfg.stages.speed_cap),
@@ -546,9 +563,9 @@ fn cmd_train(m: &ArgMatches) -> Result<(), CliError> {
         Some(path) => {
             let text = read_bounded(&path, "--init")?;
             let (file, policy) = AgentFile::from_json(&text)?;
-            Training::from_agent(cfg, &file, policy)?
+            Trainer::from_agent(cfg, &file, policy)?
         }
-        None => Training::new(cfg)?,
+        None => Trainer::new(cfg)?,
     };
     let mut keeper = match m.get_one::<String>("keep-best") {
         Some(_) => {
@@ -648,7 +665,7 @@ fn cmd_eval(m: &ArgMatches) -> Result<(), CliError> {
     let report = evaluate(&mut driver, &cfg)?;
     if m.get_flag("per-episode") {
         for e in &report.per_episode {
-            println!("{}", serde_json::to_string(e)?);
+            out!("{}", serde_json::to_string(e)?);
         }
     }
     let summary = serde_json::json!({
@@ -661,9 +678,9 @@ fn cmd_eval(m: &ArgMatches) -> Result<(), CliError> {
         "terminations": report.terminations,
     });
     if m.get_flag("json") {
-        println!("{summary}");
+        out!("{summary}");
     } else {
-        println!(
+        out!(
             "{} on {} unseen tracks: avg reward {:.0}, avg length {:.1} ticks, avg speed {:.1} m/s, gym score {:.1}, laps {:.0}%",
             file.config.method.name(),
             report.episodes,
@@ -720,7 +737,7 @@ fn cmd_table5(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
         "episodes",
         400,
         1,
-        ensemble_racer::train::training::MAX_EPISODES as u64 / 3,
+        ensemble_racer::train::preset::MAX_EPISODES as u64 / 3,
     )? as u32;
     let eval = EvalConfig {
         episodes: count(m, "eval-episodes", 100, 1, 100_000)? as u32,
@@ -748,7 +765,7 @@ fn cmd_table5(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
                 Ok(None) => "missing".to_string(),
                 Err(why) => format!("stale ({why})"),
             };
-            println!(
+            out!(
                 "{}\t{}\t{state}",
                 plan.name(job),
                 plan.cache_path(job).display()
