@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::preset::{Backbone, EnsembleWeights, Method, PolicyConfig, MAX_ENSEMBLE};
 use super::TrainError;
 use crate::rl::cnn_ddpg::CnnDdpg;
-use crate::rl::ensemble::{Backbone as EnsembleBackbone, Ensemble, EnsembleConfig};
+use crate::rl::ensemble::{Ensemble, EnsembleConfig};
 use crate::rl::noise::OrnsteinUhlenbeck;
 use crate::rl::pixel_replay::PixelBatch;
 use crate::rl::td3::{Td3, Td3Config};
@@ -48,7 +48,7 @@ pub enum PolicyWeights {
     /// One TD3 learner.
     Td3(crate::rl::td3::Td3Weights),
     /// An ensemble.
-    Ensemble(crate::rl::ensemble::EnsembleWeights),
+    Ensemble(crate::rl::ensemble::EnsembleParams),
     /// The CNN baseline's four nets.
     Cnn(Box<crate::rl::cnn_ddpg::CnnDdpgWeights>),
 }
@@ -115,10 +115,7 @@ impl Policy {
             (Method::Ensemble, backbone) => Policy::Ensemble(Ensemble::new(
                 EnsembleConfig {
                     members: cfg.ensemble_size,
-                    backbone: match backbone {
-                        Backbone::Ddpg => EnsembleBackbone::Ddpg,
-                        Backbone::Td3 => EnsembleBackbone::Td3,
-                    },
+                    backbone,
                     ddpg: cfg.net.clone(),
                     learned_weights: cfg.ensemble_weights == EnsembleWeights::Learned,
                     ..EnsembleConfig::default()

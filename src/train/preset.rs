@@ -75,16 +75,11 @@ impl std::str::FromStr for Method {
     }
 }
 
-/// The learning algorithm under every method.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Backbone {
-    /// DDPG, the paper's choice.
-    Ddpg,
-    /// TD3 (twin critics, target smoothing, delayed actor): the paper's §VII question 1.
-    Td3,
-}
+/// The learning algorithm under every method: rl's one [`Backbone`] (serialised lowercase).
+pub use crate::rl::Backbone;
 
+/// The backbone a user names (`racer train --backbone`): parsed here, beside the rest of the
+/// configuration's text, so the message quotes the input the way every config error does.
 impl std::str::FromStr for Backbone {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
@@ -153,7 +148,7 @@ impl Default for PolicyConfig {
 
 impl PolicyConfig {
     /// Rejects an ensemble size outside 1–8 and bad net settings.
-    pub fn validate(&self, _method: Method) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), String> {
         if !(1..=MAX_ENSEMBLE).contains(&self.ensemble_size) {
             return Err(format!(
                 "ensemble size must be 1 to {MAX_ENSEMBLE}, got {}",
@@ -371,9 +366,7 @@ impl TrainConfig {
                 ));
             }
         }
-        self.policy
-            .validate(self.method)
-            .map_err(TrainError::Config)?;
+        self.policy.validate().map_err(TrainError::Config)?;
         self.pixels.validate()?;
         // Every tunable number in the range the schema gives it (the page's fields share it).
         let json = serde_json::to_value(self).map_err(|e| TrainError::Config(e.to_string()))?;
