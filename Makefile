@@ -3,7 +3,7 @@
 #   make serve [PORT=8080]   install what is missing, build the wasm (release), serve www/
 #   make test                the same setup plus Chromium, then cargo test, wasm tests on node, e2e
 #   make package             the npm package in pkg/, fields shaped by pkg-config/
-#   make bench | bench-wasm | bench-browser | bench-laps | bench-python | fmt | lint
+#   make bench | bench-wasm | bench-browser | bench-laps | bench-python | bench-table | fmt | lint
 #
 # Every install step checks what is already there (exact versions where a version matters) and
 # does nothing when it is, so a re-run goes straight to building and testing.
@@ -33,7 +33,7 @@ NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
         setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e \
-        test-package setup-python test-python bench-python
+        test-package setup-python test-python bench-python bench-table
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -132,6 +132,13 @@ bench-wasm: setup
 	@# The nodejs glue is CommonJS; without this the repo's "type": "module" would apply to it.
 	echo '{"type": "commonjs"}' > target/pkg-node/package.json
 	node tests/bench/wasm.mjs target/pkg-node 3
+
+# The README's performance table: native, node and Chromium in turn, medians of 3 rounds.
+bench-table: setup setup-npm setup-chromium wasm
+	cargo build --release --bin racer
+	wasm-pack build --target nodejs --release --out-dir target/pkg-node --no-pack
+	echo '{"type": "commonjs"}' > target/pkg-node/package.json
+	node tests/bench/table.mjs target/release/racer target/pkg-node 3 3
 
 # The learner's numbers inside wasm in headless Chromium: the playground's own build (www/pkg)
 # on a page's main thread.
