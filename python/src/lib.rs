@@ -216,26 +216,14 @@ impl Envs {
             }
             step_actions.clear();
             for car in 0..self.num_cars {
-                let mut v = [0.0; 3];
-                for (k, (name, lo, hi)) in Action::RANGES.into_iter().enumerate() {
-                    let x = a[[i, car, k]];
-                    if !(lo..=hi).contains(&x) {
-                        return Err(value_error(format!(
-                            "environment {i}, car {car}: {name} is {x}; it must be in [{lo}, {hi}]"
-                        )));
-                    }
-                    v[k] = x;
-                }
+                let mut action = Action::checked([0, 1, 2].map(|k| a[[i, car, k]]))
+                    .map_err(|e| value_error(format!("environment {i}, car {car}: {e}")))?;
                 if let Some(cap) = self.speed_cap {
                     if env.car(car).speed() > cap {
-                        v[1] = 0.0;
+                        action.gas = 0.0;
                     }
                 }
-                step_actions.push(Action {
-                    steer: v[0],
-                    gas: v[1],
-                    brake: v[2],
-                });
+                step_actions.push(action);
             }
             let outcome = env
                 .step(&step_actions)

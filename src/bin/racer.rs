@@ -421,7 +421,7 @@ fn train_config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
     };
     if method == Method::Laps {
         for name in ["ensemble-size", "ensemble-weights", "stage-switch"] {
-            if m.contains_id(name) && m.get_one::<String>(name).is_some() {
+            if m.get_one::<String>(name).is_some() {
                 return Err(usage(format!(
                     "--method laps trains one TD3 learner in one stage: drop --{name}"
                 )));
@@ -883,7 +883,11 @@ fn main() -> ExitCode {
             };
         }
     };
-    let (command, m) = matches.subcommand().expect("a subcommand is required");
+    // clap requires a subcommand (`subcommand_required`), so the else is never taken.
+    let Some((command, m)) = matches.subcommand() else {
+        eprintln!("racer: no command given (racer --help for usage)");
+        return ExitCode::from(2);
+    };
     let result = match command {
         "track" => cmd_track(m),
         "rollout" => cmd_rollout(m),

@@ -45,6 +45,28 @@ impl Action {
     pub const RANGES: [(&'static str, f64, f64); 3] =
         [("steer", -1.0, 1.0), ("gas", 0.0, 1.0), ("brake", 0.0, 1.0)];
 
+    /// The action `[steer, gas, brake]`, refused when a control is NaN or outside
+    /// [`Action::RANGES`]; the message names the control and its value (in exponent form when
+    /// the plain form is long, so a huge number is never echoed digit by digit).
+    pub fn checked(v: [f64; 3]) -> Result<Action, String> {
+        for (x, (name, lo, hi)) in v.into_iter().zip(Self::RANGES) {
+            if !(lo..=hi).contains(&x) {
+                let plain = x.to_string();
+                let shown = if plain.len() <= 24 {
+                    plain
+                } else {
+                    format!("{x:e}")
+                };
+                return Err(format!("{name} is {shown}; it must be in [{lo}, {hi}]"));
+            }
+        }
+        Ok(Action {
+            steer: v[0],
+            gas: v[1],
+            brake: v[2],
+        })
+    }
+
     /// Parses one CSV line `steer,gas,brake` (spaces around the numbers allowed). Refuses a
     /// line with another number of fields, a field that is not a number, NaN and values out of
     /// [`Action::RANGES`]; the message quotes at most a short excerpt of the line.
@@ -58,26 +80,15 @@ impl Action {
             ));
         }
         let mut v = [0.0f64; 3];
-        for (slot, (field, (name, lo, hi))) in v.iter_mut().zip(fields.iter().zip(Self::RANGES)) {
-            let x: f64 = field.parse().map_err(|_| {
+        for (slot, (field, (name, _, _))) in v.iter_mut().zip(fields.iter().zip(Self::RANGES)) {
+            *slot = field.parse().map_err(|_| {
                 format!(
                     "{name} '{}' is not a number",
                     crate::train::config::excerpt(field)
                 )
             })?;
-            if !(lo..=hi).contains(&x) {
-                return Err(format!(
-                    "{name} is {}; it must be in [{lo}, {hi}]",
-                    crate::train::config::excerpt(field)
-                ));
-            }
-            *slot = x;
         }
-        Ok(Action {
-            steer: v[0],
-            gas: v[1],
-            brake: v[2],
-        })
+        Action::checked(v)
     }
 }
 
