@@ -164,3 +164,20 @@ proptest! {
         }
     }
 }
+
+/// The learner's settings inside an agent file's weights (not only its training configuration)
+/// are bounded: a huge layer there is refused, not allocated.
+#[test]
+fn huge_nets_inside_an_agent_files_weights_are_refused() {
+    let mut v = agent();
+    let ddpg = &mut v["weights"]["config"]["ddpg"];
+    assert!(ddpg.is_object(), "the fixture is a TD3 agent");
+    ddpg["actor_hidden"] = serde_json::json!([1_000_000_000u64, 1_000_000_000u64]);
+    let e = AgentFile::from_json(&v.to_string())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("actor_hidden: a layer of 1000000000 is wider than 2048"),
+        "{e}"
+    );
+}

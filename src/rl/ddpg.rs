@@ -17,6 +17,13 @@ use crate::nn::{mse_loss, NnError};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
 
+/// Largest minibatch.
+pub const MAX_BATCH: usize = 4096;
+/// Widest hidden layer.
+pub const MAX_LAYER_WIDTH: usize = 2048;
+/// Most hidden layers in one of a net's stacks.
+pub const MAX_LAYERS: usize = 8;
+
 /// Every hyper-parameter of DDPG. Defaults are Lillicrap et al.'s and the paper's nets.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -79,6 +86,31 @@ impl DdpgConfig {
                 "batch_size and buffer_capacity must be > 0, got {} and {}",
                 self.batch_size, self.buffer_capacity
             )));
+        }
+        // Bounded here, where every learner (trained, or read from an agent file's weights) is
+        // built, so no size reaches an allocation unchecked.
+        if self.batch_size > MAX_BATCH {
+            return Err(NnError(format!(
+                "batch_size must be from 1 to {MAX_BATCH}, got {}",
+                self.batch_size
+            )));
+        }
+        for (name, layers) in [
+            ("actor_hidden", &self.actor_hidden),
+            ("critic_state_hidden", &self.critic_state_hidden),
+            ("critic_joint_hidden", &self.critic_joint_hidden),
+        ] {
+            if layers.len() > MAX_LAYERS {
+                return Err(NnError(format!(
+                    "{name} has {} layers, at most {MAX_LAYERS}",
+                    layers.len()
+                )));
+            }
+            if let Some(w) = layers.iter().find(|&&w| w > MAX_LAYER_WIDTH) {
+                return Err(NnError(format!(
+                    "{name}: a layer of {w} is wider than {MAX_LAYER_WIDTH}"
+                )));
+            }
         }
         if self
             .actor_hidden
@@ -440,6 +472,27 @@ mod tests {
                     ..DdpgConfig::default()
                 },
                 "gamma",
+            ),
+            (
+                DdpgConfig {
+                    batch_size: MAX_BATCH + 1,
+                    ..DdpgConfig::default()
+                },
+                "batch_size must be from 1 to 4096",
+            ),
+            (
+                DdpgConfig {
+                    critic_joint_hidden: vec![64, MAX_LAYER_WIDTH + 1],
+                    ..DdpgConfig::default()
+                },
+                "critic_joint_hidden: a layer of 2049 is wider than 2048",
+            ),
+            (
+                DdpgConfig {
+                    actor_hidden: vec![8; MAX_LAYERS + 1],
+                    ..DdpgConfig::default()
+                },
+                "actor_hidden",
             ),
         ];
         for (cfg, field) in cases {

@@ -20,12 +20,9 @@ pub const MEMORY_BUDGET_BYTES: u64 = if cfg!(target_arch = "wasm32") {
     2 << 30
 };
 
-/// Largest minibatch (the schema's range for `policy.net.batch_size`).
-pub const MAX_BATCH: usize = 4096;
-/// Widest hidden layer.
-pub const MAX_LAYER_WIDTH: usize = 2048;
-/// Most hidden layers in one of a net's stacks.
-pub const MAX_LAYERS: usize = 8;
+/// The learner's own size bounds (`rl::ddpg`, which every learner's config checks), named here
+/// for the schema and the memory budget.
+pub use crate::rl::ddpg::{MAX_BATCH, MAX_LAYERS, MAX_LAYER_WIDTH};
 /// Longest configuration or agent file the CLI and the facade read, bytes.
 pub const MAX_JSON_BYTES: usize = 64 << 20;
 
@@ -100,27 +97,10 @@ fn gib(bytes: u64) -> String {
     format!("{:.2} GiB", bytes as f64 / f64::from(1u32 << 30))
 }
 
-/// Refuses sizes that no run can afford: batch, layer widths and counts, and the memory budget.
+/// Refuses a configuration past the memory budget.
 pub fn check_sizes(cfg: &TrainConfig) -> Result<(), TrainError> {
-    // The batch and the ensemble size have their ranges in the schema (`train::schema`).
-    let net = &cfg.policy.net;
-    for (name, layers) in [
-        ("actor_hidden", &net.actor_hidden),
-        ("critic_state_hidden", &net.critic_state_hidden),
-        ("critic_joint_hidden", &net.critic_joint_hidden),
-    ] {
-        if layers.len() > MAX_LAYERS {
-            return Err(TrainError::Config(format!(
-                "policy.net.{name} has {} layers, at most {MAX_LAYERS}",
-                layers.len()
-            )));
-        }
-        if let Some(w) = layers.iter().find(|&&w| w > MAX_LAYER_WIDTH) {
-            return Err(TrainError::Config(format!(
-                "policy.net.{name}: a layer of {w} is wider than {MAX_LAYER_WIDTH}"
-            )));
-        }
-    }
+    // The batch and the ensemble size have their ranges in the schema (`train::schema`), layer
+    // widths and counts in the learner's own check (`rl::ddpg::DdpgConfig::validate`).
     let m = memory_estimate(cfg);
     if m.total() > MEMORY_BUDGET_BYTES {
         return Err(TrainError::Config(format!(

@@ -155,7 +155,10 @@ impl PolicyConfig {
                 self.ensemble_size
             ));
         }
-        self.net.validate().map_err(|e| e.to_string())
+        // Named by their path in the configuration.
+        self.net
+            .validate()
+            .map_err(|e| format!("policy.net.{}", e.0))
     }
 }
 
