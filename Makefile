@@ -117,8 +117,8 @@ test-e2e: wasm setup-chromium
 package: wasm
 	node pkg-config/shape.mjs pkg
 
-# The package as a teacher installs it: npm pack, installed into fresh projects built by Vite and
-# webpack, loaded in Chromium; the facade imported in Node.
+# The package as a teacher installs it: npm pack, installed into fresh projects built by Vite,
+# webpack and Rollup, loaded in Chromium; the facade imported in Node.
 test-package: package setup-npm setup-chromium
 	node --test tests/package/
 

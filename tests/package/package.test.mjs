@@ -1,8 +1,8 @@
 // The npm package as a teacher installs it: `make package` built pkg/; here it is packed, the
 // tarball installed into fresh folders, and every example of its README (pkg-config/README.md)
-// run verbatim: a static page with an import map, Vite, webpack (each served and loaded in
-// Chromium, where the playground must train an episode with no console error), Node, and a
-// TypeScript check of the types.
+// run verbatim: a static page with an import map, Vite, webpack, Rollup (each served and loaded
+// in Chromium, where the playground, styled by its stylesheet, must train an episode with no
+// console error), Node, and a TypeScript check of the types.
 import assert from "node:assert/strict";
 import { execFileSync } from "node:child_process";
 import { mkdirSync, mkdtempSync, readFileSync, readdirSync, rmSync, statSync, writeFileSync } from "node:fs";
@@ -64,6 +64,10 @@ async function trainsAnEpisodeIn(dir, label) {
   try {
     await page.goto(server.url);
     await page.waitForSelector("[data-action=train]:not([disabled])", { timeout: 30_000 });
+    // The playground's stylesheet reached the page, however the example brought it in.
+    const styled = await page.evaluate(() => [...document.styleSheets]
+      .some((sheet) => [...sheet.cssRules].some((rule) => rule.selectorText?.startsWith(".er-root"))));
+    assert.ok(styled, `${label}: no rule of style.css on the page`);
     await page.waitForFunction(() => window.racer?.store, null, { timeout: 30_000 });
     await page.evaluate(() => window.racer.store.set({ sim: "max", episodes: 2 }));
     await page.click("[data-action=train]");
@@ -136,6 +140,20 @@ test("a webpack 5 build, as the README writes it, emits the worker and the wasm 
   const emitted = readdirSync(join(dir, "dist"));
   assert.ok(emitted.some((f) => f.endsWith(".wasm")), `no .wasm in ${emitted}`);
   await trainsAnEpisodeIn(join(dir, "dist"), "webpack");
+});
+
+test("a Rollup 4 build, as the README writes it, bundles the worker with its wasm glue and trains", async () => {
+  const dir = project("rollup", examples()["Rollup 4"]);
+  const emitted = readdirSync(join(dir, "dist"));
+  const worker = emitted.find((f) => /^worker.*\.js$/.test(f));
+  assert.ok(worker, `no worker chunk in ${emitted}`);
+  // Bundled, not copied: the chunk holds the glue instead of importing the package's pkg/.
+  const source = readFileSync(join(dir, "dist", worker), "utf8");
+  assert.ok(!source.includes("./pkg/ensemble_racer.js"), "the worker chunk imports the package's glue");
+  assert.match(source, /new URL\(["']ensemble_racer_bg\.wasm["'], import\.meta\.url\)/, "the glue's .wasm URL");
+  assert.ok(emitted.includes("ensemble_racer_bg.wasm"), `no .wasm beside the worker chunk in ${emitted}`);
+  assert.ok(readFileSync(join(dir, "dist", "main.js"), "utf8").includes(`"${worker}"`), "main.js starts the worker chunk");
+  await trainsAnEpisodeIn(join(dir, "dist"), "rollup");
 });
 
 test("the facade in Node, as the README writes it, trains an episode", () => {
