@@ -10,16 +10,14 @@
 //! The pass is im2col followed by a matrix product: each output position's receptive field is
 //! copied into one row of a `[positions × k·k·in_c]` matrix, and multiplied by the kernel seen
 //! as a `[k·k·in_c × out_c]` matrix. The forward product and the input gradient `δ·Wᵀ` are
-//! [`gemm_acc`], the dense layers' kernels, and the ReLU and its mask are theirs too. That
-//! kernel skips the terms whose `A` value is exactly zero, which here changes no bit: both
-//! products accumulate onto a buffer cleared to +0, an accumulator that starts at +0 never
-//! holds −0 (a sum is −0 only when both terms are), and the weights are finite (checked after
-//! every update). The kernel gradient keeps its own loop (`weight_grad_acc` says why). Every
-//! output element is accumulated in one fixed order and no fused multiply-add is used, so native
-//! and wasm builds are bit-identical.
+//! [`gemm_acc_dense`], matmul's product that adds every term (both accumulate onto a buffer
+//! cleared to +0, where it gives the dense layers' [`super::matmul::gemm_acc`] bits), and the
+//! ReLU and its mask are the dense layers'. The kernel gradient keeps its own loop
+//! (`weight_grad_acc` says why). Every output element is accumulated in one fixed order and no
+//! fused multiply-add is used, so native and wasm builds are bit-identical.
 
 use super::dense::{relu, relu_backprop};
-use super::matmul::{gemm_acc, multiversion, transpose};
+use super::matmul::{gemm_acc_dense, multiversion, transpose};
 use super::{check_len, NnError};
 
 /// The geometry of one convolution: input height, width and channels, output channels, kernel
@@ -222,7 +220,7 @@ impl Conv2d {
             let cols = &mut self.cols[..(end - start) * patch];
             saved.im2col(&s, start, end, cols);
             let out_rows = &mut out[start * out_c..end * out_c];
-            gemm_acc(end - start, patch, out_c, cols, weights, out_rows);
+            gemm_acc_dense(end - start, patch, out_c, cols, weights, out_rows);
         }
         if self.relu {
             relu(out);
@@ -288,7 +286,7 @@ impl Conv2d {
             if want_grad_in {
                 let dcols = &mut self.dcols[..(end - start) * patch];
                 dcols.fill(0.0);
-                gemm_acc(end - start, out_c, patch, delta, &self.wt, dcols);
+                gemm_acc_dense(end - start, out_c, patch, delta, &self.wt, dcols);
                 col2im(&s, dcols, start, end, &mut self.grad_in);
             }
         }

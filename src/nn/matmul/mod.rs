@@ -98,6 +98,30 @@ fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], 
     reference::<TA>(m, k, n, a, b, c)
 }
 
+/// `c[m×n] += a[m×k] · b[k×n]` adding **every** term, zero or not: the convolutions' product,
+/// whose `c` starts as +0 and whose `a` (the im2col matrix of frames, or a layer's gradient)
+/// is long and narrow, where keeping a block of `c` in registers pays more than
+/// [`gemm_acc`]'s masks.
+///
+/// It gives [`gemm_acc`]'s bits whenever `c` holds no −0 on entry: the terms are added in the
+/// same order with the same roundings, and a skipped term changes `x + 0·b = x` only when `x`
+/// is −0 (`b` finite). An accumulator that starts at +0 never becomes −0, since a sum is −0
+/// only when both of its terms are. LLVM vectorises the loop (AVX2 natively, simd128 in wasm)
+/// without reassociating any sum.
+///
+/// # Panics
+/// If a slice is shorter than its stated size (the callers check shapes first).
+pub fn gemm_acc_dense(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    assert!(
+        a.len() >= m * k && b.len() >= k * n && c.len() >= m * n,
+        "gemm {m}×{k}×{n}: operands of {}, {} and {} values",
+        a.len(),
+        b.len(),
+        c.len()
+    );
+    tiled(m, k, n, a, b, c)
+}
+
 /// `A(i, p)`: `a[i][p]`, or `a[p][i]` when `a` is stored transposed.
 #[inline(always)]
 #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
@@ -129,6 +153,65 @@ multiversion! {
 
 fn reference<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
     reference_mv(TA, m, k, n, a, b, c)
+}
+
+/// Rows and columns of the output block [`tiled`] keeps in registers.
+const TILE_ROWS: usize = 4;
+const TILE_COLS: usize = 16;
+
+multiversion! {
+    /// [`gemm_acc_dense`]'s loop: `TILE_ROWS × TILE_COLS` blocks of `c` in registers while `p`
+    /// walks ascending; the leftover rows and columns take the same order.
+    fn tiled(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+        let mut i0 = 0;
+        while i0 + TILE_ROWS <= m {
+            let (a01, a23) = a[i0 * k..(i0 + TILE_ROWS) * k].split_at(2 * k);
+            let (a0, a1) = a01.split_at(k);
+            let (a2, a3) = a23.split_at(k);
+            let mut j0 = 0;
+            while j0 + TILE_COLS <= n {
+                let mut acc = [[0f32; TILE_COLS]; TILE_ROWS];
+                for (r, row) in acc.iter_mut().enumerate() {
+                    row.copy_from_slice(&c[(i0 + r) * n + j0..][..TILE_COLS]);
+                }
+                let a_cols = a0.iter().zip(a1).zip(a2.iter().zip(a3));
+                for (brow, ((&x0, &x1), (&x2, &x3))) in b.chunks_exact(n).zip(a_cols) {
+                    // A fixed-size view lets LLVM drop the bounds checks and keep `acc` in
+                    // registers.
+                    let Ok(brow) = <&[f32; TILE_COLS]>::try_from(&brow[j0..j0 + TILE_COLS]) else {
+                        continue;
+                    };
+                    for (row, x) in acc.iter_mut().zip([x0, x1, x2, x3]) {
+                        for (cq, &bq) in row.iter_mut().zip(brow) {
+                            *cq += x * bq;
+                        }
+                    }
+                }
+                for (r, row) in acc.iter().enumerate() {
+                    c[(i0 + r) * n + j0..][..TILE_COLS].copy_from_slice(row);
+                }
+                j0 += TILE_COLS;
+            }
+            for i in i0..i0 + TILE_ROWS {
+                row_tail(i, j0, k, n, a, b, c);
+            }
+            i0 += TILE_ROWS;
+        }
+        for i in i0..m {
+            row_tail(i, 0, k, n, a, b, c);
+        }
+    }
+}
+
+/// Columns `j0..n` of row `i` of [`tiled`], in the same order.
+#[inline(always)]
+fn row_tail(i: usize, j0: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    let row = &mut c[i * n + j0..(i + 1) * n];
+    for (p, &av) in a[i * k..(i + 1) * k].iter().enumerate() {
+        for (cq, &bq) in row.iter_mut().zip(&b[p * n + j0..(p + 1) * n]) {
+            *cq += av * bq;
+        }
+    }
 }
 
 /// Bit `p − p0` of `masks[r]` is set where `A(i0 + r, p) ≠ 0`, for `p0 ≤ p < p1` (at most

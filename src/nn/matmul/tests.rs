@@ -108,6 +108,63 @@ fn skipping_zero_terms_changes_no_result() {
 }
 
 #[test]
+fn a_skipped_term_keeps_a_negative_zero() {
+    // −0 + 0·b would be +0: every kernel must skip the zero terms, not add them.
+    for &(m, k, n) in &SHAPES {
+        let a = vec![0.0f32; m * k];
+        let b = vec![1.0f32; k * n];
+        for ta in [false, true] {
+            let got = if ta {
+                all_kernels::<true>(m, k, n, &a, &b, &vec![-0.0; m * n])
+            } else {
+                all_kernels::<false>(m, k, n, &a, &b, &vec![-0.0; m * n])
+            };
+            for (name, got) in got {
+                assert!(
+                    got.iter().all(|v| v.to_bits() == (-0.0f32).to_bits()),
+                    "{name} ta={ta} {m}×{k}×{n}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_dense_product_matches_gemm_acc_when_the_output_holds_no_negative_zero() {
+    let mut rng = Rng::new(12);
+    // The convolutions' shapes (positions × patch × channels, both directions) and the edges.
+    let conv_shapes = [
+        (92, 75, 16),
+        (84, 144, 32),
+        (16, 288, 32),
+        (92, 16, 75),
+        (84, 32, 144),
+    ];
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for &(m, k, n) in SHAPES.iter().chain(&conv_shapes) {
+        for zeros in [0.0, 0.5, 1.0] {
+            let a: Vec<f32> = (0..m * k)
+                .map(|_| {
+                    if rng.uniform_f32(0.0, 1.0) < zeros {
+                        0.0
+                    } else {
+                        rng.uniform_f32(-1.0, 1.0)
+                    }
+                })
+                .collect();
+            let b: Vec<f32> = (0..k * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
+            let random: Vec<f32> = (0..m * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
+            for c0 in [vec![0.0; m * n], random] {
+                let (mut want, mut got) = (c0.clone(), c0);
+                gemm_acc(m, k, n, &a, &b, &mut want);
+                gemm_acc_dense(m, k, n, &a, &b, &mut got);
+                assert_eq!(bits(&got), bits(&want), "{m}×{k}×{n} zeros={zeros}");
+            }
+        }
+    }
+}
+
+#[test]
 fn a_nan_in_a_still_reaches_the_output() {
     for &(m, k, n) in &SHAPES {
         let mut a = vec![0.0f32; m * k];
