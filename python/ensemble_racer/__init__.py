@@ -4,7 +4,9 @@
 observation (``observation="lookahead"`` or ``"track"`` adds the centre line ahead);
 ``"EnsembleRacerPixels-v0"`` gives 96 × 96 × 3 pictures. ``reset(seed=S)`` drives the track
 ``racer track --seed S`` describes. ``RacerVecEnv`` steps N environments in one call, and
-``load_agent`` acts with an agent file trained by ``racer train`` or the playground.
+``load_agent`` acts with an agent file trained by ``racer train`` or the playground: a numpy
+forward pass of a sensor agent's actor, or ``load_driver``, the Rust policy that ``racer eval``
+drives with (every kind of agent, the CNN included).
 """
 
 import json
@@ -13,9 +15,9 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from ._ensemble_racer import Envs
+from ._ensemble_racer import Driver, Envs
 
-__all__ = ["Envs", "RacerEnv", "RacerVecEnv", "Agent", "load_agent"]
+__all__ = ["Envs", "RacerEnv", "RacerVecEnv", "Agent", "load_agent", "RustDriver", "load_driver"]
 
 _ACTIONS = spaces.Box(
     low=np.array([-1.0, 0.0, 0.0]), high=np.array([1.0, 1.0, 1.0]), dtype=np.float64
@@ -131,30 +133,53 @@ class RacerVecEnv(gymnasium.vector.VectorEnv):
         return obs, rewards, terminated, truncated, {}
 
 
+def _actor_layers(actor):
+    return [
+        (np.asarray(l["weights"], np.float32).reshape(l["in_dim"], l["out_dim"]),
+         np.asarray(l["bias"], np.float32), l["activation"])
+        for l in actor["net"]["layers"]
+    ]
+
+
 class Agent:
-    """An agent file's actor as a numpy forward pass (ddpg and td3 agents; docs/formats.md)."""
+    """An agent file's actor as a numpy forward pass (ddpg, td3 and ensemble agents;
+    docs/formats.md). An ensemble's action is its members' mean, or their softmax-weighted mean
+    when it learned its weights."""
 
     def __init__(self, agent):
         weights = agent["weights"]
-        if weights["kind"] not in ("ddpg", "td3"):
-            raise ValueError(f"load_agent reads ddpg and td3 agents, not {weights['kind']}")
+        kind = weights["kind"]
+        if kind in ("ddpg", "td3"):
+            self._members = [_actor_layers(weights["actor"])]
+            self._weights = np.ones(1, np.float32)
+        elif kind == "ensemble":
+            self._members = [_actor_layers(m["actor"]) for m in weights["members"]]
+            if weights["config"]["learned_weights"]:
+                z = np.asarray(weights["logits"], np.float32)
+                e = np.exp(z - z.max())
+                self._weights = e / e.sum()
+            else:
+                self._weights = np.full(len(self._members), 1 / len(self._members), np.float32)
+        else:
+            raise ValueError(
+                f"load_agent reads ddpg, td3 and ensemble agents, not {kind} (load_driver drives any)"
+            )
         self.features = agent["config"]["features"]
         self.speed_cap = agent["config"]["stages"].get("speed_cap")
         self._offset = np.asarray(agent["normalisation"]["offset"], np.float32)
         self._scale = np.asarray(agent["normalisation"]["scale"], np.float32)
-        self._layers = [
-            (np.asarray(l["weights"], np.float32).reshape(l["in_dim"], l["out_dim"]),
-             np.asarray(l["bias"], np.float32), l["activation"])
-            for l in weights["actor"]["net"]["layers"]
-        ]
 
     def outputs(self, observation):
         """The actor's two outputs in [−1, 1]: steer and the gas (> 0) / brake (< 0) axis."""
-        x = (np.asarray(observation, np.float32) - self._offset) * self._scale
-        for w, b, activation in self._layers:
-            x = x @ w + b
-            x = np.maximum(x, 0) if activation == "Relu" else np.tanh(x) if activation == "Tanh" else x
-        return x
+        state = (np.asarray(observation, np.float32) - self._offset) * self._scale
+        out = np.zeros(2, np.float32)
+        for layers, weight in zip(self._members, self._weights):
+            x = state
+            for w, b, activation in layers:
+                x = x @ w + b
+                x = np.maximum(x, 0) if activation == "Relu" else np.tanh(x) if activation == "Tanh" else x
+            out += weight * x
+        return out
 
     def act(self, observation):
         """The env action ``[steer, gas, brake]`` for one observation of the agent's features."""
@@ -162,13 +187,44 @@ class Agent:
         return np.array([steer, max(axis, 0.0), max(-axis, 0.0)])
 
 
-def load_agent(path):
-    """Reads an agent file (``racer train --out``, ``www/agents/*.json``)."""
+def _read_agent(path):
     with open(path) as f:
-        agent = json.load(f)
+        text = f.read()
+    agent = json.loads(text)
     if agent.get("format") != "ensemble-racer-agent":
         raise ValueError(f"{path}: not an ensemble-racer agent file")
-    return Agent(agent)
+    return text, agent
+
+
+def load_agent(path):
+    """Reads an agent file (``racer train --out``, ``www/agents/*.json``) as an :class:`Agent`."""
+    return Agent(_read_agent(path)[1])
+
+
+class RustDriver:
+    """An agent file's policy as ``racer eval`` runs it, in Rust: any kind of agent, with its
+    action repeat and speed cap. It reads the state of the env it drives (a ``RacerEnv`` or a
+    wrapper of one), so a CNN agent sees its own rendered view whatever the env observes."""
+
+    def __init__(self, path):
+        text, agent = _read_agent(path)
+        self._driver = Driver(text)
+        self.features = agent["config"]["features"]
+        self.method = agent["config"]["method"]
+
+    def act(self, env, car=0):
+        """The action ``[steer, gas, brake]`` for car ``car`` of ``env`` in its current state."""
+        action, _ = self._driver.act(env.unwrapped._envs, 0, car)
+        return np.array(action)
+
+    def outputs(self, env, car=0):
+        """The actor's two raw outputs in [−1, 1] for car ``car`` of ``env``."""
+        return np.array(self._driver.act(env.unwrapped._envs, 0, car)[1], np.float32)
+
+
+def load_driver(path):
+    """Reads an agent file as a :class:`RustDriver`."""
+    return RustDriver(path)
 
 
 gymnasium.register(id="EnsembleRacer-v0", entry_point="ensemble_racer:RacerEnv", max_episode_steps=None)

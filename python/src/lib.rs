@@ -7,6 +7,7 @@ use ensemble_racer::env::reward::{f1, f2, F1Weights, F2Weights};
 use ensemble_racer::env::{Action, Env, EnvConfig, Termination};
 use ensemble_racer::train::features::observe;
 use ensemble_racer::train::features::FeatureSet;
+use ensemble_racer::train::AgentFile;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -274,8 +275,49 @@ impl Envs {
     }
 }
 
+/// An agent file's policy driving one car, exactly as `racer eval` drives it: every kind of
+/// agent (DDPG, TD3, the ensembles, the CNN on its own rendered view), with its action repeat
+/// and its last stage's speed cap.
+#[pyclass(module = "ensemble_racer._ensemble_racer")]
+struct Driver {
+    driver: ensemble_racer::train::Driver,
+}
+
+#[pymethods]
+impl Driver {
+    /// Reads the text of an agent file (`racer train --out`, `www/agents/*.json`).
+    #[new]
+    fn new(agent_json: &str) -> PyResult<Driver> {
+        let (file, policy) = AgentFile::from_json(agent_json).map_err(value_error)?;
+        Ok(Driver {
+            driver: ensemble_racer::train::Driver::from_file(&file, policy),
+        })
+    }
+
+    /// The action `[steer, gas, brake]` for car `car` of environment `index` of `envs`, and the
+    /// actor's raw outputs `[steer, gas − brake axis]` in [−1, 1].
+    #[pyo3(signature = (envs, index=0, car=0))]
+    fn act(
+        &mut self,
+        envs: PyRef<'_, Envs>,
+        index: usize,
+        car: usize,
+    ) -> PyResult<([f64; 3], [f32; 2])> {
+        let env = envs
+            .envs
+            .get(index)
+            .ok_or_else(|| value_error(format!("no environment {index}")))?;
+        if car >= envs.num_cars {
+            return Err(value_error(format!("no car {car}")));
+        }
+        let (a, out) = self.driver.act(env, car).map_err(value_error)?;
+        Ok(([a.steer, a.gas, a.brake], out))
+    }
+}
+
 #[pymodule]
 fn _ensemble_racer(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Envs>()?;
+    m.add_class::<Driver>()?;
     Ok(())
 }

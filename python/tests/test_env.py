@@ -1,5 +1,6 @@
 """The Gymnasium environment: gymnasium's own checker, the spaces, terminated vs truncated,
-the tracks `racer track` describes, several cars, the vectorised step, and an agent file."""
+the tracks `racer track` describes, several cars, the vectorised step, and agent files (numpy
+and Rust)."""
 
 import json
 import os
@@ -12,7 +13,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import ensemble_racer
-from ensemble_racer import Envs, RacerEnv, RacerVecEnv, load_agent
+from ensemble_racer import Envs, RacerEnv, RacerVecEnv, load_agent, load_driver
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -152,3 +153,40 @@ def test_an_agent_file_drives_a_lap_in_python():
             break
     assert info["termination"] == "AllTilesVisited"
     assert score > 900, score
+
+
+def _drive(env, act, seed):
+    obs, _ = env.reset(seed=seed)
+    ticks, score = 0, 0.0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(act(obs))
+        ticks, score = ticks + 1, score + reward
+        if terminated or truncated:
+            return ticks, score, info["termination"]
+
+
+def test_the_numpy_ensemble_actor_matches_the_rust_policy():
+    path = ROOT / "docs" / "runs" / "ensemble-learned-seed0.agent.json"
+    agent, driver = load_agent(path), load_driver(path)
+    env = RacerEnv(observation=agent.features)
+    obs, _ = env.reset(seed=3)
+    for _ in range(200):
+        np.testing.assert_allclose(agent.outputs(obs), driver.outputs(env), atol=1e-5)
+        obs, _, terminated, truncated, _ = env.step(driver.act(env))
+        if terminated or truncated:
+            break
+
+
+def test_a_rust_driver_drives_as_racer_eval_does():
+    # The CNN agent (its own rendered view) and the laps agent (action repeat, speed cap) on the
+    # tracks `racer eval` drives: ticks and endings must be the ones the CLI reports.
+    for name in ["docs/runs/cnn-seed0.agent.json", "www/agents/laps.json"]:
+        lines = racer("eval", "--agent", str(ROOT / name), "--episodes", "2", "--per-episode",
+                      "--no-grass-termination").splitlines()
+        episodes = [json.loads(line) for line in lines if line.startswith("{")]
+        assert len(episodes) == 2
+        driver = load_driver(ROOT / name)
+        env = RacerEnv(observation="paper")
+        for episode in episodes:
+            ticks, _, termination = _drive(env, lambda _obs: driver.act(env), episode["seed"])
+            assert (ticks, termination) == (episode["length"], episode["termination"]), name
