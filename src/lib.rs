@@ -8,5 +8,6 @@ pub mod nn;
 pub mod report;
 pub mod rl;
 pub mod rng;
+pub mod text;
 pub mod train;
 pub mod web;

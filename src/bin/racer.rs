@@ -14,10 +14,11 @@ use ensemble_racer::env::track::Track;
 use ensemble_racer::env::{Action, Env, EnvConfig};
 use ensemble_racer::experiment::{Outcome, Plan};
 use ensemble_racer::files::{check_writable, write_atomic, PartialFile};
+use ensemble_racer::text::excerpt;
 use ensemble_racer::train::checkpoint::{
     train_to_end, BestKeeper, ValidationPoint, DEFAULT_VALIDATION_SEED,
 };
-use ensemble_racer::train::config::{config_from_value, excerpt, json_object, MAX_JSON_BYTES};
+use ensemble_racer::train::config::{config_from_value, json_object, MAX_JSON_BYTES};
 use ensemble_racer::train::features::FeatureSet;
 use ensemble_racer::train::schema::{self, FIELDS};
 use ensemble_racer::train::stages::cap_warning;

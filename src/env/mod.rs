@@ -76,17 +76,14 @@ impl Action {
             return Err(format!(
                 "expected 3 numbers steer,gas,brake, got {} fields: '{}'",
                 fields.len(),
-                crate::train::config::excerpt(line)
+                crate::text::excerpt(line)
             ));
         }
         let mut v = [0.0f64; 3];
         for (slot, (field, (name, _, _))) in v.iter_mut().zip(fields.iter().zip(Self::RANGES)) {
-            *slot = field.parse().map_err(|_| {
-                format!(
-                    "{name} '{}' is not a number",
-                    crate::train::config::excerpt(field)
-                )
-            })?;
+            *slot = field
+                .parse()
+                .map_err(|_| format!("{name} '{}' is not a number", crate::text::excerpt(field)))?;
         }
         Action::checked(v)
     }

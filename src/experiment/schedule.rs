@@ -104,7 +104,7 @@ impl Plan {
             .ok_or_else(|| {
                 format!(
                     "no job '{}' in this plan (racer table5 --list-jobs with the same options lists them)",
-                    crate::train::config::excerpt(name)
+                    crate::text::excerpt(name)
                 )
             })
     }

@@ -127,7 +127,7 @@ impl AgentFile {
             Some(v) => {
                 return Err(TrainError::AgentFile(format!(
                     "agent file version must be a whole number, got {}",
-                    super::config::excerpt(&v.to_string())
+                    crate::text::excerpt(&v.to_string())
                 )))
             }
             None => {

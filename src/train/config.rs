@@ -120,15 +120,6 @@ pub fn check_sizes(cfg: &TrainConfig) -> Result<(), TrainError> {
     Ok(())
 }
 
-/// The start of `text` for an error message: at most 60 characters, so that a message never
-/// echoes a whole (possibly huge) input.
-pub fn excerpt(text: &str) -> String {
-    match text.char_indices().nth(60) {
-        Some((cut, _)) => format!("{}…", &text[..cut]),
-        None => text.to_string(),
-    }
-}
-
 fn kind(v: &Value) -> &'static str {
     match v {
         Value::Null => "null",

@@ -36,7 +36,7 @@ impl std::str::FromStr for FeatureSet {
             "track" => Ok(FeatureSet::Track),
             _ => Err(format!(
                 "unknown feature set '{}' (expected paper, lookahead or track)",
-                super::config::excerpt(s)
+                crate::text::excerpt(s)
             )),
         }
     }

@@ -68,7 +68,7 @@ impl std::str::FromStr for Method {
                 let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
                 format!(
                     "unknown method '{}' (expected one of {})",
-                    super::config::excerpt(s),
+                    crate::text::excerpt(s),
                     names.join(", ")
                 )
             })
@@ -88,7 +88,7 @@ impl std::str::FromStr for Backbone {
             "td3" => Ok(Backbone::Td3),
             _ => Err(format!(
                 "unknown backbone '{}' (expected ddpg or td3)",
-                super::config::excerpt(s)
+                crate::text::excerpt(s)
             )),
         }
     }
@@ -112,7 +112,7 @@ impl std::str::FromStr for EnsembleWeights {
             "learned" => Ok(EnsembleWeights::Learned),
             _ => Err(format!(
                 "unknown ensemble weights '{}' (expected mean or learned)",
-                super::config::excerpt(s)
+                crate::text::excerpt(s)
             )),
         }
     }
