@@ -12,7 +12,7 @@ use serde_json::Value;
 
 use ensemble_racer::env::track::Track;
 use ensemble_racer::env::{Action, Env, EnvConfig};
-use ensemble_racer::experiment::{Outcome, Plan};
+use ensemble_racer::experiment::{Event, Outcome, Plan};
 use ensemble_racer::files::{check_writable, write_atomic, PartialFile};
 use ensemble_racer::text::excerpt;
 use ensemble_racer::train::checkpoint::{
@@ -785,20 +785,26 @@ fn cmd_table5(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
         ));
     }
     let start = now_s();
-    let outcomes = plan.run(&jobs, threads, !report_only, &now_s, &|job, outcome| {
-        if let Outcome::Done(r) = outcome {
-            eprintln!(
-                "[{:>6.0}s] {}: length {:.1}, reward {:.0}, speed {:.1}, gym {:.1} (trained in {:.0}s)",
-                now_s() - start,
-                plan.name(job),
-                r.eval.avg_length,
-                r.eval.avg_reward,
-                r.eval.avg_speed,
-                r.eval.avg_gym_score,
-                r.train_s
-            );
-        }
-    });
+    let outcomes = plan.run(
+        &jobs,
+        threads,
+        !report_only,
+        &now_s,
+        &|job, event| match event {
+            Event::Retraining(why) => eprintln!("racer: not reusing the cached run: {why}"),
+            Event::Finished(Outcome::Done(r)) => eprintln!(
+            "[{:>6.0}s] {}: length {:.1}, reward {:.0}, speed {:.1}, gym {:.1} (trained in {:.0}s)",
+            now_s() - start,
+            plan.name(job),
+            r.eval.avg_length,
+            r.eval.avg_reward,
+            r.eval.avg_speed,
+            r.eval.avg_gym_score,
+            r.train_s
+        ),
+            Event::Finished(_) => {}
+        },
+    );
     let total = outcomes.len();
     let table = plan.table(outcomes);
     for (name, why) in &table.failed {

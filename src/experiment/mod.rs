@@ -7,7 +7,7 @@ pub mod cache;
 mod schedule;
 mod variants;
 
-pub use schedule::{Job, Outcome, Plan, Table};
+pub use schedule::{Event, Job, Outcome, Plan, Table};
 pub use variants::{run_config, train_and_evaluate, variants, KeepBest, Run, Variant};
 
 #[cfg(test)]

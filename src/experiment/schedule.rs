@@ -31,6 +31,15 @@ pub enum Outcome {
     Missing,
 }
 
+/// What [`Plan::run`] reports of a job while it works, from the thread that runs the job.
+#[derive(Debug)]
+pub enum Event<'a> {
+    /// The job's cache entry is not used, for the reason given; the job trains afresh.
+    Retraining(&'a str),
+    /// The job has finished.
+    Finished(&'a Outcome),
+}
+
 /// Every job of a Table V run and where its cache lives.
 pub struct Plan {
     /// The rows, in table order.
@@ -126,15 +135,15 @@ impl Plan {
 
     /// Works through `jobs` on up to `threads` threads: a job with a valid cache entry is read,
     /// any other is trained, evaluated and saved (with `train` false it is [`Outcome::Missing`]).
-    /// `on_done` hears of each job as it finishes (from the thread that ran it). The outcomes
-    /// come back in the order of `jobs`.
+    /// `on_event` hears of each job as it goes (see [`Event`]), from the thread that runs it.
+    /// The outcomes come back in the order of `jobs`.
     pub fn run(
         &self,
         jobs: &[Job],
         threads: usize,
         train: bool,
         now: &(dyn Fn() -> f64 + Sync),
-        on_done: &(dyn Fn(Job, &Outcome) + Sync),
+        on_event: &(dyn Fn(Job, Event) + Sync),
     ) -> Vec<(Job, Outcome)> {
         let next = AtomicUsize::new(0);
         let done = Mutex::new(Vec::with_capacity(jobs.len()));
@@ -143,8 +152,8 @@ impl Plan {
                 scope.spawn(|| loop {
                     let i = next.fetch_add(1, Ordering::SeqCst);
                     let Some(&job) = jobs.get(i) else { break };
-                    let outcome = self.run_one(job, train, now);
-                    on_done(job, &outcome);
+                    let outcome = self.run_one(job, train, now, on_event);
+                    on_event(job, Event::Finished(&outcome));
                     if let Ok(mut d) = done.lock() {
                         d.push((i, job, outcome));
                     }
@@ -156,12 +165,18 @@ impl Plan {
         done.into_iter().map(|(_, j, o)| (j, o)).collect()
     }
 
-    fn run_one(&self, job: Job, train: bool, now: &dyn Fn() -> f64) -> Outcome {
+    fn run_one(
+        &self,
+        job: Job,
+        train: bool,
+        now: &dyn Fn() -> f64,
+        on_event: &dyn Fn(Job, Event),
+    ) -> Outcome {
         let variant = &self.variants[job.variant];
         match self.cached(job) {
             Ok(Some(run)) => return Outcome::Done(Box::new(run)),
             Ok(None) => {}
-            Err(why) if train => eprintln!("racer: not reusing the cached run: {why}"),
+            Err(why) if train => on_event(job, Event::Retraining(&why)),
             Err(why) => return Outcome::Failed(why),
         }
         if !train {
@@ -201,5 +216,45 @@ impl Plan {
             failed,
             missing,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stale_cache_entry_is_reported_before_its_job_trains_afresh() {
+        let dir = std::env::temp_dir().join(format!("racer-schedule-{}", std::process::id()));
+        let eval = EvalConfig {
+            episodes: 1,
+            ..EvalConfig::default()
+        };
+        let mut plan = Plan::new(2, 1, 0, Some(&["sensor"]), eval, &dir).unwrap();
+        plan.variants[0].config.warmup_steps = 50;
+        plan.variants[0].config.policy.net.buffer_capacity = 2_000;
+        let job = plan.jobs[0];
+        std::fs::create_dir_all(dir.join("runs")).unwrap();
+        std::fs::write(plan.cache_path(job), "{}").unwrap();
+        let heard = Mutex::new(Vec::new());
+        let listen = |_: Job, event: Event| {
+            heard.lock().unwrap().push(match event {
+                Event::Retraining(why) => format!("retraining: {why}"),
+                Event::Finished(Outcome::Done(_)) => "done".into(),
+                Event::Finished(other) => format!("{other:?}"),
+            });
+        };
+        // Reading the cache only: the entry's fault is the outcome, and nothing trains.
+        let read = plan.run(&[job], 1, false, &|| 0.0, &listen);
+        assert!(matches!(&read[0].1, Outcome::Failed(why) if why.contains("unreadable")));
+        assert!(!heard.lock().unwrap()[0].starts_with("retraining"));
+        heard.lock().unwrap().clear();
+        let trained = plan.run(&[job], 1, true, &|| 0.0, &listen);
+        assert!(matches!(trained[0].1, Outcome::Done(_)));
+        let heard = heard.into_inner().unwrap();
+        assert_eq!(heard.len(), 2, "{heard:?}");
+        assert!(heard[0].starts_with("retraining: ") && heard[0].contains("unreadable"));
+        assert_eq!(heard[1], "done");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
