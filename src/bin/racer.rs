@@ -18,8 +18,11 @@ use ensemble_racer::text::excerpt;
 use ensemble_racer::train::checkpoint::{
     train_to_end, BestKeeper, ValidationPoint, DEFAULT_VALIDATION_SEED,
 };
-use ensemble_racer::train::config::{config_from_value, json_object, MAX_JSON_BYTES};
+use ensemble_racer::train::config::{
+    config_from_value, fill_dependent_defaults, json_object, MAX_JSON_BYTES,
+};
 use ensemble_racer::train::features::FeatureSet;
+use ensemble_racer::train::progress::{episode_line, recent_means, validation_line};
 use ensemble_racer::train::schema::{self, FIELDS};
 use ensemble_racer::train::stages::cap_warning;
 use ensemble_racer::train::{
@@ -446,12 +449,9 @@ fn train_config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
             schema::set(&mut partial, f, x);
         }
     }
-    let seed = partial["seed"].as_u64().unwrap_or(0);
     if m.get_one::<String>("track-seed").is_some() {
         let t: u64 = required(m, "track-seed")?;
         partial["track_seed"] = t.into();
-    } else if partial.get("track_seed").is_none() {
-        partial["track_seed"] = seed.wrapping_add(1).into();
     }
     if let Some(b) = value::<ensemble_racer::train::preset::Backbone>(m, "backbone")? {
         schema::set_at(
@@ -471,19 +471,7 @@ fn train_config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
     if let Some(f) = value::<FeatureSet>(m, "features")? {
         partial["features"] = serde_json::to_value(f)?;
     }
-    // Multi-stage switches half-way unless told otherwise.
-    let switch_given = partial
-        .get("stages")
-        .and_then(|s| s.get("stage_switch"))
-        .is_some();
-    if method == Method::Multistage && !switch_given {
-        let episodes = partial["episodes"].as_u64().unwrap_or(0);
-        schema::set_at(
-            &mut partial,
-            &["stages", "stage_switch"],
-            (episodes / 2).into(),
-        );
-    }
+    fill_dependent_defaults(&mut partial, method);
     config_from_value(partial, Some(method)).map_err(|e| match &file {
         Some(path) => usage(format!("--config {path}: {e}")),
         None => CliError::from(e),
@@ -506,11 +494,7 @@ fn warn_about_caps(cfg: &TrainConfig) {
 
 /// One progress line on stderr: episode, last score, moving average, ETA.
 fn progress(log: &EpisodeLog, history: &[EpisodeLog], total: u32, elapsed_s: f64) {
-    // The 20 episodes up to this one (a chunk of steps may have ended several).
-    let upto = (log.episode as usize + 1).min(history.len());
-    let tail = &history[upto.saturating_sub(20)..upto];
-    let avg_len = tail.iter().map(|l| l.length as f64).sum::<f64>() / tail.len().max(1) as f64;
-    let avg_reward = tail.iter().map(|l| l.stage_reward).sum::<f64>() / tail.len().max(1) as f64;
+    let (avg_reward, avg_len) = recent_means(history, log.episode, 20);
     let done = log.episode + 1;
     let eta = elapsed_s / done as f64 * (total - done) as f64;
     let width = 24;
@@ -594,21 +578,13 @@ fn cmd_train(m: &ArgMatches) -> Result<(), CliError> {
     let trained = train_to_end(&mut trainer, keeper.as_mut(), |trainer, log, validation| {
         progress(log, trainer.history(), total, now_s() - start);
         if let Some(f) = log_file.as_mut() {
-            // The episode's log plus where the run stood: env steps, updates, wall time.
-            let mut line = serde_json::to_value(log)?;
-            line["total_steps"] = trainer.total_steps().into();
-            line["updates"] = trainer.updates().into();
-            line["wall_s"] = (now_s() - start).into();
-            writeln!(f, "{line}")?;
+            writeln!(f, "{}", episode_line(log, trainer, now_s() - start)?)?;
             f.flush()?;
         }
         if let Some(p) = validation {
             eprintln!("\nvalidation after {} episodes: {}", p.episodes, scores(p));
             if let Some(f) = log_file.as_mut() {
-                let line = serde_json::json!({
-                    "validation": p, "wall_s": now_s() - start,
-                });
-                writeln!(f, "{line}")?;
+                writeln!(f, "{}", validation_line(p, now_s() - start)?)?;
                 f.flush()?;
             }
         }

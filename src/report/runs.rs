@@ -87,6 +87,22 @@ mod tests {
             .unwrap_err()
             .contains("line 1"));
         assert!(read_validations("nope").unwrap_err().contains("not JSON"));
+        // What `racer train --log` writes is what this reads.
+        let point = crate::train::checkpoint::ValidationPoint {
+            episodes: 5,
+            gym_score: 300.0,
+            laps_completed: 0.5,
+        };
+        let written = crate::train::progress::validation_line(&point, 12.0).unwrap();
+        let read = read_validations(&written.to_string()).unwrap();
+        assert_eq!(
+            read,
+            vec![ValidationSample {
+                wall_s: 12.0,
+                gym_score: 300.0,
+                laps_completed: 0.5,
+            }]
+        );
         let canvas = validation_charts(&[("seed 0".into(), v)]);
         assert_eq!(canvas.width(), 1400);
     }

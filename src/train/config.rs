@@ -287,6 +287,26 @@ pub fn config_from_value(
     Ok(cfg)
 }
 
+/// Fills in the settings of a partial configuration whose defaults follow other settings: the
+/// first training track, `track_seed`, is `seed` + 1, and [`Method::Multistage`] switches stage
+/// half-way through its `episodes`. The presets hold both for their own seed and episode count;
+/// `racer train` fills them after setting its options, so that `--seed` and `--episodes` carry
+/// them along. A value the configuration gives (a `null` switch included) is kept.
+pub fn fill_dependent_defaults(partial: &mut Value, method: Method) {
+    let seed = partial["seed"].as_u64().unwrap_or(0);
+    if partial.get("track_seed").is_none() {
+        partial["track_seed"] = seed.wrapping_add(1).into();
+    }
+    let switch_given = partial
+        .get("stages")
+        .and_then(|s| s.get("stage_switch"))
+        .is_some();
+    if method == Method::Multistage && !switch_given {
+        let episodes = partial["episodes"].as_u64().unwrap_or(0);
+        super::schema::set_at(partial, &["stages", "stage_switch"], (episodes / 2).into());
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -338,6 +358,27 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("needs a 'method'"));
+    }
+
+    #[test]
+    fn the_track_seed_follows_the_seed_and_the_switch_the_episodes_unless_given() {
+        let mut v = serde_json::json!({"seed": 4, "episodes": 10});
+        fill_dependent_defaults(&mut v, Method::Multistage);
+        assert_eq!(v["track_seed"], 5);
+        assert_eq!(v["stages"]["stage_switch"], 5);
+        let preset = TrainConfig::preset(Method::Multistage);
+        let mut v = serde_json::json!({"episodes": preset.episodes});
+        fill_dependent_defaults(&mut v, Method::Multistage);
+        let cfg = config_from_value(v, Some(Method::Multistage)).unwrap();
+        assert_eq!(cfg, preset, "the preset's own seed and episodes");
+        let mut v =
+            serde_json::json!({"seed": 4, "track_seed": 9, "stages": {"stage_switch": null}});
+        fill_dependent_defaults(&mut v, Method::Multistage);
+        assert_eq!(v["track_seed"], 9);
+        assert!(v["stages"]["stage_switch"].is_null());
+        let mut v = serde_json::json!({"seed": 4, "episodes": 10});
+        fill_dependent_defaults(&mut v, Method::Bootstrap);
+        assert!(v.get("stages").is_none(), "one stage");
     }
 
     #[test]

@@ -14,6 +14,7 @@ pub mod fingerprint;
 pub mod insight;
 pub mod pixels;
 pub mod preset;
+pub mod progress;
 pub mod schema;
 mod senses;
 pub mod stages;

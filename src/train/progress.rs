@@ -1,0 +1,102 @@
+//! What a training run reports as it goes: the lines of its log (`racer train --log`), one JSON
+//! object per episode and one per validation, and the recent means its progress line shows.
+//! The validation lines are what `report::runs::read_validations` reads back for `racer plot`.
+
+use serde_json::Value;
+
+use super::checkpoint::ValidationPoint;
+use super::episode::EpisodeLog;
+use super::trainer::Trainer;
+
+/// The log line of an episode that has just ended: its [`EpisodeLog`] plus where the run
+/// stood, `total_steps` (env steps), `updates` and `wall_s` (seconds since training started).
+pub fn episode_line(
+    log: &EpisodeLog,
+    training: &Trainer,
+    wall_s: f64,
+) -> Result<Value, serde_json::Error> {
+    let mut line = serde_json::to_value(log)?;
+    line["total_steps"] = training.total_steps().into();
+    line["updates"] = training.updates().into();
+    line["wall_s"] = wall_s.into();
+    Ok(line)
+}
+
+/// The log line of a validation made `wall_s` seconds after training started:
+/// `{"validation": {...}, "wall_s": …}`.
+pub fn validation_line(point: &ValidationPoint, wall_s: f64) -> Result<Value, serde_json::Error> {
+    let mut line = serde_json::Map::new();
+    line.insert("validation".into(), serde_json::to_value(point)?);
+    line.insert("wall_s".into(), wall_s.into());
+    Ok(Value::Object(line))
+}
+
+/// Mean stage reward and mean length of the last `n` episodes of `history` up to and including
+/// episode `episode` (fewer at the start; a chunk of steps may have ended several episodes
+/// since). Both are 0 when there are none.
+pub fn recent_means(history: &[EpisodeLog], episode: u32, n: usize) -> (f64, f64) {
+    let upto = (episode as usize + 1).min(history.len());
+    let tail = &history[upto.saturating_sub(n)..upto];
+    let count = tail.len().max(1) as f64;
+    let reward = tail.iter().map(|l| l.stage_reward).sum::<f64>() / count;
+    let length = tail.iter().map(|l| l.length as f64).sum::<f64>() / count;
+    (reward, length)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::train::{Method, TrainConfig};
+
+    fn trained(episodes: u32) -> Trainer {
+        let mut cfg = TrainConfig::preset(Method::Sensor);
+        cfg.episodes = episodes;
+        cfg.max_steps = 40;
+        cfg.warmup_steps = 20;
+        let mut t = Trainer::new(cfg).unwrap();
+        while !t.finished() {
+            t.run(1000).unwrap();
+        }
+        t
+    }
+
+    #[test]
+    fn an_episode_line_is_its_log_and_where_the_run_stood() {
+        let t = trained(1);
+        let log = &t.history()[0];
+        let line = episode_line(log, &t, 2.5).unwrap();
+        assert_eq!(line["episode"], 0);
+        assert_eq!(line["length"], log.length);
+        assert_eq!(line["total_steps"], t.total_steps());
+        assert_eq!(line["updates"], t.updates());
+        assert_eq!(line["wall_s"], 2.5);
+        let point = ValidationPoint {
+            episodes: 1,
+            gym_score: -80.5,
+            laps_completed: 0.25,
+        };
+        assert_eq!(
+            validation_line(&point, 3.0).unwrap().to_string(),
+            r#"{"validation":{"episodes":1,"gym_score":-80.5,"laps_completed":0.25},"wall_s":3.0}"#
+        );
+    }
+
+    #[test]
+    fn recent_means_cover_the_last_n_episodes_up_to_the_one_named() {
+        let t = trained(3);
+        let h = t.history();
+        let mean = |f: fn(&EpisodeLog) -> f64, logs: &[EpisodeLog]| {
+            logs.iter().map(f).sum::<f64>() / logs.len() as f64
+        };
+        let (reward, length) = recent_means(h, 2, 2);
+        assert_eq!(reward, mean(|l| l.stage_reward, &h[1..3]));
+        assert_eq!(length, mean(|l| l.length as f64, &h[1..3]));
+        // Fewer than n so far, and an episode past the history: what there is.
+        assert_eq!(
+            recent_means(h, 0, 20),
+            (h[0].stage_reward, h[0].length as f64)
+        );
+        assert_eq!(recent_means(h, 9, 20).1, mean(|l| l.length as f64, h));
+        assert_eq!(recent_means(&[], 0, 20), (0.0, 0.0));
+    }
+}
