@@ -1,0 +1,142 @@
+//! The command line's shape: every command and option with its help text, in one place.
+//! `racer train`'s training options are not written here but generated from the
+//! configuration's schema (`train::schema::FIELDS`): flag, unit, range and help.
+
+use clap::{Arg, ArgAction, Command};
+
+use ensemble_racer::train::checkpoint::DEFAULT_VALIDATION_SEED;
+use ensemble_racer::train::features::FeatureSet;
+use ensemble_racer::train::schema::FIELDS;
+use ensemble_racer::train::Method;
+
+/// An option that takes a value. Negative numbers are taken as values, so that `--seed -4` is
+/// refused by the number's own check ("--seed '-4': …"), not as an unknown option.
+fn opt(name: &'static str, value: &'static str, help: impl Into<String>) -> Arg {
+    Arg::new(name)
+        .long(name)
+        .value_name(value)
+        .help(help.into())
+        .allow_negative_numbers(true)
+}
+
+/// An option that takes no value.
+fn flag(name: &'static str, help: &'static str) -> Arg {
+    Arg::new(name)
+        .long(name)
+        .help(help)
+        .action(ArgAction::SetTrue)
+}
+
+/// The names of `all`, comma-separated, for a help line.
+fn names<T: Copy>(all: &[T], name: fn(T) -> &'static str) -> String {
+    all.iter().map(|&x| name(x)).collect::<Vec<_>>().join(", ")
+}
+
+/// `racer train`: its own options, then one option per field of the configuration's schema.
+fn train_command() -> Command {
+    let mut cmd = Command::new("train")
+        .about("Train an agent and write its file (progress on stderr)")
+        .arg(
+            opt(
+                "method",
+                "M",
+                format!(
+                    "The method and its preset: {} (laps is ours: TD3, track features, progress reward)",
+                    names(&Method::ALL, Method::name)
+                ),
+            )
+            .required(true),
+        )
+        .arg(opt("out", "FILE", "Where the agent file goes (written atomically)").required(true))
+        .arg(opt(
+            "config",
+            "FILE",
+            "A partial configuration (JSON object): fields left out come from the method's preset; options below override it",
+        ))
+        .arg(opt("log", "FILE", "One JSON line per episode (and per validation), flushed as written; replaces FILE when the run succeeds"))
+        .arg(opt("init", "AGENT", "Go on training this agent file (its weights and learner state)"))
+        .arg(opt("backbone", "B", "Learning algorithm: ddpg or td3"))
+        .arg(opt("features", "F", format!("What the nets see: {}", names(&FeatureSet::ALL, FeatureSet::name))))
+        .arg(opt("ensemble-weights", "W", "How the ensemble combines its actors: mean or learned"))
+        .arg(opt("track-seed", "T", "Seed of the first training track [default: --seed + 1]"))
+        .arg(opt("keep-best", "E", "Drive the validation tracks every E episodes (no grass termination) and write the best agent to --out"))
+        .arg(opt("validate-episodes", "N", "Validation tracks [default: 20]"))
+        .arg(opt("validate-seed", "S", format!("Seed of the first validation track [default: {DEFAULT_VALIDATION_SEED}]")));
+    for f in FIELDS {
+        let value = match (f.unit, f.int) {
+            ("", true) => "N",
+            ("", false) => "X",
+            (unit, _) => unit,
+        };
+        let mut arg = opt(f.flag, value, f.help());
+        if f.flag == "episodes" || f.flag == "seed" {
+            arg = arg.required(true);
+        }
+        cmd = cmd.arg(arg);
+    }
+    cmd
+}
+
+/// `racer` and its commands.
+pub fn cli() -> Command {
+    Command::new("racer")
+        .version(env!("CARGO_PKG_VERSION"))
+        .about("ensemble-racer's command line: the CarRacing environment, training, evaluation, benchmarks and Table V")
+        .subcommand_required(true)
+        .arg_required_else_help(true)
+        .subcommand(
+            Command::new("track")
+                .about("One track's summary as JSON")
+                .arg(opt("seed", "S", "Track seed").required(true)),
+        )
+        .subcommand(
+            Command::new("rollout")
+                .about("Step one car through CSV actions (steer,gas,brake per line); one JSON object per step, written as it happens")
+                .arg(opt("seed", "S", "Track seed").required(true))
+                .arg(opt("actions", "FILE", "The actions [default: standard input]")),
+        )
+        .subcommand(train_command())
+        .subcommand(
+            Command::new("eval")
+                .about("Evaluate an agent file on unseen tracks, without exploration noise")
+                .arg(opt("agent", "FILE", "The agent file").required(true))
+                .arg(opt("episodes", "N", "Tracks [default: 100]"))
+                .arg(opt("seed", "S", "Seed of the first track [default: 0]"))
+                .arg(flag("json", "The summary as one JSON object"))
+                .arg(flag("per-episode", "One JSON line per episode before the summary"))
+                .arg(flag("no-grass-termination", "Episodes go on when the car leaves the road (as gym scores them)")),
+        )
+        .subcommand(
+            Command::new("bench")
+                .about("The environment's or the learner's speed on this machine")
+                .arg(
+                    Arg::new("what")
+                        .required(true)
+                        .value_parser(["env", "learn"])
+                        .help("env or learn"),
+                )
+                .arg(flag("json", "One JSON object"))
+                .arg(opt("seconds", "T", "How long each measurement runs [default: 3]")),
+        )
+        .subcommand(
+            Command::new("plot")
+                .about("Validation gym score and laps against wall time of `racer train --keep-best --log` runs, as a PNG")
+                .arg(opt("logs", "A.jsonl,B.jsonl", "The runs' logs").required(true))
+                .arg(opt("out", "FILE.png", "The image").required(true))
+                .arg(opt("names", "a,b", "The runs' names in the legend [default: the paths]")),
+        )
+        .subcommand(
+            Command::new("table5")
+                .about("Train and evaluate every method over several seeds and write docs/table5.md; finished runs are cached in <out>/runs/ and reused")
+                .arg(opt("seeds", "N", "Training seeds of each paper row [default: 3]"))
+                .arg(opt("extension-seeds", "N", "Training seeds of each row that is not the paper's [default: 1]"))
+                .arg(opt("episodes", "N", "Training episodes of the paper rows (the CNN gets 5/8, laps 5/2) [default: 400]"))
+                .arg(opt("eval-episodes", "N", "Evaluation tracks [default: 100]"))
+                .arg(opt("methods", "a,b,..", "Only these rows"))
+                .arg(opt("out", "DIR", "Where table5.md and runs/ are [default: docs]"))
+                .arg(opt("threads", "N", "Jobs run at once [default: 2]"))
+                .arg(flag("report-only", "Train nothing: build the report from the cached runs and name the missing ones"))
+                .arg(flag("list-jobs", "Print one line per job (name, cache file, state) and stop"))
+                .arg(opt("job", "NAME", "Run only this job (method:seed, as --list-jobs names it) and write its cache entry; no report")),
+        )
+}

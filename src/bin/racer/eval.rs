@@ -1,0 +1,52 @@
+//! `racer eval`: an agent file driven on unseen tracks without exploration noise, its summary
+//! printed as a sentence or JSON (and each episode with `--per-episode`).
+
+use clap::ArgMatches;
+
+use crate::args::{count, read_bounded, required, value};
+use crate::error::{out, CliError};
+use ensemble_racer::train::{evaluate, AgentFile, Driver, EvalConfig};
+
+/// `racer eval`.
+pub fn run(m: &ArgMatches) -> Result<(), CliError> {
+    let path: String = required(m, "agent")?;
+    let text = read_bounded(&path, "--agent")?;
+    let (file, policy) = AgentFile::from_json(&text)?;
+    let cfg = EvalConfig {
+        episodes: count(m, "episodes", 100, 1, u32::MAX as u64)? as u32,
+        seed_start: value(m, "seed")?.unwrap_or(0),
+        grass_terminates: !m.get_flag("no-grass-termination"),
+        ..EvalConfig::default()
+    };
+    let mut driver = Driver::from_file(&file, policy);
+    let report = evaluate(&mut driver, &cfg)?;
+    if m.get_flag("per-episode") {
+        for e in &report.per_episode {
+            out!("{}", serde_json::to_string(e)?);
+        }
+    }
+    let summary = serde_json::json!({
+        "avg_reward": report.avg_reward,
+        "avg_length": report.avg_length,
+        "avg_speed": report.avg_speed,
+        "avg_gym_score": report.avg_gym_score,
+        "laps_completed": report.laps_completed,
+        "episodes": report.episodes,
+        "terminations": report.terminations,
+    });
+    if m.get_flag("json") {
+        out!("{summary}");
+    } else {
+        out!(
+            "{} on {} unseen tracks: avg reward {:.0}, avg length {:.1} ticks, avg speed {:.1} m/s, gym score {:.1}, laps {:.0}%",
+            file.config.method.name(),
+            report.episodes,
+            report.avg_reward,
+            report.avg_length,
+            report.avg_speed,
+            report.avg_gym_score,
+            report.laps_completed * 100.0
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,173 @@
+//! `racer train`: trains to the end (keeping the best validated agent with `--keep-best`),
+//! reports progress on stderr, writes the `--log` lines as they happen and the agent file
+//! atomically at the end.
+
+use std::io::Write;
+use std::path::Path;
+
+use clap::ArgMatches;
+
+use crate::args::{count, read_bounded, required, text, value};
+use crate::clock::now_s;
+use crate::error::{usage, CliError};
+use crate::train_options;
+use ensemble_racer::env::track::Track;
+use ensemble_racer::files::{check_writable, write_atomic, PartialFile};
+use ensemble_racer::train::checkpoint::{
+    train_to_end, BestKeeper, ValidationPoint, DEFAULT_VALIDATION_SEED,
+};
+use ensemble_racer::train::episode::train_track_seed;
+use ensemble_racer::train::progress::{episode_line, recent_means, validation_line};
+use ensemble_racer::train::stages::cap_warning;
+use ensemble_racer::train::{AgentFile, EpisodeLog, TrainConfig, Trainer};
+
+/// `racer train`.
+pub fn run(m: &ArgMatches) -> Result<(), CliError> {
+    let out_path: String = required(m, "out")?;
+    let cfg = train_options::config(m)?;
+    // Found now, not after the training: an --out or --log that cannot be written.
+    check_writable(Path::new(&out_path)).map_err(|e| usage(format!("--out {out_path}: {e}")))?;
+    let mut log_file = match text(m, "log") {
+        Some(path) => Some(
+            PartialFile::create(Path::new(&path))
+                .map_err(|e| usage(format!("--log {path}: {e}")))?,
+        ),
+        None => None,
+    };
+    warn_about_caps(&cfg);
+    let total = cfg.episodes;
+    let mut trainer = match text(m, "init") {
+        Some(path) => {
+            let text = read_bounded(&path, "--init")?;
+            let (file, policy) = AgentFile::from_json(&text)?;
+            Trainer::from_agent(cfg, &file, policy)?
+        }
+        None => Trainer::new(cfg)?,
+    };
+    let mut keeper = match m.get_one::<String>("keep-best") {
+        Some(_) => {
+            let every = count(m, "keep-best", 0, 1, total as u64)?;
+            let episodes = count(m, "validate-episodes", 20, 1, 10_000)?;
+            let seed = value(m, "validate-seed")?.unwrap_or(DEFAULT_VALIDATION_SEED);
+            Some(BestKeeper::new(every as u32, episodes as u32, seed)?)
+        }
+        None => {
+            if m.get_one::<String>("validate-episodes").is_some()
+                || m.get_one::<String>("validate-seed").is_some()
+            {
+                return Err(usage(
+                    "--validate-episodes and --validate-seed need --keep-best E",
+                ));
+            }
+            None
+        }
+    };
+    if let (Some(k), Some(_)) = (keeper.as_mut(), text(m, "init")) {
+        let p = k.validate(&trainer)?;
+        eprintln!("validation of the --init agent: {}", scores(p));
+    }
+    let start = now_s();
+    let trained = train_to_end(&mut trainer, keeper.as_mut(), |trainer, log, validation| {
+        progress(log, trainer.history(), total, now_s() - start);
+        if let Some(f) = log_file.as_mut() {
+            writeln!(f, "{}", episode_line(log, trainer, now_s() - start)?)?;
+            f.flush()?;
+        }
+        if let Some(p) = validation {
+            eprintln!("\nvalidation after {} episodes: {}", p.episodes, scores(p));
+            if let Some(f) = log_file.as_mut() {
+                writeln!(f, "{}", validation_line(p, now_s() - start)?)?;
+                f.flush()?;
+            }
+        }
+        Ok::<(), CliError>(())
+    });
+    eprintln!();
+    if let Err(e) = trained {
+        if let Some(f) = &log_file {
+            eprintln!(
+                "racer: the log so far is in {} (--log is left as it was)",
+                f.temporary_path().display()
+            );
+        }
+        return Err(e);
+    }
+    let file = match keeper
+        .as_ref()
+        .and_then(|k| Some((k.best()?, k.eval_config())))
+    {
+        Some(((p, file), val)) => {
+            eprintln!(
+                "keeping the agent after {} episodes: validation gym score {:.1} on {} tracks from seed {}",
+                p.episodes, p.gym_score, val.episodes, val.seed_start
+            );
+            file.clone()
+        }
+        None => trainer.agent_file()?,
+    };
+    write_atomic(Path::new(&out_path), file.to_json()?.as_bytes())
+        .map_err(|e| CliError::Failed(format!("--out {out_path}: {e}")))?;
+    if let Some(f) = log_file {
+        f.commit()?;
+    }
+    eprintln!(
+        "trained {} episodes, {} steps, {} updates in {:.1}s → {out_path}",
+        total,
+        trainer.total_steps(),
+        trainer.updates(),
+        now_s() - start
+    );
+    Ok(())
+}
+
+/// A note on stderr for each speed cap too slow to finish a lap of the first training track.
+fn warn_about_caps(cfg: &TrainConfig) {
+    let seed = train_track_seed(cfg.track_seed, 0);
+    let length = Track::generate(seed).length_m();
+    for (name, cap) in [
+        ("--speed-cap", cfg.stages.speed_cap),
+        ("stage-2 speed cap", cfg.stages.stage2_speed_cap),
+    ] {
+        if let Some(w) = cap.and_then(|c| cap_warning(c, cfg.max_steps, length)) {
+            eprintln!("note: {name}: {w} (the first training track)");
+        }
+    }
+}
+
+/// One progress line on stderr: episode, last score, moving average, ETA.
+fn progress(log: &EpisodeLog, history: &[EpisodeLog], total: u32, elapsed_s: f64) {
+    let (avg_reward, avg_len) = recent_means(history, log.episode, 20);
+    let done = log.episode + 1;
+    let eta = elapsed_s / done as f64 * (total - done) as f64;
+    let width = 24;
+    let filled = (done as usize * width) / total.max(1) as usize;
+    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        // Not a terminal (a cluster log, a pipe): a plain line every 10th episode and the last.
+        if done.is_multiple_of(10) || done == total {
+            eprintln!(
+                "episode {done}/{total}: reward {:.0}, length {}, mean of the last 20: reward {avg_reward:.0}, length {avg_len:.1}, {elapsed_s:.0} s, ETA {eta:.0} s",
+                log.stage_reward, log.length
+            );
+        }
+        return;
+    }
+    eprint!(
+        "\r[{}{}] ep {done}/{total}  reward {:>9.0}  len {:>4}  avg20 reward {:>9.0} len {:>6.1}  ETA {:>5.0}s ",
+        "#".repeat(filled),
+        ".".repeat(width - filled),
+        log.stage_reward,
+        log.length,
+        avg_reward,
+        avg_len,
+        eta
+    );
+}
+
+/// A validation's result as the progress output prints it.
+fn scores(p: &ValidationPoint) -> String {
+    format!(
+        "gym score {:.1}, laps {:.0}%",
+        p.gym_score,
+        p.laps_completed * 100.0
+    )
+}
