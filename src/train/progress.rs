@@ -46,28 +46,33 @@ pub fn recent_means(history: &[EpisodeLog], episode: u32, n: usize) -> (f64, f64
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::Termination;
     use crate::train::{Method, TrainConfig};
 
-    fn trained(episodes: u32) -> Trainer {
-        let mut cfg = TrainConfig::preset(Method::Sensor);
-        cfg.episodes = episodes;
-        cfg.max_steps = 40;
-        cfg.warmup_steps = 20;
-        let mut t = Trainer::new(cfg).unwrap();
-        while !t.finished() {
-            t.run(1000).unwrap();
+    fn log(episode: u32, stage_reward: f64, length: u32) -> EpisodeLog {
+        EpisodeLog {
+            episode,
+            stage: 1,
+            stage_reward,
+            f1_terms: [0.0; 4],
+            gym_score: 0.0,
+            length,
+            mean_speed: 0.0,
+            tiles_fraction: 0.0,
+            termination: Termination::Grass,
+            speed_cap: None,
+            noise_sigma: 0.0,
         }
-        t
     }
 
     #[test]
     fn an_episode_line_is_its_log_and_where_the_run_stood() {
-        let t = trained(1);
-        let log = &t.history()[0];
-        let line = episode_line(log, &t, 2.5).unwrap();
-        assert_eq!(line["episode"], 0);
-        assert_eq!(line["length"], log.length);
-        assert_eq!(line["total_steps"], t.total_steps());
+        let mut t = Trainer::new(TrainConfig::preset(Method::Sensor)).unwrap();
+        t.run(5).unwrap();
+        let line = episode_line(&log(3, 10.0, 7), &t, 2.5).unwrap();
+        assert_eq!(line["episode"], 3);
+        assert_eq!(line["length"], 7);
+        assert_eq!(line["total_steps"], 5);
         assert_eq!(line["updates"], t.updates());
         assert_eq!(line["wall_s"], 2.5);
         let point = ValidationPoint {
@@ -83,20 +88,12 @@ mod tests {
 
     #[test]
     fn recent_means_cover_the_last_n_episodes_up_to_the_one_named() {
-        let t = trained(3);
-        let h = t.history();
-        let mean = |f: fn(&EpisodeLog) -> f64, logs: &[EpisodeLog]| {
-            logs.iter().map(f).sum::<f64>() / logs.len() as f64
-        };
-        let (reward, length) = recent_means(h, 2, 2);
-        assert_eq!(reward, mean(|l| l.stage_reward, &h[1..3]));
-        assert_eq!(length, mean(|l| l.length as f64, &h[1..3]));
+        let h = [log(0, 1.0, 10), log(1, 2.0, 20), log(2, 6.0, 60)];
+        assert_eq!(recent_means(&h, 2, 2), (4.0, 40.0));
+        assert_eq!(recent_means(&h, 1, 2), (1.5, 15.0));
         // Fewer than n so far, and an episode past the history: what there is.
-        assert_eq!(
-            recent_means(h, 0, 20),
-            (h[0].stage_reward, h[0].length as f64)
-        );
-        assert_eq!(recent_means(h, 9, 20).1, mean(|l| l.length as f64, h));
+        assert_eq!(recent_means(&h, 0, 20), (1.0, 10.0));
+        assert_eq!(recent_means(&h, 9, 20), (3.0, 30.0));
         assert_eq!(recent_means(&[], 0, 20), (0.0, 0.0));
     }
 }
