@@ -1,6 +1,6 @@
 //! Training and evaluation: one episode loop for every method, the paper's stages and
-//! bootstrapping, evaluation with the Table V metrics and the Fig. 4 state→action bins, and
-//! agent files.
+//! bootstrapping, evaluation with the Table V metrics and the Fig. 4 state→action bins, races of
+//! agents and the keyboard on one track, and agent files.
 
 pub mod agent;
 pub mod agent_file;
@@ -14,6 +14,7 @@ pub mod fingerprint;
 pub mod insight;
 pub mod pixels;
 pub mod preset;
+pub mod race;
 pub mod schema;
 mod senses;
 pub mod stages;
