@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::agent::{Observation, Policy};
 use super::bootstrap::RecentCopies;
 use super::preset::{Backbone, Method, TrainConfig};
-use super::senses::Senses;
+use super::senses::{Pace, Senses};
 use super::TrainError;
 use crate::env::consts::{STATE_H, STATE_W};
 use crate::env::raster::crop_scene;
@@ -207,13 +207,12 @@ impl Senses for PixelSenses {
         policy.update_on_frames(&self.batch).map(drop)
     }
 
-    fn steps_per_update(&self) -> u32 {
-        self.update_every
-    }
-
-    // A step with an update takes tens of milliseconds.
-    fn steps_per_clock_read(&self) -> u32 {
-        4
+    fn pace(&self) -> Pace {
+        Pace {
+            steps_per_update: self.update_every,
+            // A step with an update takes tens of milliseconds.
+            steps_per_clock_read: 4,
+        }
     }
 }
 

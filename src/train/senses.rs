@@ -47,11 +47,18 @@ pub(super) trait Senses: Send {
     /// One gradient update of `policy` on the minibatch drawn last.
     fn update(&self, policy: &mut Policy) -> Result<(), TrainError>;
 
-    /// Env steps per round of updates (1: after every transition).
-    fn steps_per_update(&self) -> u32;
+    /// How often the loop updates the learner and reads the clock.
+    fn pace(&self) -> Pace;
+}
 
+/// How often the loop updates the learner and reads the clock: a frame update costs about a
+/// hundred state-vector updates, so the two sides pace the loop differently.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Pace {
+    /// Env steps per round of updates (1: after every transition).
+    pub(super) steps_per_update: u32,
     /// Env steps between two readings of the clock in [`crate::train::Trainer::run_for`].
-    fn steps_per_clock_read(&self) -> u32;
+    pub(super) steps_per_clock_read: u32,
 }
 
 /// The sensor methods' side: the raw features of car 0, normalised, in a replay of vectors.
@@ -133,11 +140,10 @@ impl Senses for SensorSenses {
         policy.update(&self.batch).map(drop)
     }
 
-    fn steps_per_update(&self) -> u32 {
-        1
-    }
-
-    fn steps_per_clock_read(&self) -> u32 {
-        64
+    fn pace(&self) -> Pace {
+        Pace {
+            steps_per_update: 1,
+            steps_per_clock_read: 64,
+        }
     }
 }

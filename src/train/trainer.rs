@@ -196,7 +196,7 @@ impl Trainer {
         let start = now();
         let mut done = Vec::new();
         while !self.finished() && now() - start < seconds {
-            done.extend(self.run(self.senses.steps_per_clock_read())?);
+            done.extend(self.run(self.senses.pace().steps_per_clock_read)?);
         }
         Ok(done)
     }
@@ -299,7 +299,7 @@ impl Trainer {
         let warm = self.total_steps >= self.cfg.warmup_steps as u64;
         let due = self
             .total_steps
-            .is_multiple_of(self.senses.steps_per_update() as u64);
+            .is_multiple_of(self.senses.pace().steps_per_update as u64);
         if !warm || !due || !self.senses.can_sample() {
             return Ok(());
         }
