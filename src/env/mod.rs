@@ -6,6 +6,7 @@
 //! the cars and runs gym's reset step (one physics step without an action, whose reward is never
 //! returned, §5.2); `step(actions)` applies one action per car and advances 0.02 s. Sensors are
 //! computed after every physics step.
+pub mod action;
 pub mod car;
 pub mod consts;
 pub mod contact;
@@ -13,6 +14,7 @@ pub mod geom;
 pub mod multi;
 pub mod raster;
 pub mod reward;
+pub mod rollout;
 pub mod sensors;
 pub mod track;
 
@@ -27,70 +29,8 @@ use self::sensors::{NearestPointFinder, Sensors};
 use self::track::Track;
 use crate::rng::Rng;
 
-/// One car's controls, gym's `[steer, gas, brake]` (§4.3). Nominal ranges are steer −1..1
-/// (+1 = right), gas 0..1 and brake 0..1, but like gym the env does not clip them: gas is
-/// clipped by the car, steer saturates through the joint limit, brake ≥ 0.9 locks the wheels.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Action {
-    /// Steering, +1 = full right.
-    pub steer: f64,
-    /// Throttle, 0..1.
-    pub gas: f64,
-    /// Brake, 0..1 (≥ 0.9 locks the wheels).
-    pub brake: f64,
-}
-
-impl Action {
-    /// The ranges each control takes: steer in [−1, 1], gas and brake in [0, 1].
-    pub const RANGES: [(&'static str, f64, f64); 3] =
-        [("steer", -1.0, 1.0), ("gas", 0.0, 1.0), ("brake", 0.0, 1.0)];
-
-    /// The action `[steer, gas, brake]`, refused when a control is NaN or outside
-    /// [`Action::RANGES`]; the message names the control and its value (in exponent form when
-    /// the plain form is long, so a huge number is never echoed digit by digit).
-    pub fn checked(v: [f64; 3]) -> Result<Action, String> {
-        for (x, (name, lo, hi)) in v.into_iter().zip(Self::RANGES) {
-            if !(lo..=hi).contains(&x) {
-                let plain = x.to_string();
-                let shown = if plain.len() <= 24 {
-                    plain
-                } else {
-                    format!("{x:e}")
-                };
-                return Err(format!("{name} is {shown}; it must be in [{lo}, {hi}]"));
-            }
-        }
-        Ok(Action {
-            steer: v[0],
-            gas: v[1],
-            brake: v[2],
-        })
-    }
-
-    /// Parses one CSV line `steer,gas,brake` (spaces around the numbers allowed). Refuses a
-    /// line with another number of fields, a field that is not a number, NaN and values out of
-    /// [`Action::RANGES`]; the message quotes at most a short excerpt of the line.
-    pub fn from_csv(line: &str) -> Result<Action, String> {
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != 3 {
-            return Err(format!(
-                "expected 3 numbers steer,gas,brake, got {} fields: '{}'",
-                fields.len(),
-                crate::train::config::excerpt(line)
-            ));
-        }
-        let mut v = [0.0f64; 3];
-        for (slot, (field, (name, _, _))) in v.iter_mut().zip(fields.iter().zip(Self::RANGES)) {
-            *slot = field.parse().map_err(|_| {
-                format!(
-                    "{name} '{}' is not a number",
-                    crate::train::config::excerpt(field)
-                )
-            })?;
-        }
-        Action::checked(v)
-    }
-}
+pub use self::action::Action;
+pub use self::rollout::{rollout_hash, scripted_action, ROLLOUT_HASH_GOLDEN};
 
 /// What kind of episode the env runs.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -529,103 +469,5 @@ impl Env {
                 num_cars: self.cars.len(),
             })
         }
-    }
-}
-
-/// The golden value of [`rollout_hash`]`(7, 5000)`, asserted natively and in wasm: any change
-/// to the physics, the track or the rewards changes it.
-pub const ROLLOUT_HASH_GOLDEN: u64 = 0x2015_d03e_dcc0_ff64;
-
-/// The scripted action of the determinism rollout at step `k`: sinusoidal steering and phases
-/// of gas, coasting and braking, all from the step index (no RNG).
-pub fn scripted_action(k: u64) -> Action {
-    let phase = (k / 50) % 4;
-    Action {
-        steer: 0.3 * libm::sin(k as f64 * 0.017) + 0.15 * libm::sin(k as f64 * 0.093),
-        gas: [0.3, 0.6, 0.1, 0.0][phase as usize],
-        brake: if phase == 3 {
-            0.3 + 0.1 * (k % 7) as f64
-        } else {
-            0.0
-        },
-    }
-}
-
-/// FNV-1a over the bit patterns of the hull position, angle, speed and step reward of each step
-/// of a scripted single-car rollout of `steps` steps starting on `seed` (a new episode on seed+1,
-/// seed+2, … whenever one ends). Bit-identical across targets, so it pins determinism.
-pub fn rollout_hash(seed: u64, steps: u64) -> u64 {
-    const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
-    const PRIME: u64 = 0x0000_0100_0000_01b3;
-    let mut hash = OFFSET;
-    let mut mix = |v: f64| {
-        for byte in v.to_bits().to_le_bytes() {
-            hash ^= u64::from(byte);
-            hash = hash.wrapping_mul(PRIME);
-        }
-    };
-    let mut episode_seed = seed;
-    let mut env = match Env::new(EnvConfig::default()) {
-        Ok(env) => env,
-        Err(_) => return 0,
-    };
-    env.reset(episode_seed);
-    for k in 0..steps {
-        let outcome = match env.step(&[scripted_action(k)]) {
-            Ok(o) => o,
-            Err(_) => return 0,
-        };
-        let car = env.car(0);
-        mix(car.position().x);
-        mix(car.position().y);
-        mix(car.angle());
-        mix(car.speed());
-        mix(outcome.rewards[0]);
-        if outcome.done {
-            episode_seed = episode_seed.wrapping_add(1);
-            env.reset(episode_seed);
-        }
-    }
-    hash
-}
-
-impl Env {
-    /// Renders car `car`'s 96×96×3 observation (§6) into `out` (96·96·3 bytes). All cars are
-    /// drawn; tiles any car touched are drawn in plain road grey.
-    pub fn observation(&self, car: usize, out: &mut [u8]) -> Result<(), EnvError> {
-        self.check_car(car)?;
-        let n = self.cars.len().min(MAX_CARS);
-        let render_car = |i: usize| {
-            let c = &self.cars[i];
-            let rgb = if i == 0 {
-                [204, 0, 0]
-            } else {
-                CAR_COLORS[i % CAR_COLORS.len()].map(|v| (v * 255.0).round() as u8)
-            };
-            raster::RenderCar {
-                position: c.position(),
-                angle: c.angle(),
-                velocity: c.velocity(),
-                angular_velocity: c.angular_velocity(),
-                steer_angle: c.steer_angle(),
-                wheel_omega: c.wheel_omega(),
-                wheel_phase: c.wheel_phase(),
-                color: rgb,
-            }
-        };
-        // A fixed array, not a Vec: this runs every tick of pixel training. Slots past the
-        // cars (`n ≥ 1`, `car` was checked) hold a copy of car 0 and are not passed on.
-        let first = render_car(0);
-        let list: [raster::RenderCar; MAX_CARS] =
-            std::array::from_fn(|i| if i > 0 && i < n { render_car(i) } else { first });
-        raster::render_state(
-            &self.track,
-            &self.touched,
-            &list[..n],
-            car,
-            self.time_s(),
-            out,
-        )
-        .map_err(EnvError::Render)
     }
 }

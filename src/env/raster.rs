@@ -1,7 +1,7 @@
 //! The 96 × 96 × 3 state observation of docs/env.md §6, rasterised the way CarRacing-v0 /
 //! MultiCarRacing draw `state_pixels`: the 1000 × 800 canvas squeezed onto 96 × 96 without
 //! anti-aliasing, a camera that follows the car (and its velocity), the layers of §6.2 and the
-//! indicator bar of §6.3.
+//! indicator bar of §6.3. [`Env::observation`] draws an env's cars this way.
 //!
 //! Differences from v0, on purpose:
 //! - The score text ("%04i" at canvas (20, 50)) is not drawn. At 96 × 96 it is a few
@@ -24,6 +24,7 @@ use glam::DVec2;
 use super::consts::*;
 use super::geom::sign;
 use super::track::Track;
+use super::{Env, EnvError};
 use fill::{Affine, Canvas};
 
 /// What the renderer needs of one car (built by `Env` from its car state).
@@ -188,6 +189,47 @@ pub fn crop_scene(frame: &[u8], out: &mut [u8]) -> Result<(), String> {
     }
     out.copy_from_slice(&frame[..scene_len]);
     Ok(())
+}
+
+impl Env {
+    /// Renders car `car`'s 96×96×3 observation (§6) into `out` (96·96·3 bytes). All cars are
+    /// drawn; tiles any car touched are drawn in plain road grey.
+    pub fn observation(&self, car: usize, out: &mut [u8]) -> Result<(), EnvError> {
+        self.check_car(car)?;
+        let n = self.cars.len().min(MAX_CARS);
+        let render_car = |i: usize| {
+            let c = &self.cars[i];
+            let rgb = if i == 0 {
+                [204, 0, 0]
+            } else {
+                CAR_COLORS[i % CAR_COLORS.len()].map(|v| (v * 255.0).round() as u8)
+            };
+            RenderCar {
+                position: c.position(),
+                angle: c.angle(),
+                velocity: c.velocity(),
+                angular_velocity: c.angular_velocity(),
+                steer_angle: c.steer_angle(),
+                wheel_omega: c.wheel_omega(),
+                wheel_phase: c.wheel_phase(),
+                color: rgb,
+            }
+        };
+        // A fixed array, not a Vec: this runs every tick of pixel training. Slots past the
+        // cars (`n ≥ 1`, `car` was checked) hold a copy of car 0 and are not passed on.
+        let first = render_car(0);
+        let list: [RenderCar; MAX_CARS] =
+            std::array::from_fn(|i| if i > 0 && i < n { render_car(i) } else { first });
+        render_state(
+            &self.track,
+            &self.touched,
+            &list[..n],
+            car,
+            self.time_s(),
+            out,
+        )
+        .map_err(EnvError::Render)
+    }
 }
 
 /// The world → state-pixel map of §6.1: zoom ramp, follow the hull origin to canvas (500, 200),
