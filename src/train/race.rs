@@ -107,18 +107,6 @@ impl std::fmt::Display for RaceError {
 
 impl std::error::Error for RaceError {}
 
-impl From<EnvError> for RaceError {
-    fn from(e: EnvError) -> Self {
-        RaceError::Env(e)
-    }
-}
-
-impl From<TrainError> for RaceError {
-    fn from(e: TrainError) -> Self {
-        RaceError::Agent(e)
-    }
-}
-
 /// A car's run as it stood when it ended.
 #[derive(Clone, Copy, Debug)]
 struct Ended {
@@ -198,7 +186,8 @@ impl Race {
             grass_terminates: false,
             max_steps: self.max_steps,
             lap_ends_episode: false,
-        })?;
+        })
+        .map_err(RaceError::Env)?;
         env.reset(seed);
         self.actions = vec![Action::default(); self.seats.len()];
         self.ended = vec![None; self.seats.len()];
@@ -223,11 +212,11 @@ impl Race {
                         ..
                     }),
                 ) => PARKED,
-                (Seat::Agent(driver), _) => driver.act(env, i)?.0,
+                (Seat::Agent(driver), _) => driver.act(env, i).map_err(RaceError::Agent)?.0,
                 (Seat::Human, _) => human,
             };
         }
-        let outcome = env.step(&self.actions)?;
+        let outcome = env.step(&self.actions).map_err(RaceError::Env)?;
         for i in 0..self.seats.len() {
             if self.ended[i].is_some() {
                 continue;
