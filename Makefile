@@ -4,6 +4,7 @@
 #   make test                the same setup plus Chromium, then cargo test, wasm tests on node, e2e
 #   make package             the npm package in pkg/, fields shaped by pkg-config/
 #   make bench | bench-wasm | bench-browser | bench-laps | bench-python | bench-table | fmt | lint
+#   make sb3-compare         optional, not in `make test`: Stable-Baselines3's TD3 against ours
 #
 # Every install step checks what is already there (exact versions where a version matters) and
 # does nothing when it is, so a re-run goes straight to building and testing.
@@ -33,7 +34,7 @@ NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
         setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e \
-        test-package setup-python test-python bench-python bench-table
+        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -175,6 +176,37 @@ bench-python: setup-python
 	$(VENV)/bin/pip install --quiet --disable-pip-version-check 'gymnasium[box2d]>=1.0,<2'
 	cd python && VIRTUAL_ENV=$(CURDIR)/$(VENV) PATH=$(CURDIR)/$(VENV)/bin:$$PATH maturin develop --release --quiet
 	$(VENV)/bin/python python/bench.py
+
+# ---------------------------------------------------------------------------------------------
+# Optional, not part of `make test`: Stable-Baselines3's TD3 against our TD3 on the same env
+# ticks and the same evaluation tracks (docs/results.md). SB3 gets its own virtual environment,
+# pinned by python/requirements-sb3.txt (torch from PyPI brings several GB of CUDA wheels).
+# Our run first (SB3_EPISODES episodes, about 6 min), then SB3's for the env steps ours took
+# (about 20 min); one after the other, each on one core at nice 19.
+
+SB3_VENV := target/sb3/venv
+SB3_STAMP := $(SB3_VENV)/.installed-$(shell cksum python/requirements-sb3.txt | cut -d' ' -f1)
+SB3_SEED ?= 0
+SB3_EPISODES ?= 400
+SB3_OUT = target/sb3/seed$(SB3_SEED)
+
+setup-sb3: $(SB3_STAMP)
+$(SB3_STAMP): python/requirements-sb3.txt
+	@echo '==> python virtual environment in $(SB3_VENV) (stable-baselines3, torch)'
+	python3 -m venv $(SB3_VENV) || { $(SUDO) apt-get install -y python3-venv && python3 -m venv $(SB3_VENV); }
+	$(SB3_VENV)/bin/pip install --quiet --disable-pip-version-check -r python/requirements-sb3.txt
+	@touch $@
+
+sb3-compare: setup-sb3
+	cd python && VIRTUAL_ENV=$(CURDIR)/$(SB3_VENV) PATH=$(CURDIR)/$(SB3_VENV)/bin:$$PATH maturin develop --release --quiet
+	cargo build --release --bin racer
+	mkdir -p $(SB3_OUT)
+	nice -n 19 target/release/racer train --method laps --progress-lap 0 --episodes $(SB3_EPISODES) \
+	  --seed $(SB3_SEED) --out $(SB3_OUT)/ours.agent.json --log $(SB3_OUT)/ours.log.jsonl
+	target/release/racer eval --agent $(SB3_OUT)/ours.agent.json --episodes 100 --seed 0 \
+	  --no-grass-termination --json > $(SB3_OUT)/ours.eval.json
+	nice -n 19 $(SB3_VENV)/bin/python python/sb3_td3.py --same-budget-as $(SB3_OUT)/ours.agent.json \
+	  --seed $(SB3_SEED) --out $(SB3_OUT) --json
 
 fmt:
 	cargo fmt --all -- --check
