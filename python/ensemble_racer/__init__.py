@@ -17,7 +17,7 @@ from gymnasium import spaces
 
 from ._ensemble_racer import Driver, Envs
 
-__all__ = ["Envs", "RacerEnv", "RacerVecEnv", "Agent", "load_agent", "RustDriver", "load_driver"]
+__all__ = ["Envs", "RacerEnv", "RacerVecEnv", "Agent", "load_agent", "RustDriver", "load_driver", "env_action"]
 
 _ACTIONS = spaces.Box(
     low=np.array([-1.0, 0.0, 0.0]), high=np.array([1.0, 1.0, 1.0]), dtype=np.float64
@@ -183,8 +183,14 @@ class Agent:
 
     def act(self, observation):
         """The env action ``[steer, gas, brake]`` for one observation of the agent's features."""
-        steer, axis = (float(v) for v in np.clip(self.outputs(observation), -1.0, 1.0))
-        return np.array([steer, max(axis, 0.0), max(-axis, 0.0)])
+        return env_action(self.outputs(observation))
+
+
+def env_action(outputs):
+    """An actor's two outputs (steer, and one gas > 0 / brake < 0 axis), clipped to [−1, 1],
+    as the env action ``[steer, gas, brake]``: how every agent of ours drives."""
+    steer, axis = (float(v) for v in np.clip(outputs, -1.0, 1.0))
+    return np.array([steer, max(axis, 0.0), max(-axis, 0.0)])
 
 
 def _read_agent(path):
