@@ -4,7 +4,8 @@
 //! or asks for more memory than the budget.
 #![cfg(not(target_arch = "wasm32"))]
 
-use ensemble_racer::train::config::{config_from_json, memory_estimate, MEMORY_BUDGET_BYTES};
+use ensemble_racer::train::budget::MEMORY_BUDGET_BYTES;
+use ensemble_racer::train::config::config_from_json;
 use ensemble_racer::train::{AgentFile, Method};
 use proptest::prelude::*;
 use serde_json::Value;
@@ -96,7 +97,7 @@ proptest! {
     fn any_json_config_is_accepted_within_budget_or_refused_with_a_message(v in json(), m in 0usize..7) {
         let method = Method::ALL.get(m).copied();
         match config_from_json(&v.to_string(), method) {
-            Ok(cfg) => prop_assert!(memory_estimate(&cfg).total() <= MEMORY_BUDGET_BYTES),
+            Ok(cfg) => prop_assert!(cfg.memory_estimate().total() <= MEMORY_BUDGET_BYTES),
             Err(e) => {
                 let msg = e.to_string();
                 prop_assert!(!msg.is_empty() && msg.len() < 600, "{msg}");

@@ -10,10 +10,12 @@ mod canvas;
 mod chart;
 mod font;
 mod plot;
+mod series;
 
 pub use axis::{nice_ticks, tick_labels};
 pub use canvas::{hstack, line_height, text_height, text_width, Canvas, Rgb, MAX_SIDE};
-pub use chart::{moving_average, BinChart, LineChart, Series, PALETTE};
+pub use chart::{BinChart, LineChart, PALETTE};
+pub use series::{moving_average, Series};
 
 pub mod runs;
 pub mod table5;

@@ -4,7 +4,7 @@
 
 use super::axis::{nice_ticks, sane_range, tick_labels, ticks_within};
 use super::canvas::{line_height, text_height, text_width, Canvas, Rgb};
-use super::chart::Series;
+use super::series::Series;
 
 const BACKGROUND: Rgb = [255, 255, 255];
 const GRID: Rgb = [232, 232, 232];

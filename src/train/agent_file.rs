@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::agent::{Policy, PolicyWeights};
 use super::episode::EpisodeLog;
+use super::eval::{Driver, EvalReport};
 use super::features::Normalisation;
 use super::preset::{Method, TrainConfig};
 use super::TrainError;
@@ -27,7 +28,7 @@ pub struct TrainingSummary {
     pub last20_gym_score: f64,
     /// Evaluation metrics, when the file was evaluated after training.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub evaluation: Option<super::eval::EvalReport>,
+    pub evaluation: Option<EvalReport>,
 }
 
 impl TrainingSummary {
@@ -223,5 +224,20 @@ impl AgentFile {
             )));
         }
         Ok(())
+    }
+}
+
+impl Driver {
+    /// The driver an agent file describes.
+    pub fn from_file(file: &AgentFile, policy: Policy) -> Driver {
+        let mut d = Driver::new(
+            policy,
+            file.config.features,
+            file.normalisation.clone(),
+            file.config.stages.final_speed_cap(),
+            file.config.stages.f1,
+        );
+        d.action_repeat = file.config.action_repeat.max(1);
+        d
     }
 }

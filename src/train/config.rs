@@ -4,121 +4,18 @@
 //! (`new WasmTrainer(json)`) turn a partial JSON object plus a method into a full
 //! [`TrainConfig`]: fields the object leaves out come from the method's preset, a key the
 //! configuration does not have is refused with the nearest known key, and the result is
-//! validated, memory budget included ([`memory_estimate`], [`MEMORY_BUDGET_BYTES`]).
+//! validated, memory budget included ([`super::budget`]).
 
 use serde_json::Value;
 
-use super::preset::{Backbone, Method, TrainConfig};
+use super::preset::{Method, TrainConfig};
 use super::TrainError;
-use crate::rl::pixel_replay::PixelReplay;
-
-/// Most memory one training run may plan for (replay buffers and nets), bytes: 2 GiB natively,
-/// 1 GiB in WebAssembly (a browser tab's share).
-pub const MEMORY_BUDGET_BYTES: u64 = if cfg!(target_arch = "wasm32") {
-    1 << 30
-} else {
-    2 << 30
-};
 
 /// The learner's own size bounds (`rl::ddpg`, which every learner's config checks), named here
 /// for the schema and the memory budget.
 pub use crate::rl::ddpg::{MAX_BATCH, MAX_LAYERS, MAX_LAYER_WIDTH};
 /// Longest configuration or agent file the CLI and the facade read, bytes.
 pub const MAX_JSON_BYTES: usize = 64 << 20;
-
-/// What a configuration's replay and nets take, bytes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct MemoryEstimate {
-    /// The replay buffer (transitions or frames).
-    pub replay: u64,
-    /// Every net with its target, Adam moments and gradients.
-    pub nets: u64,
-}
-
-impl MemoryEstimate {
-    /// Both together.
-    pub fn total(&self) -> u64 {
-        self.replay.saturating_add(self.nets)
-    }
-}
-
-fn params(input: usize, hidden: &[usize], output: usize) -> u64 {
-    let mut widths = vec![input];
-    widths.extend_from_slice(hidden);
-    widths.push(output);
-    widths
-        .windows(2)
-        .map(|w| (w[0] as u64 + 1).saturating_mul(w[1] as u64))
-        .fold(0u64, u64::saturating_add)
-}
-
-/// The replay buffer's and the nets' memory for `cfg` (the CNN's nets are fixed in size and
-/// counted as small; its replay of frames is what matters).
-pub fn memory_estimate(cfg: &TrainConfig) -> MemoryEstimate {
-    let net = &cfg.policy.net;
-    let members = if cfg.method == Method::Ensemble {
-        cfg.policy.ensemble_size.max(1)
-    } else {
-        1
-    };
-    let dim = cfg.features.dim();
-    let action = 2 * members;
-    if cfg.method == Method::Cnn {
-        let replay =
-            PixelReplay::memory_bytes(cfg.pixels.replay_capacity).map_or(u64::MAX, |b| b as u64);
-        return MemoryEstimate {
-            replay,
-            nets: 64 << 20,
-        };
-    }
-    let per_transition = 4 * (2 * dim + action + 2) as u64;
-    let replay = (net.buffer_capacity as u64).saturating_mul(per_transition);
-    let actor = params(dim, &net.actor_hidden, 2);
-    let state_out = net.critic_state_hidden.last().copied().unwrap_or(dim);
-    let critic = params(dim, &net.critic_state_hidden, 0).saturating_add(params(
-        state_out + action,
-        &net.critic_joint_hidden,
-        1,
-    ));
-    let critics = if cfg.policy.backbone == Backbone::Td3 {
-        2
-    } else {
-        1
-    };
-    // Weights, target, two Adam moments and the gradient: five copies of every parameter.
-    let per_member = actor.saturating_add(critic.saturating_mul(critics));
-    let nets = per_member
-        .saturating_mul(members as u64)
-        .saturating_mul(5 * 4);
-    MemoryEstimate { replay, nets }
-}
-
-fn gib(bytes: u64) -> String {
-    format!("{:.2} GiB", bytes as f64 / f64::from(1u32 << 30))
-}
-
-/// Refuses a configuration past the memory budget.
-pub fn check_sizes(cfg: &TrainConfig) -> Result<(), TrainError> {
-    // The batch and the ensemble size have their ranges in the schema (`train::schema`), layer
-    // widths and counts in the learner's own check (`rl::ddpg::DdpgConfig::validate`).
-    let m = memory_estimate(cfg);
-    if m.total() > MEMORY_BUDGET_BYTES {
-        return Err(TrainError::Config(format!(
-            "this configuration needs about {} (replay {}, nets {}), more than the {} one run may \
-             use: lower {} or the net sizes",
-            gib(m.total()),
-            gib(m.replay),
-            gib(m.nets),
-            gib(MEMORY_BUDGET_BYTES),
-            if cfg.method == Method::Cnn {
-                "pixels.replay_capacity"
-            } else {
-                "policy.net.buffer_capacity"
-            }
-        )));
-    }
-    Ok(())
-}
 
 fn kind(v: &Value) -> &'static str {
     match v {
@@ -310,6 +207,7 @@ pub fn fill_dependent_defaults(partial: &mut Value, method: Method) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::train::budget::MEMORY_BUDGET_BYTES;
 
     fn err(text: &str) -> String {
         config_from_json(text, Some(Method::Sensor))
@@ -414,7 +312,7 @@ mod tests {
         // Every preset fits.
         for m in Method::ALL {
             let cfg = TrainConfig::preset(m);
-            assert!(memory_estimate(&cfg).total() < MEMORY_BUDGET_BYTES, "{m:?}");
+            assert!(cfg.memory_estimate().total() < MEMORY_BUDGET_BYTES, "{m:?}");
         }
     }
 
@@ -424,15 +322,15 @@ mod tests {
         let mut bigger = base.clone();
         bigger.policy.net.buffer_capacity *= 2;
         assert_eq!(
-            memory_estimate(&bigger).replay,
-            2 * memory_estimate(&base).replay
+            bigger.memory_estimate().replay,
+            2 * base.memory_estimate().replay
         );
         let mut wide = base.clone();
         wide.policy.net.actor_hidden = vec![512];
-        assert!(memory_estimate(&wide).nets > memory_estimate(&base).nets);
+        assert!(wide.memory_estimate().nets > base.memory_estimate().nets);
         // 7 sensors, 2 actions: (2·7 + 2 + 2) floats per transition.
         assert_eq!(
-            memory_estimate(&base).replay,
+            base.memory_estimate().replay,
             base.policy.net.buffer_capacity as u64 * 4 * 18
         );
     }

@@ -8,7 +8,6 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::agent::Policy;
-use super::agent_file::AgentFile;
 use super::features::{observe, to_env_action, FeatureSet, Normalisation};
 use super::insight::Insight;
 use super::pixels::PixelObserver;
@@ -60,19 +59,6 @@ impl Driver {
             state: vec![0.0; dim],
             pixels: PixelObserver::default(),
         }
-    }
-
-    /// The driver an agent file describes.
-    pub fn from_file(file: &AgentFile, policy: Policy) -> Driver {
-        let mut d = Driver::new(
-            policy,
-            file.config.features,
-            file.normalisation.clone(),
-            file.config.stages.final_speed_cap(),
-            file.config.stages.f1,
-        );
-        d.action_repeat = file.config.action_repeat.max(1);
-        d
     }
 
     /// The deterministic action for car `car` of `env`, and the raw actor output: a new

@@ -5,6 +5,7 @@
 pub mod agent;
 pub mod agent_file;
 pub mod bootstrap;
+pub mod budget;
 pub mod checkpoint;
 pub mod config;
 pub mod episode;

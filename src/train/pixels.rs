@@ -13,10 +13,9 @@
 //! - The replay holds [`PixelConfig::replay_capacity`] transitions (DDPG's `buffer_capacity`
 //!   of 10⁶ would be 24 GB of frames).
 
-use serde::{Deserialize, Serialize};
-
 use super::agent::{Observation, Policy};
 use super::bootstrap::RecentCopies;
+pub use super::preset::PixelConfig;
 use super::preset::{Backbone, Method, TrainConfig};
 use super::senses::{Pace, Senses};
 use super::TrainError;
@@ -26,48 +25,8 @@ use crate::env::{Env, EnvError};
 use crate::nn::cnn::FRAME_LEN;
 use crate::rl::cnn_ddpg::CnnDdpg;
 use crate::rl::noise::OrnsteinUhlenbeck;
-use crate::rl::pixel_replay::{
-    FrameId, PixelBatch, PixelReplay, PixelTransition, DEFAULT_PIXEL_REPLAY_CAPACITY,
-};
+use crate::rl::pixel_replay::{FrameId, PixelBatch, PixelReplay, PixelTransition};
 use crate::rng::Rng;
-
-/// The settings only pixel training has. One-line doc per field.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-pub struct PixelConfig {
-    /// Transitions the pixel replay holds (memory ≈ 25.7 KB each: 10,000 ≈ 257 MB).
-    pub replay_capacity: usize,
-    /// Env steps per round of updates (a CNN update is ~100× a sensor-net update; 4 keeps
-    /// training at a pace a browser tab can follow).
-    pub update_every: u32,
-    /// λ of the actor's pre-tanh penalty λ·mean ‖pre‖² (0 = plain DDPG; see
-    /// [`CnnDdpg::set_pre_tanh_l2`]). Without it the CNN actor drives steer and gas to +1
-    /// within ~100 updates and never recovers; 1.0 keeps both in tanh's working range.
-    pub pre_tanh_l2: f32,
-}
-
-impl Default for PixelConfig {
-    fn default() -> Self {
-        PixelConfig {
-            replay_capacity: DEFAULT_PIXEL_REPLAY_CAPACITY,
-            update_every: 4,
-            pre_tanh_l2: 1.0,
-        }
-    }
-}
-
-impl PixelConfig {
-    /// Rejects a zero capacity or update interval.
-    pub fn validate(&self) -> Result<(), TrainError> {
-        if self.replay_capacity == 0 || self.update_every == 0 {
-            return Err(TrainError::Config(format!(
-                "pixels: replay_capacity and update_every must be at least 1, got {} and {}",
-                self.replay_capacity, self.update_every
-            )));
-        }
-        Ok(())
-    }
-}
 
 /// Renders a car's view and crops it to what the CNN sees, into buffers allocated once.
 #[derive(Clone, Debug)]

@@ -8,11 +8,13 @@
 use serde::{Deserialize, Serialize};
 
 use super::bootstrap::CrashReplay;
+use super::budget::{self, MemoryEstimate};
 use super::features::FeatureSet;
-use super::pixels::PixelConfig;
+pub use super::schema::{MAX_ENSEMBLE, MAX_EPISODES};
 use super::stages::{StageConfig, StageReward};
 use super::TrainError;
 use crate::rl::noise::OuConfig;
+use crate::rl::pixel_replay::DEFAULT_PIXEL_REPLAY_CAPACITY;
 use crate::rl::DdpgConfig;
 
 /// The methods of the paper's Table V, and the project's own lap-driving recipe.
@@ -118,9 +120,6 @@ impl std::str::FromStr for EnsembleWeights {
     }
 }
 
-/// Largest ensemble.
-pub const MAX_ENSEMBLE: usize = 8;
-
 /// The learner's settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -159,6 +158,44 @@ impl PolicyConfig {
         self.net
             .validate()
             .map_err(|e| format!("policy.net.{}", e.0))
+    }
+}
+
+/// The settings only pixel training has. One-line doc per field.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PixelConfig {
+    /// Transitions the pixel replay holds (memory ≈ 25.7 KB each: 10,000 ≈ 257 MB).
+    pub replay_capacity: usize,
+    /// Env steps per round of updates (a CNN update is ~100× a sensor-net update; 4 keeps
+    /// training at a pace a browser tab can follow).
+    pub update_every: u32,
+    /// λ of the actor's pre-tanh penalty λ·mean ‖pre‖² (0 = plain DDPG; see
+    /// [`crate::rl::cnn_ddpg::CnnDdpg::set_pre_tanh_l2`]). Without it the CNN actor drives steer and gas to +1
+    /// within ~100 updates and never recovers; 1.0 keeps both in tanh's working range.
+    pub pre_tanh_l2: f32,
+}
+
+impl Default for PixelConfig {
+    fn default() -> Self {
+        PixelConfig {
+            replay_capacity: DEFAULT_PIXEL_REPLAY_CAPACITY,
+            update_every: 4,
+            pre_tanh_l2: 1.0,
+        }
+    }
+}
+
+impl PixelConfig {
+    /// Rejects a zero capacity or update interval.
+    pub fn validate(&self) -> Result<(), TrainError> {
+        if self.replay_capacity == 0 || self.update_every == 0 {
+            return Err(TrainError::Config(format!(
+                "pixels: replay_capacity and update_every must be at least 1, got {} and {}",
+                self.replay_capacity, self.update_every
+            )));
+        }
+        Ok(())
     }
 }
 
@@ -220,10 +257,6 @@ impl Default for TrainConfig {
 
 /// Longest action repeat, ticks.
 pub const MAX_ACTION_REPEAT: u32 = 8;
-
-/// Most episodes one run may be given, in total (the schema's range for `episodes`, and the
-/// limit of [`crate::train::Trainer::add_episodes`]).
-pub const MAX_EPISODES: u32 = 1_000_000;
 
 impl TrainConfig {
     /// The paper's settings for `method` (§III, Table V).
@@ -375,6 +408,29 @@ impl TrainConfig {
         let json = serde_json::to_value(self).map_err(|e| TrainError::Config(e.to_string()))?;
         super::schema::check(&json).map_err(TrainError::Config)?;
         // Sizes last: a config that is wrong in kind says so before it is told it is too big.
-        super::config::check_sizes(self)
+        let knob = if self.method == Method::Cnn {
+            "pixels.replay_capacity"
+        } else {
+            "policy.net.buffer_capacity"
+        };
+        budget::check(self.memory_estimate(), knob).map_err(TrainError::Config)
+    }
+
+    /// What this run's replay and nets take in memory.
+    pub fn memory_estimate(&self) -> MemoryEstimate {
+        if self.method == Method::Cnn {
+            return budget::frames(self.pixels.replay_capacity);
+        }
+        let members = if self.method == Method::Ensemble {
+            self.policy.ensemble_size.max(1)
+        } else {
+            1
+        };
+        let critics = if self.policy.backbone == Backbone::Td3 {
+            2
+        } else {
+            1
+        };
+        budget::vectors(&self.policy.net, self.features.dim(), members, critics)
     }
 }

@@ -70,6 +70,13 @@ const fn live(mut f: FieldSpec) -> FieldSpec {
     f
 }
 
+/// Largest ensemble.
+pub const MAX_ENSEMBLE: usize = 8;
+
+/// Most episodes one run may be given, in total (the range of `episodes`, and the limit of
+/// [`crate::train::Trainer::add_episodes`]).
+pub const MAX_EPISODES: u32 = 1_000_000;
+
 const WEIGHT: (f64, f64) = (-1e4, 1e4);
 const PROGRESS_WEIGHT: (f64, f64) = (-1e5, 1e5);
 
@@ -81,7 +88,7 @@ pub const FIELDS: &[FieldSpec] = &[
         &["episodes"],
         "How many training episodes to run.",
         "",
-        (1.0, super::preset::MAX_EPISODES as f64),
+        (1.0, MAX_EPISODES as f64),
     )),
     int(field(
         "trainSeed",
@@ -97,7 +104,7 @@ pub const FIELDS: &[FieldSpec] = &[
         &["policy", "ensemble_size"],
         "Number of actors in the ensemble method.",
         "",
-        (1.0, super::preset::MAX_ENSEMBLE as f64),
+        (1.0, MAX_ENSEMBLE as f64),
     )),
     live(optional(field(
         "speedCap",
@@ -121,7 +128,7 @@ pub const FIELDS: &[FieldSpec] = &[
         &["stages", "stage_switch"],
         "First episode trained on f2; 0 means a single stage. Must be below the episode count.",
         "",
-        (0.0, super::preset::MAX_EPISODES as f64),
+        (0.0, MAX_EPISODES as f64),
     )))),
     live(field(
         "f1Speed",
@@ -260,7 +267,7 @@ pub const FIELDS: &[FieldSpec] = &[
         &["policy", "net", "batch_size"],
         "Transitions per gradient update.",
         "",
-        (1.0, super::config::MAX_BATCH as f64),
+        (1.0, crate::rl::ddpg::MAX_BATCH as f64),
     )),
     field(
         "sigma",
