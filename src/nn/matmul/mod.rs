@@ -98,16 +98,16 @@ fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], 
     reference::<TA>(m, k, n, a, b, c)
 }
 
-/// `c[m×n] += a[m×k] · b[k×n]` adding **every** term, zero or not: the convolutions' product,
-/// whose `c` starts as +0 and whose `a` (the im2col matrix of frames, or a layer's gradient)
-/// is long and narrow, where keeping a block of `c` in registers pays more than
-/// [`gemm_acc`]'s masks.
+/// `c[m×n] += a[m×k] · b[k×n]` for a `c` that holds no −0 on entry: the convolutions'
+/// product, whose `c` starts as +0 and whose `a` (the im2col matrix of frames, or a layer's
+/// gradient) is long and narrow.
 ///
-/// It gives [`gemm_acc`]'s bits whenever `c` holds no −0 on entry: the terms are added in the
-/// same order with the same roundings, and a skipped term changes `x + 0·b = x` only when `x`
-/// is −0 (`b` finite). An accumulator that starts at +0 never becomes −0, since a sum is −0
-/// only when both of its terms are. LLVM vectorises the loop (AVX2 natively, simd128 in wasm)
-/// without reassociating any sum.
+/// It gives [`gemm_acc`]'s bits, with whichever loop is faster for these shapes: AVX-512 and
+/// wasm simd128 take [`gemm_acc`]'s kernels; other CPUs take [`tiled`], which adds every term
+/// (zero or not) with a block of `c` in registers instead of reloading an output row per
+/// term. Adding a zero term changes `x + 0·b = x` only when `x` is −0 (`b` finite), and an
+/// accumulator that starts at +0 never becomes −0, since a sum is −0 only when both of its
+/// terms are.
 ///
 /// # Panics
 /// If a slice is shorter than its stated size (the callers check shapes first).
@@ -119,7 +119,14 @@ pub fn gemm_acc_dense(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mu
         b.len(),
         c.len()
     );
-    tiled(m, k, n, a, b, c)
+    #[cfg(target_arch = "x86_64")]
+    {
+        if !std::is_x86_feature_detected!("avx512f") {
+            tiled(m, k, n, a, b, c);
+            return;
+        }
+    }
+    gemm_acc(m, k, n, a, b, c)
 }
 
 /// `A(i, p)`: `a[i][p]`, or `a[p][i]` when `a` is stored transposed.
@@ -160,7 +167,8 @@ const TILE_ROWS: usize = 4;
 const TILE_COLS: usize = 16;
 
 multiversion! {
-    /// [`gemm_acc_dense`]'s loop: `TILE_ROWS × TILE_COLS` blocks of `c` in registers while `p`
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
+    /// [`gemm_acc_dense`]'s loop on CPUs without AVX-512: `TILE_ROWS × TILE_COLS` blocks of `c` in registers while `p`
     /// walks ascending; the leftover rows and columns take the same order.
     fn tiled(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
         let mut i0 = 0;
@@ -205,6 +213,7 @@ multiversion! {
 
 /// Columns `j0..n` of row `i` of [`tiled`], in the same order.
 #[inline(always)]
+#[cfg_attr(target_arch = "wasm32", allow(dead_code))]
 fn row_tail(i: usize, j0: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
     let row = &mut c[i * n + j0..(i + 1) * n];
     for (p, &av) in a[i * k..(i + 1) * k].iter().enumerate() {

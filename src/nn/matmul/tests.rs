@@ -155,10 +155,12 @@ fn the_dense_product_matches_gemm_acc_when_the_output_holds_no_negative_zero() {
             let b: Vec<f32> = (0..k * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
             let random: Vec<f32> = (0..m * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
             for c0 in [vec![0.0; m * n], random] {
-                let (mut want, mut got) = (c0.clone(), c0);
+                let (mut want, mut got, mut tiles) = (c0.clone(), c0.clone(), c0);
                 gemm_acc(m, k, n, &a, &b, &mut want);
                 gemm_acc_dense(m, k, n, &a, &b, &mut got);
+                tiled(m, k, n, &a, &b, &mut tiles);
                 assert_eq!(bits(&got), bits(&want), "{m}×{k}×{n} zeros={zeros}");
+                assert_eq!(bits(&tiles), bits(&want), "tiled {m}×{k}×{n} zeros={zeros}");
             }
         }
     }
