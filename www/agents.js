@@ -3,7 +3,6 @@
 // and uploaded files. A pretrained agent's file is fetched the first time it drives, then kept.
 import { CURRENT_AGENT, METHODS } from "./state.js";
 
-const MAX_RACE_CARS = 4;
 /** The name `racePicks` gives the person driving. */
 export const YOU = "you";
 const PRETRAINED = "pretrained-";
@@ -84,9 +83,9 @@ export function agentList(run, agentsBase) {
 
   /** The cars ticked for a race, in the order they are listed (the person last). */
   async function raceCars() {
-    const { agents, racePicks } = run.get();
+    const { agents, racePicks, library } = run.get();
     const picks = [...agents.keys(), YOU].filter((name) => racePicks.includes(name));
-    if (picks.length > MAX_RACE_CARS) throw new Error("A race has at most 4 cars: untick some.");
+    if (picks.length > library.raceCars) throw new Error(`A race has at most ${library.raceCars} cars: untick some.`);
     const cars = [];
     for (const pick of picks) cars.push(pick === YOU ? { kind: "human", name: "you" } : await seat(pick));
     return cars;

@@ -95,7 +95,7 @@ export function mountPlayground(element, options = {}) {
     [EVENT.READY](msg) {
       const first = !run.get().library;
       if (first) applySchema(msg.schema);
-      run.set({ library: { presets: msg.presets, shape: msg.shape, fields: msg.fields } });
+      run.set({ library: { presets: msg.presets, shape: msg.shape, fields: msg.fields, raceCars: msg.raceCars } });
       // A restarted worker: settings are kept, the run is gone.
       if (first) init();
       else run.set({ trainerConfig: null });

@@ -237,7 +237,7 @@ export const CURRENT_AGENT = "current";
  */
 export function createRunStore() {
   return observable({
-    /** { presets, shape, fields } from the worker's ready event, or null before it. */
+    /** { presets, shape, fields, raceCars } from the worker's ready event, or null before it. */
     library: null,
     /** What the page has asked the worker to do: idle, train, watch, race or drive. */
     running: "idle",

@@ -113,3 +113,13 @@ test("sizes past the budget in a configuration or an agent file are refused by n
   // Counts from JavaScript do not wrap: -1 episodes is refused, not 4,294,967,295.
   assert.match(attempt(() => wasm.WasmEvaluator.forAgent(agentText, -1, 0), "episodes"), /whole number from 1/);
 });
+
+test("maxRaceCars is the number of cars a race takes, one more is refused", () => {
+  const max = wasm.maxRaceCars();
+  assert.ok(Number.isInteger(max) && max >= 2, `maxRaceCars() = ${max}`);
+  const race = new wasm.WasmRace(true, 100);
+  for (let i = 0; i < max; i += 1) race.addHuman();
+  assert.match(attempt(() => race.addHuman(), "one more"), new RegExp(`at most ${max} cars`));
+  assert.equal(race.numCars, max);
+  race.free();
+});
