@@ -68,8 +68,9 @@ pub fn gemm_tn_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [
     dispatch::<true>(m, k, n, a, b, c)
 }
 
-fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    // The vector kernels index through raw pointers: these checks are what makes that sound.
+/// Panics unless the operands hold the sizes a product `m×k·k×n` states. The vector kernels
+/// index through raw pointers: this check is what makes that sound.
+fn check_operands(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &[f32]) {
     assert!(
         a.len() >= m * k && b.len() >= k * n && c.len() >= m * n,
         "gemm {m}×{k}×{n}: operands of {}, {} and {} values",
@@ -77,6 +78,10 @@ fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], 
         b.len(),
         c.len()
     );
+}
+
+fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    check_operands(m, k, n, a, b, c);
     if m == 0 || n == 0 || k == 0 {
         return;
     }
@@ -112,16 +117,10 @@ fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], 
 /// # Panics
 /// If a slice is shorter than its stated size (the callers check shapes first).
 pub fn gemm_acc_dense(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    assert!(
-        a.len() >= m * k && b.len() >= k * n && c.len() >= m * n,
-        "gemm {m}×{k}×{n}: operands of {}, {} and {} values",
-        a.len(),
-        b.len(),
-        c.len()
-    );
     #[cfg(target_arch = "x86_64")]
     {
         if !std::is_x86_feature_detected!("avx512f") {
+            check_operands(m, k, n, a, b, c);
             tiled(m, k, n, a, b, c);
             return;
         }

@@ -65,19 +65,24 @@ fn all_kernels<const TA: bool>(
     out
 }
 
+/// `len` values in [−1, 1], each exactly 0 with probability `zeros`.
+fn with_zeros(len: usize, zeros: f32, rng: &mut Rng) -> Vec<f32> {
+    (0..len)
+        .map(|_| {
+            if rng.uniform_f32(0.0, 1.0) < zeros {
+                0.0
+            } else {
+                rng.uniform_f32(-1.0, 1.0)
+            }
+        })
+        .collect()
+}
+
 fn check<const TA: bool>(zeros: f32, seed: u64) {
     let mut rng = Rng::new(seed);
     for &(m, k, n) in &SHAPES {
         // A with a share of exact zeros (ReLU outputs and gradients have about half).
-        let a: Vec<f32> = (0..m * k)
-            .map(|_| {
-                if rng.uniform_f32(0.0, 1.0) < zeros {
-                    0.0
-                } else {
-                    rng.uniform_f32(-1.0, 1.0)
-                }
-            })
-            .collect();
+        let a = with_zeros(m * k, zeros, &mut rng);
         let b: Vec<f32> = (0..k * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
         let c0: Vec<f32> = (0..m * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
         let mut want = c0.clone();
@@ -143,15 +148,7 @@ fn the_dense_product_matches_gemm_acc_when_the_output_holds_no_negative_zero() {
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     for &(m, k, n) in SHAPES.iter().chain(&conv_shapes) {
         for zeros in [0.0, 0.5, 1.0] {
-            let a: Vec<f32> = (0..m * k)
-                .map(|_| {
-                    if rng.uniform_f32(0.0, 1.0) < zeros {
-                        0.0
-                    } else {
-                        rng.uniform_f32(-1.0, 1.0)
-                    }
-                })
-                .collect();
+            let a = with_zeros(m * k, zeros, &mut rng);
             let b: Vec<f32> = (0..k * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
             let random: Vec<f32> = (0..m * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
             for c0 in [vec![0.0; m * n], random] {
