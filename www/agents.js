@@ -1,6 +1,7 @@
 // The agents the page can watch, race and evaluate, kept in the run store's `agents`: the one
 // training here, the pretrained ones of the manifest (agents/index.json), the last one trained here
 // and uploaded files. A pretrained agent's file is fetched the first time it drives, then kept.
+import { grassRule } from "./layout.js";
 import { CURRENT_AGENT, METHODS } from "./state.js";
 
 /** The name `racePicks` gives the person driving. */
@@ -16,11 +17,34 @@ export function describeAgent(info, source) {
     `${info.members} member${info.members === 1 ? "" : "s"}, ${info.summary.episodes} episodes${metrics}`;
 }
 
+/** A manifest entry's evaluation under the grass rule `grassEnds`, or undefined. */
+function evaluationUnder(entry, grassEnds) {
+  return entry.evaluations?.find((e) => e.grass_terminates === grassEnds);
+}
+
+/**
+ * A pretrained agent's menu label and its title: its numbers on the test tracks under the grass
+ * rule in force, from the manifest, which carries one evaluation per rule with its command.
+ */
+function pretrainedLabel(name, entry, grassEnds) {
+  const e = evaluationUnder(entry, grassEnds);
+  if (!e) return { label: name, title: `No evaluation under the rule "${grassRule(grassEnds)}" in the manifest.` };
+  const m = e.metrics;
+  return {
+    label: `${name} · ${Math.round(m.avg_length)} ticks, gym score ${Math.round(m.avg_gym_score)}, ` +
+      `${Math.round(100 * m.laps_completed)} % laps`,
+    title: `Its mean over tracks ${e.seed_start}–${e.seed_start + e.episodes - 1}, ${grassRule(grassEnds)}: episode ` +
+      "length in ticks (50 ticks = 1 s, 1000 at most), gym score (1000 per lap − 0.1 per tick) and the share " +
+      `of laps finished. Reproduce: ${e.command}`,
+  };
+}
+
 /**
  * The agent list of `run`, with pretrained agents from the folder `agentsBase` (a URL, or null for
- * none). Returns { add, loadManifest, json, seat, raceCars }.
+ * none); their labels follow the grass rule `grassEnds()` returns. Returns { add, loadManifest,
+ * relabel, pretrained, keyOf, json, seat, raceCars }.
  */
-export function agentList(run, agentsBase) {
+export function agentList(run, agentsBase, grassEnds) {
   const files = new Map(); // name → the fetched agent file
 
   /** Adds agent `name` to the list, or updates it. */
@@ -43,12 +67,10 @@ export function agentList(run, agentsBase) {
       const entries = manifest.agents ?? [];
       const agents = new Map(run.get().agents);
       for (const entry of entries) {
-        const metrics = entry.metrics
-          ? ` · ${Math.round(entry.metrics.avg_length)} ticks, gym score ${Math.round(entry.metrics.avg_gym_score)}` : "";
         const name = `pretrained ${entry.label ?? METHODS[entry.method]?.label ?? entry.method}`;
         // `key` tells apart two agents of one method (default: the method).
         agents.set(`${PRETRAINED}${entry.key ?? entry.method}`, {
-          label: `${name}${metrics}`, name, file: entry.file, source: "pretrained", method: entry.method,
+          ...pretrainedLabel(name, entry, grassEnds()), name, entry, file: entry.file, source: "pretrained", method: entry.method,
         });
       }
       const pretrained = [...agents.keys()].filter((k) => k.startsWith(PRETRAINED)).slice(0, PRETICKED);
@@ -58,6 +80,31 @@ export function agentList(run, agentsBase) {
       run.set({ error: `Could not read the pretrained agents: ${err.message}` });
       return [];
     }
+  }
+
+  /**
+   * The name (in `agents`) of the pretrained agent with manifest key `key`, or else of method
+   * `method`'s own (the entry keyed by the method, else its first); null when there is none.
+   */
+  function pretrained(method, key = "") {
+    const agents = run.get().agents;
+    if (key) return agents.has(`${PRETRAINED}${key}`) ? `${PRETRAINED}${key}` : null;
+    if (agents.has(`${PRETRAINED}${method}`)) return `${PRETRAINED}${method}`;
+    return [...agents].find(([name, a]) => name.startsWith(PRETRAINED) && a.method === method)?.[0] ?? null;
+  }
+
+  /** The manifest key of pretrained agent `name`, or "" for any other agent. */
+  function keyOf(name) {
+    return name.startsWith(PRETRAINED) ? name.slice(PRETRAINED.length) : "";
+  }
+
+  /** The pretrained agents' labels under the grass rule now in force. */
+  function relabel() {
+    const agents = new Map(run.get().agents);
+    for (const [key, a] of agents) {
+      if (a.entry) agents.set(key, { ...a, ...pretrainedLabel(a.name, a.entry, grassEnds()) });
+    }
+    run.set({ agents });
   }
 
   /** Agent `name`'s file (JSON text), fetched once. */
@@ -91,5 +138,5 @@ export function agentList(run, agentsBase) {
     return cars;
   }
 
-  return { add, loadManifest, json, seat, raceCars };
+  return { add, loadManifest, relabel, pretrained, keyOf, json, seat, raceCars };
 }

@@ -12,11 +12,13 @@ const MOVING_AVERAGE = 20;
 
 /** The learning-curve panels: which EpisodeLog field each plots. */
 export const CURVES = [
-  { key: "stage_reward", title: "Stage reward" },
   { key: "gym_score", title: "Gym score" },
+  // A lap is every tile visited (the library's own test), so its mean is the share of laps.
+  { key: "laps", title: "Laps finished, %", value: (l) => (l.tiles_fraction >= 1 ? 100 : 0) },
   { key: "tiles", title: "Tiles visited, %", value: (l) => 100 * l.tiles_fraction },
   { key: "length", title: "Length, ticks" },
   { key: "mean_speed", title: "Mean speed, m/s" },
+  { key: "stage_reward", title: "Stage reward" },
 ];
 const GHOST_COLOURS = ["#7b8794", "#b08968", "#8e7cc3", "#6aa84f", "#e69138", "#45818e"];
 const MARK = "rgba(29, 35, 42, 0.55)";

@@ -1,7 +1,6 @@
 // The playground's skeleton, the slots and outputs the views fill, and the page's plain words:
 // the glossary of its jargon, how episodes and runs end, durations.
 import { el } from "./controls.js";
-import { EVALUATION } from "./state.js";
 
 /** Plain words for the page's jargon: shown as the title of each term and in the glossary. */
 export const GLOSSARY = {
@@ -25,6 +24,11 @@ export const ENDINGS = {
   OutOfBounds: "off the playfield", Stalled: "stalled", AllDone: "every car's run has ended", Running: "still going",
 };
 
+/** The grass rule in force, as every result's caption names it. */
+export function grassRule(grassEnds) {
+  return grassEnds ? "grass ends a run (the paper's rule)" : "grass does not end a run (gym's rule)";
+}
+
 /** Seconds as "40 s", "3 min", "1 h 20 min". */
 export function duration(seconds) {
   if (seconds < 90) return `${Math.max(1, Math.round(seconds))} s`;
@@ -40,8 +44,11 @@ export function layout() {
   const out = (name, text = "") => el("output", { "data-out": name, "aria-live": "polite", text });
   const root = el("div", { class: "er-root" });
   const term = (word, text = word) => `<abbr class="term" title="${GLOSSARY[word]}">${text}</abbr>`;
+  // In the order a person needs them (and Tab visits them): the track and its actions and status,
+  // the learning curves, the settings, then the evaluation and the glossary. style.css puts the
+  // curves beside the track on wide screens, so that training and learning share one screen.
   root.innerHTML = `
-    <section class="er-stage" aria-label="Track and learning curves">
+    <section class="er-stage" aria-label="Track">
       <div class="er-view">
         <canvas class="er-track" width="1200" height="680" aria-label="Track"></canvas>
         <p class="er-badge" data-out="badge"></p>
@@ -56,22 +63,29 @@ export function layout() {
       <div class="er-cars" data-out="car-legend" aria-label="Which car is which"></div>
       <div data-out="members" aria-label="Each ensemble member's proposed action"></div>
       <div class="er-status" data-slot="status"></div>
-      <p class="er-key muted">Blue tiles: visited by a car · black edge: outside the playfield (a car there ends
-        its episode) · ${term("tick", "ticks")}: 1/50 s</p>
       <p class="er-error" role="alert" hidden></p>
       <div class="er-race" data-out="race-result" aria-live="polite"></div>
-      <h2>Learning curves <small>(dots: episodes, red: mean of the last 20, dashed: stage or setting changed)</small></h2>
-      <canvas class="er-curves" aria-label="Learning curves"></canvas>
-      <p class="muted er-curves-key">Per training episode: the ${term("stage reward")} the agent is paid, the
-        ${term("gym score")}, the share of the track's tiles it visited (100 % = a lap), its ${term("length")} in
-        ${term("tick", "ticks")} and its mean speed.</p>
-      <div class="er-ghosts" data-slot="ghosts"></div>
-      <h2>Evaluation <small>(${term("Table V")} metrics on ${EVALUATION.episodes} unseen tracks, and ${term("Fig. 4")})</small></h2>
+      <p class="er-key muted">Blue tiles: visited by a car · black edge: outside the playfield (a car there ends
+        its episode) · ${term("tick", "ticks")}: 1/50 s</p>
+    </section>
+    <div class="er-side">
+      <section class="er-learning" aria-label="Learning curves">
+        <h2>Learning curves <small>dots: each training episode · red: mean of the last 20 · dashed: stage or setting changed</small></h2>
+        <canvas class="er-curves" aria-label="Learning curves"></canvas>
+        <p class="muted er-curves-key">Per training episode: the ${term("gym score")}; whether it finished a lap
+          (every tile visited), so that the red line is the share of laps; the share of the track's tiles it
+          visited; its ${term("length")} in ${term("tick", "ticks")}; its mean speed; and the
+          ${term("stage reward")} the agent is paid.</p>
+        <div class="er-ghosts" data-slot="ghosts"></div>
+      </section>
+      <aside class="er-panel" aria-label="Settings" data-slot="panel"></aside>
+    </div>
+    <section class="er-results" aria-label="Evaluation">
+      <h2>Evaluation <small>(${term("Table V")} metrics on the test <span data-out="test-tracks">tracks</span>, which no agent was trained or picked on, and ${term("Fig. 4")})</small></h2>
       <div class="er-eval" data-slot="eval"></div>
       <canvas class="er-insight" aria-label="State to action plots (Fig. 4)" hidden></canvas>
       <details class="er-glossary"><summary>What the words on this page mean</summary><dl></dl></details>
-    </section>
-    <aside class="er-panel" aria-label="Controls" data-slot="panel"></aside>`;
+    </section>`;
   const dl = root.querySelector(".er-glossary dl");
   for (const [word, text] of Object.entries(GLOSSARY)) dl.append(el("dt", { text: word }), el("dd", { text }));
   const status = root.querySelector("[data-slot=status]");

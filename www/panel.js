@@ -4,7 +4,7 @@
 // control shows (enabled, ticked, its text) follows the stores.
 import { YOU } from "./agents.js";
 import { button, choiceField, el, formulas, numberField, touchPad } from "./controls.js";
-import { EVALUATION, METHODS, randomSeed, trainConfig } from "./state.js";
+import { METHODS, randomSeed, trainConfig } from "./state.js";
 
 /** The configuration a trainer would be built with now, without the stages it can change while it runs. */
 function structuralPart(cfg) {
@@ -19,6 +19,8 @@ function structuralPart(cfg) {
  */
 export function buildPanel(root, { settings, run, presets, actions, driving, signal }) {
   const $ = (sel) => root.querySelector(sel);
+  const tracks = run.get().library.testTracks.label;
+  $("[data-out=test-tracks]").textContent = tracks;
   const section = (title, ...children) => el("fieldset", {}, el("legend", { text: title }), ...children);
   const field = (key, opts) => numberField(settings, key, opts);
   const compact = (...keys) => keys.map((k) => field(k, { compact: true }));
@@ -26,6 +28,12 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
   const note = el("p", { class: "note", "data-out": "reset-note", hidden: "" });
   const capWarning = el("p", { class: "note", "data-out": "cap-warning", hidden: "" });
   const agentInfo = el("p", { class: "muted", "data-out": "agent-info" });
+
+  // The one grass rule: the agents' labels, Watch, Race and Evaluate all follow it.
+  const grass = el("input", { type: "checkbox", id: "er-grass", "data-key": "grassEnds",
+    title: "On: a car that reaches the grass ends its run, as the paper trains and evaluates. Off: it drives on, as gym scores it. The agents' numbers, Watch, Race and Evaluate all follow this." });
+  grass.checked = settings.get().grassEnds;
+  grass.addEventListener("change", () => settings.set({ grassEnds: grass.checked }));
 
   // The primary actions and the speed cap sit under the track, so that they are on screen with it.
   const agentPick = el("select", { "data-key": "agent", id: "er-agent", title: "The agent Watch drives and Evaluate tests." });
@@ -35,12 +43,13 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
       button("train", "Train", "Start or continue training in the worker.", actions.train).node,
       button("pause", "Pause", "Pause training (the agent is kept).", actions.pause).node,
       button("watch", "Watch", "Watch the chosen agent drive a track without exploration noise.", () => actions.race("watch")).node,
-      button("race", "Race", "Race the ticked cars (up to 4) on one track.", () => actions.race("race")).node,
+      button("race", "Race", `Race the ticked cars (up to ${run.get().library.raceCars}) on one track.`, () => actions.race("race")).node,
       button("drive", "Drive yourself", "Drive with the arrow keys or WASD, or the on-screen pad; R restarts.", () => actions.race("drive")).node,
       button("stop", "Stop", "Stop watching, racing or driving.", actions.stop).node,
-      button("evaluate", "Evaluate", `Test the chosen agent on ${EVALUATION.episodes} unseen tracks without exploration noise (results below the charts).`, actions.evaluate).node),
+      button("evaluate", "Evaluate", `Test the chosen agent on the test ${tracks} without exploration noise, under the grass rule beside the agent menu.`, actions.evaluate).node),
     el("div", { class: "er-actions-row" },
-      el("div", { class: "field er-agent-field" }, el("label", { for: agentPick.id, text: "Agent" }), agentPick),
+      el("div", { class: "field er-agent-field" }, el("label", { for: agentPick.id, text: "Agent" }), agentPick,
+        el("div", { class: "field inline" }, grass, el("label", { for: grass.id, text: "a car on the grass ends its run (the paper's rule; off: gym's)" }))),
       el("div", { class: "er-cap" }, field("speedCap", { slider: true }), capWarning)));
 
   const training = el("div", { class: "buttons" },
@@ -63,9 +72,6 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
     upload.value = "";
     actions.upload(text, file.name);
   });
-  const grass = el("input", { type: "checkbox", id: "er-grass", "data-key": "grassEnds", title: "End a watched car's run when it reaches the grass, as in training and evaluation." });
-  grass.checked = settings.get().grassEnds;
-  grass.addEventListener("change", () => settings.set({ grassEnds: grass.checked }));
   const raceList = el("div", { class: "race-list", "data-race": "" });
   raceList.addEventListener("change", (event) => {
     const { value, checked } = event.target;
@@ -84,9 +90,8 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
     section("Training", training, note, field("moreEpisodes", { compact: true }),
       choiceField(settings, "sim"), field("drawEvery")),
     section("Watch, race, drive", agentInfo,
-      el("div", { class: "field inline" }, grass, el("label", { for: grass.id, text: "a car on the grass ends its run (as in training)" })),
       seedRow, choiceField(settings, "camera"),
-      el("p", { class: "muted", text: "Race these (up to 4):" }), raceList, saveButtons),
+      el("p", { class: "muted", text: `Race these (up to ${run.get().library.raceCars}):` }), raceList, saveButtons),
     section("Stage rewards",
       el("div", { "data-reward": "progress" },
         el("p", { class: "teach", text: "The laps recipe pays for progress along the track. Edits reach the worker on the next tick." }),
@@ -112,6 +117,10 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
     rewardF1.textContent = f.f1;
     rewardF2.textContent = f.f2;
     rewardProgress.textContent = f.progress;
+    const unused = run.get().library.unused[state.method];
+    for (const input of root.querySelectorAll(".er-panel [data-key]")) {
+      input.closest(".field").hidden = unused.includes(input.dataset.key);
+    }
     const progressReward = presets[state.method].stages.stage1_reward === "Progress";
     $("[data-reward=progress]").hidden = !progressReward;
     $("[data-reward=paper]").hidden = progressReward;
@@ -147,9 +156,7 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
         agentPick.append(option);
       }
       option.textContent = a.label;
-      if (a.source === "pretrained") {
-        option.title = "Its mean over 100 unseen tracks: episode length in ticks (50 ticks = 1 s, 1000 at most) and gym score (1000 per lap − 0.1 per tick).";
-      }
+      if (a.title) option.title = a.title;
     }
     agentPick.value = agent;
   }
@@ -164,6 +171,13 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
     };
     for (const [name, a] of agents) box(name, a.label);
     box(YOU, "you (arrow keys / WASD / on-screen pad)");
+    limitRacePicks(racePicks);
+  }
+
+  /** With as many cars ticked as a race takes, the other boxes cannot be ticked. */
+  function limitRacePicks(racePicks) {
+    const full = racePicks.length >= run.get().library.raceCars;
+    for (const cb of raceList.querySelectorAll("input")) cb.disabled = full && !cb.checked;
   }
 
   settings.subscribe((state, changed) => {
@@ -176,7 +190,10 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
     if (has("running", "trainerConfig", "finished", "raceHasHuman", "evaluating")) showButtons();
     if (has("agents", "agent")) showAgents(state);
     if (has("agents")) listRaceCars(state);
-    else if (has("racePicks")) for (const cb of raceList.querySelectorAll("input")) cb.checked = state.racePicks.includes(cb.value);
+    else if (has("racePicks")) {
+      for (const cb of raceList.querySelectorAll("input")) cb.checked = state.racePicks.includes(cb.value);
+      limitRacePicks(state.racePicks);
+    }
     if (has("capWarning")) {
       capWarning.textContent = state.capWarning;
       capWarning.hidden = !state.capWarning;

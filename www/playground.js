@@ -24,7 +24,7 @@ import { COMMAND, EVENT, PURPOSE, STARTUP } from "./protocol.js";
 import { raceTableView } from "./race-table.js";
 import { evaluationView } from "./report.js";
 import {
-  CURRENT_AGENT, EVALUATION, applySchema, createRunStore, createStore, defaultState, hashFromState, hashProblems,
+  CURRENT_AGENT, applySchema, createRunStore, createStore, defaultState, hashFromState, hashProblems,
   stageConfig, stateFromHash, trainConfig,
 } from "./state.js";
 import { statusView } from "./status.js";
@@ -35,7 +35,6 @@ export { GLOSSARY } from "./layout.js";
 const STORAGE_AGENT = "ensemble-racer:agent";
 const STORAGE_SETTINGS = "ensemble-racer:settings";
 const LAST_TRAINED = "last-trained";
-const AUTOPLAY_ORDER = ["laps", "gym-best", "ensemble", "multistage", "bootstrap", "sensor", "cnn"];
 // What an error in each context means to the person.
 const FAILED = {
   [COMMAND.INSPECT]: "Could not load the agent file", [COMMAND.TRAIN]: "Could not start training",
@@ -66,9 +65,10 @@ export function mountPlayground(element, options = {}) {
   let frames = 0;
   let initialHash = ""; // the settings the page started from
   let followingWatch = false; // the seed field follows a watch that moved on to the next track
+  let started = false; // the pretrained agents are listed and the first watch has begun
   // Every listener the playground puts outside its own elements ends with this.
   const listeners = new AbortController();
-  const agents = agentList(run, agentsBase);
+  const agents = agentList(run, agentsBase, () => settings.get().grassEnds);
   const curves = curvesView(root, run, storage);
   statusView(root, run);
   raceTableView(root, run);
@@ -95,7 +95,8 @@ export function mountPlayground(element, options = {}) {
     [EVENT.READY](msg) {
       const first = !run.get().library;
       if (first) applySchema(msg.schema);
-      run.set({ library: { presets: msg.presets, shape: msg.shape, fields: msg.fields, raceCars: msg.raceCars } });
+      run.set({ library: { presets: msg.presets, shape: msg.shape, fields: msg.fields, raceCars: msg.raceCars,
+        testTracks: msg.testTracks, unused: msg.unused } });
       // A restarted worker: settings are kept, the run is gone.
       if (first) init();
       else run.set({ trainerConfig: null });
@@ -160,7 +161,7 @@ export function mountPlayground(element, options = {}) {
       run.set({ evalProgress: { progress: msg.progress } });
     },
     [EVENT.EVAL_DONE](msg) {
-      run.set({ report: { label: run.get().evaluating?.label ?? "", report: msg.report }, evaluating: null });
+      run.set({ report: { label: run.get().evaluating?.label ?? "", report: msg.report, config: msg.config }, evaluating: null });
     },
     [EVENT.AGENT](msg) {
       if (msg.purpose === PURPOSE.DOWNLOAD) download(msg.json);
@@ -217,13 +218,20 @@ export function mountPlayground(element, options = {}) {
       return;
     }
     if (!cars.length) {
-      showError("Pick at least one car for the race (at most 4).");
+      showError(`Pick at least one car for the race (at most ${run.get().library.raceCars}).`);
       return;
     }
-    run.set({ raceOver: null, raceHasHuman: cars.some((c) => c.kind === "human") });
+    const grassEnds = kind === "drive" ? false : state.grassEnds;
+    run.set({ raceOver: null, raceHasHuman: cars.some((c) => c.kind === "human"), raceRule: { grassEnds } });
     // The worker runs one thing at a time: watching, racing or driving pauses training. Say so.
     const pausedTraining = run.get().running === "train";
-    send({ type: COMMAND.RACE, kind, cars, seed: state.seed, grassEnds: kind === "drive" ? false : state.grassEnds,
+    // Driving needs the track and the keys: bring the track into view and give it the focus.
+    if (kind === "drive") {
+      const track = root.querySelector(".er-track");
+      track.scrollIntoView({ block: "nearest", behavior: "instant" });
+      track.focus({ preventScroll: true });
+    }
+    send({ type: COMMAND.RACE, kind, cars, seed: state.seed, grassEnds,
       scene: cars[0].method === "cnn" });
     setRunning(kind);
     if (pausedTraining) {
@@ -237,7 +245,8 @@ export function mountPlayground(element, options = {}) {
     run.set({ evaluating: { label: list.get(agent).label, started: performance.now() } });
     try {
       const msg = agent === CURRENT_AGENT ? { source: "trainer" } : { source: "agent", json: await agents.json(agent) };
-      send({ type: COMMAND.EVALUATE, ...msg, episodes: EVALUATION.episodes, seedStart: EVALUATION.seedStart });
+      const { episodes, seed_start: seedStart } = run.get().library.testTracks;
+      send({ type: COMMAND.EVALUATE, ...msg, episodes, seedStart, grassEnds: settings.get().grassEnds });
     } catch (err) {
       showError(err.message);
       run.set({ evaluating: null });
@@ -286,6 +295,8 @@ export function mountPlayground(element, options = {}) {
     reset() {
       send({ type: COMMAND.RESET });
       setRunning("idle");
+      // The track on screen was the run's last training track: back to the seed field's.
+      send({ type: COMMAND.GEOMETRY, seed: settings.get().seed });
     },
     restoreDefaults() {
       clearError();
@@ -308,6 +319,7 @@ export function mountPlayground(element, options = {}) {
     if (useHash && location.hash !== hash) history.replaceState(null, "", hash);
     if (storage) localStorage.setItem(STORAGE_SETTINGS, hash);
     if (changed.includes("speedCap")) requestCapWarning();
+    if (changed.includes("grassEnds")) agents.relabel();
     const { trainerConfig, logs, settingMarks, running } = run.get();
     if (trainerConfig && changed.some((k) => ["speedCap", "stage2SpeedCap", "stageSwitch"].includes(k) || REWARD_KEY.test(k))) {
       send({ type: COMMAND.STAGES, stages: stageConfig(state, presets()) });
@@ -320,13 +332,37 @@ export function mountPlayground(element, options = {}) {
     if (changed.includes("sim") || changed.includes("drawEvery") || changed.includes("method")) {
       send({ type: COMMAND.SETTINGS, sim: state.sim, drawEvery: state.drawEvery, wantScene: state.method === "cnn" });
     }
+    if (changed.includes("method") && started) watchMethodAgent(state);
+    else if (changed.includes("agent") && started && state.agent) {
+      // A link that names another pretrained agent (the hash was edited).
+      const name = agents.pretrained(state.method, state.agent);
+      if (name && name !== run.get().agent) run.set({ agent: name });
+    }
     if (changed.includes("seed") && running !== "train" && !followingWatch) {
       if (["watch", "race", "drive"].includes(running)) race(running);
       else send({ type: COMMAND.GEOMETRY, seed: state.seed });
     }
   }
-  function reportHashProblems(hash) {
-    const problems = hashProblems(hash);
+  /**
+   * A new method: Watch and Evaluate turn to its pretrained agent, which starts driving unless
+   * the worker is training, racing or being driven.
+   */
+  function watchMethodAgent(state) {
+    const name = agents.pretrained(state.method);
+    const { running } = run.get();
+    if (!name || running === "train") return;
+    run.set({ agent: name });
+    if (running === "idle" || running === "watch") race("watch");
+  }
+  /** The link follows the agent picked: its `agent` key names a pretrained agent other than the method's own. */
+  function onAgentPicked(state, changed) {
+    if (!changed.includes("agent") || !settings) return;
+    const key = agents.keyOf(state.agent);
+    const own = agents.keyOf(agents.pretrained(settings.get().method) ?? "");
+    settings.set({ agent: key === own ? "" : key });
+  }
+  function reportHashProblems(hash, more = []) {
+    const problems = hashProblems(hash).concat(more);
     if (problems.length) showError(`Ignored in the link: ${problems.join("; ")}`);
   }
   function onHashChange() {
@@ -366,14 +402,19 @@ export function mountPlayground(element, options = {}) {
     const manifest = await agents.loadManifest();
     if (destroyed) return;
     if (stored) agents.add(LAST_TRAINED, { label: "last trained here (saved)", json: stored, source: "trained" });
-    const pick = AUTOPLAY_ORDER.map((k) => manifest.find((a) => (a.key ?? a.method) === k)).find(Boolean);
+    const { method, agent: key } = settings.get();
+    const pick = (key && agents.pretrained(method, key)) || agents.pretrained(method);
+    const problems = key && !agents.pretrained(method, key) && manifest.length
+      ? [`agent: no pretrained agent ${JSON.stringify(key.slice(0, 40))}`] : [];
     send({ type: COMMAND.GEOMETRY, seed: settings.get().seed });
+    run.subscribe(onAgentPicked);
     if (pick) {
-      run.set({ agent: `pretrained-${pick.key ?? pick.method}` });
+      run.set({ agent: pick });
       if (options.autoplay ?? true) await race("watch");
     }
+    started = true;
     // After the autoplay's own clearError, so that the message stays.
-    reportHashProblems(initialHash);
+    reportHashProblems(initialHash, problems);
   }
 
   function draw() {

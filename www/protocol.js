@@ -25,7 +25,7 @@ export const COMMAND = Object.freeze({
   STOP: "stop",
   /** { action: [steer, gas, brake] }: what the person driving holds. */
   KEYS: "keys",
-  /** { source: "trainer"|"agent", json?, episodes, seedStart }: evaluate on tracks seedStart… without noise. */
+  /** { source: "trainer"|"agent", json?, episodes, seedStart, grassEnds }: evaluate on tracks seedStart… without noise; `grassEnds`: a car on the grass ends its episode. */
   EVALUATE: "evaluate",
   /** { purpose: PURPOSE.STORE|PURPOSE.DOWNLOAD }: send the trainer's agent file back (EVENT.AGENT). */
   SAVE: "save",
@@ -39,7 +39,7 @@ export const COMMAND = Object.freeze({
 
 /** Worker → page. */
 export const EVENT = Object.freeze({
-  /** { presets, schema, shape, fields, raceCars }: the facade loaded: each method's preset, the config schema, the car's shape, the car-view field offsets, the most cars in a race. */
+  /** { presets, schema, shape, fields, raceCars, testTracks, unused }: the facade loaded: each method's preset, the config schema, the car's shape, the car-view field offsets, the most cars in a race, the test tracks ({ seed_start, episodes, label }), each method's unused settings (page keys). */
   READY: "ready",
   /** { key, tiles, kerbs, kerbRed, playfieldM, tileCount, lengthM, attempts }: the track that the next frames (or `key`) are on. */
   TRACK: "track",
@@ -49,7 +49,7 @@ export const EVENT = Object.freeze({
   FRAME: "frame",
   /** { logs }: EpisodeLogs of the episodes that ended, in order. */
   LOGS: "logs",
-  /** { episodesPerS, stepsPerS, updatesPerS, episodes, steps, updates, finished, training }: once a second while a trainer exists. */
+  /** { episodesPerS, stepsPerS, updatesPerS, episodes, steps, updates, finished, training, trainSeconds }: once a second while a trainer exists; `training`: it is training now; `trainSeconds`: wall time the run has trained. */
   STATS: "stats",
   /** { speedCap }: the cap the trainer applies now (after TRAIN and every STAGES). */
   CAP: "cap",
@@ -59,11 +59,11 @@ export const EVENT = Object.freeze({
   TRAINER: "trainer",
   /** { finished }: training paused (asked, one episode stepped, or every episode trained). */
   PAUSED: "paused",
-  /** { kind, termination, steps, results }: a watch, race or drive ended; `results` ranks the cars. */
+  /** { kind, seed, termination, steps, results }: a watch, race or drive on track `seed` ended; `results` ranks the cars. */
   RACE_OVER: "race-over",
   /** { progress }: the share of the evaluation done. */
   EVAL_PROGRESS: "eval-progress",
-  /** { report }: the EvalReport (Table V metrics and the Fig. 4 bins). */
+  /** { report, config }: the EvalReport (Table V metrics and the Fig. 4 bins) and the EvalConfig it ran (tracks, grass rule). */
   EVAL_DONE: "eval-done",
   /** { purpose, json }: the agent file SAVE asked for. */
   AGENT: "agent",

@@ -1,7 +1,7 @@
 // Which car is which: the named colours of a race while it runs, and the ranking when it ends
 // (laps first, sooner being better, then tiles, then time; the library ranks, the page shows).
 import { el } from "./controls.js";
-import { ENDINGS } from "./layout.js";
+import { ENDINGS, grassRule } from "./layout.js";
 import { carColour } from "./render.js";
 
 const TICKS_PER_S = 50;
@@ -30,13 +30,15 @@ export function raceTableView(root, run) {
     if (!changed.includes("raceOver")) return;
     const over = state.raceOver;
     if (!over) box.textContent = "";
-    else if (over.results?.length > 1 || over.kind === "race") showRanking(over, state.frame?.seats ?? [], state.library.shape);
+    else if (over.results?.length > 1 || over.kind === "race") showRanking(over, state.frame?.seats ?? [], state);
   });
 
-  function showRanking(msg, names, shape) {
+  function showRanking(msg, names, { library, raceRule }) {
+    const shape = library.shape;
     const rows = [...msg.results].sort((a, b) => a.place - b.place);
     const table = el("table", { class: "er-ranking" });
-    table.append(el("caption", { text: `Race over after ${msg.steps} ticks (${(msg.steps / TICKS_PER_S).toFixed(1)} s)` }));
+    table.append(el("caption", { text: `Race over after ${msg.steps} ticks (${(msg.steps / TICKS_PER_S).toFixed(1)} s) ` +
+      `on track ${msg.seed}, ${grassRule(raceRule.grassEnds)}` }));
     const head = el("tr");
     for (const h of ["#", "car", "result", "tiles", "time", "gym score"]) head.append(el("th", { text: h }));
     table.append(head);

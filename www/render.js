@@ -18,8 +18,11 @@ const FLOATS_PER_QUAD = 8;
 const GRASS_CELLS_PER_HALF = 20;
 // Margin around the track's bounding box, metres.
 const VIEW_MARGIN_M = 12;
-// At overview scale a 4.4 m car is a few pixels; draw it this much larger so it can be seen.
+// At overview scale a 4.4 m car is a few pixels; draw it this much larger so it can be seen, and
+// on a small screen (a phone) larger still, so that it is at least CAR_MIN_CSS_PX long there.
 const CAR_OVERVIEW_ZOOM = 3;
+const CAR_LENGTH_M = 4.4;
+const CAR_MIN_CSS_PX = 16;
 // Chase camera: pixels per metre, and where the car sits (share of the height from the top).
 const CHASE_SCALE = 7;
 const CHASE_CAR_AT = 0.7;
@@ -226,11 +229,17 @@ export function drawFrame(canvas, scene, shape, cars, { camera, touched, path, m
   }
   drawVisited(ctx, scene.geometry.tiles, touched);
   if (path) drawPath(ctx, path.points, path.upTo);
-  const zoom = camera === "chase" ? 1 : CAR_OVERVIEW_ZOOM;
+  const zoom = camera === "chase" ? 1 : overviewZoom(canvas, scene.view);
   for (let i = cars.length - 1; i >= 0; i--) drawCar(ctx, shape, cars[i], zoom);
   ctx.setTransform(1, 0, 0, 1, 0, 0);
   const ensemble = cars.find((c) => c.members.length);
   if (ensemble && memberBars) drawMemberBars(ctx, canvas, ensemble);
+}
+
+/** How much larger than life the overview draws a car (CAR_OVERVIEW_ZOOM, more on small screens). */
+export function overviewZoom(canvas, view) {
+  const cssPerPixel = canvas.clientWidth / canvas.width || 1;
+  return Math.max(CAR_OVERVIEW_ZOOM, CAR_MIN_CSS_PX / (CAR_LENGTH_M * view.scale * cssPerPixel));
 }
 
 /** The line a replayed car has driven: its poses (x, y, angle per tick) up to tick `upTo`. */

@@ -2,8 +2,7 @@
 // and the Fig. 4 panels, all drawn from the run store's `evalProgress`, `evaluating` and `report`.
 import { drawInsight } from "./charts.js";
 import { el } from "./controls.js";
-import { duration } from "./layout.js";
-import { EVALUATION } from "./state.js";
+import { duration, grassRule } from "./layout.js";
 
 /** Fills the evaluation slot of `root` and keeps it in step with `run`. */
 export function evaluationView(root, run) {
@@ -22,7 +21,7 @@ export function evaluationView(root, run) {
       (Number.isFinite(left) ? ` · about ${duration(left)} left` : "");
   }
 
-  function showReport({ label, report: r }) {
+  function showReport({ label, report: r, config }) {
     const terms = Object.entries(r.terminations).map(([k, v]) => `${k} ${v}`).join(", ");
     report.innerHTML = "";
     const table = el("table");
@@ -32,16 +31,18 @@ export function evaluationView(root, run) {
     for (const v of [r.avg_reward.toFixed(0), r.avg_length.toFixed(1), `${r.avg_speed.toFixed(1)} m/s`,
       r.avg_gym_score.toFixed(1), `${(100 * r.laps_completed).toFixed(0)}%`]) row.append(el("td", { text: v }));
     table.append(row);
-    const first = EVALUATION.seedStart;
+    const first = config.seed_start;
     report.append(table, el("p", { class: "muted", text:
-      // The tracks are named: a pretrained agent's label quotes its own evaluation on tracks 0–99.
-      `${label}: ${r.episodes} episodes on tracks ${first}–${first + r.episodes - 1} · ` +
+      // The tracks and the rule are named: a pretrained agent's label quotes its own evaluation
+      // on the same tracks under the same rule.
+      `${label}: ${r.episodes} episodes on tracks ${first}–${first + r.episodes - 1}, ${grassRule(config.grass_terminates)} · ` +
       `laps completed ${(100 * r.laps_completed).toFixed(0)} % · gym score ${r.avg_gym_score.toFixed(1)} · endings: ${terms}` }));
     summary.textContent = `evaluated ${label}: laps completed ${(100 * r.laps_completed).toFixed(0)} % · ` +
       `gym score ${r.avg_gym_score.toFixed(1)} (table below)`;
     report.dataset.avgLength = String(r.avg_length);
     report.dataset.laps = String(r.laps_completed);
     report.dataset.gymScore = String(r.avg_gym_score);
+    report.dataset.grassEnds = String(config.grass_terminates);
     insight.hidden = false;
     drawInsight(insight, r.insight);
   }

@@ -91,13 +91,6 @@ export const FIELDS = {
 };
 
 /**
- * What Evaluate runs: 100 episodes on the tracks of seeds 0–99, as `racer eval` and the pretrained
- * agents' metrics use. Training tracks live above 2^63 and `--keep-best` selects agents on seeds
- * from 1,000,000, so no agent was trained or chosen on these.
- */
-export const EVALUATION = { episodes: 100, seedStart: 0 };
-
-/**
  * Fills each configuration field of FIELDS from the library's schema (the facade's
  * `configSchema()`): range, whole-number flag, unit, "0 = off", path and help text. Throws if
  * the schema lacks a field the page shows, or names one the page does not know.
@@ -132,8 +125,12 @@ export const CHOICES = {
     help: "The whole track, or a camera that follows the first car." },
 };
 
-/** Flags for embedding: `#embed=1&controls=0`. */
-const FLAGS = { embed: false, controls: true, grassEnds: true };
+/**
+ * Flags: embedding (`#embed=1&controls=0`) and the grass rule, which governs the agents' labels,
+ * Watch, Race and Evaluate alike. Its default is gym's rule (a car on the grass drives on), under
+ * which the headline numbers are measured; `grassEnds=1` is the paper's.
+ */
+const FLAGS = { embed: false, controls: true, grassEnds: false };
 
 function getPath(obj, path) {
   return path.reduce((o, k) => (o == null ? undefined : o[k]), obj);
@@ -175,10 +172,17 @@ export function checkField(key, raw, state) {
   return { ok: true, value };
 }
 
+/**
+ * The link's `agent` key: the pretrained agent (its index.json key) that Watch drives and
+ * Evaluate tests; "" (the default) is the chosen method's own. The manifest, not this module,
+ * knows which keys exist, so the playground checks it.
+ */
+const AGENT_KEY = "agent";
+
 /** The state for `method` with every preset-driven field at its preset. */
 export function defaultState(presets, method = CHOICES.method.def) {
   const preset = presets[method];
-  const state = { method, ...FLAGS };
+  const state = { method, ...FLAGS, [AGENT_KEY]: "" };
   for (const [key, spec] of Object.entries(FIELDS)) {
     state[key] = spec.path ? presetValue(preset, spec) : spec.def;
   }
@@ -271,6 +275,8 @@ export function createRunStore() {
     capWarning: "",
     /** A person drives in the race that runs. */
     raceHasHuman: false,
+    /** { grassEnds }: the grass rule of the watch, race or drive last started. */
+    raceRule: { grassEnds: false },
     /** The latest race-over event (a watch, race or drive ended), or null since one was started. */
     raceOver: null,
     /** name → { label, name?, json?, file?, source, method?, info? }, in the order they are listed. */
@@ -306,16 +312,26 @@ export function stateFromHash(hash, presets) {
       state[key] = raw;
     } else if (key in FLAGS) {
       state[key] = raw === "1" || raw === "true";
+    } else if (key === AGENT_KEY) {
+      state[key] = raw.slice(0, 100);
     }
   }
   return state;
 }
 
-/** Why entries of `hash` were ignored by stateFromHash: one hint per invalid field value. */
+/**
+ * Why entries of `hash` were ignored by stateFromHash: one hint per invalid field value, choice
+ * that is not an option, and key the page does not know.
+ */
 export function hashProblems(hash) {
   const params = new URLSearchParams(hash.replace(/^#/, ""));
-  return [...params].filter(([key]) => FIELDS[key])
-    .map(([key, raw]) => checkField(key, raw, null)).filter((c) => !c.ok).map((c) => c.hint);
+  const quote = (text) => JSON.stringify(text.length > 40 ? `${text.slice(0, 40)}…` : text);
+  return [...params].map(([key, raw]) => {
+    if (FIELDS[key]) return checkField(key, raw, null).hint;
+    if (CHOICES[key]) return CHOICES[key].options.includes(raw) ? undefined : `${key}: no option ${quote(raw)}`;
+    if (key in FLAGS || key === AGENT_KEY) return undefined;
+    return `unknown key ${quote(key)}`;
+  }).filter(Boolean);
 }
 
 /** The hash that stateFromHash reads back into `state`: only what differs from the defaults. */
@@ -324,7 +340,7 @@ export function hashFromState(state, presets) {
   const params = [];
   if (state.seed !== undefined) params.push(["seed", String(state.seed)]);
   if (state.method !== CHOICES.method.def) params.push(["method", state.method]);
-  for (const key of [...Object.keys(FIELDS), ...Object.keys(CHOICES), ...Object.keys(FLAGS)]) {
+  for (const key of [...Object.keys(FIELDS), ...Object.keys(CHOICES), ...Object.keys(FLAGS), AGENT_KEY]) {
     if (key === "seed" || key === "method") continue;
     if (state[key] !== defaults[key]) {
       const v = state[key];

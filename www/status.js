@@ -2,6 +2,24 @@
 // episodes and time left, the worker's rates, the speed cap in force, the track on screen.
 import { duration } from "./layout.js";
 
+/** How many of the latest episodes the time estimate takes the episode length from. */
+const LENGTH_WINDOW = 50;
+
+/**
+ * Seconds the run's remaining episodes take: the episodes left × the mean length (env steps) of
+ * the last LENGTH_WINDOW episodes ÷ the env steps per second of the whole run so far. Both means
+ * move slowly, so the estimate does not jump as a one-second rate does; it assumes episodes stay
+ * as long as they are now (a learning agent's grow, so it tends to be low). NaN before any
+ * episode or any measured second.
+ */
+export function timeLeft({ episodesLeft, logs, steps, trainSeconds }) {
+  const recent = logs.slice(-LENGTH_WINDOW);
+  const stepsPerS = steps / trainSeconds;
+  if (!recent.length || !(stepsPerS > 0)) return NaN;
+  const length = recent.reduce((sum, l) => sum + l.length, 0) / recent.length;
+  return (episodesLeft * length) / stepsPerS;
+}
+
 /** Keeps `root`'s status outputs and error box in step with `run`. */
 export function statusView(root, run) {
   const out = (name) => root.querySelector(`[data-out=${name}]`);
@@ -19,24 +37,29 @@ export function statusView(root, run) {
     if (last) episodes.dataset.episodes = String(logs.length);
   }
 
-  /** How long the run's remaining episodes take at the worker's measured rate. */
+  /** The time trained and, while training, the time the remaining episodes take (see timeLeft). */
   function showEta({ running, trainerConfig, trainStats, logs }) {
     const total = trainerConfig?.episodes;
-    const perS = trainStats?.episodesPerS;
-    if (running !== "train" || !total || !(perS > 0)) {
+    if (!total || !trainStats) {
       eta.textContent = "";
       return;
     }
-    const left = Math.max(0, total - logs.length);
-    eta.textContent = left ? `about ${duration(left / perS)} left at ${perS < 1 ? perS.toFixed(2) : perS.toFixed(1)} episodes/s` : "";
+    const trained = `trained for ${duration(trainStats.trainSeconds)}`;
+    const left = timeLeft({ episodesLeft: Math.max(0, total - logs.length), logs, ...trainStats });
+    eta.textContent = running === "train" && Number.isFinite(left) && left > 0
+      ? `${trained} · about ${duration(left)} left at the current episode length`
+      : trained;
+    eta.dataset.secondsLeft = Number.isFinite(left) ? left.toFixed(1) : "";
   }
 
-  function showRate(stats) {
-    if (!stats) {
+  /** The worker's rates while it trains; nothing while it does not (a paused run has no rate). */
+  function showRate(stats, running) {
+    if (!stats || !stats.training || running !== "train") {
       rate.textContent = "";
       return;
     }
-    rate.textContent = `worker: ${stats.episodesPerS.toFixed(1)} episodes/s · ${Math.round(stats.stepsPerS)} steps/s`;
+    const perS = stats.episodesPerS;
+    rate.textContent = `worker: ${Math.round(stats.stepsPerS)} steps/s · ${perS < 1 ? perS.toFixed(2) : perS.toFixed(1)} episodes/s`;
     rate.dataset.episodesPerS = stats.episodesPerS.toFixed(2);
     rate.dataset.stepsPerS = stats.stepsPerS.toFixed(0);
     rate.dataset.updatesPerS = stats.updatesPerS.toFixed(0);
@@ -58,7 +81,7 @@ export function statusView(root, run) {
     const has = (...keys) => keys.some((k) => changed.includes(k));
     if (has("logs", "finished", "trainerConfig", "episodesNote")) showEpisodes(state);
     if (has("running", "trainerConfig", "trainStats", "logs")) showEta(state);
-    if (has("trainStats")) showRate(state.trainStats);
+    if (has("trainStats", "running")) showRate(state.trainStats, state.running);
     if (has("workerCap")) showCap(state.workerCap);
     if (has("track")) {
       const t = state.track;

@@ -134,9 +134,13 @@ export function trackView(root, run, settings) {
     // The worker's last frame may predate a pause: the page's own state says whether it trains.
     const training = live.mode === "train" && running === "train";
     badge.dataset.kind = live.mode === "train" ? (training ? "live" : "paused") : pretrained ? "pretrained" : "";
+    // A watch, race or drive the person stopped (or that ended) says so, not who is driving.
+    const over = live.mode !== "train" && running !== live.mode;
+    const who = live.seats?.length > 1 ? `race · ${live.seats.length} cars` : live.seats?.[0];
     badge.textContent = live.mode === "train"
       ? `${training ? "training live" : "training paused"} · episode ${live.episode} · stage ${live.stage}`
-      : live.seats.length > 1 ? `race · ${live.seats.length} cars` : live.seats[0];
+      : over ? `${who} · ${live.termination === "Running" ? "stopped" : "ended"}` : who;
+    if (over) badge.dataset.kind = "paused";
     legend.hidden = !cars.some((c) => c.members.length);
     sceneFigure.hidden = !(live.scene);
     const tiles = scene.geometry.tileCount;
@@ -145,7 +149,7 @@ export function trackView(root, run, settings) {
     visited.dataset.tiles = String(tiles);
     telemetry.textContent = `${car.speed.toFixed(1)} m/s · step ${live.steps}` +
       (live.termination !== "Running" ? ` · ended: ${ENDINGS[live.termination] ?? live.termination}` : "") +
-      (live.mode === "drive" && live.steps === 0 ? " · arrows or WASD to drive, R restarts" : "");
+      (live.mode === "drive" && running === "drive" && live.steps === 0 ? " · arrows or WASD to drive, R restarts" : "");
     Object.assign(telemetry.dataset, {
       x: car.x.toFixed(3), y: car.y.toFixed(3), angle: car.angle.toFixed(4),
       speed: car.speed.toFixed(3), steps: String(live.steps), mode: live.mode,

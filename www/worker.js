@@ -6,7 +6,7 @@
 // track changes, episode logs, stats, evaluation progress and reports, and errors.
 import { COMMAND, EVENT, STARTUP } from "./protocol.js";
 import init, {
-  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, configSchema, lastPanic, maxRaceCars, methods, presetConfig, trackGeometry,
+  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, configSchema, lastPanic, maxRaceCars, methods, presetConfig, testTracks, trackGeometry, unusedSettings,
 } from "./pkg/ensemble_racer.js";
 
 const TICKS_PER_S = 50; // gym's FPS
@@ -42,6 +42,8 @@ let tickDebt = 0;
 let sentTrack = null;
 let restartAt = 0;
 let stats = { t: 0, episodes: 0, steps: 0, updates: 0 };
+let trainedMs = 0; // wall time the run has spent training (pauses, watches and evaluations excluded)
+let lastLoop = 0;
 let lastReplay = { episode: -1, t: 0 };
 
 const post = (msg, transfer) => self.postMessage(msg, transfer ?? []);
@@ -114,7 +116,7 @@ function postStats(now) {
     stepsPerS: (trainer.totalSteps - stats.steps) / dt,
     updatesPerS: (trainer.updates - stats.updates) / dt,
     episodes: trainer.episodesDone, steps: trainer.totalSteps, updates: trainer.updates, finished: trainer.finished,
-    training,
+    training: training && mode === "train", trainSeconds: trainedMs / 1000,
   });
   stats = { t: now, episodes: trainer.episodesDone, steps: trainer.totalSteps, updates: trainer.updates };
 }
@@ -182,7 +184,7 @@ function raceSlice(now) {
   for (let i = 0; i < n; i++) {
     if (race.step(Float32Array.from(keys))) {
       postFrame(now);
-      post({ type: EVENT.RACE_OVER, kind: mode, termination: race.termination, steps: race.steps,
+      post({ type: EVENT.RACE_OVER, kind: mode, seed: raceSpec.seed, termination: race.termination, steps: race.steps,
         results: JSON.parse(race.resultsJson()) });
       if (mode === "watch") restartAt = now + RESTART_PAUSE_MS;
       else mode = "idle";
@@ -196,7 +198,7 @@ function evalSlice(now) {
   while (!evaluator.finished && performance.now() < end) evaluator.run(200);
   post({ type: EVENT.EVAL_PROGRESS, progress: evaluator.progress });
   if (evaluator.finished) {
-    post({ type: EVENT.EVAL_DONE, report: JSON.parse(evaluator.reportJson()) });
+    post({ type: EVENT.EVAL_DONE, report: JSON.parse(evaluator.reportJson()), config: JSON.parse(evaluator.configJson()) });
     evaluator.free();
     evaluator = null;
   }
@@ -219,6 +221,9 @@ function loop() {
   scheduled = false;
   const now = performance.now();
   try {
+    // A gap longer than a slice (a throttled tab) is not counted as training time.
+    if (!evaluator && mode === "train" && training) trainedMs += Math.min(now - lastLoop, 250);
+    lastLoop = now;
     if (evaluator) evalSlice(now);
     else if (mode === "train" && training) trainSlice(now);
     else if (race && (mode === "watch" || mode === "race" || mode === "drive")) raceSlice(now);
@@ -263,6 +268,7 @@ const handlers = {
       trainer?.free();
       trainer = next;
       stats = { t: performance.now(), episodes: 0, steps: 0, updates: 0 };
+      trainedMs = 0;
       lastReplay = { episode: -1, t: 0 };
       post({ type: EVENT.TRAINER, config: JSON.parse(trainer.configJson()) });
       // The one channel the page's cap status listens to (also after every STAGES).
@@ -270,7 +276,7 @@ const handlers = {
     }
     mode = "train";
     training = true;
-    lastTick = performance.now();
+    lastTick = lastLoop = performance.now();
     tickDebt = 0;
   },
   [COMMAND.PAUSE]() {
@@ -324,14 +330,14 @@ const handlers = {
     keys = action;
     if (action.some((a) => a !== 0)) armed = true;
   },
-  [COMMAND.EVALUATE]({ source, json, episodes, seedStart }) {
+  [COMMAND.EVALUATE]({ source, json, episodes, seedStart, grassEnds }) {
     if (source === "trainer" && !trainer) {
       throw new Error("train first: there is no agent training here yet (or pick a pretrained one)");
     }
     evaluator?.free();
     evaluator = source === "trainer"
-      ? WasmEvaluator.forTrainer(trainer, episodes, seedStart)
-      : WasmEvaluator.forAgent(json, episodes, seedStart);
+      ? WasmEvaluator.forTrainer(trainer, episodes, seedStart, grassEnds)
+      : WasmEvaluator.forAgent(json, episodes, seedStart, grassEnds);
   },
   [COMMAND.SAVE]({ purpose }) {
     if (!trainer) throw new Error("nothing trained yet");
@@ -361,10 +367,12 @@ self.onmessage = (event) => {
 // A promise, not a top-level await: bundlers emit workers in formats (iife) that have none.
 init().then((instance) => {
   wasm = instance;
-  const presets = Object.fromEntries(JSON.parse(methods())
-    .map((m) => [m, JSON.parse(presetConfig(m))]));
+  const names = JSON.parse(methods());
+  const presets = Object.fromEntries(names.map((m) => [m, JSON.parse(presetConfig(m))]));
+  const unused = Object.fromEntries(names.map((m) => [m, JSON.parse(unusedSettings(m))]));
   const fields = Object.fromEntries(carViewFields().map((name, i) => [name, i]));
-  post({ type: EVENT.READY, presets, schema: JSON.parse(configSchema()), shape: carShape(), fields, raceCars: maxRaceCars() });
+  post({ type: EVENT.READY, presets, schema: JSON.parse(configSchema()), shape: carShape(), fields, raceCars: maxRaceCars(),
+    testTracks: JSON.parse(testTracks()), unused });
 }).catch((err) => {
   post({ type: EVENT.ERROR, context: STARTUP, message: `could not start the simulation: ${err.message}`, fatal: true });
 });

@@ -93,6 +93,37 @@ impl Driver {
     }
 }
 
+/// A run of consecutive track seeds: episode i drives the track of `seed_start + i`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct TrackSet {
+    /// Seed of the first track.
+    pub seed_start: u64,
+    /// Tracks (one episode each).
+    pub episodes: u32,
+}
+
+impl TrackSet {
+    /// "tracks 0–99": how captions and help name the set.
+    pub fn describe(&self) -> String {
+        match self.episodes {
+            1 => format!("track {}", self.seed_start),
+            n => format!(
+                "tracks {}–{}",
+                self.seed_start,
+                self.seed_start + u64::from(n) - 1
+            ),
+        }
+    }
+}
+
+/// The test tracks: every headline number (the page's Evaluate and agent labels, `racer eval`,
+/// Table V) is measured on them. Nothing is trained, tuned or selected on them: training tracks
+/// live above 2^63 and validation tracks from 1,000,000 up.
+pub const TEST_TRACKS: TrackSet = TrackSet {
+    seed_start: 0,
+    episodes: 100,
+};
+
 /// Where and how long to evaluate.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -111,8 +142,8 @@ pub struct EvalConfig {
 impl Default for EvalConfig {
     fn default() -> Self {
         EvalConfig {
-            episodes: 100,
-            seed_start: 0,
+            episodes: TEST_TRACKS.episodes,
+            seed_start: TEST_TRACKS.seed_start,
             grass_terminates: true,
             max_steps: crate::env::consts::MAX_EPISODE_STEPS,
         }
@@ -120,6 +151,14 @@ impl Default for EvalConfig {
 }
 
 impl EvalConfig {
+    /// The tracks this evaluation drives.
+    pub fn tracks(&self) -> TrackSet {
+        TrackSet {
+            seed_start: self.seed_start,
+            episodes: self.episodes,
+        }
+    }
+
     /// Rejects zero episodes and seeds that reach the training range.
     pub fn validate(&self) -> Result<(), TrainError> {
         if self.episodes == 0 {
@@ -240,6 +279,11 @@ impl Evaluator {
             insight: Insight::default(),
             done: Vec::new(),
         })
+    }
+
+    /// What this evaluation drives: its tracks, rule and tick limit.
+    pub fn config(&self) -> &EvalConfig {
+        &self.cfg
     }
 
     /// Share of episodes finished, 0–1.

@@ -25,7 +25,7 @@ pub mod trainer;
 pub use agent::Policy;
 pub use agent_file::AgentFile;
 pub use episode::EpisodeLog;
-pub use eval::{evaluate, Driver, EvalConfig, EvalReport, Evaluator};
+pub use eval::{evaluate, Driver, EvalConfig, EvalReport, Evaluator, TrackSet, TEST_TRACKS};
 pub use preset::{Method, TrainConfig};
 pub use trainer::Trainer;
 

@@ -58,6 +58,20 @@ impl Method {
             Method::Laps => "laps",
         }
     }
+
+    /// The page's and the link's settings (schema keys, or the page's choices `weights` and
+    /// `features`) that mean nothing for this method: the page hides them while it is chosen.
+    pub fn unused_settings(self) -> &'static [&'static str] {
+        match self {
+            // One actor: no ensemble to size or weigh.
+            Method::Sensor | Method::Bootstrap | Method::Multistage | Method::Laps => {
+                &["members", "weights"]
+            }
+            Method::Ensemble => &[],
+            // Pixels in, so no sensor set either.
+            Method::Cnn => &["members", "weights", "features"],
+        }
+    }
 }
 
 impl std::str::FromStr for Method {

@@ -6,7 +6,7 @@ use serde::Serialize;
 use wasm_bindgen::prelude::*;
 
 use super::{js_error, seed_from_js, to_json, WasmTrainer};
-use crate::train::{AgentFile, Driver, EvalConfig, Evaluator, Method, Policy};
+use crate::train::{AgentFile, Driver, EvalConfig, Evaluator, Method, Policy, TEST_TRACKS};
 
 /// What the page shows about an agent file before using it.
 #[derive(Serialize)]
@@ -50,42 +50,59 @@ pub struct WasmEvaluator {
 /// Most episodes one evaluation runs.
 pub const MAX_EVAL_EPISODES: u32 = 100_000;
 
-fn eval_config(episodes: f64, seed_start: f64) -> Result<EvalConfig, JsError> {
+fn eval_config(episodes: f64, seed_start: f64, grass_ends: bool) -> Result<EvalConfig, JsError> {
     Ok(EvalConfig {
         episodes: super::count_from_js(episodes, "episodes", 1, MAX_EVAL_EPISODES)?,
         seed_start: seed_from_js(seed_start)?,
+        grass_terminates: grass_ends,
         ..EvalConfig::default()
     })
+}
+
+/// The test tracks every headline number is measured on, as JSON
+/// `{ seed_start, episodes, label }` (`train::TEST_TRACKS`; the label reads "tracks 0–99").
+#[wasm_bindgen(js_name = testTracks)]
+pub fn test_tracks() -> Result<String, JsError> {
+    to_json(&serde_json::json!({
+        "seed_start": TEST_TRACKS.seed_start,
+        "episodes": TEST_TRACKS.episodes,
+        "label": TEST_TRACKS.describe(),
+    }))
 }
 
 #[wasm_bindgen]
 impl WasmEvaluator {
     /// Evaluates the agent in `agent_json` on `episodes` tracks from seed `seed_start` (unseen:
-    /// training tracks live above 2^63).
+    /// training tracks live above 2^63); with `grass_ends` a car on the grass ends its episode
+    /// (the paper's rule), without it the episode goes on (gym's).
     #[wasm_bindgen(js_name = forAgent)]
     pub fn for_agent(
         agent_json: JsValue,
         episodes: f64,
         seed_start: f64,
+        grass_ends: bool,
     ) -> Result<WasmEvaluator, JsError> {
         let text = super::text_arg(&agent_json, "the agent file").map_err(js_error)?;
         let (file, policy) = AgentFile::from_json(&text).map_err(js_error)?;
         Ok(WasmEvaluator {
-            evaluator: Evaluator::new(eval_config(episodes, seed_start)?).map_err(js_error)?,
+            evaluator: Evaluator::new(eval_config(episodes, seed_start, grass_ends)?)
+                .map_err(js_error)?,
             driver: Driver::from_file(&file, policy),
         })
     }
 
-    /// Evaluates `trainer`'s policy as it is now.
+    /// Evaluates `trainer`'s policy as it is now (`grass_ends` as in `forAgent`).
     #[wasm_bindgen(js_name = forTrainer)]
     pub fn for_trainer(
         trainer: &WasmTrainer,
         episodes: f64,
         seed_start: f64,
+        grass_ends: bool,
     ) -> Result<WasmEvaluator, JsError> {
         let driver = trainer.trainer().driver().map_err(js_error)?;
         Ok(WasmEvaluator {
-            evaluator: Evaluator::new(eval_config(episodes, seed_start)?).map_err(js_error)?,
+            evaluator: Evaluator::new(eval_config(episodes, seed_start, grass_ends)?)
+                .map_err(js_error)?,
             driver,
         })
     }
@@ -108,6 +125,13 @@ impl WasmEvaluator {
     #[wasm_bindgen(getter)]
     pub fn finished(&self) -> bool {
         self.evaluator.finished()
+    }
+
+    /// What this evaluation drives, as JSON `{ episodes, seed_start, grass_terminates,
+    /// max_steps }`: the page captions its results with it.
+    #[wasm_bindgen(js_name = configJson)]
+    pub fn config_json(&self) -> Result<String, JsError> {
+        to_json(self.evaluator.config())
     }
 
     /// The EvalReport over the episodes done so far, as JSON (Table V metrics, terminations,

@@ -20,7 +20,7 @@ mod train;
 pub use bench::{bench_env, bench_learn};
 pub use car::car_shape;
 pub use env::{WasmEnv, ACTION_LEN, CAR_STATE_FIELDS, CAR_STATE_LEN};
-pub use eval::{agent_info, WasmEvaluator};
+pub use eval::{agent_info, test_tracks, WasmEvaluator};
 pub use race::WasmRace;
 pub use snapshot::{car_view_fields, CarView, CAR_VIEW_FIELDS, CAR_VIEW_LEN, SCENE_LEN};
 pub use track::{track_geometry, TrackGeometry, FLOATS_PER_QUAD};

@@ -33,6 +33,15 @@ pub fn methods() -> Result<String, JsError> {
     to_json(&Method::ALL.map(Method::name))
 }
 
+/// The settings that mean nothing for `method` (`Method::unused_settings`) as a JSON array of
+/// the page's keys: the page hides their fields while the method is chosen.
+#[wasm_bindgen(js_name = unusedSettings)]
+pub fn unused_settings(method: JsValue) -> Result<String, JsError> {
+    let method = super::text_arg(&method, "unusedSettings's method").map_err(js_error)?;
+    let method: Method = method.parse().map_err(|e: String| JsError::new(&e))?;
+    to_json(&method.unused_settings())
+}
+
 /// The warning for a speed cap that cannot finish a lap of `track_length_m` in `max_steps`
 /// ticks, or "" when it can (see `train::stages::cap_warning`).
 #[wasm_bindgen(js_name = capWarning)]

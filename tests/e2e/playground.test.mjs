@@ -174,10 +174,11 @@ test("Evaluate runs the Table V metrics in the worker and draws the Fig. 4 panel
   await page.click("[data-action=evaluate]");
   await page.waitForSelector("[data-out=report][data-avg-length]", { timeout: 60_000 });
   assert.equal(await page.$eval(".er-eval progress", (p) => p.value), 1);
-  assert.match(await page.textContent("[data-out=report]"), /pretrained Sensor DDPG.*: 100 episodes on tracks 0–99 · laps completed \d+ % · gym score -?\d+\.\d · endings:/);
+  assert.match(await page.textContent("[data-out=report]"), /pretrained Sensor DDPG.*: 100 episodes on tracks 0–99, grass does not end a run \(gym's rule\) · laps completed \d+ % · gym score -?\d+\.\d · endings:/);
   assert.ok(await redPixels(page, ".er-insight") > 50, "Fig. 4 curves are drawn");
-  // The same numbers as native `racer eval` of the same agent file on the same tracks.
-  const native = JSON.parse(nativeRacer(["eval", "--agent", "www/agents/sensor.json", "--episodes", "100", "--seed", "0", "--json"]));
+  // The same numbers as native `racer eval` of the same agent file on the same tracks, under gym's rule.
+  const native = JSON.parse(nativeRacer(["eval", "--agent", "www/agents/sensor.json", "--episodes", "100", "--seed", "0",
+    "--no-grass-termination", "--json"]));
   const report = await dataOf(page, "report");
   assert.equal(Number(report.avgLength), native.avg_length);
   assert.equal(Number(report.gymScore), native.avg_gym_score);

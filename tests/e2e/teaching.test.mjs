@@ -54,7 +54,8 @@ test("at phone width buttons, selects and checkbox rows are at least 44 px tall"
 });
 
 test("in a race a car that leaves the road ends its own run; the others race on and are ranked", async () => {
-  const page = await open("#seed=0");
+  // The paper's rule: a car on the grass ends its run.
+  const page = await open("#seed=0&grassEnds=1");
   // Only the laps agent and you: untick the rest.
   for (const cb of await page.$$("[data-race] input:checked")) await cb.uncheck();
   await page.check("#er-race-pretrained-laps");
@@ -148,7 +149,13 @@ test("a finished run offers and trains N more episodes, with the time left shown
   const long = await open("#method=sensor&seed=3&episodes=5000");
   await long.click("[data-action=train]");
   await long.waitForSelector("[data-out=eta]:has-text('left at')", { timeout: 10_000 });
-  assert.match(await long.textContent("[data-out=eta]"), /^about \d+ (s|min|h \d+ min) left at [\d.]+ episodes\/s$/);
+  assert.match(await long.textContent("[data-out=eta]"),
+    /^trained for \d+ s · about \d+ (s|min|h \d+ min) left at the current episode length$/);
+  // Paused: the time trained stays, the estimate and the rate go.
+  await long.click("[data-action=pause]");
+  await long.waitForFunction(() => !document.querySelector("[data-out=eta]").textContent.includes("left"), null, { timeout: 5_000 });
+  assert.match(await long.textContent("[data-out=eta]"), /^trained for \d+ s$/);
+  assert.equal(await long.textContent("[data-out=rate]"), "");
   await long.close();
 });
 

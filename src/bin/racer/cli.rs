@@ -7,7 +7,7 @@ use clap::{Arg, ArgAction, Command};
 use ensemble_racer::train::checkpoint::DEFAULT_VALIDATION_SEED;
 use ensemble_racer::train::features::FeatureSet;
 use ensemble_racer::train::schema::FIELDS;
-use ensemble_racer::train::Method;
+use ensemble_racer::train::{Method, TEST_TRACKS};
 
 /// An option that takes a value. Negative numbers are taken as values, so that `--seed -4` is
 /// refused by the number's own check ("--seed '-4': …"), not as an unknown option.
@@ -100,8 +100,8 @@ pub fn cli() -> Command {
             Command::new("eval")
                 .about("Evaluate an agent file on unseen tracks, without exploration noise")
                 .arg(opt("agent", "FILE", "The agent file").required(true))
-                .arg(opt("episodes", "N", "Tracks [default: 100]"))
-                .arg(opt("seed", "S", "Seed of the first track [default: 0]"))
+                .arg(opt("episodes", "N", format!("Tracks [default: {}, the test {}]", TEST_TRACKS.episodes, TEST_TRACKS.describe())))
+                .arg(opt("seed", "S", format!("Seed of the first track [default: {}]", TEST_TRACKS.seed_start)))
                 .arg(flag("json", "The summary as one JSON object"))
                 .arg(flag("per-episode", "One JSON line per episode before the summary"))
                 .arg(flag("no-grass-termination", "Episodes go on when the car leaves the road (as gym scores them)")),
@@ -131,7 +131,7 @@ pub fn cli() -> Command {
                 .arg(opt("seeds", "N", "Training seeds of each paper row [default: 3]"))
                 .arg(opt("extension-seeds", "N", "Training seeds of each row that is not the paper's [default: 1]"))
                 .arg(opt("episodes", "N", "Training episodes of the paper rows (the CNN gets 5/8, laps 5/2) [default: 400]"))
-                .arg(opt("eval-episodes", "N", "Evaluation tracks [default: 100]"))
+                .arg(opt("eval-episodes", "N", format!("Evaluation tracks from seed {} [default: {}]", TEST_TRACKS.seed_start, TEST_TRACKS.episodes)))
                 .arg(opt("methods", "a,b,..", "Only these rows"))
                 .arg(opt("out", "DIR", "Where table5.md and runs/ are [default: docs]"))
                 .arg(opt("threads", "N", "Jobs run at once [default: 2]"))

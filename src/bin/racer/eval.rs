@@ -5,7 +5,7 @@ use clap::ArgMatches;
 
 use crate::args::{count, read_bounded, required, value};
 use crate::error::{out, CliError};
-use ensemble_racer::train::{evaluate, AgentFile, Driver, EvalConfig};
+use ensemble_racer::train::{evaluate, AgentFile, Driver, EvalConfig, TEST_TRACKS};
 
 /// `racer eval`.
 pub fn run(m: &ArgMatches) -> Result<(), CliError> {
@@ -13,8 +13,14 @@ pub fn run(m: &ArgMatches) -> Result<(), CliError> {
     let text = read_bounded(&path, "--agent")?;
     let (file, policy) = AgentFile::from_json(&text)?;
     let cfg = EvalConfig {
-        episodes: count(m, "episodes", 100, 1, u32::MAX as u64)? as u32,
-        seed_start: value(m, "seed")?.unwrap_or(0),
+        episodes: count(
+            m,
+            "episodes",
+            TEST_TRACKS.episodes.into(),
+            1,
+            u32::MAX as u64,
+        )? as u32,
+        seed_start: value(m, "seed")?.unwrap_or(TEST_TRACKS.seed_start),
         grass_terminates: !m.get_flag("no-grass-termination"),
         ..EvalConfig::default()
     };

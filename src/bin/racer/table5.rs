@@ -9,7 +9,7 @@ use crate::error::{out, usage, CliError};
 use ensemble_racer::experiment::{Event, Outcome, Plan};
 use ensemble_racer::report::table5::write_results;
 use ensemble_racer::train::preset::MAX_EPISODES;
-use ensemble_racer::train::EvalConfig;
+use ensemble_racer::train::{EvalConfig, TEST_TRACKS};
 
 /// `racer table5`; `args` are its arguments, which the report quotes as its command.
 pub fn run(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
@@ -17,7 +17,7 @@ pub fn run(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
     let extension_seeds = count(m, "extension-seeds", 1, 0, 1000)?;
     let episodes = count(m, "episodes", 400, 1, MAX_EPISODES as u64 / 3)? as u32;
     let eval = EvalConfig {
-        episodes: count(m, "eval-episodes", 100, 1, 100_000)? as u32,
+        episodes: count(m, "eval-episodes", TEST_TRACKS.episodes.into(), 1, 100_000)? as u32,
         ..EvalConfig::default()
     };
     let threads = count(m, "threads", 2, 1, 256)? as usize;
