@@ -22,6 +22,7 @@ export const CURVES = [
 ];
 const GHOST_COLOURS = ["#7b8794", "#b08968", "#8e7cc3", "#6aa84f", "#e69138", "#45818e"];
 const MARK = "rgba(29, 35, 42, 0.55)";
+const PANEL_MIN_PX = 180;
 
 /** Trailing mean over the last `n` values. */
 export function movingAverage(values, n = MOVING_AVERAGE) {
@@ -173,8 +174,9 @@ function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, emp
 function grid(canvas, count) {
   const { ctx, w, h } = context(canvas);
   ctx.clearRect(0, 0, w, h);
-  const cols = w > 560 ? count : 2;
-  const rows = Math.ceil(count / cols);
+  // As many panels of at least PANEL_MIN_PX across as fit, in rows as even as they can be.
+  const rows = Math.ceil(count / Math.max(1, Math.floor(w / PANEL_MIN_PX)));
+  const cols = Math.ceil(count / rows);
   const boxes = Array.from({ length: count }, (_, i) => ({
     x: (i % cols) * (w / cols), y: Math.floor(i / cols) * (h / rows), w: w / cols, h: h / rows,
   }));

@@ -6,7 +6,8 @@ import { duration, grassRule } from "./layout.js";
 
 /** Fills the evaluation slot of `root` and keeps it in step with `run`. */
 export function evaluationView(root, run) {
-  const bar = el("progress", { max: "1", value: "0", "aria-label": "Evaluation progress" });
+  // Shown only while an evaluation runs: an empty bar before any would promise one.
+  const bar = el("progress", { max: "1", value: "0", "aria-label": "Evaluation progress", hidden: "" });
   const report = el("div", { "data-out": "report", class: "report" });
   root.querySelector("[data-slot=eval]").append(bar, el("output", { "data-out": "eval-eta" }), report);
   const summary = root.querySelector("[data-out=eval-summary]");
@@ -48,6 +49,7 @@ export function evaluationView(root, run) {
   }
 
   run.subscribe((state, changed) => {
+    if (changed.includes("evaluating")) bar.hidden = !state.evaluating;
     if (changed.includes("evalProgress") && state.evalProgress && state.evaluating) {
       showProgress(state.evalProgress.progress, state.evaluating.started);
     }

@@ -56,6 +56,7 @@ test("on a phone the track comes first, then the actions, the status, the curves
 test("one grass rule: the agent's label and Evaluate give the same numbers under each rule, and say which", async () => {
   const page = await open("#seed=0&sim=realtime");
   assert.equal(await page.isChecked("#er-grass"), false, "gym's rule by default");
+  assert.equal(await page.isVisible(".er-eval progress"), false, "no progress bar before an evaluation");
   for (const grassEnds of [false, true]) {
     if (grassEnds) await page.check("#er-grass");
     const m = metricsOf("laps", grassEnds);
@@ -69,6 +70,7 @@ test("one grass rule: the agent's label and Evaluate give the same numbers under
     assert.equal(Number(report.laps), m.laps_completed);
     assert.ok(report.text.includes("tracks 0–99"), report.text);
     assert.ok(report.text.includes(grassEnds ? "grass ends a run" : "grass does not end a run"), report.text);
+    assert.equal(await page.isVisible(".er-eval progress"), false, "no progress bar once it is done");
   }
   assert.match(page.url(), /grassEnds=1/);
   assert.deepEqual(ctx.browser.errors, []);
