@@ -73,8 +73,8 @@ fn every_entry_says_where_its_numbers_come_from_and_reproduces_them() {
                 grass_terminates,
                 ..EvalConfig::default()
             };
-            let report = evaluate(&mut Driver::from_file(&agent, policy.clone()), &cfg)
-                .expect("evaluates");
+            let report =
+                evaluate(&mut Driver::from_file(&agent, policy.clone()), &cfg).expect("evaluates");
             let m = &eval["metrics"];
             for (name, got) in [
                 ("avg_gym_score", report.avg_gym_score),

@@ -44,9 +44,14 @@ pub fn run(m: &ArgMatches) -> Result<(), CliError> {
         out!("{summary}");
     } else {
         out!(
-            "{} on {} unseen tracks: avg reward {:.0}, avg length {:.1} ticks, avg speed {:.1} m/s, gym score {:.1}, laps {:.0}%",
+            "{} on {}, {}: avg reward {:.0}, avg length {:.1} ticks, avg speed {:.1} m/s, gym score {:.1}, laps {:.0}%",
             file.config.method.name(),
-            report.episodes,
+            cfg.tracks().describe(),
+            if cfg.grass_terminates {
+                "grass ends a run"
+            } else {
+                "grass does not end a run"
+            },
             report.avg_reward,
             report.avg_length,
             report.avg_speed,
