@@ -199,3 +199,69 @@ fn every_reference_run_is_pinned() {
         shown.join(", ")
     );
 }
+
+/// Trains `t` until it has finished `episodes` episodes.
+fn train_until(t: &mut Trainer, episodes: u32) {
+    while t.episodes_done() < episodes {
+        t.run(1).unwrap();
+    }
+}
+
+#[test]
+fn a_saved_run_resumes_after_its_episodes_on_the_tracks_it_would_have_used() {
+    let mut original = Trainer::new(small(Method::Bootstrap)).unwrap();
+    train_until(&mut original, 3);
+    let json = original.agent_file().unwrap().to_json().unwrap();
+    let history = original.history().to_vec();
+    let (file, policy) = AgentFile::from_json(&json).unwrap();
+    let mut resumed = Trainer::resume(&file, policy, history.clone()).unwrap();
+    assert_eq!(resumed.episodes_done(), 3);
+    assert_eq!(resumed.total_steps(), original.total_steps());
+    assert_eq!(resumed.updates(), original.updates());
+    assert_eq!(resumed.history(), &history[..]);
+    train_until(&mut original, 6);
+    resumed.run(1).unwrap();
+    // Episode 3 starts on the original run's fourth track, not on its first.
+    let start = resumed.env().track().start().0;
+    assert!(start.distance(original.track_of(3).start().0) < 1e-9);
+    assert!(start.distance(original.track_of(0).start().0) > 1.0);
+    train_until(&mut resumed, 6);
+    assert!(resumed.finished());
+    let (a, b) = (&original.history()[3..], &resumed.history()[3..]);
+    assert_eq!(b.iter().map(|l| l.episode).collect::<Vec<_>>(), [3, 4, 5]);
+    // The exploration σ goes on decaying from where it had got to.
+    assert_eq!(
+        a.iter().map(|l| l.noise_sigma).collect::<Vec<_>>(),
+        b.iter().map(|l| l.noise_sigma).collect::<Vec<_>>()
+    );
+    assert_eq!(resumed.agent_file().unwrap().summary.episodes, 6);
+}
+
+#[test]
+fn a_saved_run_whose_logs_do_not_fit_its_agent_is_refused() {
+    let mut t = Trainer::new(small(Method::Sensor)).unwrap();
+    train_until(&mut t, 3);
+    let file = t.agent_file().unwrap();
+    let history = t.history().to_vec();
+    let resume = |file: &AgentFile, history: &[_]| {
+        let policy = AgentFile::from_json(&file.to_json().unwrap()).unwrap().1;
+        match Trainer::resume(file, policy, history.to_vec()) {
+            Ok(_) => panic!("a mismatched save was accepted"),
+            Err(e) => e.to_string(),
+        }
+    };
+    let m = resume(&file, &history[..2]);
+    assert!(
+        m.contains("2 episode logs but its agent file counts 3"),
+        "{m}"
+    );
+    let mut shuffled = history.clone();
+    shuffled.swap(0, 1);
+    assert!(resume(&file, &shuffled).contains("not the run's, in order"));
+    let mut short = file.clone();
+    short.config.episodes = 2;
+    assert!(resume(&short, &history).contains("more than the 2 it was given"));
+    let mut few_steps = file.clone();
+    few_steps.summary.steps = 5;
+    assert!(resume(&few_steps, &history).contains("fewer than its episodes'"));
+}

@@ -226,3 +226,51 @@ fn races_and_evaluations_refuse_what_is_not_an_agent() {
     }
     assert!(eval.report_json().expect("report").contains("avg_length"));
 }
+
+#[wasm_bindgen_test]
+fn a_saved_run_continues_from_its_agent_and_logs_and_refuses_damage() {
+    let mut cfg: serde_json::Value = serde_json::from_str(&small_config("sensor")).expect("JSON");
+    cfg["episodes"] = 5.into();
+    cfg["max_steps"] = 30.into();
+    let mut t = WasmTrainer::new(JsValue::from_str(&cfg.to_string())).expect("valid");
+    let mut logs = Vec::new();
+    while t.episodes_done() < 2 {
+        logs.extend(
+            serde_json::from_str::<Vec<serde_json::Value>>(&t.run(1.0).expect("runs"))
+                .expect("JSON"),
+        );
+    }
+    let agent = t.agent_json().expect("agent");
+    let logs = serde_json::Value::from(logs).to_string();
+    let text = |t: &str| JsValue::from_str(t);
+    let mut resumed = WasmTrainer::from_agent(text(&agent), text(&logs)).expect("resumes");
+    assert_eq!(resumed.episodes_done(), 2);
+    assert_eq!(resumed.total_steps(), t.total_steps());
+    let more: Vec<serde_json::Value> =
+        serde_json::from_str(&resumed.run(1000.0).expect("runs")).expect("JSON");
+    assert_eq!(more.first().map(|l| l["episode"].clone()), Some(2.into()));
+    assert!(resumed.finished() && resumed.episodes_done() == 5);
+    // Damage of every kind is a message, never a trap.
+    assert!(
+        rejection(WasmTrainer::from_agent(text("garbage"), text(&logs))).contains("not valid JSON")
+    );
+    assert!(
+        rejection(WasmTrainer::from_agent(text(&agent), text("garbage")))
+            .contains("bad episode logs")
+    );
+    assert!(rejection(WasmTrainer::from_agent(
+        text(&agent),
+        text(r#"[{"episode": "one"}]"#)
+    ))
+    .contains("bad episode logs"));
+    assert!(rejection(WasmTrainer::from_agent(text(&agent), text("[]"))).contains("0 episode logs"));
+    assert!(
+        rejection(WasmTrainer::from_agent(JsValue::from_f64(1.0), text(&logs)))
+            .contains("must be a string")
+    );
+    assert!(rejection(WasmTrainer::from_agent(
+        text(&agent),
+        js_sys::Object::new().into()
+    ))
+    .contains("must be a string"));
+}

@@ -67,6 +67,68 @@ impl Trainer {
         Trainer::with_policy(cfg, policy)
     }
 
+    /// Continues the run `file` was saved from, after its `history` (the run's episode logs, in
+    /// order, one per episode the file's summary counts): the episode counter, steps, updates
+    /// and exploration σ carry on, and the next episode trains on the track the run would have
+    /// used next. The replay buffer starts empty, as the file holds none.
+    pub fn resume(
+        file: &AgentFile,
+        policy: Policy,
+        history: Vec<EpisodeLog>,
+    ) -> Result<Trainer, TrainError> {
+        let summary = &file.summary;
+        if history.len() != summary.episodes as usize {
+            return Err(TrainError::AgentFile(format!(
+                "the saved run has {} episode logs but its agent file counts {} episodes",
+                history.len(),
+                summary.episodes
+            )));
+        }
+        let mut trainer = Trainer::from_agent(file.config.clone(), file, policy)?;
+        trainer.resume_at(history, summary.steps, summary.updates)?;
+        Ok(trainer)
+    }
+
+    /// Moves a fresh run on to after `history`, with `total_steps` and `updates` taken.
+    fn resume_at(
+        &mut self,
+        history: Vec<EpisodeLog>,
+        total_steps: u64,
+        updates: u64,
+    ) -> Result<(), TrainError> {
+        let budget = self.cfg.episodes;
+        let episodes = u32::try_from(history.len())
+            .ok()
+            .filter(|&n| n <= budget)
+            .ok_or_else(|| {
+                TrainError::AgentFile(format!(
+                    "the saved run has {} episodes, more than the {budget} it was given",
+                    history.len()
+                ))
+            })?;
+        if let Some((k, log)) = (0..).zip(&history).find(|(k, log)| log.episode != *k) {
+            return Err(TrainError::AgentFile(format!(
+                "the saved run's log {k} is of episode {}: the logs are not the run's, in order",
+                log.episode
+            )));
+        }
+        let ticks: u64 = history.iter().map(|l| u64::from(l.length)).sum();
+        if total_steps < ticks {
+            return Err(TrainError::AgentFile(format!(
+                "the saved run took {total_steps} steps, fewer than its episodes' {ticks} ticks"
+            )));
+        }
+        // σ decays once per finished episode; the run goes on where its decay had got to.
+        for n in &mut self.noise {
+            (0..episodes).for_each(|_| n.end_episode());
+        }
+        self.episode = episodes;
+        self.total_steps = total_steps;
+        self.updates = updates;
+        self.history = history;
+        Ok(())
+    }
+
     /// A run that continues from an existing policy: the CNN trains on frames, every other
     /// learner on the sensor vector.
     pub fn with_policy(cfg: TrainConfig, mut policy: Policy) -> Result<Trainer, TrainError> {

@@ -8,7 +8,7 @@ use super::snapshot::{CarView, Proposer};
 use super::{from_json, js_error, to_json};
 use crate::train::features::Normalisation;
 use crate::train::stages::StageConfig;
-use crate::train::{Method, TrainConfig, Trainer};
+use crate::train::{AgentFile, EpisodeLog, Method, TrainConfig, Trainer};
 
 /// The preset of `method` (one of `methods()`: the paper's settings, or the laps recipe's)
 /// as TrainConfig JSON: the page edits this object and passes it to `new WasmTrainer`.
@@ -84,6 +84,25 @@ impl WasmTrainer {
         })
     }
 
+    /// The run an agent file (JSON) and the run's episode logs (a JSON array of EpisodeLog)
+    /// were saved from, continued ([`Trainer::resume`]): the file's own configuration, the
+    /// episode counter after the logs, an empty replay buffer.
+    pub fn from_saved(
+        agent_json: &str,
+        logs_json: &str,
+    ) -> Result<WasmTrainer, crate::train::TrainError> {
+        let (file, policy) = AgentFile::from_json(agent_json)?;
+        let history: Vec<EpisodeLog> = serde_json::from_str(logs_json).map_err(|e| {
+            crate::train::TrainError::AgentFile(format!("bad episode logs of the saved run: {e}"))
+        })?;
+        let norm = Normalisation::for_features(file.config.features);
+        Ok(WasmTrainer {
+            trainer: Trainer::resume(&file, policy, history)?,
+            norm,
+            view: CarView::default(),
+        })
+    }
+
     /// The library trainer, for the other facade pieces (watching, evaluating the current agent).
     pub fn trainer(&self) -> &Trainer {
         &self.trainer
@@ -116,6 +135,17 @@ impl WasmTrainer {
         // types and sizes past the memory budget are refused.
         let cfg = crate::train::config::config_from_json(&text, None).map_err(js_error)?;
         WasmTrainer::from_config(cfg).map_err(js_error)
+    }
+
+    /// The run that `agentJson` (an agent file, as `agentJson()` gives) and `logsJson` (that
+    /// run's episode logs, a JSON array) were saved from, to train on: the next episode is the
+    /// one after the logs, on the track the run would have used, with an empty replay buffer.
+    /// Refuses files that do not load, logs that are not that run's, and non-strings.
+    #[wasm_bindgen(js_name = fromAgent)]
+    pub fn from_agent(agent_json: JsValue, logs_json: JsValue) -> Result<WasmTrainer, JsError> {
+        let agent = super::text_arg(&agent_json, "the saved agent").map_err(js_error)?;
+        let logs = super::text_arg(&logs_json, "the saved episode logs").map_err(js_error)?;
+        WasmTrainer::from_saved(&agent, &logs).map_err(js_error)
     }
 
     /// Trains for about `seconds` of wall-clock time; returns the episodes that ended, as a
