@@ -252,7 +252,7 @@ fn a_saved_run_whose_logs_do_not_fit_its_agent_is_refused() {
     };
     let m = resume(&file, &history[..2]);
     assert!(
-        m.contains("2 episode logs but its agent file counts 3"),
+        m.contains("logs (2) do not match its agent file's episode count (3)"),
         "{m}"
     );
     let mut shuffled = history.clone();

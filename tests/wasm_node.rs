@@ -263,7 +263,8 @@ fn a_saved_run_continues_from_its_agent_and_logs_and_refuses_damage() {
         text(r#"[{"episode": "one"}]"#)
     ))
     .contains("bad episode logs"));
-    assert!(rejection(WasmTrainer::from_agent(text(&agent), text("[]"))).contains("0 episode logs"));
+    assert!(rejection(WasmTrainer::from_agent(text(&agent), text("[]")))
+        .contains("logs (0) do not match"));
     assert!(
         rejection(WasmTrainer::from_agent(JsValue::from_f64(1.0), text(&logs)))
             .contains("must be a string")

@@ -75,7 +75,7 @@ export function layout() {
   const dl = root.querySelector(".er-glossary dl");
   for (const [word, text] of Object.entries(GLOSSARY)) dl.append(el("dt", { text: word }), el("dd", { text }));
   const status = root.querySelector("[data-slot=status]");
-  status.append(out("episodes", "no training yet"), out("eta"), out("visited"), out("cap"), out("rate"), out("telemetry"),
+  status.append(out("episodes", "no training yet"), out("persist"), out("eta"), out("visited"), out("cap"), out("rate"), out("telemetry"),
     out("track-info"), out("eval-summary"));
   return root;
 }

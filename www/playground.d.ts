@@ -40,7 +40,7 @@ export interface MountOptions {
   state?: string;
   /** Keep the settings in the page's `location.hash` (default false). */
   hash?: boolean;
-  /** Keep the last trained agent and the settings in `localStorage` (default true). */
+  /** Keep the run (agent, curves, episode count) in IndexedDB, restored on reload, and the settings in `localStorage` (default true). */
   storage?: boolean;
   /** Watch the best pretrained agent of the manifest at once (default true). */
   autoplay?: boolean;

@@ -2,8 +2,8 @@
 // `element`, starts the simulation worker and draws what it reports. The page (main.js) and
 // embed.html both use it. This module wires the parts: the worker's events (protocol.js) write
 // the run store (state.js), the actions below send the worker its commands, the settings store
-// follows the URL hash and localStorage, and the views (panel, status, track, curves, race table,
-// evaluation) draw from the stores.
+// follows the URL hash and localStorage, the run is kept in the browser (persist.js), and the views
+// (panel, status, track, curves, race table, evaluation) draw from the stores.
 //
 // options:
 //   hash      keep the state in location.hash (default true on the page, false when embedded)
@@ -12,7 +12,8 @@
 //             module's folder)
 //   agents    URL of the folder holding index.json and the agent files, relative to the page
 //             (default: base + "agents/"; null: no pretrained agents)
-//   storage   keep the last agent and settings in localStorage (default true)
+//   storage   keep the run (agent, curves, episode count) in IndexedDB, restored on reload, and the
+//             settings and earlier runs' curves in localStorage (default true)
 //   autoplay  watch the best pretrained agent at once (default true)
 // Returns { store, frames(), destroy() }.
 import { agentList, describeAgent } from "./agents.js";
@@ -20,6 +21,7 @@ import { driverInput, el, keyboardDriver } from "./controls.js";
 import { curvesView } from "./curves.js";
 import { layout } from "./layout.js";
 import { buildPanel } from "./panel.js";
+import { leaveGuard, runKeeper } from "./persist.js";
 import { COMMAND, EVENT, PURPOSE, STARTUP } from "./protocol.js";
 import { raceTableView } from "./race-table.js";
 import { evaluationView } from "./report.js";
@@ -32,7 +34,6 @@ import { trackView } from "./track-view.js";
 
 export { GLOSSARY } from "./layout.js";
 
-const STORAGE_AGENT = "ensemble-racer:agent";
 const STORAGE_SETTINGS = "ensemble-racer:settings";
 const LAST_TRAINED = "last-trained";
 const AUTOPLAY_ORDER = ["laps", "gym-best", "ensemble", "multistage", "bootstrap", "sensor", "cnn"];
@@ -73,6 +74,8 @@ export function mountPlayground(element, options = {}) {
   statusView(root, run);
   raceTableView(root, run);
   const send = (msg) => worker?.postMessage(msg);
+  const keeper = runKeeper(run, send, storage);
+  leaveGuard(run, listeners.signal);
   const driving = driverInput((action) => send({ type: COMMAND.KEYS, action }));
   const showError = (message) => run.set({ error: message });
   const clearError = () => run.set({ error: null });
@@ -124,6 +127,7 @@ export function mountPlayground(element, options = {}) {
     },
     [EVENT.STATS](msg) {
       run.set({ trainStats: msg });
+      keeper.due();
     },
     [EVENT.CAP](msg) {
       run.set({ workerCap: { speedCap: msg.speedCap } });
@@ -140,17 +144,23 @@ export function mountPlayground(element, options = {}) {
         return;
       }
       // Reset: the run, its car and its numbers are gone; its curves stay as a ghost.
+      keeper.forget();
       const state = run.get();
       curves.keep(state.trainerConfig, state.logs);
       run.set({
         trainerConfig: null, finished: false, logs: [], settingMarks: [], episodesNote: "", trainStats: null,
         workerCap: null, replay: null, nextReplay: null, frame: state.frame?.mode === "train" ? null : state.frame,
+        persistNote: "",
       });
+    },
+    [EVENT.RESTORED](msg) {
+      keeper.restored();
+      run.set({ finished: msg.finished });
     },
     [EVENT.PAUSED](msg) {
       const state = run.get();
       run.set({ running: "idle", finished: Boolean(msg.finished), episodesNote: state.logs.length ? "" : state.episodesNote });
-      if (storage) send({ type: COMMAND.SAVE, purpose: PURPOSE.STORE });
+      keeper.saveNow();
     },
     [EVENT.RACE_OVER](msg) {
       const ended = ["race", "drive"].includes(run.get().running);
@@ -165,11 +175,7 @@ export function mountPlayground(element, options = {}) {
     [EVENT.AGENT](msg) {
       if (msg.purpose === PURPOSE.DOWNLOAD) download(msg.json);
       else if (msg.purpose === PURPOSE.STORE) {
-        try {
-          localStorage.setItem(STORAGE_AGENT, msg.json);
-        } catch {
-          // Quota exceeded (large ensembles): the download button still works.
-        }
+        keeper.saved(msg.json);
         agents.add(LAST_TRAINED, { label: "last trained here (saved)", json: msg.json, source: "trained" });
       }
     },
@@ -180,7 +186,8 @@ export function mountPlayground(element, options = {}) {
       run.set({ agent: name, agentInfo: describeAgent(msg.info, "uploaded") });
     },
     [EVENT.ERROR](msg) {
-      showError(`${FAILED[msg.context] ?? "Error"}: ${msg.message}`);
+      if (msg.context === COMMAND.RESTORE) keeper.refused(msg.message);
+      else showError(`${FAILED[msg.context] ?? "Error"}: ${msg.message}`);
       if (msg.context === COMMAND.TRAIN || msg.context === COMMAND.STEP_EPISODE) setRunning("idle");
       if (msg.context === COMMAND.EVALUATE) run.set({ evaluating: null });
       if (msg.fatal && msg.context !== STARTUP) {
@@ -357,18 +364,19 @@ export function mountPlayground(element, options = {}) {
     if (useHash) window.addEventListener("hashchange", onHashChange, { signal });
     keyboardDriver(window, () => ["drive", "race"].includes(run.get().running), driving, { signal });
     window.addEventListener("keydown", onRestartKey, { signal });
+    // The run's lock goes with the page, before the next page (a reload) looks for a free run.
+    window.addEventListener("pagehide", () => keeper.release(), { signal });
     curves.load();
     start();
   }
 
+  /** Restores the run kept in this browser, or autoplays the first pretrained agent there is. */
   async function start() {
-    const stored = storage ? localStorage.getItem(STORAGE_AGENT) : null;
-    const manifest = await agents.loadManifest();
+    const [restoring, manifest] = await Promise.all([keeper.restore(settings.get().method), agents.loadManifest()]);
     if (destroyed) return;
-    if (stored) agents.add(LAST_TRAINED, { label: "last trained here (saved)", json: stored, source: "trained" });
     const pick = AUTOPLAY_ORDER.map((k) => manifest.find((a) => (a.key ?? a.method) === k)).find(Boolean);
     send({ type: COMMAND.GEOMETRY, seed: settings.get().seed });
-    if (pick) {
+    if (pick && !restoring) {
       run.set({ agent: `pretrained-${pick.key ?? pick.method}` });
       if (options.autoplay ?? true) await race("watch");
     }
@@ -396,6 +404,7 @@ export function mountPlayground(element, options = {}) {
     destroy() {
       destroyed = true;
       listeners.abort();
+      keeper.release();
       worker?.terminate();
       worker = null;
       element.replaceChildren();

@@ -7,6 +7,8 @@
 export const COMMAND = Object.freeze({
   /** { config, resume }: build a trainer from the TrainConfig `config` (kept when `resume` and one exists), then train. */
   TRAIN: "train",
+  /** { agent, logs }: continue the run saved as agent-file JSON `agent` and its EpisodeLogs (EVENT.TRAINER, then EVENT.RESTORED). */
+  RESTORE: "restore",
   /** {}: pause training; the trainer is kept. */
   PAUSE: "pause",
   /** { episodes }: give a finished run that many more episodes. */
@@ -27,7 +29,7 @@ export const COMMAND = Object.freeze({
   KEYS: "keys",
   /** { source: "trainer"|"agent", json?, episodes, seedStart }: evaluate on tracks seedStart… without noise. */
   EVALUATE: "evaluate",
-  /** { purpose: PURPOSE.STORE|PURPOSE.DOWNLOAD }: send the trainer's agent file back (EVENT.AGENT). */
+  /** { purpose: PURPOSE.STORE|PURPOSE.DOWNLOAD }: send the trainer's agent file back (EVENT.AGENT, after the logs so far). */
   SAVE: "save",
   /** { json, name, purpose }: check an agent file (EVENT.INSPECTED or EVENT.ERROR). */
   INSPECT: "inspect",
@@ -57,6 +59,8 @@ export const EVENT = Object.freeze({
   REPLAY: "replay",
   /** { config }: the trainer's config (a new or extended run), or null after RESET. */
   TRAINER: "trainer",
+  /** { episodes, finished }: the run COMMAND.RESTORE sent is the trainer now, after that many episodes. */
+  RESTORED: "restored",
   /** { finished }: training paused (asked, one episode stepped, or every episode trained). */
   PAUSED: "paused",
   /** { kind, termination, steps, results }: a watch, race or drive ended; `results` ranks the cars. */
@@ -75,7 +79,7 @@ export const EVENT = Object.freeze({
 
 /** What an agent file is saved for (COMMAND.SAVE, EVENT.AGENT) or inspected for (COMMAND.INSPECT). */
 export const PURPOSE = Object.freeze({
-  /** Kept in localStorage as "last trained here". */
+  /** Kept in this browser with the run's logs (persist.js), and listed as "last trained here". */
   STORE: "store",
   /** Offered to the person as a file. */
   DOWNLOAD: "download",

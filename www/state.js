@@ -255,6 +255,8 @@ export function createRunStore() {
     settingMarks: [],
     /** Said after the episodes line until the run moves on (training paused by a watch, …). */
     episodesNote: "",
+    /** One line on the run kept in this browser: what a reload restored or discarded, or why it cannot be kept ("" when nothing to say). */
+    persistNote: "",
     /** Earlier runs' learning curves: [{ label, summary, hidden }] (charts.js `summarise`). */
     ghosts: [],
     /** The track on screen: the worker's track event (key, geometry), or null. */

@@ -1,11 +1,12 @@
 // The status lines under the track and the error box, written from the run store: the run's
-// episodes and time left, the worker's rates, the speed cap in force, the track on screen.
+// episodes, what the browser kept of it, the time left, the worker's rates, the speed cap in
+// force, the track on screen.
 import { duration } from "./layout.js";
 
 /** Keeps `root`'s status outputs and error box in step with `run`. */
 export function statusView(root, run) {
   const out = (name) => root.querySelector(`[data-out=${name}]`);
-  const [episodes, eta, rate, cap, trackInfo] = ["episodes", "eta", "rate", "cap", "track-info"].map(out);
+  const [episodes, persist, eta, rate, cap, trackInfo] = ["episodes", "persist", "eta", "rate", "cap", "track-info"].map(out);
   const errorBox = root.querySelector(".er-error");
 
   /** The run's progress line: episodes, the last one's result, whether the run has finished. */
@@ -60,6 +61,7 @@ export function statusView(root, run) {
     if (has("running", "trainerConfig", "trainStats", "logs")) showEta(state);
     if (has("trainStats")) showRate(state.trainStats);
     if (has("workerCap")) showCap(state.workerCap);
+    if (has("persistNote")) persist.textContent = state.persistNote;
     if (has("track")) {
       const t = state.track;
       trackInfo.textContent = `${t.tileCount} tiles · ${t.lengthM.toFixed(0)} m · ${t.attempts} attempt${t.attempts === 1 ? "" : "s"}`;

@@ -255,23 +255,29 @@ function startRace(spec) {
   tickDebt = 0;
 }
 
+/** Makes `next` the run the worker trains and tells the page its config and cap. */
+function adopt(next) {
+  trainer?.free();
+  trainer = next;
+  stats = { t: performance.now(), episodes: trainer.episodesDone, steps: trainer.totalSteps, updates: trainer.updates };
+  lastReplay = { episode: -1, t: 0 };
+  post({ type: EVENT.TRAINER, config: JSON.parse(trainer.configJson()) });
+  // The one channel the page's cap status listens to (also after every STAGES).
+  post({ type: EVENT.CAP, speedCap: trainer.speedCap() });
+}
+
 // One handler per COMMAND of protocol.js, which documents each one's fields.
 const handlers = {
   [COMMAND.TRAIN]({ config, resume }) {
-    if (!trainer || !resume) {
-      const next = new WasmTrainer(JSON.stringify(config));
-      trainer?.free();
-      trainer = next;
-      stats = { t: performance.now(), episodes: 0, steps: 0, updates: 0 };
-      lastReplay = { episode: -1, t: 0 };
-      post({ type: EVENT.TRAINER, config: JSON.parse(trainer.configJson()) });
-      // The one channel the page's cap status listens to (also after every STAGES).
-      post({ type: EVENT.CAP, speedCap: trainer.speedCap() });
-    }
+    if (!trainer || !resume) adopt(new WasmTrainer(JSON.stringify(config)));
     mode = "train";
     training = true;
     lastTick = performance.now();
     tickDebt = 0;
+  },
+  [COMMAND.RESTORE]({ agent, logs }) {
+    adopt(WasmTrainer.fromAgent(agent, JSON.stringify(logs)));
+    post({ type: EVENT.RESTORED, episodes: trainer.episodesDone, finished: trainer.finished });
   },
   [COMMAND.PAUSE]() {
     if (!training) return;
@@ -335,6 +341,7 @@ const handlers = {
   },
   [COMMAND.SAVE]({ purpose }) {
     if (!trainer) throw new Error("nothing trained yet");
+    flushLogs(performance.now(), true); // the page keeps the logs the agent file counts
     post({ type: EVENT.AGENT, purpose, json: trainer.agentJson() });
   },
   [COMMAND.INSPECT]({ json, name, purpose }) {

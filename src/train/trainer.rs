@@ -79,7 +79,7 @@ impl Trainer {
         let summary = &file.summary;
         if history.len() != summary.episodes as usize {
             return Err(TrainError::AgentFile(format!(
-                "the saved run has {} episode logs but its agent file counts {} episodes",
+                "the saved run's episode logs ({}) do not match its agent file's episode count ({})",
                 history.len(),
                 summary.episodes
             )));

@@ -76,7 +76,8 @@ test("Step one episode trains one episode and pauses; Save downloads the agent, 
   const saved = readFileSync(await download.path(), "utf8");
   assert.match(saved, /"format":"ensemble-racer-agent"/);
   await page.waitForSelector("select[data-key=agent] option[value=last-trained]", { state: "attached" });
-  assert.ok((await page.evaluate(() => localStorage.getItem("ensemble-racer:agent")))?.length > 1000);
+  // The agent is kept once, with its run in IndexedDB (persist.test.mjs), not in localStorage too.
+  assert.equal(await page.evaluate(() => localStorage.getItem("ensemble-racer:agent")), null);
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
