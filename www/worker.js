@@ -42,7 +42,8 @@ let tickDebt = 0;
 let sentTrack = null;
 let restartAt = 0;
 let stats = { t: 0, episodes: 0, steps: 0, updates: 0 };
-let trainedMs = 0; // wall time the run has spent training (pauses, watches and evaluations excluded)
+let trainedMs = 0; // wall time this worker has trained the run (pauses, watches and evaluations excluded)
+let stepsAtAdopt = 0; // the run's env steps when this worker took it on (a restored run has some)
 let lastLoop = 0;
 let lastReplay = { episode: -1, t: 0 };
 
@@ -116,7 +117,7 @@ function postStats(now) {
     stepsPerS: (trainer.totalSteps - stats.steps) / dt,
     updatesPerS: (trainer.updates - stats.updates) / dt,
     episodes: trainer.episodesDone, steps: trainer.totalSteps, updates: trainer.updates, finished: trainer.finished,
-    training: training && mode === "train", trainSeconds: trainedMs / 1000,
+    training: training && mode === "train", trainSeconds: trainedMs / 1000, trainSteps: trainer.totalSteps - stepsAtAdopt,
   });
   stats = { t: now, episodes: trainer.episodesDone, steps: trainer.totalSteps, updates: trainer.updates };
 }
@@ -260,24 +261,31 @@ function startRace(spec) {
   tickDebt = 0;
 }
 
+/** Makes `next` the run the worker trains and tells the page its config and cap. */
+function adopt(next) {
+  trainer?.free();
+  trainer = next;
+  stats = { t: performance.now(), episodes: trainer.episodesDone, steps: trainer.totalSteps, updates: trainer.updates };
+  trainedMs = 0;
+  stepsAtAdopt = trainer.totalSteps;
+  lastReplay = { episode: -1, t: 0 };
+  post({ type: EVENT.TRAINER, config: JSON.parse(trainer.configJson()) });
+  // The one channel the page's cap status listens to (also after every STAGES).
+  post({ type: EVENT.CAP, speedCap: trainer.speedCap() });
+}
+
 // One handler per COMMAND of protocol.js, which documents each one's fields.
 const handlers = {
   [COMMAND.TRAIN]({ config, resume }) {
-    if (!trainer || !resume) {
-      const next = new WasmTrainer(JSON.stringify(config));
-      trainer?.free();
-      trainer = next;
-      stats = { t: performance.now(), episodes: 0, steps: 0, updates: 0 };
-      trainedMs = 0;
-      lastReplay = { episode: -1, t: 0 };
-      post({ type: EVENT.TRAINER, config: JSON.parse(trainer.configJson()) });
-      // The one channel the page's cap status listens to (also after every STAGES).
-      post({ type: EVENT.CAP, speedCap: trainer.speedCap() });
-    }
+    if (!trainer || !resume) adopt(new WasmTrainer(JSON.stringify(config)));
     mode = "train";
     training = true;
     lastTick = lastLoop = performance.now();
     tickDebt = 0;
+  },
+  [COMMAND.RESTORE]({ agent, logs }) {
+    adopt(WasmTrainer.fromAgent(agent, JSON.stringify(logs)));
+    post({ type: EVENT.RESTORED, episodes: trainer.episodesDone, finished: trainer.finished });
   },
   [COMMAND.PAUSE]() {
     if (!training) return;
@@ -341,6 +349,7 @@ const handlers = {
   },
   [COMMAND.SAVE]({ purpose }) {
     if (!trainer) throw new Error("nothing trained yet");
+    flushLogs(performance.now(), true); // the page keeps the logs the agent file counts
     post({ type: EVENT.AGENT, purpose, json: trainer.agentJson() });
   },
   [COMMAND.INSPECT]({ json, name, purpose }) {
