@@ -182,7 +182,7 @@ export function runKeeper(run, send, enabled) {
       const total = run.get().trainerConfig?.episodes ?? "?";
       run.set({ logs, settingMarks: Array.isArray(settingMarks) ? settingMarks : [] });
       note(`Restored from this browser: ${METHODS[method].label}, ${logs.length} of ${total} episodes, ` +
-        `saved ${clock(savedAt)}. Train goes on from this agent; its replay buffer starts empty.`);
+        `saved ${clock(savedAt)} · Train goes on with an empty replay buffer.`);
     },
     refused(message) {
       pending = null;

@@ -104,7 +104,7 @@ test("a paused run comes back after a reload with its curves and count, and Trai
   assert.equal(await episodes(page), before);
   assert.match(await page.textContent("[data-out=episodes]"), new RegExp(`^${before} / 400 episodes trained · last: `));
   assert.match(await persistLine(page), new RegExp(`^Restored from this browser: Sensor DDPG, ${before} of 400 ` +
-    "episodes, saved \\d\\d:\\d\\d\\. Train goes on from this agent; its replay buffer starts empty\\.$"));
+    "episodes, saved \\d\\d:\\d\\d · Train goes on with an empty replay buffer\\.$"));
   assert.equal(await page.inputValue("select[data-key=agent]"), "current", "Watch and Evaluate use the restored agent");
   assert.ok(await redPixels(page) > 20, "the restored curves draw their moving average");
   await screenshot(page, "restored-1366x768");
