@@ -231,21 +231,35 @@ export function drawCurves(canvas, logs, { marks = [], ghosts = [] } = {}) {
 export const ghostColour = (k) => GHOST_COLOURS[k % GHOST_COLOURS.length];
 
 /** The Fig. 4 panels: each bin's mean action against the bin's centre. */
-const INSIGHT = [
+export const INSIGHT = [
   { key: "speed_vs_gas", title: "speed (m/s) → gas/brake" },
   { key: "angle_vs_steer", title: "angle difference (rad) → steer" },
   { key: "margin_vs_steer", title: "right − left (m) → steer" },
 ];
+/** The colours of the agent drawn in Fig. 4 and of the one overlaid on it (for their legend). */
+export const INSIGHT_COLOURS = { shown: AVG, compare: "#1565c0" };
 
-/** Draws Fig. 4 from an EvalReport's insight (Binned: { lo, hi, sums, counts }). */
-export function drawInsight(canvas, insight) {
+/** One agent's bins of panel `key` as a series: each bin's mean action at the bin's centre. */
+function binSeries(insight, key, colour) {
+  const b = insight?.[key];
+  const n = b ? b.counts.length : 0;
+  const xs = Array.from({ length: n }, (_, k) => b.lo + ((k + 0.5) * (b.hi - b.lo)) / n);
+  const ys = Array.from({ length: n }, (_, k) => (b.counts[k] ? b.sums[k] / b.counts[k] : NaN));
+  return { xs, ys, colour, width: 2, range: b ? [b.lo, b.hi] : null };
+}
+
+/**
+ * Draws Fig. 4 from an EvalReport's insight (Binned: { lo, hi, sums, counts }), and a second
+ * agent's (`compare`, another insight) over it in its own colour when given.
+ */
+export function drawInsight(canvas, insight, compare = null) {
   const { ctx, boxes } = grid(canvas, INSIGHT.length);
   INSIGHT.forEach((p, i) => {
-    const b = insight?.[p.key];
-    const n = b ? b.counts.length : 0;
-    const xs = Array.from({ length: n }, (_, k) => b.lo + ((k + 0.5) * (b.hi - b.lo)) / n);
-    const ys = Array.from({ length: n }, (_, k) => (b.counts[k] ? b.sums[k] / b.counts[k] : NaN));
-    panel(ctx, boxes[i], p.title, [{ xs, ys, colour: AVG, width: 2 }],
-      { yRange: [-1.05, 1.05], yLabels: [-1, 1], xRange: b ? [b.lo, b.hi] : [0, 1], zeroLine: true });
+    const main = binSeries(insight, p.key, INSIGHT_COLOURS.shown);
+    const series = compare ? [binSeries(compare, p.key, INSIGHT_COLOURS.compare), main] : [main];
+    // Both agents' bins share the library's ranges; the wider is kept should they ever differ.
+    const ranges = series.map((s) => s.range).filter(Boolean);
+    const xRange = ranges.length ? [Math.min(...ranges.map((r) => r[0])), Math.max(...ranges.map((r) => r[1]))] : [0, 1];
+    panel(ctx, boxes[i], p.title, series, { yRange: [-1.05, 1.05], yLabels: [-1, 1], xRange, zeroLine: true });
   });
 }

@@ -14,6 +14,9 @@
 //             (default: base + "agents/"; null: no pretrained agents)
 //   storage   keep the last agent and settings in localStorage (default true)
 //   autoplay  watch the best pretrained agent at once (default true)
+//   controls  "full": the whole playground (default); "watch": watch-only, the track, the agent menu,
+//             Watch, Race and Stop, the track scaled to the element's height (the hash's
+//             `controls=0` asks for this too)
 // Returns { store, frames(), destroy() }.
 import { agentList, describeAgent } from "./agents.js";
 import { driverInput, el, keyboardDriver } from "./controls.js";
@@ -43,9 +46,14 @@ const FAILED = {
   [COMMAND.EVALUATE]: "Could not evaluate", [STARTUP]: "Simulation",
 };
 const REWARD_KEY = /^(f1|f2|progress)/;
+/** What `options.controls` can ask for. */
+const CONTROLS = ["full", "watch"];
 
 /** Mounts the playground into `element`; see the options above. */
 export function mountPlayground(element, options = {}) {
+  if (options.controls !== undefined && !CONTROLS.includes(options.controls)) {
+    throw new Error(`mountPlayground: controls must be ${CONTROLS.map((c) => `"${c}"`).join(" or ")}, got ${JSON.stringify(options.controls)}`);
+  }
   // What the caller gives is relative to the page; the defaults to this module (a bundler may
   // replace this module's URL by its source file's, so bundled pages pass `agents`).
   const here = import.meta.url;
@@ -95,7 +103,8 @@ export function mountPlayground(element, options = {}) {
     [EVENT.READY](msg) {
       const first = !run.get().library;
       if (first) applySchema(msg.schema);
-      run.set({ library: { presets: msg.presets, shape: msg.shape, fields: msg.fields, raceCars: msg.raceCars } });
+      run.set({ library: { presets: msg.presets, shape: msg.shape, fields: msg.fields, raceCars: msg.raceCars,
+        paperRows: msg.paperRows } });
       // A restarted worker: settings are kept, the run is gone.
       if (first) init();
       else run.set({ trainerConfig: null });
@@ -160,7 +169,12 @@ export function mountPlayground(element, options = {}) {
       run.set({ evalProgress: { progress: msg.progress } });
     },
     [EVENT.EVAL_DONE](msg) {
-      run.set({ report: { label: run.get().evaluating?.label ?? "", report: msg.report }, evaluating: null });
+      const { evaluating, evaluations } = run.get();
+      if (!evaluating) return;
+      const { started, ...row } = evaluating;
+      const id = (evaluations[evaluations.length - 1]?.id ?? 0) + 1;
+      run.set({ evaluations: evaluations.concat([{ ...row, id, report: msg.report }]),
+        fig4: { ...run.get().fig4, shown: id }, evaluating: null });
     },
     [EVENT.AGENT](msg) {
       if (msg.purpose === PURPOSE.DOWNLOAD) download(msg.json);
@@ -233,11 +247,20 @@ export function mountPlayground(element, options = {}) {
 
   async function evaluate() {
     clearError();
-    const { agent, agents: list } = run.get();
-    run.set({ evaluating: { label: list.get(agent).label, started: performance.now() } });
+    const { agent, agents: list, trainerConfig } = run.get();
+    const picked = list.get(agent);
+    run.set({ evaluating: { label: picked.label, started: performance.now() } });
     try {
       const msg = agent === CURRENT_AGENT ? { source: "trainer" } : { source: "agent", json: await agents.json(agent) };
-      send({ type: COMMAND.EVALUATE, ...msg, episodes: EVALUATION.episodes, seedStart: EVALUATION.seedStart });
+      const command = { type: COMMAND.EVALUATE, ...msg, episodes: EVALUATION.episodes, seedStart: EVALUATION.seedStart };
+      // What the page's Table V row says of this evaluation: the agent's method, and the rule and
+      // tracks the command asks for (grass ends a run unless the command says otherwise).
+      const method = agent === CURRENT_AGENT ? trainerConfig?.method
+        : picked.method ?? picked.info?.method ?? JSON.parse(msg.json).config?.method;
+      const name = agent === CURRENT_AGENT ? `trained here, ${run.get().logs.length} episodes` : picked.name ?? picked.label;
+      run.set({ evaluating: { ...run.get().evaluating, name, method,
+        grassEnds: command.grassEnds ?? true, seedStart: command.seedStart, episodes: command.episodes } });
+      send(command);
     } catch (err) {
       showError(err.message);
       run.set({ evaluating: null });
@@ -351,7 +374,9 @@ export function mountPlayground(element, options = {}) {
     evaluationView(root, run);
     view = trackView(root, run, settings);
     root.classList.toggle("er-embed", settings.get().embed);
-    root.classList.toggle("er-no-controls", !settings.get().controls);
+    const controls = options.controls ?? (settings.get().controls ? "full" : "watch");
+    root.dataset.controls = controls;
+    if (controls === "watch") watchOnly();
     settings.subscribe(onSettings);
     onSettings(settings.get(), ["method", "sim"]);
     if (useHash) window.addEventListener("hashchange", onHashChange, { signal });
@@ -359,6 +384,18 @@ export function mountPlayground(element, options = {}) {
     window.addEventListener("keydown", onRestartKey, { signal });
     curves.load();
     start();
+  }
+
+  /**
+   * Watch-only: the style sheet hides everything but the track, the agent menu, Watch, Race and
+   * Stop; here, what would still speak of the hidden parts (the agent training here, the race's
+   * ticked cars) goes too.
+   */
+  function watchOnly() {
+    root.classList.add("er-watch-only");
+    const current = root.querySelector(`select[data-key=agent] option[value=${CURRENT_AGENT}]`);
+    if (current) current.hidden = true;
+    root.querySelector("[data-action=race]").title = "Race pretrained agents on this track.";
   }
 
   async function start() {

@@ -39,7 +39,7 @@ export const COMMAND = Object.freeze({
 
 /** Worker → page. */
 export const EVENT = Object.freeze({
-  /** { presets, schema, shape, fields, raceCars }: the facade loaded: each method's preset, the config schema, the car's shape, the car-view field offsets, the most cars in a race. */
+  /** { presets, schema, shape, fields, raceCars, paperRows }: the facade loaded: each method's preset, the config schema, the car's shape, the car-view field offsets, the most cars in a race, the paper's Table V rows (`paperTable()`). */
   READY: "ready",
   /** { key, tiles, kerbs, kerbRed, playfieldM, tileCount, lengthM, attempts }: the track that the next frames (or `key`) are on. */
   TRACK: "track",

@@ -281,12 +281,20 @@ export function createRunStore() {
     racePicks: [],
     /** What the last uploaded agent file is ("" before any). */
     agentInfo: "",
-    /** { label, started } while an evaluation runs, else null. */
+    /**
+     * While an evaluation runs: { label, started } and, once its command is sent, { name, method,
+     * grassEnds, seedStart, episodes } (`name`: the agent as a table row names it); else null.
+     */
     evaluating: null,
     /** { progress } of the evaluation that runs (a new object per event), or null. */
     evalProgress: null,
-    /** { label, report }: the last evaluation's EvalReport, or null. */
-    report: null,
+    /**
+     * Every evaluation this page ran and kept, oldest first (the page's Table V): { id, label,
+     * name, method, grassEnds, seedStart, episodes, report } with the worker's EvalReport.
+     */
+    evaluations: [],
+    /** The evaluations (ids) whose Fig. 4 is drawn, and the one overlaid on it (or null). */
+    fig4: { shown: null, compare: null },
     /** The message the error box shows, or null (hidden). */
     error: null,
   });

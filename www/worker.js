@@ -6,7 +6,7 @@
 // track changes, episode logs, stats, evaluation progress and reports, and errors.
 import { COMMAND, EVENT, STARTUP } from "./protocol.js";
 import init, {
-  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, configSchema, lastPanic, maxRaceCars, methods, presetConfig, trackGeometry,
+  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, configSchema, lastPanic, maxRaceCars, methods, paperTable, presetConfig, trackGeometry,
 } from "./pkg/ensemble_racer.js";
 
 const TICKS_PER_S = 50; // gym's FPS
@@ -364,7 +364,8 @@ init().then((instance) => {
   const presets = Object.fromEntries(JSON.parse(methods())
     .map((m) => [m, JSON.parse(presetConfig(m))]));
   const fields = Object.fromEntries(carViewFields().map((name, i) => [name, i]));
-  post({ type: EVENT.READY, presets, schema: JSON.parse(configSchema()), shape: carShape(), fields, raceCars: maxRaceCars() });
+  post({ type: EVENT.READY, presets, schema: JSON.parse(configSchema()), shape: carShape(), fields, raceCars: maxRaceCars(),
+    paperRows: JSON.parse(paperTable()) });
 }).catch((err) => {
   post({ type: EVENT.ERROR, context: STARTUP, message: `could not start the simulation: ${err.message}`, fatal: true });
 });

@@ -14,6 +14,7 @@ mod env;
 mod eval;
 mod race;
 mod snapshot;
+mod table;
 mod track;
 mod train;
 
@@ -23,6 +24,7 @@ pub use env::{WasmEnv, ACTION_LEN, CAR_STATE_FIELDS, CAR_STATE_LEN};
 pub use eval::{agent_info, WasmEvaluator};
 pub use race::WasmRace;
 pub use snapshot::{car_view_fields, CarView, CAR_VIEW_FIELDS, CAR_VIEW_LEN, SCENE_LEN};
+pub use table::{paper_rows, paper_table, PaperRow};
 pub use track::{track_geometry, TrackGeometry, FLOATS_PER_QUAD};
 pub use train::{preset_config, WasmTrainer};
 
