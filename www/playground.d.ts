@@ -44,6 +44,14 @@ export interface MountOptions {
   storage?: boolean;
   /** Watch the best pretrained agent of the manifest at once (default true). */
   autoplay?: boolean;
+  /**
+   * `"full"`: the whole playground (default). `"watch"`: watch-only — the track, the agent menu,
+   * Watch, Race and Stop, nothing about training or evaluation; the playground fills the
+   * element's height and the track scales to what is left (give the element a height, e.g. the
+   * whole of a 600 × 400 iframe). Without this option the state's `controls=0` asks for
+   * watch-only. Any other value throws.
+   */
+  controls?: "full" | "watch";
   /** Where `worker.js` and `pkg/` are (default: this module's folder). */
   base?: string | URL;
   /**
@@ -142,6 +150,20 @@ export interface EvalReport {
   episodes: number;
   terminations: Record<string, number>;
   [key: string]: unknown;
+}
+
+/** One row of the paper's Table V (`paperTable()`), as `racer table5` prints it beside ours. */
+export interface PaperRow {
+  /** The row's key in `racer table5`: `cnn`, `sensor`, `bootstrap`, `multistage`, `ensemble`. */
+  key: string;
+  label: string;
+  method: Method;
+  /** The paper's average reward: the f1 sum over an episode. */
+  reward: number;
+  /** The paper's average episode length, ticks. */
+  length: number;
+  /** The paper's average speed, as it prints it. */
+  speed: number;
 }
 
 /** An agent file (docs/formats.md in the repository). */

@@ -123,3 +123,16 @@ test("maxRaceCars is the number of cars a race takes, one more is refused", () =
   assert.equal(race.numCars, max);
   race.free();
 });
+
+test("paperTable is the paper's five Table V rows, each for a method the facade names", () => {
+  const rows = JSON.parse(wasm.paperTable());
+  const methods = JSON.parse(wasm.methods());
+  assert.deepEqual(rows.map((r) => r.key), ["cnn", "sensor", "bootstrap", "multistage", "ensemble"]);
+  for (const r of rows) {
+    assert.ok(methods.includes(r.method), `${r.key}: method ${r.method}`);
+    assert.ok(r.label.length > 0 && r.reward > 0 && r.length > 0 && r.speed > 0, JSON.stringify(r));
+  }
+  // The same numbers docs/table5.md prints in its "Paper" columns (both come from experiment::variants).
+  assert.deepEqual(rows.map((r) => [r.reward, r.length, r.speed]),
+    [[23313, 104, 25.6], [40593, 201, 35], [42536, 220, 36], [50277, 306, 28], [77162, 331, 28]]);
+});
