@@ -132,7 +132,11 @@ test("paperTable is the paper's five Table V rows, each for a method the facade 
     assert.ok(methods.includes(r.method), `${r.key}: method ${r.method}`);
     assert.ok(r.label.length > 0 && r.reward > 0 && r.length > 0 && r.speed > 0, JSON.stringify(r));
   }
-  // The same numbers docs/table5.md prints in its "Paper" columns (both come from experiment::variants).
-  assert.deepEqual(rows.map((r) => [r.reward, r.length, r.speed]),
-    [[23313, 104, 25.6], [40593, 201, 35], [42536, 220, 36], [50277, 306, 28], [77162, 331, 28]]);
+  // The numbers docs/table5.md prints in its "Paper" columns: both come from experiment::variants.
+  const table = readFileSync(join(ROOT, "docs", "table5.md"), "utf8").split("\n");
+  for (const r of rows) {
+    const line = table.find((l) => l.startsWith(`| ${r.label} |`));
+    assert.ok(line, `docs/table5.md has a row ${r.label}`);
+    assert.deepEqual(line.split("|").slice(2, 5).map(Number), [r.reward, r.length, r.speed], r.label);
+  }
 });
