@@ -15,8 +15,8 @@ export const RULE = {
 const ruleOf = (grassEnds) => (grassEnds ? RULE.grassEnds : RULE.gym);
 const tracksOf = ({ seedStart, episodes }) => `${seedStart}–${seedStart + episodes - 1}`;
 const NONE = "—";
-const HEADINGS = ["agent", "method", "rule", "tracks", "length (ticks)", "speed (m/s)", "gym score", "laps",
-  "f1 sum (the paper's reward)", ""];
+const HEADINGS = ["#", "agent", "method", "rule", "tracks", "length (ticks)", "speed (m/s)", "gym score", "laps",
+  "f1 sum (the paper's reward)", "remove"];
 
 /** The f1 sum of a report, if the method is paid f1 (its preset's stage-1 reward); else null. */
 function f1Of(row, presets) {
@@ -105,18 +105,18 @@ export function evaluationView(root, run) {
       const remove = el("button", { type: "button", "data-remove": String(e.id), text: "Remove",
         "aria-label": `Remove row ${e.id} (${e.name})` });
       remove.addEventListener("click", () => removeRow(e.id));
-      const cells = [e.name, METHODS[e.method]?.label ?? e.method ?? "?", ruleOf(e.grassEnds), tracksOf(e),
+      const cells = [String(e.id), e.name, METHODS[e.method]?.label ?? e.method ?? "?", ruleOf(e.grassEnds), tracksOf(e),
         r.avg_length.toFixed(1), r.avg_speed.toFixed(1), r.avg_gym_score.toFixed(1),
         `${(100 * r.laps_completed).toFixed(0)} %`, f1 === null ? NONE : f1.toFixed(0)];
       for (const c of cells) tr.append(el("td", { text: c }));
       tr.append(el("td", {}, remove));
-      if (f1 === null) tr.children[8].title = "This method is not paid f1: its f1 sum would say nothing about it.";
+      if (f1 === null) tr.children[9].title = "This method is not paid f1: its f1 sum would say nothing about it.";
       return tr;
     });
     for (const p of library.paperRows ?? []) {
       const tr = el("tr", { "data-row": "paper", "data-key": p.key, "data-method": p.method,
         "data-reward": String(p.reward), "data-length": String(p.length), "data-speed": String(p.speed), class: "er-paper-row" });
-      for (const c of ["the paper", p.label, RULE.grassEnds, "the paper's", String(p.length), String(p.speed), NONE, NONE,
+      for (const c of ["", "the paper", p.label, RULE.grassEnds, "the paper's", String(p.length), String(p.speed), NONE, NONE,
         String(p.reward), ""]) tr.append(el("td", { text: c }));
       rows.push(tr);
     }
@@ -154,9 +154,6 @@ export function evaluationView(root, run) {
         who(compare)] : []),
       `: each agent's mean action in every bin of one state over every tick of the evaluation. Panels: ${panels}` +
       " (gas +1, brake −1; steer +1 = right).");
-    fig4Caption.dataset.shown = shown.name;
-    if (compare) fig4Caption.dataset.compare = compare.name;
-    else delete fig4Caption.dataset.compare;
     drawInsight(insight, shown.report.insight, compare?.report.insight ?? null);
   }
 

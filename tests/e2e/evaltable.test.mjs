@@ -63,10 +63,10 @@ test("two Evaluates give two rows beside the paper's; a row can be removed; Fig.
   assert.deepEqual(shown.map(({ cells, ...row }) => row),
     paper.map((p) => ({ key: p.key, method: p.method, reward: p.reward, length: p.length, speed: p.speed })));
   shown.forEach((row, i) => {
-    assert.equal(row.cells[1], paper[i].label);
-    assert.equal(row.cells[2], "grass ends a run");
-    assert.equal(row.cells[4], String(paper[i].length));
-    assert.equal(row.cells[8], String(paper[i].reward));
+    assert.equal(row.cells[2], paper[i].label);
+    assert.equal(row.cells[3], "grass ends a run");
+    assert.equal(row.cells[5], String(paper[i].length));
+    assert.equal(row.cells[9], String(paper[i].reward));
   });
   assert.match(await page.textContent("[data-out=table5] caption"), /none yet/);
   assert.equal(await page.isVisible(".er-fig4"), false, "no Fig. 4 before an evaluation");
@@ -76,24 +76,24 @@ test("two Evaluates give two rows beside the paper's; a row can be removed; Fig.
   const sent = await page.evaluate(() => window.evaluateCommands);
   assert.equal(sent.length, 2);
   const rows = await evalRows(page);
-  assert.deepEqual(rows.map((r) => r.cells[0]), ["pretrained Laps recipe (ours)", "pretrained Sensor DDPG"]);
+  assert.deepEqual(rows.map((r) => r.cells[1]), ["pretrained Laps recipe (ours)", "pretrained Sensor DDPG"]);
   assert.deepEqual(rows.map((r) => r.method), ["laps", "sensor"]);
-  assert.deepEqual(rows.map((r) => r.cells[1]), ["Laps (our recipe)", "Sensor DDPG"]);
+  assert.deepEqual(rows.map((r) => r.cells[2]), ["Laps (our recipe)", "Sensor DDPG"]);
   rows.forEach((r, i) => {
     // The rule is the one the command asked for (grass ends a run when it does not say).
     const [rule, words] = RULES[String(sent[i].grassEnds ?? true)];
     assert.equal(r.rule, rule);
-    assert.equal(r.cells[2], words);
+    assert.equal(r.cells[3], words);
     assert.equal(r.tracks, "0–99");
-    assert.equal(r.cells[3], "0–99");
-    assert.match(r.cells[4], /^\d+\.\d$/, "length");
-    assert.match(r.cells[7], /^\d+ %$/, "laps");
+    assert.equal(r.cells[4], "0–99");
+    assert.match(r.cells[5], /^\d+\.\d$/, "length");
+    assert.match(r.cells[8], /^\d+ %$/, "laps");
   });
   // The laps recipe is paid for progress, not f1: no f1 in its row. The sensor agent's is its f1 sum.
   assert.equal(rows[0].f1, undefined);
-  assert.equal(rows[0].cells[8], "—");
+  assert.equal(rows[0].cells[9], "—");
   assert.ok(Number(rows[1].f1) > 0);
-  assert.equal(rows[1].cells[8], Number(rows[1].f1).toFixed(0));
+  assert.equal(rows[1].cells[9], Number(rows[1].f1).toFixed(0));
   assert.doesNotMatch(await page.textContent("[data-out=table5] caption"), /none yet/);
   assert.match(await page.textContent("[data-out=table5] caption"), /tracks 0–99; (grass ends a run|gym: grass does not end a run)/);
 
@@ -111,7 +111,7 @@ test("two Evaluates give two rows beside the paper's; a row can be removed; Fig.
   // Removing the laps row leaves the sensor row and ends the overlay.
   await page.click("[data-out=table5] button[data-remove='1']");
   const left = await evalRows(page);
-  assert.deepEqual(left.map((r) => r.cells[0]), ["pretrained Sensor DDPG"]);
+  assert.deepEqual(left.map((r) => r.cells[1]), ["pretrained Sensor DDPG"]);
   assert.equal(await page.$$eval("[data-out=table5] tr[data-row=paper]", (trs) => trs.length), 5);
   assert.doesNotMatch(await caption(), /overlaid/);
   assert.equal(await overlayPixels(page), 0);
