@@ -137,7 +137,7 @@ export function evaluationView(root, run) {
     const shown = byId.get(fig4.shown) ?? null;
     const compare = byId.get(fig4.compare) ?? null;
     figure.hidden = !shown;
-    const option = (e) => el("option", { value: String(e.id), text: `${e.id}: ${e.name} (tracks ${tracksOf(e)}, ${ruleOf(e.grassEnds)})` });
+    const option = (e) => el("option", { value: String(e.id), text: `row ${e.id}: ${e.name}` });
     shownPick.replaceChildren(...evaluations.map(option));
     comparePick.replaceChildren(el("option", { value: "", text: "nothing" }),
       ...evaluations.filter((e) => e !== shown).map(option));

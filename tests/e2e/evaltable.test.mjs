@@ -89,10 +89,11 @@ test("two Evaluates give two rows beside the paper's; a row can be removed; Fig.
     assert.match(r.cells[5], /^\d+\.\d$/, "length");
     assert.match(r.cells[8], /^\d+ %$/, "laps");
   });
-  // The laps recipe is paid for progress, not f1: no f1 in its row. The sensor agent's is its f1 sum.
+  // The laps recipe is paid for progress, not f1: no f1 in its row. The sensor agent's is its f1 sum
+  // (negative when the grass costs more than the speed pays).
   assert.equal(rows[0].f1, undefined);
   assert.equal(rows[0].cells[9], "—");
-  assert.ok(Number(rows[1].f1) > 0);
+  assert.ok(Number.isFinite(Number(rows[1].f1)), rows[1].f1);
   assert.equal(rows[1].cells[9], Number(rows[1].f1).toFixed(0));
   assert.doesNotMatch(await page.textContent("[data-out=table5] caption"), /none yet/);
   assert.match(await page.textContent("[data-out=table5] caption"), /tracks 0–99; (grass ends a run|gym: grass does not end a run)/);
