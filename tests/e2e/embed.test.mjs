@@ -30,9 +30,19 @@ const overflow = (page) => page.evaluate(() => ({
 const POINTERS = [/\bbelow\b/i, /\babove\b/i, /\btable\b/i, /\bpress\b/i, /\bTrain\b/, /\bEvaluate\b/, /\bchart/i,
   /\bcurves?\b/i, /\bpanel\b/i, /\bsettings\b/i, /\bticked\b/i, /training here/i, /speed cap/i];
 
-/** The page's visible text (innerText skips what is not rendered) and the agent menu's choices. */
-const visibleText = (page) => page.evaluate(() => document.body.innerText + "\n" +
-  [...document.querySelectorAll("select[data-key=agent] option")].filter((o) => !o.hidden).map((o) => o.textContent).join("\n"));
+/** The page's rendered text, and the choices its menus offer (a hidden option is not offered). */
+const visibleText = (page) => page.evaluate(() => {
+  const parts = [];
+  const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+  for (let node = walker.nextNode(); node; node = walker.nextNode()) {
+    const parent = node.parentElement;
+    if (!parent.closest("select, script, style") && parent.checkVisibility()) parts.push(node.textContent);
+  }
+  for (const select of document.querySelectorAll("select")) {
+    if (select.checkVisibility()) parts.push(...[...select.options].filter((o) => !o.hidden).map((o) => o.textContent));
+  }
+  return parts.join("\n");
+});
 
 function assertNoPointers(text) {
   for (const re of POINTERS) assert.doesNotMatch(text, re, `visible text names a hidden part: ${re}`);
