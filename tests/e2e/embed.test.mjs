@@ -78,13 +78,21 @@ test("embed.html at 600 × 400 is watch-only, fits without scrolling and Watch d
   assertNoPointers(await visibleText(page));
   await screenshot(page, "embed-600x400");
 
-  // Race: several cars, still no scrolling and no pointer to a hidden part.
+  // Race: several cars, still no scrolling and no pointer to a hidden part, also once the result shows.
+  await page.evaluate(() => window.racer.store.set({ sim: "4x" }));
   await page.click("[data-action=race]");
   await page.waitForSelector(".er-cars .er-car:nth-child(2)", { timeout: 20_000 });
   await page.waitForFunction(() => Number(document.querySelector("[data-out=telemetry]").dataset.steps) > 50,
     null, { timeout: 20_000 });
   assert.deepEqual(await overflow(page), { x: 0, y: 0 });
   assertNoPointers(await visibleText(page));
+  const racing = await box(page, ".er-track");
+  await page.waitForSelector(".er-ranking", { timeout: 30_000 });
+  assert.deepEqual(await overflow(page), { x: 0, y: 0 });
+  assertNoPointers(await visibleText(page));
+  const over = await box(page, ".er-track");
+  // The result lies over the track; only the status line's ending may take a line of the track's height.
+  assert.ok(over.height >= racing.height - 25, `the result squeezed the track: ${racing.height} → ${over.height}px`);
   await screenshot(page, "embed-600x400-race");
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
