@@ -2,8 +2,8 @@
 // `element`, starts the simulation worker and draws what it reports. The page (main.js) and
 // embed.html both use it. This module wires the parts: the worker's events (protocol.js) write
 // the run store (state.js), the actions below send the worker its commands, the settings store
-// follows the URL hash and localStorage, and the views (panel, status, track, curves, race table,
-// evaluation) draw from the stores.
+// follows the URL hash and localStorage, the run is kept in the browser (persist.js), and the views
+// (panel, status, track, curves, race table, evaluation) draw from the stores.
 //
 // options:
 //   hash      keep the state in location.hash (default true on the page, false when embedded)
@@ -12,7 +12,8 @@
 //             module's folder)
 //   agents    URL of the folder holding index.json and the agent files, relative to the page
 //             (default: base + "agents/"; null: no pretrained agents)
-//   storage   keep the last agent and settings in localStorage (default true)
+//   storage   keep the run (agent, curves, episode count) in IndexedDB, restored on reload, and the
+//             settings and earlier runs' curves in localStorage (default true)
 //   autoplay  watch the best pretrained agent at once (default true)
 //   controls  "full": the whole playground (default); "watch": watch-only, the track, the agent menu,
 //             Watch, Race and Stop, the track scaled to the element's height (the hash's
@@ -23,11 +24,12 @@ import { driverInput, el, keyboardDriver } from "./controls.js";
 import { curvesView } from "./curves.js";
 import { layout } from "./layout.js";
 import { buildPanel } from "./panel.js";
+import { leaveGuard, runKeeper } from "./persist.js";
 import { COMMAND, EVENT, PURPOSE, STARTUP } from "./protocol.js";
 import { raceTableView } from "./race-table.js";
 import { evaluationView } from "./report.js";
 import {
-  CURRENT_AGENT, EVALUATION, applySchema, createRunStore, createStore, defaultState, hashFromState, hashProblems,
+  CURRENT_AGENT, applySchema, createRunStore, createStore, defaultState, hashFromState, hashProblems,
   stageConfig, stateFromHash, trainConfig,
 } from "./state.js";
 import { statusView } from "./status.js";
@@ -35,10 +37,8 @@ import { trackView } from "./track-view.js";
 
 export { GLOSSARY } from "./layout.js";
 
-const STORAGE_AGENT = "ensemble-racer:agent";
 const STORAGE_SETTINGS = "ensemble-racer:settings";
 const LAST_TRAINED = "last-trained";
-const AUTOPLAY_ORDER = ["laps", "gym-best", "ensemble", "multistage", "bootstrap", "sensor", "cnn"];
 // What an error in each context means to the person.
 const FAILED = {
   [COMMAND.INSPECT]: "Could not load the agent file", [COMMAND.TRAIN]: "Could not start training",
@@ -74,13 +74,16 @@ export function mountPlayground(element, options = {}) {
   let frames = 0;
   let initialHash = ""; // the settings the page started from
   let followingWatch = false; // the seed field follows a watch that moved on to the next track
+  let started = false; // the pretrained agents are listed and the first watch has begun
   // Every listener the playground puts outside its own elements ends with this.
   const listeners = new AbortController();
-  const agents = agentList(run, agentsBase);
+  const agents = agentList(run, agentsBase, () => settings.get().grassEnds);
   const curves = curvesView(root, run, storage);
   statusView(root, run);
   raceTableView(root, run);
   const send = (msg) => worker?.postMessage(msg);
+  const keeper = runKeeper(run, send, storage);
+  leaveGuard(run, listeners.signal);
   const driving = driverInput((action) => send({ type: COMMAND.KEYS, action }));
   const showError = (message) => run.set({ error: message });
   const clearError = () => run.set({ error: null });
@@ -104,7 +107,7 @@ export function mountPlayground(element, options = {}) {
       const first = !run.get().library;
       if (first) applySchema(msg.schema);
       run.set({ library: { presets: msg.presets, shape: msg.shape, fields: msg.fields, raceCars: msg.raceCars,
-        paperRows: msg.paperRows } });
+        testTracks: msg.testTracks, unused: msg.unused, paperRows: msg.paperRows } });
       // A restarted worker: settings are kept, the run is gone.
       if (first) init();
       else run.set({ trainerConfig: null });
@@ -133,6 +136,7 @@ export function mountPlayground(element, options = {}) {
     },
     [EVENT.STATS](msg) {
       run.set({ trainStats: msg });
+      keeper.due();
     },
     [EVENT.CAP](msg) {
       run.set({ workerCap: { speedCap: msg.speedCap } });
@@ -149,17 +153,23 @@ export function mountPlayground(element, options = {}) {
         return;
       }
       // Reset: the run, its car and its numbers are gone; its curves stay as a ghost.
+      keeper.forget();
       const state = run.get();
       curves.keep(state.trainerConfig, state.logs);
       run.set({
         trainerConfig: null, finished: false, logs: [], settingMarks: [], episodesNote: "", trainStats: null,
         workerCap: null, replay: null, nextReplay: null, frame: state.frame?.mode === "train" ? null : state.frame,
+        persistNote: "",
       });
+    },
+    [EVENT.RESTORED](msg) {
+      keeper.restored();
+      run.set({ finished: msg.finished });
     },
     [EVENT.PAUSED](msg) {
       const state = run.get();
       run.set({ running: "idle", finished: Boolean(msg.finished), episodesNote: state.logs.length ? "" : state.episodesNote });
-      if (storage) send({ type: COMMAND.SAVE, purpose: PURPOSE.STORE });
+      keeper.saveNow();
     },
     [EVENT.RACE_OVER](msg) {
       const ended = ["race", "drive"].includes(run.get().running);
@@ -173,17 +183,15 @@ export function mountPlayground(element, options = {}) {
       if (!evaluating) return;
       const { started, ...row } = evaluating;
       const id = (evaluations[evaluations.length - 1]?.id ?? 0) + 1;
-      run.set({ evaluations: evaluations.concat([{ ...row, id, report: msg.report }]),
+      // The rule and the tracks of the row are the ones the evaluator ran (its config), not the ones asked for.
+      const { grass_terminates: grassEnds, seed_start: seedStart, episodes } = msg.config;
+      run.set({ evaluations: evaluations.concat([{ ...row, id, grassEnds, seedStart, episodes, report: msg.report }]),
         fig4: { ...run.get().fig4, shown: id }, evaluating: null });
     },
     [EVENT.AGENT](msg) {
       if (msg.purpose === PURPOSE.DOWNLOAD) download(msg.json);
       else if (msg.purpose === PURPOSE.STORE) {
-        try {
-          localStorage.setItem(STORAGE_AGENT, msg.json);
-        } catch {
-          // Quota exceeded (large ensembles): the download button still works.
-        }
+        keeper.saved(msg.json);
         agents.add(LAST_TRAINED, { label: "last trained here (saved)", json: msg.json, source: "trained" });
       }
     },
@@ -194,7 +202,8 @@ export function mountPlayground(element, options = {}) {
       run.set({ agent: name, agentInfo: describeAgent(msg.info, "uploaded") });
     },
     [EVENT.ERROR](msg) {
-      showError(`${FAILED[msg.context] ?? "Error"}: ${msg.message}`);
+      if (msg.context === COMMAND.RESTORE) keeper.refused(msg.message);
+      else showError(`${FAILED[msg.context] ?? "Error"}: ${msg.message}`);
       if (msg.context === COMMAND.TRAIN || msg.context === COMMAND.STEP_EPISODE) setRunning("idle");
       if (msg.context === COMMAND.EVALUATE) run.set({ evaluating: null });
       if (msg.fatal && msg.context !== STARTUP) {
@@ -231,13 +240,20 @@ export function mountPlayground(element, options = {}) {
       return;
     }
     if (!cars.length) {
-      showError("Pick at least one car for the race (at most 4).");
+      showError(`Pick at least one car for the race (at most ${run.get().library.raceCars}).`);
       return;
     }
-    run.set({ raceOver: null, raceHasHuman: cars.some((c) => c.kind === "human") });
+    const grassEnds = kind === "drive" ? false : state.grassEnds;
+    run.set({ raceOver: null, raceHasHuman: cars.some((c) => c.kind === "human"), raceRule: { grassEnds } });
     // The worker runs one thing at a time: watching, racing or driving pauses training. Say so.
     const pausedTraining = run.get().running === "train";
-    send({ type: COMMAND.RACE, kind, cars, seed: state.seed, grassEnds: kind === "drive" ? false : state.grassEnds,
+    // Driving needs the track and the keys: bring the track into view and give it the focus.
+    if (kind === "drive") {
+      const track = root.querySelector(".er-track");
+      track.scrollIntoView({ block: "nearest", behavior: "instant" });
+      track.focus({ preventScroll: true });
+    }
+    send({ type: COMMAND.RACE, kind, cars, seed: state.seed, grassEnds,
       scene: cars[0].method === "cnn" });
     setRunning(kind);
     if (pausedTraining) {
@@ -252,15 +268,13 @@ export function mountPlayground(element, options = {}) {
     run.set({ evaluating: { label: picked.label, started: performance.now() } });
     try {
       const msg = agent === CURRENT_AGENT ? { source: "trainer" } : { source: "agent", json: await agents.json(agent) };
-      const command = { type: COMMAND.EVALUATE, ...msg, episodes: EVALUATION.episodes, seedStart: EVALUATION.seedStart };
-      // What the page's Table V row says of this evaluation: the agent's method, and the rule and
-      // tracks the command asks for (grass ends a run unless the command says otherwise).
+      const { episodes, seed_start: seedStart } = run.get().library.testTracks;
+      // What the page's Table V row says of this evaluation besides its rule and tracks (EVAL_DONE's config).
       const method = agent === CURRENT_AGENT ? trainerConfig?.method
         : picked.method ?? picked.info?.method ?? JSON.parse(msg.json).config?.method;
       const name = agent === CURRENT_AGENT ? `trained here, ${run.get().logs.length} episodes` : picked.name ?? picked.label;
-      run.set({ evaluating: { ...run.get().evaluating, name, method,
-        grassEnds: command.grassEnds ?? true, seedStart: command.seedStart, episodes: command.episodes } });
-      send(command);
+      run.set({ evaluating: { ...run.get().evaluating, name, method } });
+      send({ type: COMMAND.EVALUATE, ...msg, episodes, seedStart, grassEnds: settings.get().grassEnds });
     } catch (err) {
       showError(err.message);
       run.set({ evaluating: null });
@@ -309,6 +323,8 @@ export function mountPlayground(element, options = {}) {
     reset() {
       send({ type: COMMAND.RESET });
       setRunning("idle");
+      // The track on screen was the run's last training track: back to the seed field's.
+      send({ type: COMMAND.GEOMETRY, seed: settings.get().seed });
     },
     restoreDefaults() {
       clearError();
@@ -331,6 +347,7 @@ export function mountPlayground(element, options = {}) {
     if (useHash && location.hash !== hash) history.replaceState(null, "", hash);
     if (storage) localStorage.setItem(STORAGE_SETTINGS, hash);
     if (changed.includes("speedCap")) requestCapWarning();
+    if (changed.includes("grassEnds")) agents.relabel();
     const { trainerConfig, logs, settingMarks, running } = run.get();
     if (trainerConfig && changed.some((k) => ["speedCap", "stage2SpeedCap", "stageSwitch"].includes(k) || REWARD_KEY.test(k))) {
       send({ type: COMMAND.STAGES, stages: stageConfig(state, presets()) });
@@ -343,13 +360,37 @@ export function mountPlayground(element, options = {}) {
     if (changed.includes("sim") || changed.includes("drawEvery") || changed.includes("method")) {
       send({ type: COMMAND.SETTINGS, sim: state.sim, drawEvery: state.drawEvery, wantScene: state.method === "cnn" });
     }
+    if (changed.includes("method") && started) watchMethodAgent(state);
+    else if (changed.includes("agent") && started && state.agent) {
+      // A link that names another pretrained agent (the hash was edited).
+      const name = agents.pretrained(state.method, state.agent);
+      if (name && name !== run.get().agent) run.set({ agent: name });
+    }
     if (changed.includes("seed") && running !== "train" && !followingWatch) {
       if (["watch", "race", "drive"].includes(running)) race(running);
       else send({ type: COMMAND.GEOMETRY, seed: state.seed });
     }
   }
-  function reportHashProblems(hash) {
-    const problems = hashProblems(hash);
+  /**
+   * A new method: Watch and Evaluate turn to its pretrained agent, which starts driving unless
+   * the worker is training, racing or being driven.
+   */
+  function watchMethodAgent(state) {
+    const name = agents.pretrained(state.method);
+    const { running } = run.get();
+    if (!name || running === "train") return;
+    run.set({ agent: name });
+    if (running === "idle" || running === "watch") race("watch");
+  }
+  /** The link follows the agent picked: its `agent` key names a pretrained agent other than the method's own. */
+  function onAgentPicked(state, changed) {
+    if (!changed.includes("agent") || !settings) return;
+    const key = agents.keyOf(state.agent);
+    const own = agents.keyOf(agents.pretrained(settings.get().method) ?? "");
+    settings.set({ agent: key === own ? "" : key });
+  }
+  function reportHashProblems(hash, more = []) {
+    const problems = hashProblems(hash).concat(more);
     if (problems.length) showError(`Ignored in the link: ${problems.join("; ")}`);
   }
   function onHashChange() {
@@ -382,6 +423,8 @@ export function mountPlayground(element, options = {}) {
     if (useHash) window.addEventListener("hashchange", onHashChange, { signal });
     keyboardDriver(window, () => ["drive", "race"].includes(run.get().running), driving, { signal });
     window.addEventListener("keydown", onRestartKey, { signal });
+    // The run's lock goes with the page, before the next page (a reload) looks for a free run.
+    window.addEventListener("pagehide", () => keeper.release(), { signal });
     curves.load();
     start();
   }
@@ -398,19 +441,23 @@ export function mountPlayground(element, options = {}) {
     root.querySelector("[data-action=race]").title = "Race pretrained agents on this track.";
   }
 
+  /** Restores the run kept in this browser, or autoplays the first pretrained agent there is. */
   async function start() {
-    const stored = storage ? localStorage.getItem(STORAGE_AGENT) : null;
-    const manifest = await agents.loadManifest();
+    const [restoring, manifest] = await Promise.all([keeper.restore(settings.get().method), agents.loadManifest()]);
     if (destroyed) return;
-    if (stored) agents.add(LAST_TRAINED, { label: "last trained here (saved)", json: stored, source: "trained" });
-    const pick = AUTOPLAY_ORDER.map((k) => manifest.find((a) => (a.key ?? a.method) === k)).find(Boolean);
+    const { method, agent: key } = settings.get();
+    const pick = (key && agents.pretrained(method, key)) || agents.pretrained(method);
+    const problems = key && !agents.pretrained(method, key) && manifest.length
+      ? [`agent: no pretrained agent ${JSON.stringify(key.slice(0, 40))}`] : [];
     send({ type: COMMAND.GEOMETRY, seed: settings.get().seed });
-    if (pick) {
-      run.set({ agent: `pretrained-${pick.key ?? pick.method}` });
+    run.subscribe(onAgentPicked);
+    if (pick && !restoring) {
+      run.set({ agent: pick });
       if (options.autoplay ?? true) await race("watch");
     }
+    started = true;
     // After the autoplay's own clearError, so that the message stays.
-    reportHashProblems(initialHash);
+    reportHashProblems(initialHash, problems);
   }
 
   function draw() {
@@ -433,6 +480,7 @@ export function mountPlayground(element, options = {}) {
     destroy() {
       destroyed = true;
       listeners.abort();
+      keeper.release();
       worker?.terminate();
       worker = null;
       element.replaceChildren();

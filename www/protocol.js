@@ -7,6 +7,8 @@
 export const COMMAND = Object.freeze({
   /** { config, resume }: build a trainer from the TrainConfig `config` (kept when `resume` and one exists), then train. */
   TRAIN: "train",
+  /** { agent, logs }: continue the run saved as agent-file JSON `agent` and its EpisodeLogs (EVENT.TRAINER, then EVENT.RESTORED). */
+  RESTORE: "restore",
   /** {}: pause training; the trainer is kept. */
   PAUSE: "pause",
   /** { episodes }: give a finished run that many more episodes. */
@@ -25,9 +27,9 @@ export const COMMAND = Object.freeze({
   STOP: "stop",
   /** { action: [steer, gas, brake] }: what the person driving holds. */
   KEYS: "keys",
-  /** { source: "trainer"|"agent", json?, episodes, seedStart }: evaluate on tracks seedStart… without noise. */
+  /** { source: "trainer"|"agent", json?, episodes, seedStart, grassEnds }: evaluate on tracks seedStart… without noise; `grassEnds`: a car on the grass ends its episode. */
   EVALUATE: "evaluate",
-  /** { purpose: PURPOSE.STORE|PURPOSE.DOWNLOAD }: send the trainer's agent file back (EVENT.AGENT). */
+  /** { purpose: PURPOSE.STORE|PURPOSE.DOWNLOAD }: send the trainer's agent file back (EVENT.AGENT, after the logs so far). */
   SAVE: "save",
   /** { json, name, purpose }: check an agent file (EVENT.INSPECTED or EVENT.ERROR). */
   INSPECT: "inspect",
@@ -39,7 +41,7 @@ export const COMMAND = Object.freeze({
 
 /** Worker → page. */
 export const EVENT = Object.freeze({
-  /** { presets, schema, shape, fields, raceCars, paperRows }: the facade loaded: each method's preset, the config schema, the car's shape, the car-view field offsets, the most cars in a race, the paper's Table V rows (`paperTable()`). */
+  /** { presets, schema, shape, fields, raceCars, testTracks, unused, paperRows }: the facade loaded: each method's preset, the config schema, the car's shape, the car-view field offsets, the most cars in a race, the test tracks ({ seed_start, episodes, label }), each method's unused settings (page keys), the paper's Table V rows (`paperTable()`). */
   READY: "ready",
   /** { key, tiles, kerbs, kerbRed, playfieldM, tileCount, lengthM, attempts }: the track that the next frames (or `key`) are on. */
   TRACK: "track",
@@ -49,7 +51,7 @@ export const EVENT = Object.freeze({
   FRAME: "frame",
   /** { logs }: EpisodeLogs of the episodes that ended, in order. */
   LOGS: "logs",
-  /** { episodesPerS, stepsPerS, updatesPerS, episodes, steps, updates, finished, training }: once a second while a trainer exists. */
+  /** { episodesPerS, stepsPerS, updatesPerS, episodes, steps, updates, finished, training, trainSeconds, trainSteps }: once a second while a trainer exists; `training`: it is training now; `trainSeconds` and `trainSteps`: the wall time and env steps this worker has trained the run (a restored run's earlier ones are not counted). */
   STATS: "stats",
   /** { speedCap }: the cap the trainer applies now (after TRAIN and every STAGES). */
   CAP: "cap",
@@ -57,13 +59,15 @@ export const EVENT = Object.freeze({
   REPLAY: "replay",
   /** { config }: the trainer's config (a new or extended run), or null after RESET. */
   TRAINER: "trainer",
+  /** { episodes, finished }: the run COMMAND.RESTORE sent is the trainer now, after that many episodes. */
+  RESTORED: "restored",
   /** { finished }: training paused (asked, one episode stepped, or every episode trained). */
   PAUSED: "paused",
-  /** { kind, termination, steps, results }: a watch, race or drive ended; `results` ranks the cars. */
+  /** { kind, seed, termination, steps, results }: a watch, race or drive on track `seed` ended; `results` ranks the cars. */
   RACE_OVER: "race-over",
   /** { progress }: the share of the evaluation done. */
   EVAL_PROGRESS: "eval-progress",
-  /** { report }: the EvalReport (Table V metrics and the Fig. 4 bins). */
+  /** { report, config }: the EvalReport (Table V metrics and the Fig. 4 bins) and the EvalConfig it ran (tracks, grass rule). */
   EVAL_DONE: "eval-done",
   /** { purpose, json }: the agent file SAVE asked for. */
   AGENT: "agent",
@@ -75,7 +79,7 @@ export const EVENT = Object.freeze({
 
 /** What an agent file is saved for (COMMAND.SAVE, EVENT.AGENT) or inspected for (COMMAND.INSPECT). */
 export const PURPOSE = Object.freeze({
-  /** Kept in localStorage as "last trained here". */
+  /** Kept in this browser with the run's logs (persist.js), and listed as "last trained here". */
   STORE: "store",
   /** Offered to the person as a file. */
   DOWNLOAD: "download",

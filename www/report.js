@@ -4,15 +4,9 @@
 // `fig4` and the paper's rows the worker's ready event brought (`library.paperRows`).
 import { INSIGHT, INSIGHT_COLOURS, drawInsight } from "./charts.js";
 import { el } from "./controls.js";
-import { ENDINGS, duration } from "./layout.js";
+import { ENDINGS, duration, grassRule } from "./layout.js";
 import { METHODS } from "./state.js";
 
-/** The rule of a run, as every caption and row names it. */
-export const RULE = {
-  grassEnds: "grass ends a run",
-  gym: "gym: grass does not end a run",
-};
-const ruleOf = (grassEnds) => (grassEnds ? RULE.grassEnds : RULE.gym);
 const tracksOf = ({ seedStart, episodes }) => `${seedStart}–${seedStart + episodes - 1}`;
 const NONE = "—";
 const HEADINGS = ["#", "agent", "method", "rule", "tracks", "length (ticks)", "speed (m/s)", "gym score", "laps",
@@ -30,7 +24,8 @@ function list(items) {
 
 /** Fills the evaluation slot of `root` and keeps it in step with `run`. */
 export function evaluationView(root, run) {
-  const bar = el("progress", { max: "1", value: "0", "aria-label": "Evaluation progress" });
+  // Shown only while an evaluation runs: an empty bar before any would promise one.
+  const bar = el("progress", { max: "1", value: "0", "aria-label": "Evaluation progress", hidden: "" });
   const latest = el("div", { "data-out": "report", class: "report" });
   const table = el("table", { class: "er-table5", "data-out": "table5" });
   const caption = el("caption");
@@ -74,28 +69,29 @@ export function evaluationView(root, run) {
   function showLatest(row, announce) {
     if (!row) {
       latest.replaceChildren();
-      for (const k of ["avgLength", "laps", "gymScore"]) delete latest.dataset[k];
+      for (const k of ["avgLength", "laps", "gymScore", "grassEnds"]) delete latest.dataset[k];
       return;
     }
     const r = row.report;
     const terms = Object.entries(r.terminations).map(([k, v]) => `${ENDINGS[k] ?? k} ${v}`).join(", ");
     const laps = `laps completed ${(100 * r.laps_completed).toFixed(0)} % · gym score ${r.avg_gym_score.toFixed(1)}`;
     latest.replaceChildren(el("p", { class: "muted", text:
-      `${row.label}: ${r.episodes} episodes on tracks ${tracksOf(row)} · ${laps} · endings: ${terms} · rule: ${ruleOf(row.grassEnds)}` }));
+      `${row.label}: ${r.episodes} episodes on tracks ${tracksOf(row)}, ${grassRule(row.grassEnds)} · ${laps} · endings: ${terms}` }));
     latest.dataset.avgLength = String(r.avg_length);
     latest.dataset.laps = String(r.laps_completed);
     latest.dataset.gymScore = String(r.avg_gym_score);
+    latest.dataset.grassEnds = String(row.grassEnds);
     if (announce) summary.textContent = `evaluated ${row.name}: ${laps} · row ${row.id} of Table V on this page`;
   }
 
   /** The page's Table V: the evaluations, newest last, then the paper's rows. */
   function showTable({ evaluations, library }) {
     const presets = library.presets;
-    const rules = [...new Set(evaluations.map((e) => ruleOf(e.grassEnds)))];
+    const rules = [...new Set(evaluations.map((e) => grassRule(e.grassEnds)))];
     const tracks = [...new Set(evaluations.map(tracksOf))];
     caption.textContent = "Table V on this page: one row per Evaluate" +
       (evaluations.length ? ` (tracks ${list(tracks)}; ${list(rules)})` : " (none yet: press Evaluate)") +
-      `, and the paper's rows (its own tracks; ${RULE.grassEnds}).`;
+      `, and the paper's rows (its own tracks; ${grassRule(true)}).`;
     const rows = evaluations.map((e) => {
       const r = e.report;
       const f1 = f1Of(e, presets);
@@ -105,7 +101,7 @@ export function evaluationView(root, run) {
       const remove = el("button", { type: "button", "data-remove": String(e.id), text: "Remove",
         "aria-label": `Remove row ${e.id} (${e.name})` });
       remove.addEventListener("click", () => removeRow(e.id));
-      const cells = [String(e.id), e.name, METHODS[e.method]?.label ?? e.method ?? "?", ruleOf(e.grassEnds), tracksOf(e),
+      const cells = [String(e.id), e.name, METHODS[e.method]?.label ?? e.method ?? "?", grassRule(e.grassEnds), tracksOf(e),
         r.avg_length.toFixed(1), r.avg_speed.toFixed(1), r.avg_gym_score.toFixed(1),
         `${(100 * r.laps_completed).toFixed(0)} %`, f1 === null ? NONE : f1.toFixed(0)];
       for (const c of cells) tr.append(el("td", { text: c }));
@@ -116,7 +112,7 @@ export function evaluationView(root, run) {
     for (const p of library.paperRows ?? []) {
       const tr = el("tr", { "data-row": "paper", "data-key": p.key, "data-method": p.method,
         "data-reward": String(p.reward), "data-length": String(p.length), "data-speed": String(p.speed), class: "er-paper-row" });
-      for (const c of ["", "the paper", p.label, RULE.grassEnds, "the paper's", String(p.length), String(p.speed), NONE, NONE,
+      for (const c of ["", "the paper", p.label, grassRule(true), "the paper's", String(p.length), String(p.speed), NONE, NONE,
         String(p.reward), ""]) tr.append(el("td", { text: c }));
       rows.push(tr);
     }
@@ -145,7 +141,7 @@ export function evaluationView(root, run) {
     if (!shown) return;
     shownPick.value = String(shown.id);
     comparePick.value = compare ? String(compare.id) : "";
-    const who = (e) => `row ${e.id}, ${e.name} (tracks ${tracksOf(e)}, ${ruleOf(e.grassEnds)})`;
+    const who = (e) => `row ${e.id}, ${e.name} (tracks ${tracksOf(e)}, ${grassRule(e.grassEnds)})`;
     const panels = INSIGHT.map((p) => p.title).join("; ");
     fig4Caption.replaceChildren(
       el("span", { class: "swatch line", style: `background:${INSIGHT_COLOURS.shown}` }),
@@ -159,6 +155,7 @@ export function evaluationView(root, run) {
 
   let newestId = 0; // the newest evaluation the status line has announced
   run.subscribe((state, changed) => {
+    if (changed.includes("evaluating")) bar.hidden = !state.evaluating;
     if (changed.includes("evalProgress") && state.evalProgress && state.evaluating) {
       showProgress(state.evalProgress.progress, state.evaluating.started);
     }

@@ -48,7 +48,7 @@ const overlayPixels = (page) => page.$eval(".er-insight", (canvas) => {
   return n;
 });
 
-const RULES = { true: ["grass-ends", "grass ends a run"], false: ["gym", "gym: grass does not end a run"] };
+const RULES = { true: ["grass-ends", "grass ends a run (the paper's rule)"], false: ["gym", "grass does not end a run (gym's rule)"] };
 
 test("two Evaluates give two rows beside the paper's; a row can be removed; Fig. 4 is captioned and overlays a second agent", async () => {
   const page = await open("#seed=6&sim=realtime", { width: 1366, height: 768 });
@@ -64,7 +64,7 @@ test("two Evaluates give two rows beside the paper's; a row can be removed; Fig.
     paper.map((p) => ({ key: p.key, method: p.method, reward: p.reward, length: p.length, speed: p.speed })));
   shown.forEach((row, i) => {
     assert.equal(row.cells[2], paper[i].label);
-    assert.equal(row.cells[3], "grass ends a run");
+    assert.equal(row.cells[3], RULES.true[1]);
     assert.equal(row.cells[5], String(paper[i].length));
     assert.equal(row.cells[9], String(paper[i].reward));
   });
@@ -80,8 +80,9 @@ test("two Evaluates give two rows beside the paper's; a row can be removed; Fig.
   assert.deepEqual(rows.map((r) => r.method), ["laps", "sensor"]);
   assert.deepEqual(rows.map((r) => r.cells[2]), ["Laps (our recipe)", "Sensor DDPG"]);
   rows.forEach((r, i) => {
-    // The rule is the one the command asked for (grass ends a run when it does not say).
-    const [rule, words] = RULES[String(sent[i].grassEnds ?? true)];
+    // The rule is the one the command asked for (the page's grass checkbox; gym's by default).
+    assert.equal(sent[i].grassEnds, false);
+    const [rule, words] = RULES[String(sent[i].grassEnds)];
     assert.equal(r.rule, rule);
     assert.equal(r.cells[3], words);
     assert.equal(r.tracks, "0–99");
@@ -96,12 +97,12 @@ test("two Evaluates give two rows beside the paper's; a row can be removed; Fig.
   assert.ok(Number.isFinite(Number(rows[1].f1)), rows[1].f1);
   assert.equal(rows[1].cells[9], Number(rows[1].f1).toFixed(0));
   assert.doesNotMatch(await page.textContent("[data-out=table5] caption"), /none yet/);
-  assert.match(await page.textContent("[data-out=table5] caption"), /tracks 0–99; (grass ends a run|gym: grass does not end a run)/);
+  assert.match(await page.textContent("[data-out=table5] caption"), /tracks 0–99; grass does not end a run \(gym's rule\)/);
 
   // Fig. 4 shows the newest evaluation and says whose it is; overlaid on request.
   await page.waitForSelector(".er-fig4:not([hidden])");
   const caption = () => page.textContent("[data-out=fig4-caption]");
-  assert.match(await caption(), /^Fig\. 4 of row 2, pretrained Sensor DDPG \(tracks 0–99, (grass ends a run|gym: grass does not end a run)\): .*speed \(m\/s\) → gas\/brake/);
+  assert.match(await caption(), /^Fig\. 4 of row 2, pretrained Sensor DDPG \(tracks 0–99, grass does not end a run \(gym's rule\)\): .*speed \(m\/s\) → gas\/brake/);
   assert.doesNotMatch(await caption(), /overlaid/);
   assert.equal(await overlayPixels(page), 0);
   await page.selectOption("select[data-key=fig4-compare]", "1");

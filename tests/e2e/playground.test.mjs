@@ -76,7 +76,8 @@ test("Step one episode trains one episode and pauses; Save downloads the agent, 
   const saved = readFileSync(await download.path(), "utf8");
   assert.match(saved, /"format":"ensemble-racer-agent"/);
   await page.waitForSelector("select[data-key=agent] option[value=last-trained]", { state: "attached" });
-  assert.ok((await page.evaluate(() => localStorage.getItem("ensemble-racer:agent")))?.length > 1000);
+  // The agent is kept once, with its run in IndexedDB (persist.test.mjs), not in localStorage too.
+  assert.equal(await page.evaluate(() => localStorage.getItem("ensemble-racer:agent")), null);
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
@@ -174,10 +175,11 @@ test("Evaluate runs the Table V metrics in the worker and draws the Fig. 4 panel
   await page.click("[data-action=evaluate]");
   await page.waitForSelector("[data-out=report][data-avg-length]", { timeout: 60_000 });
   assert.equal(await page.$eval(".er-eval progress", (p) => p.value), 1);
-  assert.match(await page.textContent("[data-out=report]"), /pretrained Sensor DDPG.*: 100 episodes on tracks 0–99 · laps completed \d+ % · gym score -?\d+\.\d · endings:/);
+  assert.match(await page.textContent("[data-out=report]"), /pretrained Sensor DDPG.*: 100 episodes on tracks 0–99, grass does not end a run \(gym's rule\) · laps completed \d+ % · gym score -?\d+\.\d · endings:/);
   assert.ok(await redPixels(page, ".er-insight") > 50, "Fig. 4 curves are drawn");
-  // The same numbers as native `racer eval` of the same agent file on the same tracks.
-  const native = JSON.parse(nativeRacer(["eval", "--agent", "www/agents/sensor.json", "--episodes", "100", "--seed", "0", "--json"]));
+  // The same numbers as native `racer eval` of the same agent file on the same tracks, under gym's rule.
+  const native = JSON.parse(nativeRacer(["eval", "--agent", "www/agents/sensor.json", "--episodes", "100", "--seed", "0",
+    "--no-grass-termination", "--json"]));
   const report = await dataOf(page, "report");
   assert.equal(Number(report.avgLength), native.avg_length);
   assert.equal(Number(report.gymScore), native.avg_gym_score);
@@ -209,15 +211,15 @@ test("settings survive a reload through the URL hash; out-of-range values are re
   await page.dispatchEvent("input[data-key=f1Speed]", "change");
   await page.click("summary:has-text('Method options')");
   await page.selectOption("select[data-key=backbone]", "td3");
-  await page.fill("input[data-key=members]", "20");
-  await page.dispatchEvent("input[data-key=members]", "change");
-  const hint = await page.$eval("input[data-key=members]", (el) => el.parentElement.querySelector(".hint").textContent);
-  assert.match(hint, /out of range \(1 to 8\)/);
+  await page.fill("input[data-key=episodes]", "2000000");
+  await page.dispatchEvent("input[data-key=episodes]", "change");
+  const hint = await page.$eval("input[data-key=episodes]", (el) => el.parentElement.querySelector(".hint").textContent);
+  assert.match(hint, /out of range \(1 to 1000000\)/);
   const hash = new URL(page.url()).hash;
   assert.match(hash, /method=multistage/);
   assert.match(hash, /f1Speed=7/);
   assert.match(hash, /backbone=td3/);
-  assert.doesNotMatch(hash, /members/);
+  assert.doesNotMatch(hash, /episodes/);
   await page.reload();
   await page.waitForSelector(".er-root[data-ready=track]");
   assert.equal(await page.inputValue("input[data-key=f1Speed]"), "7");
