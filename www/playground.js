@@ -15,6 +15,9 @@
 //   storage   keep the run (agent, curves, episode count) in IndexedDB, restored on reload, and the
 //             settings and earlier runs' curves in localStorage (default true)
 //   autoplay  watch the best pretrained agent at once (default true)
+//   controls  "full": the whole playground (default); "watch": watch-only, the track, the agent menu,
+//             Watch, Race and Stop, the track scaled to the element's height (the hash's
+//             `controls=0` asks for this too)
 // Returns { store, frames(), destroy() }.
 import { agentList, describeAgent } from "./agents.js";
 import { driverInput, el, keyboardDriver } from "./controls.js";
@@ -43,9 +46,14 @@ const FAILED = {
   [COMMAND.EVALUATE]: "Could not evaluate", [STARTUP]: "Simulation",
 };
 const REWARD_KEY = /^(f1|f2|progress)/;
+/** What `options.controls` can ask for. */
+const CONTROLS = ["full", "watch"];
 
 /** Mounts the playground into `element`; see the options above. */
 export function mountPlayground(element, options = {}) {
+  if (options.controls !== undefined && !CONTROLS.includes(options.controls)) {
+    throw new Error(`mountPlayground: controls must be ${CONTROLS.map((c) => `"${c}"`).join(" or ")}, got ${JSON.stringify(options.controls)}`);
+  }
   // What the caller gives is relative to the page; the defaults to this module (a bundler may
   // replace this module's URL by its source file's, so bundled pages pass `agents`).
   const here = import.meta.url;
@@ -99,7 +107,7 @@ export function mountPlayground(element, options = {}) {
       const first = !run.get().library;
       if (first) applySchema(msg.schema);
       run.set({ library: { presets: msg.presets, shape: msg.shape, fields: msg.fields, raceCars: msg.raceCars,
-        testTracks: msg.testTracks, unused: msg.unused } });
+        testTracks: msg.testTracks, unused: msg.unused, paperRows: msg.paperRows } });
       // A restarted worker: settings are kept, the run is gone.
       if (first) init();
       else run.set({ trainerConfig: null });
@@ -171,7 +179,14 @@ export function mountPlayground(element, options = {}) {
       run.set({ evalProgress: { progress: msg.progress } });
     },
     [EVENT.EVAL_DONE](msg) {
-      run.set({ report: { label: run.get().evaluating?.label ?? "", report: msg.report, config: msg.config }, evaluating: null });
+      const { evaluating, evaluations } = run.get();
+      if (!evaluating) return;
+      const { started, ...row } = evaluating;
+      const id = (evaluations[evaluations.length - 1]?.id ?? 0) + 1;
+      // The rule and the tracks of the row are the ones the evaluator ran (its config), not the ones asked for.
+      const { grass_terminates: grassEnds, seed_start: seedStart, episodes } = msg.config;
+      run.set({ evaluations: evaluations.concat([{ ...row, id, grassEnds, seedStart, episodes, report: msg.report }]),
+        fig4: { ...run.get().fig4, shown: id }, evaluating: null });
     },
     [EVENT.AGENT](msg) {
       if (msg.purpose === PURPOSE.DOWNLOAD) download(msg.json);
@@ -248,11 +263,17 @@ export function mountPlayground(element, options = {}) {
 
   async function evaluate() {
     clearError();
-    const { agent, agents: list } = run.get();
-    run.set({ evaluating: { label: list.get(agent).label, started: performance.now() } });
+    const { agent, agents: list, trainerConfig } = run.get();
+    const picked = list.get(agent);
+    run.set({ evaluating: { label: picked.label, started: performance.now() } });
     try {
       const msg = agent === CURRENT_AGENT ? { source: "trainer" } : { source: "agent", json: await agents.json(agent) };
       const { episodes, seed_start: seedStart } = run.get().library.testTracks;
+      // What the page's Table V row says of this evaluation besides its rule and tracks (EVAL_DONE's config).
+      const method = agent === CURRENT_AGENT ? trainerConfig?.method
+        : picked.method ?? picked.info?.method ?? JSON.parse(msg.json).config?.method;
+      const name = agent === CURRENT_AGENT ? `trained here, ${run.get().logs.length} episodes` : picked.name ?? picked.label;
+      run.set({ evaluating: { ...run.get().evaluating, name, method } });
       send({ type: COMMAND.EVALUATE, ...msg, episodes, seedStart, grassEnds: settings.get().grassEnds });
     } catch (err) {
       showError(err.message);
@@ -394,7 +415,9 @@ export function mountPlayground(element, options = {}) {
     evaluationView(root, run);
     view = trackView(root, run, settings);
     root.classList.toggle("er-embed", settings.get().embed);
-    root.classList.toggle("er-no-controls", !settings.get().controls);
+    const controls = options.controls ?? (settings.get().controls ? "full" : "watch");
+    root.dataset.controls = controls;
+    if (controls === "watch") watchOnly();
     settings.subscribe(onSettings);
     onSettings(settings.get(), ["method", "sim"]);
     if (useHash) window.addEventListener("hashchange", onHashChange, { signal });
@@ -404,6 +427,18 @@ export function mountPlayground(element, options = {}) {
     window.addEventListener("pagehide", () => keeper.release(), { signal });
     curves.load();
     start();
+  }
+
+  /**
+   * Watch-only: the style sheet hides everything but the track, the agent menu, Watch, Race and
+   * Stop; here, what would still speak of the hidden parts (the agent training here, the race's
+   * ticked cars) goes too.
+   */
+  function watchOnly() {
+    root.classList.add("er-watch-only");
+    const current = root.querySelector(`select[data-key=agent] option[value=${CURRENT_AGENT}]`);
+    if (current) current.hidden = true;
+    root.querySelector("[data-action=race]").title = "Race pretrained agents on this track.";
   }
 
   /** Restores the run kept in this browser, or autoplays the first pretrained agent there is. */

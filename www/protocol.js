@@ -41,7 +41,7 @@ export const COMMAND = Object.freeze({
 
 /** Worker → page. */
 export const EVENT = Object.freeze({
-  /** { presets, schema, shape, fields, raceCars, testTracks, unused }: the facade loaded: each method's preset, the config schema, the car's shape, the car-view field offsets, the most cars in a race, the test tracks ({ seed_start, episodes, label }), each method's unused settings (page keys). */
+  /** { presets, schema, shape, fields, raceCars, testTracks, unused, paperRows }: the facade loaded: each method's preset, the config schema, the car's shape, the car-view field offsets, the most cars in a race, the test tracks ({ seed_start, episodes, label }), each method's unused settings (page keys), the paper's Table V rows (`paperTable()`). */
   READY: "ready",
   /** { key, tiles, kerbs, kerbRed, playfieldM, tileCount, lengthM, attempts }: the track that the next frames (or `key`) are on. */
   TRACK: "track",

@@ -6,7 +6,7 @@
 // track changes, episode logs, stats, evaluation progress and reports, and errors.
 import { COMMAND, EVENT, STARTUP } from "./protocol.js";
 import init, {
-  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, configSchema, lastPanic, maxRaceCars, methods, presetConfig, testTracks, trackGeometry, unusedSettings,
+  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, configSchema, lastPanic, maxRaceCars, methods, paperTable, presetConfig, testTracks, trackGeometry, unusedSettings,
 } from "./pkg/ensemble_racer.js";
 
 const TICKS_PER_S = 50; // gym's FPS
@@ -381,7 +381,7 @@ init().then((instance) => {
   const unused = Object.fromEntries(names.map((m) => [m, JSON.parse(unusedSettings(m))]));
   const fields = Object.fromEntries(carViewFields().map((name, i) => [name, i]));
   post({ type: EVENT.READY, presets, schema: JSON.parse(configSchema()), shape: carShape(), fields, raceCars: maxRaceCars(),
-    testTracks: JSON.parse(testTracks()), unused });
+    testTracks: JSON.parse(testTracks()), unused, paperRows: JSON.parse(paperTable()) });
 }).catch((err) => {
   post({ type: EVENT.ERROR, context: STARTUP, message: `could not start the simulation: ${err.message}`, fatal: true });
 });

@@ -123,3 +123,20 @@ test("maxRaceCars is the number of cars a race takes, one more is refused", () =
   assert.equal(race.numCars, max);
   race.free();
 });
+
+test("paperTable is the paper's five Table V rows, each for a method the facade names", () => {
+  const rows = JSON.parse(wasm.paperTable());
+  const methods = JSON.parse(wasm.methods());
+  assert.deepEqual(rows.map((r) => r.key), ["cnn", "sensor", "bootstrap", "multistage", "ensemble"]);
+  for (const r of rows) {
+    assert.ok(methods.includes(r.method), `${r.key}: method ${r.method}`);
+    assert.ok(r.label.length > 0 && r.reward > 0 && r.length > 0 && r.speed > 0, JSON.stringify(r));
+  }
+  // The numbers docs/table5.md prints in its "Paper" columns: both come from experiment::variants.
+  const table = readFileSync(join(ROOT, "docs", "table5.md"), "utf8").split("\n");
+  for (const r of rows) {
+    const line = table.find((l) => l.startsWith(`| ${r.label} |`));
+    assert.ok(line, `docs/table5.md has a row ${r.label}`);
+    assert.deepEqual(line.split("|").slice(2, 5).map(Number), [r.reward, r.length, r.speed], r.label);
+  }
+});
