@@ -12,8 +12,9 @@ const PRETICKED = 3;
 export function describeAgent(info, source) {
   const m = info.summary?.evaluation;
   const metrics = m ? ` · on unseen tracks: ${m.avg_length.toFixed(0)} ticks, ${m.avg_speed.toFixed(1)} m/s, gym score ${m.avg_gym_score.toFixed(0)}` : "";
+  const cap = info.speed_cap == null ? "no speed cap" : `trained with speed cap ${info.speed_cap} m/s`;
   return `${source}: ${METHODS[info.method]?.label ?? info.method}, ` +
-    `${info.members} member${info.members === 1 ? "" : "s"}, ${info.summary.episodes} episodes${metrics}`;
+    `${info.members} member${info.members === 1 ? "" : "s"}, ${info.summary.episodes} episodes, ${cap}${metrics}`;
 }
 
 /**

@@ -3,9 +3,12 @@
 // four panels of lines need ~150 lines, nothing to download, and redraw in well under a
 // millisecond.
 
-const INK = "#1d232a";
+// Text colours, on the charts' white: at least 4.5:1 (WCAG AA) even at 10–11 px. MUTED is the
+// page's --muted.
+export const TEXT_COLOURS = { ink: "#1d232a", muted: "#5b6570", mark: "#4d5660" };
+const INK = TEXT_COLOURS.ink;
+const MUTED = TEXT_COLOURS.muted;
 const GRID = "#e3e6e1";
-const MUTED = "#8a939c";
 const RAW = "rgba(70, 120, 230, 0.35)";
 const AVG = "#c62828";
 const MOVING_AVERAGE = 20;
@@ -20,6 +23,26 @@ export const CURVES = [
 ];
 const GHOST_COLOURS = ["#7b8794", "#b08968", "#8e7cc3", "#6aa84f", "#e69138", "#45818e"];
 const MARK = "rgba(29, 35, 42, 0.55)";
+/** Marks whose lines are closer than this share one label. */
+export const MARK_GAP_PX = 12;
+
+/**
+ * The labels of marks [{ x, label }] whose lines `px(x)` lands on: a mark less than MARK_GAP_PX
+ * right of the previous label's line joins that label, which moves to it and names the latest
+ * mark (the setting in force) and how many more it stands for. Returns [{ px, label }].
+ */
+export function markLabels(marks, px, gap = MARK_GAP_PX) {
+  const groups = [];
+  for (const m of marks.map((m) => ({ px: px(m.x), label: m.label })).sort((a, b) => a.px - b.px)) {
+    const last = groups[groups.length - 1];
+    if (last && m.px - last.px < gap) last.marks.push(m);
+    else groups.push({ marks: [m] });
+    groups[groups.length - 1].px = m.px;
+  }
+  return groups.map(({ px, marks }) => ({
+    px, label: marks.length === 1 ? marks[0].label : `${marks[marks.length - 1].label} and ${marks.length - 1} more`,
+  }));
+}
 
 /** Trailing mean over the last `n` values. */
 export function movingAverage(values, n = MOVING_AVERAGE) {
@@ -149,20 +172,22 @@ function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, emp
     ctx.stroke();
   }
   // Where the stage switched or a setting changed: a dashed line and its label.
+  // Marks closer than MARK_GAP_PX share one label (a dragged slider once piled them up).
   ctx.setLineDash([3, 3]);
   ctx.strokeStyle = MARK;
-  ctx.fillStyle = MARK;
   ctx.lineWidth = 1;
-  ctx.font = "10px system-ui, sans-serif";
-  marks.forEach((m, i) => {
-    const mx = px(m.x);
-    if (mx < left || mx > right) return;
+  const inside = marks.filter((m) => px(m.x) >= left && px(m.x) <= right);
+  for (const m of inside) {
     ctx.beginPath();
-    ctx.moveTo(mx, top);
-    ctx.lineTo(mx, bottom);
+    ctx.moveTo(px(m.x), top);
+    ctx.lineTo(px(m.x), bottom);
     ctx.stroke();
-    const w = ctx.measureText(m.label).width;
-    ctx.fillText(m.label, Math.min(mx + 2, right - w - 2), top + 10 + 10 * (i % 3));
+  }
+  ctx.fillStyle = TEXT_COLOURS.mark;
+  ctx.font = "10px system-ui, sans-serif";
+  markLabels(inside, px).forEach(({ px: mx, label }, i) => {
+    const w = ctx.measureText(label).width;
+    ctx.fillText(label, Math.min(mx + 2, right - w - 2), top + 10 + 10 * (i % 3));
   });
   ctx.setLineDash([]);
   ctx.restore();

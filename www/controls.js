@@ -31,38 +31,79 @@ function help(text) {
 }
 
 /**
- * A labelled number field (or slider when `slider`) bound to `store` key `key`. Typing a value
- * outside the field's range marks it invalid and shows the hint instead of storing it.
+ * A labelled number field bound to `store` key `key`. Typing a value outside the field's range
+ * marks it invalid and shows the hint instead of storing it.
  */
-export function numberField(store, key, { slider = false, compact = false } = {}) {
+export function numberField(store, key, { compact = false } = {}) {
   const spec = FIELDS[key];
   const hintText = help(spec.help);
   const input = el("input", {
-    id: id(key), name: key, type: slider ? "range" : "number", "data-key": key,
+    id: id(key), name: key, type: "number", "data-key": key, inputmode: spec.int ? "numeric" : "decimal",
     min: String(spec.min), max: String(spec.max), step: String(spec.step ?? (spec.int ? 1 : "any")),
     "aria-describedby": hintText.id, title: spec.help,
   });
-  if (!slider) input.setAttribute("inputmode", spec.int ? "numeric" : "decimal");
   const hint = el("span", { class: "hint", role: "status", "aria-live": "polite" });
-  const readout = el("output", { class: "readout", for: input.id });
-  const unit = spec.unit && !slider ? ` (${spec.unit}${spec.optional ? ", 0 = off" : ""})` : spec.optional && !slider ? " (0 = off)" : "";
+  const unit = spec.unit ? ` (${spec.unit}${spec.optional ? ", 0 = off" : ""})` : spec.optional ? " (0 = off)" : "";
   const label = el("label", { for: input.id, text: spec.label + unit });
-  const wrap = el("div", { class: `field${compact ? " compact" : ""}` }, label, input);
-  if (slider) wrap.append(readout);
   hintText.hidden = compact;
-  wrap.append(hint, hintText);
+  const wrap = el("div", { class: `field${compact ? " compact" : ""}` }, label, input, hint, hintText);
 
   const show = (state) => {
-    if (document.activeElement !== input || slider) input.value = String(state[key]);
-    if (slider) readout.textContent = state[key] === 0 && spec.optional ? "off" : `${state[key]} ${spec.unit ?? ""}`;
+    if (document.activeElement !== input) input.value = String(state[key]);
   };
-  const commit = () => {
+  input.addEventListener("change", () => {
     const checked = checkField(key, input.value, store.get());
     input.setAttribute("aria-invalid", String(!checked.ok));
     hint.textContent = checked.ok ? "" : checked.hint;
     if (checked.ok) store.set({ [key]: checked.value });
+  });
+  store.subscribe((state, changed) => changed.includes(key) && show(state));
+  show(store.get());
+  return wrap;
+}
+
+/**
+ * An optional field (0 = off in the store, `optional` in the schema) as a switch and a slider:
+ * the switch turns it on or off, the slider sets the value. The slider spans the schema's range
+ * above "off" (its lowest step up to `max`); its readout follows a drag, and the store (so the
+ * worker) gets the value once, when it is let go. Off, the slider keeps its last value for the
+ * next "on", which is the loosest value (`max`) if it was never on.
+ */
+export function optionalSlider(store, key) {
+  const spec = FIELDS[key];
+  if (!spec.optional) throw new Error(`${key} is not optional: use numberField`);
+  const step = spec.step ?? (spec.int ? 1 : "any");
+  const lowest = spec.min + (typeof step === "number" ? step : 0);
+  const hintText = help(spec.help);
+  const toggle = el("input", { type: "checkbox", role: "switch", id: id(`${key}-on`), "data-switch": key,
+    "aria-describedby": hintText.id, title: spec.help });
+  const slider = el("input", {
+    id: id(key), name: key, type: "range", "data-key": key, min: String(lowest), max: String(spec.max),
+    step: String(step), "aria-label": `${spec.label} (${spec.unit})`, "aria-describedby": hintText.id, title: spec.help,
+  });
+  const readout = el("output", { class: "readout", for: slider.id });
+  const wrap = el("div", { class: "field er-optional" },
+    el("div", { class: "field inline" }, toggle, el("label", { for: toggle.id, text: spec.label })),
+    el("div", { class: "er-slider" }, slider, readout), hintText);
+  let onValue = spec.max;
+
+  const showReadout = () => {
+    readout.textContent = toggle.checked ? `${slider.value} ${spec.unit}` : "off";
   };
-  input.addEventListener(slider ? "input" : "change", commit);
+  const show = (state) => {
+    const on = state[key] !== 0;
+    if (on) onValue = state[key];
+    toggle.checked = on;
+    slider.disabled = !on;
+    slider.value = String(onValue);
+    showReadout();
+  };
+  toggle.addEventListener("change", () => store.set({ [key]: toggle.checked ? onValue : 0 }));
+  slider.addEventListener("input", showReadout);
+  slider.addEventListener("change", () => {
+    const checked = checkField(key, slider.value, store.get());
+    if (checked.ok) store.set({ [key]: checked.value });
+  });
   store.subscribe((state, changed) => changed.includes(key) && show(state));
   show(store.get());
   return wrap;
@@ -84,12 +125,12 @@ export function choiceField(store, key, labels = OPTION_LABELS) {
   return wrap;
 }
 
-/** A button with a help text. */
+/** A button with a help text; while `aria-disabled` it ignores presses (and keeps its focus). */
 export function button(name, text, helpText, onClick) {
   const hintText = help(helpText);
   hintText.hidden = true;
   const b = el("button", { type: "button", id: id(name), "data-action": name, title: helpText, "aria-describedby": hintText.id, text });
-  b.addEventListener("click", onClick);
+  b.addEventListener("click", (event) => b.getAttribute("aria-disabled") !== "true" && onClick(event));
   const frag = document.createDocumentFragment();
   frag.append(b, hintText);
   return { node: frag, button: b };

@@ -34,14 +34,16 @@ export function duration(seconds) {
 
 /**
  * The playground's element tree, before any control is built: the track view, the slots
- * (`[data-slot=…]`) the panel fills and the outputs (`[data-out=…]`) the views write.
+ * (`[data-slot=…]`) the panel fills and the outputs (`[data-out=…]`) the views write. In the
+ * document's order (Tab's and a screen reader's): the track and its actions, the settings
+ * panel, then the curves, the evaluation and the glossary; style.css places them.
  */
 export function layout() {
   const out = (name, text = "") => el("output", { "data-out": name, "aria-live": "polite", text });
   const root = el("div", { class: "er-root" });
   const term = (word, text = word) => `<abbr class="term" title="${GLOSSARY[word]}">${text}</abbr>`;
   root.innerHTML = `
-    <section class="er-stage" aria-label="Track and learning curves">
+    <section class="er-stage" aria-label="Track">
       <div class="er-view">
         <canvas class="er-track" width="1200" height="680" aria-label="Track"></canvas>
         <p class="er-badge" data-out="badge"></p>
@@ -60,6 +62,9 @@ export function layout() {
         its episode) · ${term("tick", "ticks")}: 1/50 s</p>
       <p class="er-error" role="alert" hidden></p>
       <div class="er-race" data-out="race-result" aria-live="polite"></div>
+    </section>
+    <aside class="er-panel" aria-label="Controls" data-slot="panel"></aside>
+    <section class="er-results" aria-label="Learning curves and evaluation">
       <h2>Learning curves <small>(dots: episodes, red: mean of the last 20, dashed: stage or setting changed)</small></h2>
       <canvas class="er-curves" aria-label="Learning curves"></canvas>
       <p class="muted er-curves-key">Per training episode: the ${term("stage reward")} the agent is paid, the
@@ -70,8 +75,7 @@ export function layout() {
       <div class="er-eval" data-slot="eval"></div>
       <canvas class="er-insight" aria-label="State to action plots (Fig. 4)" hidden></canvas>
       <details class="er-glossary"><summary>What the words on this page mean</summary><dl></dl></details>
-    </section>
-    <aside class="er-panel" aria-label="Controls" data-slot="panel"></aside>`;
+    </section>`;
   const dl = root.querySelector(".er-glossary dl");
   for (const [word, text] of Object.entries(GLOSSARY)) dl.append(el("dt", { text: word }), el("dd", { text }));
   const status = root.querySelector("[data-slot=status]");

@@ -1,9 +1,9 @@
-// The controls: the primary actions and the speed cap under the track, the on-screen driving pad,
+// The controls: the primary actions and the agent menu under the track, the on-screen driving pad,
 // and the panel of settings beside it. Every control reads and writes the stores (settings and
 // run) and never another control; each button calls one of the playground's actions; what a
 // control shows (enabled, ticked, its text) follows the stores.
 import { YOU } from "./agents.js";
-import { button, choiceField, el, formulas, numberField, touchPad } from "./controls.js";
+import { button, choiceField, el, formulas, numberField, optionalSlider, touchPad } from "./controls.js";
 import { EVALUATION, METHODS, randomSeed, trainConfig } from "./state.js";
 
 /** The configuration a trainer would be built with now, without the stages it can change while it runs. */
@@ -13,9 +13,11 @@ function structuralPart(cfg) {
 }
 
 /**
- * Builds the controls into `root`'s slots. `actions`: { train, pause, race(kind), stop, evaluate,
- * step, reset, restoreDefaults, save, upload(json, name) }; `driving`: the driverInput the pad
- * feeds; `signal` ends the pad's listeners.
+ * Builds the controls into `root`'s slots. `actions`: { play (train or pause), race(kind), stop,
+ * evaluate, step, reset, restoreDefaults, save, upload(json, name) }; `driving`: the driverInput
+ * the pad feeds; `signal` ends the pad's listeners. No button is ever `disabled` (that would drop
+ * the keyboard's focus when it is pressed): one that cannot act now is `aria-disabled` and
+ * ignores presses.
  */
 export function buildPanel(root, { settings, run, presets, actions, driving, signal }) {
   const $ = (sel) => root.querySelector(sel);
@@ -27,21 +29,20 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
   const capWarning = el("p", { class: "note", "data-out": "cap-warning", hidden: "" });
   const agentInfo = el("p", { class: "muted", "data-out": "agent-info" });
 
-  // The primary actions and the speed cap sit under the track, so that they are on screen with it.
+  // The primary actions sit under the track, so that they are on screen with it.
   const agentPick = el("select", { "data-key": "agent", id: "er-agent", title: "The agent Watch drives and Evaluate tests." });
   agentPick.addEventListener("change", () => run.set({ agent: agentPick.value }));
   $("[data-slot=actions]").append(
     el("div", { class: "buttons" },
-      button("train", "Train", "Start or continue training in the worker.", actions.train).node,
-      button("pause", "Pause", "Pause training (the agent is kept).", actions.pause).node,
+      button("play", "Train", "Start or continue training in the worker; press again to pause (the agent is kept).",
+        actions.play).node,
       button("watch", "Watch", "Watch the chosen agent drive a track without exploration noise.", () => actions.race("watch")).node,
       button("race", "Race", "Race the ticked cars (up to 4) on one track.", () => actions.race("race")).node,
       button("drive", "Drive yourself", "Drive with the arrow keys or WASD, or the on-screen pad; R restarts.", () => actions.race("drive")).node,
       button("stop", "Stop", "Stop watching, racing or driving.", actions.stop).node,
       button("evaluate", "Evaluate", `Test the chosen agent on ${EVALUATION.episodes} unseen tracks without exploration noise (results below the charts).`, actions.evaluate).node),
     el("div", { class: "er-actions-row" },
-      el("div", { class: "field er-agent-field" }, el("label", { for: agentPick.id, text: "Agent" }), agentPick),
-      el("div", { class: "er-cap" }, field("speedCap", { slider: true }), capWarning)));
+      el("div", { class: "field er-agent-field" }, el("label", { for: agentPick.id, text: "Agent" }), agentPick)));
 
   const training = el("div", { class: "buttons" },
     button("step", "Step one episode", "Train exactly one more episode, then pause.", actions.step).node,
@@ -81,7 +82,8 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
       el("details", {}, el("summary", { text: "Method options" }),
         choiceField(settings, "backbone"), choiceField(settings, "weights"), choiceField(settings, "features"),
         field("members"), field("episodes"), field("trainSeed"))),
-    section("Training", training, note, field("moreEpisodes", { compact: true }),
+    section("Training", training, note, el("div", { class: "er-cap" }, optionalSlider(settings, "speedCap"), capWarning),
+      field("moreEpisodes", { compact: true }),
       choiceField(settings, "sim"), field("drawEvery")),
     section("Watch, race, drive", agentInfo,
       el("div", { class: "field inline" }, grass, el("label", { for: grass.id, text: "a car on the grass ends its run (as in training)" })),
@@ -122,15 +124,22 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
     const { running, trainerConfig, finished, raceHasHuman, evaluating } = run.get();
     const b = (name) => root.querySelector(`[data-action=${name}]`);
     const more = settings.get().moreEpisodes;
-    b("train").disabled = running === "train";
-    b("train").textContent = !trainerConfig ? "Train"
+    // One toggle: pressed while training. Its words name what pressing it starts and stay put
+    // while it is pressed (a toggle's name should not change with its state); the glyph shows
+    // that pressing it again pauses.
+    const trains = running === "train";
+    const play = b("play");
+    play.setAttribute("aria-pressed", String(trains));
+    play.title = trains ? "Training: press to pause (the agent is kept)." : "Start or continue training in the worker.";
+    const words = trains || !trainerConfig ? "Train"
       : finished ? `Train ${more} more episode${more === 1 ? "" : "s"}` : "Continue training";
+    play.replaceChildren(el("span", { class: "glyph", "aria-hidden": "true", text: trains ? "❚❚" : "▶" }), ` ${words}`);
     // The on-screen pad while a person drives (alone or in a race).
     touch.hidden = !(running === "drive" || (running === "race" && raceHasHuman));
-    b("pause").disabled = running !== "train";
-    b("stop").disabled = !["watch", "race", "drive"].includes(running);
-    b("save").disabled = !trainerConfig;
-    b("evaluate").disabled = Boolean(evaluating);
+    const inactive = (name, yes) => b(name).setAttribute("aria-disabled", String(yes));
+    inactive("stop", !["watch", "race", "drive"].includes(running));
+    inactive("save", !trainerConfig);
+    inactive("evaluate", Boolean(evaluating));
     root.dataset.running = running;
     const stale = trainerConfig &&
       JSON.stringify(structuralPart(trainerConfig)) !== JSON.stringify(structuralPart(trainConfig(settings.get(), presets)));

@@ -42,7 +42,7 @@ export interface MountOptions {
   hash?: boolean;
   /** Keep the last trained agent and the settings in `localStorage` (default true). */
   storage?: boolean;
-  /** Watch the best pretrained agent of the manifest at once (default true). */
+  /** Watch the best pretrained agent of the manifest at once (default true; never when the reader prefers reduced motion). */
   autoplay?: boolean;
   /** Where `worker.js` and `pkg/` are (default: this module's folder). */
   base?: string | URL;

@@ -13,7 +13,8 @@
 //   agents    URL of the folder holding index.json and the agent files, relative to the page
 //             (default: base + "agents/"; null: no pretrained agents)
 //   storage   keep the last agent and settings in localStorage (default true)
-//   autoplay  watch the best pretrained agent at once (default true)
+//   autoplay  watch the best pretrained agent at once (default true; never with
+//             prefers-reduced-motion: reduce)
 // Returns { store, frames(), destroy() }.
 import { agentList, describeAgent } from "./agents.js";
 import { driverInput, el, keyboardDriver } from "./controls.js";
@@ -152,6 +153,9 @@ export function mountPlayground(element, options = {}) {
       run.set({ running: "idle", finished: Boolean(msg.finished), episodesNote: state.logs.length ? "" : state.episodesNote });
       if (storage) send({ type: COMMAND.SAVE, purpose: PURPOSE.STORE });
     },
+    [EVENT.WATCHING](msg) {
+      run.set({ watching: { name: msg.name, speedCap: msg.speedCap } });
+    },
     [EVENT.RACE_OVER](msg) {
       const ended = ["race", "drive"].includes(run.get().running);
       run.set(ended ? { raceOver: msg, running: "idle" } : { raceOver: msg });
@@ -260,18 +264,22 @@ export function mountPlayground(element, options = {}) {
   }
 
   const actions = {
-    /** Train, or, on a finished run, give it the "more episodes" it asks for and go on. */
-    train() {
-      const { trainerConfig, finished } = run.get();
+    /**
+     * The Play/Pause toggle: pause training, or train (on a finished run, after giving it the
+     * "more episodes" it asks for).
+     */
+    play() {
+      const { trainerConfig, finished, running } = run.get();
+      if (running === "train") {
+        send({ type: COMMAND.PAUSE });
+        setRunning("idle");
+        return;
+      }
       if (trainerConfig && finished) {
         send({ type: COMMAND.MORE, episodes: settings.get().moreEpisodes });
         run.set({ finished: false });
       }
       train();
-    },
-    pause() {
-      send({ type: COMMAND.PAUSE });
-      setRunning("idle");
     },
     race,
     stop() {
@@ -339,6 +347,21 @@ export function mountPlayground(element, options = {}) {
   function onRestartKey(event) {
     if (event.code === "KeyR" && run.get().running === "drive" && !(event.target instanceof HTMLInputElement)) race("drive");
   }
+  /**
+   * Space plays or pauses training, as in a media player, when focus is on the page or on the
+   * playground's track and text: on a control Space is that control's own key (a button or
+   * summary presses, a box ticks, a field types), and while a person drives it does nothing.
+   */
+  function onSpaceKey(event) {
+    if (event.code !== "Space" || event.repeat || event.altKey || event.ctrlKey || event.metaKey || event.shiftKey) return;
+    const t = event.target;
+    if (!(t === document.body || t === document.documentElement || root.contains(t))) return;
+    if (t.closest?.("input, select, textarea, button, summary, a[href], label, [contenteditable]:not([contenteditable=false])")) return;
+    const { running, raceHasHuman } = run.get();
+    if (!settings.get().controls || running === "drive" || (running === "race" && raceHasHuman)) return;
+    event.preventDefault();
+    actions.play();
+  }
 
   // ---------------------------------------------------------------- start
   /** Once the worker is ready: the settings, the controls and views, the listeners, then autoplay. */
@@ -357,6 +380,7 @@ export function mountPlayground(element, options = {}) {
     if (useHash) window.addEventListener("hashchange", onHashChange, { signal });
     keyboardDriver(window, () => ["drive", "race"].includes(run.get().running), driving, { signal });
     window.addEventListener("keydown", onRestartKey, { signal });
+    window.addEventListener("keydown", onSpaceKey, { signal });
     curves.load();
     start();
   }
@@ -370,7 +394,10 @@ export function mountPlayground(element, options = {}) {
     send({ type: COMMAND.GEOMETRY, seed: settings.get().seed });
     if (pick) {
       run.set({ agent: `pretrained-${pick.key ?? pick.method}` });
-      if (options.autoplay ?? true) await race("watch");
+      // A car that starts moving by itself is motion the person did not ask for: not with
+      // prefers-reduced-motion (Watch still drives it).
+      const still = window.matchMedia?.("(prefers-reduced-motion: reduce)").matches;
+      if ((options.autoplay ?? true) && !still) await race("watch");
     }
     // After the autoplay's own clearError, so that the message stays.
     reportHashProblems(initialHash);

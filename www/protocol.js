@@ -59,6 +59,8 @@ export const EVENT = Object.freeze({
   TRAINER: "trainer",
   /** { finished }: training paused (asked, one episode stepped, or every episode trained). */
   PAUSED: "paused",
+  /** { name, speedCap }: a watch started: the car's name and the speed cap it was trained with (m/s; null: none; the final stage's for two stages). */
+  WATCHING: "watching",
   /** { kind, termination, steps, results }: a watch, race or drive ended; `results` ranks the cars. */
   RACE_OVER: "race-over",
   /** { progress }: the share of the evaluation done. */

@@ -61,7 +61,7 @@ export const FIELDS = {
   episodes: { label: "Episodes" },
   trainSeed: { label: "Training seed" },
   members: { label: "Ensemble size K" },
-  speedCap: { label: "Speed cap", step: 1 },
+  speedCap: { label: "Training speed cap", step: 1 },
   stage2SpeedCap: { label: "Stage-2 speed cap", step: 1 },
   stageSwitch: { label: "Stage switch" },
   f1Speed: { label: "speed", sym: "w_v" },
@@ -269,6 +269,8 @@ export function createRunStore() {
     nextReplay: null,
     /** Why the speed cap cannot finish a lap of the track on screen ("" when it can). */
     capWarning: "",
+    /** { name, speedCap } of the latest watch (EVENT.WATCHING), or null before one. */
+    watching: null,
     /** A person drives in the race that runs. */
     raceHasHuman: false,
     /** The latest race-over event (a watch, race or drive ended), or null since one was started. */

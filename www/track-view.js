@@ -23,6 +23,12 @@ function sceneOf(canvas, geometry) {
   return { key: geometry.key, geometry, view, layer: trackLayer(canvas, view, geometry) };
 }
 
+/** " · trained with speed cap 45 m/s" (or " · no speed cap") while the watched car is `watching`'s. */
+function trainedCap(live, watching) {
+  if (live.mode !== "watch" || watching?.name !== live.seats[0]) return "";
+  return watching.speedCap === null ? " · no speed cap" : ` · trained with speed cap ${watching.speedCap} m/s`;
+}
+
 /** The track view of `root`, reading `run` and the settings store; returns { draw(now) }. */
 export function trackView(root, run, settings) {
   const canvas = root.querySelector(".er-track");
@@ -136,7 +142,7 @@ export function trackView(root, run, settings) {
     badge.dataset.kind = live.mode === "train" ? (training ? "live" : "paused") : pretrained ? "pretrained" : "";
     badge.textContent = live.mode === "train"
       ? `${training ? "training live" : "training paused"} · episode ${live.episode} · stage ${live.stage}`
-      : live.seats.length > 1 ? `race · ${live.seats.length} cars` : live.seats[0];
+      : live.seats.length > 1 ? `race · ${live.seats.length} cars` : live.seats[0] + trainedCap(live, state.watching);
     legend.hidden = !cars.some((c) => c.members.length);
     sceneFigure.hidden = !(live.scene);
     const tiles = scene.geometry.tileCount;

@@ -312,6 +312,11 @@ const handlers = {
     training = false;
     const maxSteps = kind === "drive" ? DRIVE_MAX_STEPS : WATCH_MAX_STEPS;
     startRace({ cars, seed, grassEnds, maxSteps });
+    if (kind === "watch") {
+      const [car] = cars;
+      const cap = car.kind === "trainer" ? trainer.speedCap() : JSON.parse(agentInfo(car.json)).speed_cap;
+      post({ type: EVENT.WATCHING, name: car.name, speedCap: Number.isFinite(cap) ? cap : null });
+    }
     mode = kind;
     armed = kind !== "drive";
     raceScene = Boolean(scene);
