@@ -22,7 +22,7 @@ try {
   await page.goto(`${server.url}#trainSeed=${trainSeed}${extra ? `&${extra}` : ""}`);
   await page.waitForSelector(".er-root[data-ready=track]", { timeout: 30_000 });
   const method = await page.inputValue("select[data-key=method]");
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   const start = Date.now();
   const rates = [];
   while (Date.now() - start < minutes * 60_000) {
@@ -31,9 +31,9 @@ try {
     if (Number.isFinite(rate) && rate > 0) rates.push(rate);
   }
   // Training may have run all its episodes already; otherwise pause it now.
-  if (await page.isEnabled("[data-action=pause]")) await page.click("[data-action=pause]");
+  if (await page.getAttribute("[data-action=play]", "aria-pressed") === "true") await page.click("[data-action=play]");
   const trainedS = (Date.now() - start) / 1000;
-  await page.waitForSelector("[data-action=train]:not([disabled])");
+  await page.waitForSelector("[data-action=play][aria-pressed=false]");
   const trained = await page.$eval("[data-out=rate]", (el) => ({ steps: Number(el.dataset.steps), updates: Number(el.dataset.updates) }));
   const episodes = await page.$eval("[data-out=episodes]", (el) => Number(el.dataset.episodes));
   const agent = await page.inputValue("select[data-key=agent]");

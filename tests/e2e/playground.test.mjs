@@ -28,7 +28,7 @@ function redPixels(page, selector) {
 test("Train advances the episode counter and the charts within 10 s", async () => {
   const page = await open("#method=sensor&seed=3");
   assert.equal(await redPixels(page, ".er-curves"), 0);
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   await page.waitForFunction(() =>
     Number(document.querySelector("[data-out=episodes]").dataset.episodes) >= 3, null, { timeout: 10_000 });
   assert.ok(await redPixels(page, ".er-curves") > 20, "the moving average is drawn");
@@ -44,12 +44,12 @@ test("the badge tells training from the pretrained agent: at once after Train, p
   // The page opens watching the pretrained laps agent.
   const page = await open("#seed=0&sim=realtime");
   await page.waitForSelector(".er-badge[data-kind=pretrained]");
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   // No frame of the pretrained car may stay under the training badge (it did for ~2.5 s).
   await page.waitForSelector(".er-badge[data-kind=live]", { timeout: 500 });
   assert.match(await page.textContent(".er-badge"), /^training live/);
   await page.waitForSelector(".er-badge[data-kind=live]:has-text('stage')", { timeout: 10_000 });
-  await page.click("[data-action=pause]");
+  await page.click("[data-action=play]");
   await page.waitForSelector(".er-badge[data-kind=paused]", { timeout: 5_000 });
   assert.match(await page.textContent(".er-badge"), /^training paused · episode \d+ · stage 1$/);
   await page.click("[data-action=reset]");
@@ -58,7 +58,7 @@ test("the badge tells training from the pretrained agent: at once after Train, p
   assert.equal(await page.textContent("[data-out=rate]"), "");
   assert.equal(await page.textContent("[data-out=telemetry]"), "");
   // Watching while training pauses training, and the page says so.
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   await page.waitForSelector(".er-badge[data-kind=live]");
   await page.click("[data-action=watch]");
   await page.waitForSelector("[data-out=episodes]:has-text('training paused while you watch')", { timeout: 5_000 });
@@ -84,7 +84,8 @@ test("Step one episode trains one episode and pauses; Save downloads the agent, 
 test("the page opens on the laps recipe, with no cap and no cap warning", async () => {
   const page = await open("#seed=2");
   assert.equal(await page.inputValue("select[data-key=method]"), "laps");
-  assert.equal(await page.inputValue("input[data-key=speedCap]"), "0");
+  assert.equal(await page.isChecked("[data-switch=speedCap]"), false);
+  assert.equal(await page.isDisabled("input[data-key=speedCap]"), true);
   assert.equal(await page.$eval("[data-out=cap-warning]", (el) => el.hidden), true);
   assert.equal(await page.$eval("[data-reward=paper]", (el) => el.hidden), true);
   assert.match(await page.textContent("[data-out=progress]"),
@@ -95,11 +96,11 @@ test("the page opens on the laps recipe, with no cap and no cap warning", async 
 
 test("moving the speed cap changes the cap the worker reports", async () => {
   const page = await open("#method=bootstrap&sim=realtime");
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   await page.waitForSelector("[data-out=cap][data-cap='60']", { timeout: 10_000 });
   await page.$eval("input[data-key=speedCap]", (el) => {
     el.value = "35";
-    el.dispatchEvent(new Event("input", { bubbles: true }));
+    el.dispatchEvent(new Event("change", { bubbles: true }));
   });
   await page.waitForSelector("[data-out=cap][data-cap='35']", { timeout: 5_000 });
   assert.match(new URL(page.url()).hash, /speedCap=35/);
@@ -129,12 +130,12 @@ test("the page opens watching the pretrained laps agent drive a full lap", async
 
 test("the cap status follows a change while the view is frozen (maximum speed, few episodes drawn)", async () => {
   const page = await open("#method=bootstrap&sim=max&drawEvery=1000");
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   await page.waitForSelector("[data-out=cap][data-cap='60']", { timeout: 10_000 });
   await page.waitForTimeout(500);
   await page.$eval("input[data-key=speedCap]", (el) => {
     el.value = "35";
-    el.dispatchEvent(new Event("input", { bubbles: true }));
+    el.dispatchEvent(new Event("change", { bubbles: true }));
   });
   await page.waitForSelector("[data-out=cap][data-cap='35']", { timeout: 5_000 });
   await page.waitForTimeout(1_000);
@@ -244,7 +245,7 @@ test("while training at maximum speed the page still draws 30 frames per second 
   // The same page before training: on a shared host whose CPU is being taken away (steal), even
   // an idle page draws fewer frames, and training must not be blamed for that.
   const idle = await measureFps();
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   await page.waitForSelector(".er-badge[data-kind=live]", { timeout: 10_000 });
   const fps = await measureFps();
   console.log(`frames per second: ${idle.toFixed(1)} idle, ${fps.toFixed(1)} while training the ensemble at maximum speed`);
@@ -341,7 +342,8 @@ test("an uploaded file that is not an agent shows a message and changes nothing"
   await page.close();
 });
 
-// Pause and Stop are disabled while nothing runs, so Tab rightly skips them.
+// Stop and Save cannot act while nothing runs, but stay focusable (aria-disabled); the cap's slider
+// is disabled while its switch is off (the laps recipe has no cap), so Tab reaches the switch.
 test("every control can be reached with the keyboard", async () => {
   const page = await open("#seed=4");
   const reached = new Set();
@@ -349,11 +351,11 @@ test("every control can be reached with the keyboard", async () => {
     await page.keyboard.press("Tab");
     const key = await page.evaluate(() => {
       const el = document.activeElement;
-      return el?.dataset.action ?? el?.dataset.key ?? el?.id ?? "";
+      return el?.dataset.action ?? el?.dataset.key ?? (el?.dataset.switch && `${el.dataset.switch} switch`) ?? el?.id ?? "";
     });
     reached.add(key);
   }
-  for (const control of ["method", "train", "step", "reset", "speedCap", "sim", "progressLap", "progressCrash",
+  for (const control of ["method", "play", "step", "reset", "speedCap switch", "sim", "progressLap", "progressCrash",
     "agent", "seed", "camera", "watch", "race", "drive", "upload", "evaluate"]) {
     assert.ok(reached.has(control), `Tab never reaches ${control}: ${[...reached].join(", ")}`);
   }

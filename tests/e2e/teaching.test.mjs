@@ -19,8 +19,8 @@ const box = (page, selector) => page.$eval(selector, (el) => {
 
 test("at 1366 × 768 the track, the primary actions and the speed cap are on screen together", async () => {
   const page = await open("#seed=0", { width: 1366, height: 768 });
-  for (const selector of [".er-track", "[data-action=train]", "[data-action=pause]", "[data-action=watch]",
-    "[data-action=race]", "[data-action=drive]", "[data-action=evaluate]", "input[data-key=speedCap]",
+  for (const selector of [".er-track", "[data-action=play]", "[data-action=watch]",
+    "[data-action=race]", "[data-action=drive]", "[data-action=evaluate]", "[data-switch=speedCap]",
     "select[data-key=agent]"]) {
     const b = await box(page, selector);
     assert.ok(b.top >= 0 && b.bottom <= 768 && b.left >= 0 && b.right <= 1366, `${selector} at ${JSON.stringify(b)}`);
@@ -45,7 +45,7 @@ test("at phone width buttons, selects and checkbox rows are at least 44 px tall"
       .filter((e) => e.h < 44));
   assert.deepEqual(small, []);
   // The primary actions come right after the track, before the settings.
-  const train = await box(page, "[data-action=train]");
+  const train = await box(page, "[data-action=play]");
   const method = await box(page, "select[data-key=method]");
   assert.ok(train.bottom < method.top, "Train above the method menu");
   await screenshot(page, "phone-390x844");
@@ -115,7 +115,7 @@ test("Restore defaults puts every setting back and clears the link", async () =>
   assert.equal(await page.inputValue("select[data-key=method]"), "sensor");
   await page.click("[data-action=defaults]");
   assert.equal(await page.inputValue("select[data-key=method]"), "laps");
-  assert.equal(await page.inputValue("input[data-key=speedCap]"), "0");
+  assert.equal(await page.isChecked("[data-switch=speedCap]"), false);
   assert.equal(await page.evaluate(() => location.hash), "#seed=0");
   assert.equal(await page.evaluate(() => localStorage.getItem("ensemble-racer:settings")), "#seed=0");
   assert.deepEqual(ctx.browser.errors, []);
@@ -135,18 +135,18 @@ test("the seed field follows Watch to the next track", async () => {
 
 test("a finished run offers and trains N more episodes, with the time left shown while it trains", async () => {
   const page = await open("#method=sensor&seed=3&episodes=2&moreEpisodes=1");
-  await page.click("[data-action=train]");
-  await page.waitForSelector("[data-action=train]:has-text('Train 1 more episode')", { timeout: 15_000 });
+  await page.click("[data-action=play]");
+  await page.waitForSelector("[data-action=play]:has-text('Train 1 more episode')", { timeout: 15_000 });
   assert.match(await page.textContent("[data-out=episodes]"), /^2 \/ 2 episodes trained.*finished$/);
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   await page.waitForSelector("[data-out=episodes][data-episodes='3']", { timeout: 15_000 });
-  await page.waitForSelector("[data-action=train]:has-text('Train 1 more episode')", { timeout: 15_000 });
+  await page.waitForSelector("[data-action=play]:has-text('Train 1 more episode')", { timeout: 15_000 });
   assert.match(await page.textContent("[data-out=episodes]"), /^3 \/ 3 episodes trained/);
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 
   const long = await open("#method=sensor&seed=3&episodes=5000");
-  await long.click("[data-action=train]");
+  await long.click("[data-action=play]");
   await long.waitForSelector("[data-out=eta]:has-text('left at')", { timeout: 10_000 });
   assert.match(await long.textContent("[data-out=eta]"), /^about \d+ (s|min|h \d+ min) left at [\d.]+ episodes\/s$/);
   await long.close();
@@ -154,7 +154,7 @@ test("a finished run offers and trains N more episodes, with the time left shown
 
 test("Reset keeps the run's curves as a labelled ghost that can be hidden, also after a reload", async () => {
   const page = await open("#method=sensor&seed=3");
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   await page.waitForFunction(() => Number(document.querySelector("[data-out=episodes]").dataset.episodes) >= 6,
     null, { timeout: 15_000 });
   await page.click("[data-action=reset]");
@@ -208,7 +208,7 @@ test("chart marks come from the logs (stage switch, cap change) and ghost summar
 
 test("at maximum speed, between drawn episodes, the latest finished episode is replayed with its path", async () => {
   const page = await open("#method=sensor&seed=3&drawEvery=1000");
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   // Only episode 1 is drawn live; from then on the view replays finished episodes.
   await page.waitForSelector(".er-badge[data-kind=live][data-replay]", { timeout: 15_000 });
   const badge = await page.textContent(".er-badge");
@@ -229,7 +229,7 @@ test("at maximum speed, between drawn episodes, the latest finished episode is r
   const pose = () => page.$eval(".er-badge", (b) => b.dataset.replay);
   assert.ok(await pose());
   await screenshot(page, "replay");
-  await page.click("[data-action=pause]");
+  await page.click("[data-action=play]");
   await page.waitForSelector(".er-badge:not([data-replay])", { timeout: 5_000 });
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();

@@ -63,14 +63,14 @@ async function trainsAnEpisodeIn(dir, label) {
   const page = await browser.newPage();
   try {
     await page.goto(server.url);
-    await page.waitForSelector("[data-action=train]:not([disabled])", { timeout: 30_000 });
+    await page.waitForSelector("[data-action=play]", { timeout: 30_000 });
     // The playground's stylesheet reached the page, however the example brought it in.
     const styled = await page.evaluate(() => [...document.styleSheets]
       .some((sheet) => [...sheet.cssRules].some((rule) => rule.selectorText?.startsWith(".er-root"))));
     assert.ok(styled, `${label}: no rule of style.css on the page`);
     await page.waitForFunction(() => window.racer?.store, null, { timeout: 30_000 });
     await page.evaluate(() => window.racer.store.set({ sim: "max", episodes: 2 }));
-    await page.click("[data-action=train]");
+    await page.click("[data-action=play]");
     await page.waitForFunction(() =>
       Number(document.querySelector("[data-out=episodes]")?.dataset.episodes) >= 1, null, { timeout: 60_000 });
     // The pretrained laps agent came from the agents folder the example set up.
