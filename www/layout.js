@@ -53,10 +53,10 @@ export function layout() {
         </figure>
         <p class="er-legend" hidden>arrows: each member's proposed action · white: the executed mean · dashed: braking</p>
       </div>
-      <div class="er-actions" data-slot="actions" aria-label="Main actions"></div>
+      <div class="er-actions" data-slot="actions" role="group" aria-label="Main actions"></div>
       <div class="er-touch-slot" data-slot="touch" hidden></div>
-      <div class="er-cars" data-out="car-legend" aria-label="Which car is which"></div>
-      <div data-out="members" aria-label="Each ensemble member's proposed action"></div>
+      <div class="er-cars" data-out="car-legend" role="group" aria-label="Which car is which"></div>
+      <div data-out="members" role="group" aria-label="Each ensemble member's proposed action"></div>
       <div class="er-status" data-slot="status"></div>
       <p class="er-key muted">Blue tiles: visited by a car · black edge: outside the playfield (a car there ends
         its episode) · ${term("tick", "ticks")}: 1/50 s</p>
