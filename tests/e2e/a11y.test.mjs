@@ -194,6 +194,7 @@ test("the training speed cap: the switch turns it off in the worker, a drag send
   assert.deepEqual(await sent(), [null, 60, value], "one change for the whole drag");
   assert.equal(await page.textContent(".er-cap .readout"), `${value} m/s`);
   assert.match(new URL(page.url()).hash, new RegExp(`speedCap=${value}`));
+  await screenshot(page, "a11y-speed-cap");
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
