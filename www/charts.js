@@ -15,11 +15,13 @@ const MOVING_AVERAGE = 20;
 
 /** The learning-curve panels: which EpisodeLog field each plots. */
 export const CURVES = [
-  { key: "stage_reward", title: "Stage reward" },
   { key: "gym_score", title: "Gym score" },
+  // A lap is every tile visited (the library's own test), so its mean is the share of laps.
+  { key: "laps", title: "Laps finished, %", value: (l) => (l.tiles_fraction >= 1 ? 100 : 0) },
   { key: "tiles", title: "Tiles visited, %", value: (l) => 100 * l.tiles_fraction },
   { key: "length", title: "Length, ticks" },
   { key: "mean_speed", title: "Mean speed, m/s" },
+  { key: "stage_reward", title: "Stage reward" },
 ];
 const GHOST_COLOURS = ["#7b8794", "#b08968", "#8e7cc3", "#6aa84f", "#e69138", "#45818e"];
 const MARK = "rgba(29, 35, 42, 0.55)";
@@ -43,6 +45,7 @@ export function markLabels(marks, px, gap = MARK_GAP_PX) {
     px, label: marks.length === 1 ? marks[0].label : `${marks[marks.length - 1].label} and ${marks.length - 1} more`,
   }));
 }
+const PANEL_MIN_PX = 180;
 
 /** Trailing mean over the last `n` values. */
 export function movingAverage(values, n = MOVING_AVERAGE) {
@@ -196,8 +199,9 @@ function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, emp
 function grid(canvas, count) {
   const { ctx, w, h } = context(canvas);
   ctx.clearRect(0, 0, w, h);
-  const cols = w > 560 ? count : 2;
-  const rows = Math.ceil(count / cols);
+  // As many panels of at least PANEL_MIN_PX across as fit, in rows as even as they can be.
+  const rows = Math.ceil(count / Math.max(1, Math.floor(w / PANEL_MIN_PX)));
+  const cols = Math.ceil(count / rows);
   const boxes = Array.from({ length: count }, (_, i) => ({
     x: (i % cols) * (w / cols), y: Math.floor(i / cols) * (h / rows), w: w / cols, h: h / rows,
   }));
