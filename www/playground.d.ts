@@ -42,7 +42,7 @@ export interface MountOptions {
   hash?: boolean;
   /** Keep the run (agent, curves, episode count) in IndexedDB, restored on reload, and the settings in `localStorage` (default true). */
   storage?: boolean;
-  /** Watch the best pretrained agent of the manifest at once (default true). */
+  /** Watch the best pretrained agent of the manifest at once (default true; never when the reader prefers reduced motion). */
   autoplay?: boolean;
   /**
    * `"full"`: the whole playground (default). `"watch"`: watch-only — the track, the agent menu,
