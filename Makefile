@@ -149,7 +149,7 @@ bench-browser: wasm setup-npm setup-chromium
 # The playground's defaults as a person meets them: Train for 5 minutes in Chromium, then
 # Evaluate the agent trained here on 100 tracks; one JSON line (laps completed, gym score, rates).
 bench-laps: wasm setup-npm setup-chromium
-	node tests/bench/laps.mjs 5
+	node tests/bench/laps.mjs 5 0 "" docs/runs/page-laps-5min.json
 
 # ---------------------------------------------------------------------------------------------
 # Python: the Gymnasium binding (python/), built by maturin into a virtual environment.

@@ -3,13 +3,17 @@
 // for `minutes` of wall time, pauses, presses Evaluate on the agent trained here (100 tracks,
 // 0–99, as gym evaluates) and prints one JSON line: laps completed, gym score, what was trained
 // (episodes, env steps, updates) and the worker's update rate against the in-page `benchLearn`
-// rate of the same learner (the laps TD3) measured in the same run.
-// Usage: node tests/bench/laps.mjs [minutes] [training seed] [more hash settings, e.g. drawEvery=1]
+// rate of the same learner (the laps TD3) measured in the same run, and the machine it ran on.
+// With an output file, the line is written there too (`make bench-laps` keeps it in docs/runs/).
+// Usage: node tests/bench/laps.mjs [minutes] [training seed] [more hash settings, e.g. drawEvery=1] [output file]
+import { writeFileSync } from "node:fs";
+import { cpus } from "node:os";
 import { inFacadePage, startBrowser, startServer } from "../e2e/harness.mjs";
 
 const minutes = Number(process.argv[2] ?? 5);
 const trainSeed = process.argv[3] ?? "0";
 const extra = process.argv[4] ?? "";
+const output = process.argv[5];
 if (!(minutes > 0) || !/^\d+$/.test(trainSeed)) {
   console.error("usage: node tests/bench/laps.mjs [minutes > 0] [training seed ≥ 0] [key=value&…]");
   process.exit(2);
@@ -40,6 +44,7 @@ try {
   await page.click("[data-action=evaluate]");
   await page.waitForSelector("[data-out=report][data-laps]", { timeout: 600_000 });
   const report = await page.$eval("[data-out=report]", (el) => ({ ...el.dataset, line: el.textContent }));
+  const chromium = await page.evaluate(() => /Chrome\/([\d.]+)/.exec(navigator.userAgent)?.[1] ?? "?");
   await page.close();
 
   // The same learner's rate in a page's main thread, without the trainer loop around it.
@@ -47,13 +52,16 @@ try {
   // The worker's rate over the run, skipping the first sample (warm-up steps make no updates).
   const steady = rates.slice(1).sort((a, b) => a - b);
   const workerRate = steady.length ? steady[Math.floor(steady.length / 2)] : NaN;
-  console.log(JSON.stringify({
+  const line = JSON.stringify({
     method, agent, train_seed: Number(trainSeed), settings: extra || "defaults", minutes_trained: +(trainedS / 60).toFixed(2),
     episodes, env_steps: trained.steps, updates: trained.updates,
     laps_completed: Number(report.laps), gym_score: Number(report.gymScore), avg_length: Number(report.avgLength),
     worker_updates_per_s: Math.round(workerRate), bench_laps_td3_updates_per_s: bench.laps_td3_updates_per_s,
     worker_over_bench: +(workerRate / bench.laps_td3_updates_per_s).toFixed(3),
-  }));
+    machine: { cpu: cpus()[0]?.model ?? "?", cores: cpus().length, browser: `Chromium ${chromium}`, node: process.version },
+  });
+  console.log(line);
+  if (output) writeFileSync(output, `${line}\n`);
   if (browser.errors.length) throw new Error(browser.errors.join("\n"));
 } finally {
   await browser.close();
