@@ -88,7 +88,7 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
       el("details", {}, el("summary", { text: "Method options" }),
         choiceField(settings, "backbone"), choiceField(settings, "weights"), choiceField(settings, "features"),
         field("members"), field("episodes"), field("trainSeed"))),
-    section("Training", training, note, el("div", { class: "er-cap" }, optionalSlider(settings, "speedCap"), capWarning),
+    section("Training", el("div", { class: "er-cap" }, optionalSlider(settings, "speedCap"), capWarning), training, note,
       field("moreEpisodes", { compact: true }),
       choiceField(settings, "sim"), field("drawEvery")),
     section("Watch, race, drive", agentInfo,

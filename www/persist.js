@@ -18,6 +18,8 @@ const KEEP_RUNS = 4;
 /** Training saves at least this often (and on every Pause). */
 const SAVE_EVERY_MS = 30_000;
 const UNKEPT = "training goes on, but a reload will lose it";
+/** How long the page waits for the database to open (another tab can hold it up) before going on without it. */
+const OPEN_TIMEOUT_MS = 3_000;
 
 /** A saved run: { format, method, savedAt (ms since 1970), agent (agent-file JSON), logs, settingMarks }. */
 function record(method, agent, { logs, settingMarks }) {
@@ -44,12 +46,30 @@ function settled(req) {
   });
 }
 
-/** The database, its one store created on first use. */
+/** The database, its one store created on first use; rejects when it does not open in OPEN_TIMEOUT_MS. */
 function openDb() {
   if (typeof indexedDB === "undefined") return Promise.reject(new Error("no IndexedDB"));
   const req = indexedDB.open(DB_NAME, DB_VERSION);
   req.onupgradeneeded = () => req.result.createObjectStore(STORE);
-  return settled(req);
+  let timer;
+  const late = new Promise((_, reject) => {
+    timer = setTimeout(() => {
+      // Should it open after all, it is not used: close it.
+      req.addEventListener("success", () => req.result.close());
+      reject(new Error(`it did not open in ${OPEN_TIMEOUT_MS / 1000} s`));
+    }, OPEN_TIMEOUT_MS);
+  });
+  return Promise.race([settled(req), late]).finally(() => clearTimeout(timer));
+}
+
+/** Deletes every run saved in this browser, live tabs' too (a clean start: the browser tests use it). */
+export async function forgetSavedRuns() {
+  const db = await openDb();
+  try {
+    await inStore(db, "readwrite", (s) => s.clear());
+  } finally {
+    db.close();
+  }
 }
 
 /** Runs `body(store)` in a transaction; resolves when it is committed (a full disk rejects). */

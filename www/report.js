@@ -9,7 +9,9 @@ import { METHODS } from "./state.js";
 
 const tracksOf = ({ seedStart, episodes }) => `${seedStart}–${seedStart + episodes - 1}`;
 const NONE = "—";
-const HEADINGS = ["#", "agent", "method", "rule", "tracks", "length (ticks)", "speed (m/s)", "gym score", "laps",
+/** A row's grass rule in a word; the caption and the cell's title say it in full (layout.js's grassRule). */
+const shortRule = (grassEnds) => (grassEnds ? "paper's" : "gym's");
+const HEADINGS = ["#", "agent", "method", "grass rule", "tracks", "length (ticks)", "speed (m/s)", "gym score", "laps",
   "f1 sum (the paper's reward)", "remove"];
 
 /** The f1 sum of a report, if the method is paid f1 (its preset's stage-1 reward); else null. */
@@ -37,7 +39,8 @@ export function evaluationView(root, run) {
     "The paper's rows are its own numbers on its own tracks: it reports no gym score or laps, and its speeds " +
     "are as it prints them. f1 is shown only for the methods paid f1 (the laps recipe is paid for progress)." });
   const slot = root.querySelector("[data-slot=eval]");
-  slot.append(bar, el("output", { "data-out": "eval-eta" }), latest, el("div", { class: "er-table5-box" }, table, note));
+  slot.append(bar, el("output", { "data-out": "eval-eta" }), latest, el("div", { class: "er-table5-box", tabindex: "0", role: "region",
+    "aria-label": "Table V on this page (scrolls sideways)" }, table, note));
   const summary = root.querySelector("[data-out=eval-summary]");
 
   // Fig. 4: the canvas the layout placed, in a figure with its caption and the two agent menus.
@@ -90,8 +93,8 @@ export function evaluationView(root, run) {
     const rules = [...new Set(evaluations.map((e) => grassRule(e.grassEnds)))];
     const tracks = [...new Set(evaluations.map(tracksOf))];
     caption.textContent = "Table V on this page: one row per Evaluate" +
-      (evaluations.length ? ` (tracks ${list(tracks)}; ${list(rules)})` : " (none yet: press Evaluate)") +
-      `, and the paper's rows (its own tracks; ${grassRule(true)}).`;
+      (evaluations.length ? `, on tracks ${list(tracks)}; ${list(rules)}.` : " (none yet: press Evaluate).") +
+      ` Then the paper's rows, on its own tracks; ${grassRule(true)}.`;
     const rows = evaluations.map((e) => {
       const r = e.report;
       const f1 = f1Of(e, presets);
@@ -101,19 +104,21 @@ export function evaluationView(root, run) {
       const remove = el("button", { type: "button", "data-remove": String(e.id), text: "Remove",
         "aria-label": `Remove row ${e.id} (${e.name})` });
       remove.addEventListener("click", () => removeRow(e.id));
-      const cells = [String(e.id), e.name, METHODS[e.method]?.label ?? e.method ?? "?", grassRule(e.grassEnds), tracksOf(e),
+      const cells = [String(e.id), e.name, METHODS[e.method]?.label ?? e.method ?? "?", shortRule(e.grassEnds), tracksOf(e),
         r.avg_length.toFixed(1), r.avg_speed.toFixed(1), r.avg_gym_score.toFixed(1),
         `${(100 * r.laps_completed).toFixed(0)} %`, f1 === null ? NONE : f1.toFixed(0)];
       for (const c of cells) tr.append(el("td", { text: c }));
       tr.append(el("td", {}, remove));
+      tr.children[3].title = grassRule(e.grassEnds);
       if (f1 === null) tr.children[9].title = "This method is not paid f1: its f1 sum would say nothing about it.";
       return tr;
     });
     for (const p of library.paperRows ?? []) {
       const tr = el("tr", { "data-row": "paper", "data-key": p.key, "data-method": p.method,
         "data-reward": String(p.reward), "data-length": String(p.length), "data-speed": String(p.speed), class: "er-paper-row" });
-      for (const c of ["", "the paper", p.label, grassRule(true), "the paper's", String(p.length), String(p.speed), NONE, NONE,
+      for (const c of ["", "the paper", p.label, shortRule(true), "the paper's", String(p.length), String(p.speed), NONE, NONE,
         String(p.reward), ""]) tr.append(el("td", { text: c }));
+      tr.children[3].title = grassRule(true);
       rows.push(tr);
     }
     body.replaceChildren(...rows);

@@ -145,7 +145,9 @@ export function trackView(root, run, settings) {
     const who = live.seats?.length > 1 ? `race · ${live.seats.length} cars` : live.seats?.[0];
     badge.textContent = live.mode === "train"
       ? `${training ? "training live" : "training paused"} · episode ${live.episode} · stage ${live.stage}`
-      : over ? `${who} · ${live.termination === "Running" ? "stopped" : "ended"}` : who + trainedCap(live, state.watching);
+      : over ? `${who} · ${live.termination === "Running" ? "stopped" : "ended"}` : who +
+        // Watch-only has no speed cap to set: naming one there would point at nothing.
+        (root.classList.contains("er-watch-only") ? "" : trainedCap(live, state.watching));
     if (over) badge.dataset.kind = "paused";
     legend.hidden = !cars.some((c) => c.members.length);
     sceneFigure.hidden = !(live.scene);

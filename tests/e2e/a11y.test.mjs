@@ -8,7 +8,7 @@ import assert from "node:assert/strict";
 import { test } from "node:test";
 import { AxeBuilder } from "@axe-core/playwright";
 import { MARK_GAP_PX, TEXT_COLOURS, markLabels } from "../../www/charts.js";
-import { openPlayground, screenshot, useServerAndBrowser } from "./harness.mjs";
+import { forgetSavedRuns, openPlayground, screenshot, useServerAndBrowser } from "./harness.mjs";
 
 const ctx = useServerAndBrowser();
 
@@ -17,6 +17,8 @@ const SERIOUS = ["serious", "critical"];
 
 /** A playground page that `prepare(page)` has set up before it loads (media, init scripts). */
 async function openPrepared(hash, prepare) {
+  // An empty run store: a run an earlier test kept would be restored instead of the autoplay.
+  await forgetSavedRuns(ctx);
   const page = await ctx.browser.newPage();
   await prepare(page);
   await page.goto(`${ctx.server.url}${hash}`);
@@ -178,6 +180,7 @@ test("the training speed cap: the switch turns it off in the worker, a drag send
 
   // Drag the slider from 60 % of its width to 20 %, in many small moves.
   const slider = await page.$("input[data-key=speedCap]");
+  await slider.scrollIntoViewIfNeeded();
   const b = await slider.boundingBox();
   const y = b.y + b.height / 2;
   await page.mouse.move(b.x + 0.6 * b.width, y);

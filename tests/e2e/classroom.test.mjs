@@ -23,11 +23,11 @@ const optionText = (page, value) => page.$eval(`select[data-key=agent] option[va
 for (const viewport of [{ width: 1366, height: 768 }, { width: 1920, height: 1080 }]) {
   test(`after Train at ${viewport.width} × ${viewport.height} the track, play control, status and curves share the screen`, async () => {
     const page = await open("#method=sensor&seed=3", viewport);
-    await page.click("[data-action=train]");
+    await page.click("[data-action=play]");
     await page.waitForFunction(() => Number(document.querySelector("[data-out=episodes]").dataset.episodes) >= 3,
       null, { timeout: 15_000 });
     await page.evaluate(() => window.scrollTo(0, 0));
-    for (const selector of [".er-track", "[data-action=train]", "[data-out=episodes]", ".er-curves"]) {
+    for (const selector of [".er-track", "[data-action=play]", "[data-out=episodes]", ".er-curves"]) {
       const b = await box(page, selector);
       assert.ok(b.top >= 0 && b.bottom <= viewport.height && b.left >= 0 && b.right <= viewport.width,
         `${selector} at ${JSON.stringify(b)}`);
@@ -44,7 +44,7 @@ for (const viewport of [{ width: 1366, height: 768 }, { width: 1920, height: 108
 test("on a phone the track comes first, then the actions, the status, the curves and the settings", async () => {
   const page = await open("#method=sensor&seed=3", { width: 390, height: 844 });
   const tops = [];
-  for (const selector of [".er-track", "[data-action=train]", "[data-out=episodes]", ".er-curves", ".er-panel"]) {
+  for (const selector of [".er-track", "[data-action=play]", "[data-out=episodes]", ".er-curves", ".er-panel"]) {
     tops.push([selector, (await box(page, selector)).top]);
   }
   for (let i = 1; i < tops.length; i++) assert.ok(tops[i][1] > tops[i - 1][1], JSON.stringify(tops));
@@ -142,7 +142,7 @@ test("the view tells the truth after Stop, Reset and Drive", async () => {
   await page.waitForFunction(() => document.querySelector(".er-badge").textContent === "you · stopped");
   assert.doesNotMatch(await page.textContent("[data-out=telemetry]"), /arrows or WASD/);
   // Train, then Reset: the track on screen is the seed field's again, not the last training track.
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   await page.waitForFunction(() => document.querySelector(".er-track").dataset.seed === "", null, { timeout: 10_000 });
   await page.click("[data-action=reset]");
   await page.waitForFunction(() => document.querySelector(".er-track").dataset.seed === "4", null, { timeout: 5_000 });

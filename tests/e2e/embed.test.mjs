@@ -56,7 +56,7 @@ test("embed.html at 600 × 400 is watch-only, fits without scrolling and Watch d
     const b = await box(page, selector);
     assert.ok(b.top >= 0 && b.bottom <= 400 && b.left >= 0 && b.right <= 600, `${selector} inside the window: ${JSON.stringify(b)}`);
   }
-  for (const selector of [".er-panel", "[data-action=train]", "[data-action=pause]", "[data-action=evaluate]",
+  for (const selector of [".er-panel", "[data-action=play]", "[data-action=reset]", "[data-action=evaluate]",
     "[data-action=drive]", ".er-curves", ".er-eval", "input[data-key=speedCap]", "[data-out=episodes]"]) {
     assert.equal(await page.isVisible(selector), false, `${selector} hidden`);
   }
@@ -126,7 +126,7 @@ test("controls: \"full\" mounts the whole playground, the hash's controls=0 asks
   assert.equal(await mount({ controls: "full" }), "mounted");
   await page.waitForSelector(".er-root[data-ready=track]", { timeout: 20_000 });
   assert.equal(await page.getAttribute(".er-root", "data-controls"), "full");
-  for (const selector of [".er-track", ".er-panel", "[data-action=train]", "[data-action=pause]", "[data-action=watch]",
+  for (const selector of [".er-track", ".er-panel", "[data-action=play]", "[data-action=reset]", "[data-action=watch]",
     "[data-action=race]", "[data-action=drive]", "[data-action=evaluate]", "input[data-key=speedCap]", ".er-curves"]) {
     assert.equal(await page.isVisible(selector), true, `${selector} shown`);
   }
@@ -136,7 +136,7 @@ test("controls: \"full\" mounts the whole playground, the hash's controls=0 asks
   assert.equal(await mount({ state: "#controls=0" }), "mounted");
   await page.waitForSelector(".er-root[data-ready=track]", { timeout: 20_000 });
   assert.equal(await page.getAttribute(".er-root", "data-controls"), "watch");
-  assert.equal(await page.isVisible("[data-action=train]"), false);
+  assert.equal(await page.isVisible("[data-action=play]"), false);
 
   assert.equal(await mount({ controls: "none" }), 'mountPlayground: controls must be "full" or "watch", got "none"');
   assert.deepEqual(ctx.browser.errors, []);

@@ -48,7 +48,7 @@ const overlayPixels = (page) => page.$eval(".er-insight", (canvas) => {
   return n;
 });
 
-const RULES = { true: ["grass-ends", "grass ends a run (the paper's rule)"], false: ["gym", "grass does not end a run (gym's rule)"] };
+const RULES = { true: ["grass-ends", "paper's"], false: ["gym", "gym's"] };
 
 test("two Evaluates give two rows beside the paper's; a row can be removed; Fig. 4 is captioned and overlays a second agent", async () => {
   const page = await open("#seed=6&sim=realtime", { width: 1366, height: 768 });

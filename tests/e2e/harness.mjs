@@ -151,8 +151,17 @@ export function useServerAndBrowser() {
   return ctx;
 }
 
-/** Opens the playground at `hash` (at `viewport` if given) in `ctx`'s browser; resolves once its track is drawn. */
-export async function openPlayground(ctx, hash, viewport) {
+/** Empties the run store of `ctx`'s browser (www/persist.js), so that no page restores a run an earlier test kept. */
+export async function forgetSavedRuns(ctx) {
+  await inFacadePage(ctx.browser, ctx.server, async () => (await import("/persist.js")).forgetSavedRuns());
+}
+
+/**
+ * Opens the playground at `hash` (at `viewport` if given) in `ctx`'s browser; resolves once its
+ * track is drawn. It starts without a saved run unless `keepRuns` (the tests of www/persist.js).
+ */
+export async function openPlayground(ctx, hash, viewport, { keepRuns = false } = {}) {
+  if (!keepRuns) await forgetSavedRuns(ctx);
   const page = await ctx.browser.newPage();
   if (viewport) await page.setViewportSize(viewport);
   await page.goto(`${ctx.server.url}${hash}`);

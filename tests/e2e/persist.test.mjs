@@ -89,12 +89,12 @@ async function reload(page) {
 }
 
 test("a paused run comes back after a reload with its curves and count, and Train goes on from there", async () => {
-  const page = await openPlayground(ctx, "#method=sensor&seed=3", { width: 1366, height: 768 });
+  const page = await openPlayground(ctx, "#method=sensor&seed=3", { width: 1366, height: 768 }, { keepRuns: true });
   assert.equal(await persistLine(page), "", "nothing was restored in a fresh profile");
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   await page.waitForFunction(() =>
     Number(document.querySelector("[data-out=episodes]").dataset.episodes) >= 3, null, { timeout: 15_000 });
-  await page.click("[data-action=pause]");
+  await page.click("[data-action=play]");
   await page.waitForSelector(".er-root[data-running=idle]");
   const before = await episodes(page);
   await runsOnce(page, "sensor", (runs) => runs.length === 1 && runs[0].episodes.length === before);
@@ -109,10 +109,10 @@ test("a paused run comes back after a reload with its curves and count, and Trai
   assert.ok(await redPixels(page) > 20, "the restored curves draw their moving average");
   await screenshot(page, "restored-1366x768");
 
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   await page.waitForFunction((n) =>
     Number(document.querySelector("[data-out=episodes]").dataset.episodes) >= n + 2, before, { timeout: 15_000 });
-  await page.click("[data-action=pause]");
+  await page.click("[data-action=play]");
   await page.waitForSelector(".er-root[data-running=idle]");
   const after = await episodes(page);
   // The worker's own episode numbers go on after the restored ones: a run started from 0 would
@@ -124,19 +124,19 @@ test("a paused run comes back after a reload with its curves and count, and Trai
 });
 
 test("leaving the page while training asks first; after Pause it does not", async () => {
-  const page = await openPlayground(ctx, "#method=bootstrap&seed=3");
+  const page = await openPlayground(ctx, "#method=bootstrap&seed=3", undefined, { keepRuns: true });
   const dialogs = [];
   page.on("dialog", (dialog) => {
     dialogs.push(dialog.type());
     dialog.dismiss();
   });
-  await page.click("[data-action=train]");
+  await page.click("[data-action=play]");
   await page.waitForSelector(".er-root[data-running=train]");
   await page.close({ runBeforeUnload: true });
   await page.waitForTimeout(500);
   assert.deepEqual(dialogs, ["beforeunload"]);
   assert.equal(page.isClosed(), false, "dismissing the question keeps the page");
-  await page.click("[data-action=pause]");
+  await page.click("[data-action=play]");
   await page.waitForSelector(".er-root[data-running=idle]");
   const closed = new Promise((resolve) => page.once("close", resolve));
   await page.close({ runBeforeUnload: true });
@@ -147,7 +147,7 @@ test("leaving the page while training asks first; after Pause it does not", asyn
 
 test("a damaged saved run, or one of another version, is discarded with one line and the page works", async () => {
   const method = "multistage";
-  const page = await openPlayground(ctx, `#method=${method}&seed=3`);
+  const page = await openPlayground(ctx, `#method=${method}&seed=3`, undefined, { keepRuns: true });
   const cases = [
     [(v) => ({ ...v, agent: "{not an agent" }), /^Discarded the run saved in this browser: agent file: not valid JSON: .+\.$/],
     [(v) => ({ ...v, logs: v.logs.slice(1) }),
@@ -203,11 +203,11 @@ test("storage that is full or missing is one line, and training goes on", async 
 test("two tabs keep two runs; a new tab takes the most recent run no live tab holds", async () => {
   const method = "ensemble";
   const hash = `#method=${method}&seed=3`;
-  const a = await openPlayground(ctx, hash);
+  const a = await openPlayground(ctx, hash, undefined, { keepRuns: true });
   await step(a, 1);
   await step(a, 2);
   await runsOnce(a, method, (runs) => runs.length === 1 && runs[0].episodes.length === 2);
-  const b = await openPlayground(ctx, hash);
+  const b = await openPlayground(ctx, hash, undefined, { keepRuns: true });
   assert.equal(await persistLine(b), "", "the first tab's run is held: the second restores nothing");
   assert.equal(await b.textContent("[data-out=episodes]"), "no training yet");
   await step(b, 1);
@@ -217,10 +217,10 @@ test("two tabs keep two runs; a new tab takes the most recent run no live tab ho
   await a.close();
   await b.close();
   // The first tab saved last: its run is the most recent; the next tab gets the other.
-  const c = await openPlayground(ctx, hash);
+  const c = await openPlayground(ctx, hash, undefined, { keepRuns: true });
   await c.waitForSelector("[data-out=persist]:has-text('Restored')", { timeout: 10_000 });
   assert.equal(await episodes(c), 3);
-  const d = await openPlayground(ctx, hash);
+  const d = await openPlayground(ctx, hash, undefined, { keepRuns: true });
   await d.waitForSelector("[data-out=persist]:has-text('Restored')", { timeout: 10_000 });
   assert.equal(await episodes(d), 1);
   assert.equal(runs.length, 2);

@@ -152,7 +152,7 @@ test("a finished run offers and trains N more episodes, with the time left shown
   assert.match(await long.textContent("[data-out=eta]"),
     /^trained for \d+ s · about \d+ (s|min|h \d+ min) left at the current episode length$/);
   // Paused: the time trained stays, the estimate and the rate go.
-  await long.click("[data-action=pause]");
+  await long.click("[data-action=play]");
   await long.waitForFunction(() => !document.querySelector("[data-out=eta]").textContent.includes("left"), null, { timeout: 5_000 });
   assert.match(await long.textContent("[data-out=eta]"), /^trained for \d+ s$/);
   assert.equal(await long.textContent("[data-out=rate]"), "");
