@@ -21,10 +21,11 @@ mod tests;
 
 use glam::DVec2;
 
+use super::car_racing::Env;
 use super::consts::*;
+use super::error::EnvError;
 use super::geom::sign;
 use super::track::Track;
-use super::{Env, EnvError};
 use fill::{Affine, Canvas};
 
 /// What the renderer needs of one car (built by `Env` from its car state).

@@ -5,8 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::error::TrainError;
 use super::preset::{Backbone, EnsembleWeights, Method, PolicyConfig, MAX_ENSEMBLE};
-use super::TrainError;
 use crate::rl::cnn_ddpg::CnnDdpg;
 use crate::rl::ensemble::{Ensemble, EnsembleConfig};
 use crate::rl::noise::OrnsteinUhlenbeck;

@@ -6,10 +6,10 @@ use serde::{Deserialize, Serialize};
 
 use super::agent::{Policy, PolicyWeights};
 use super::episode::EpisodeLog;
+use super::error::TrainError;
 use super::eval::{Driver, EvalReport};
 use super::features::Normalisation;
 use super::preset::{Method, TrainConfig};
-use super::TrainError;
 
 /// What the file says about the run that produced it.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

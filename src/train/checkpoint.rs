@@ -9,9 +9,9 @@
 
 use super::agent_file::AgentFile;
 use super::episode::EpisodeLog;
+use super::error::TrainError;
 use super::eval::{evaluate, EvalConfig};
 use super::trainer::Trainer;
-use super::TrainError;
 use serde::Serialize;
 
 /// Where validation tracks start unless told otherwise: far from the 100 evaluation tracks.

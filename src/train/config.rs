@@ -8,8 +8,8 @@
 
 use serde_json::Value;
 
+use super::error::TrainError;
 use super::preset::{Method, TrainConfig};
-use super::TrainError;
 
 /// The learner's own size bounds (`rl::ddpg`, which every learner's config checks), named here
 /// for the schema and the memory budget.

@@ -8,10 +8,10 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::agent::Policy;
+use super::error::TrainError;
 use super::features::{observe, to_env_action, FeatureSet, Normalisation};
 use super::insight::Insight;
 use super::pixels::PixelObserver;
-use super::TrainError;
 use crate::env::reward::{f1, F1Weights};
 use crate::env::{Action, Env, EnvConfig, Termination};
 

@@ -3,9 +3,10 @@
 //! tests on node and the page in Chromium (`referenceRuns()`) all assert the same values, so a
 //! change in the env, the nets, a learner or the trainer that changes behaviour anywhere shows.
 
+use super::error::TrainError;
 use super::features::FeatureSet;
 use super::preset::{Backbone, EnsembleWeights, Method};
-use super::{EpisodeLog, TrainConfig, TrainError, Trainer};
+use super::{EpisodeLog, TrainConfig, Trainer};
 
 /// FNV-1a over the bit patterns of every episode's stage reward, gym score and length: a
 /// fingerprint of a whole training run.

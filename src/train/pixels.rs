@@ -15,10 +15,10 @@
 
 use super::agent::{Observation, Policy};
 use super::bootstrap::RecentCopies;
+use super::error::TrainError;
 pub use super::preset::PixelConfig;
 use super::preset::{Backbone, Method, TrainConfig};
 use super::senses::{Pace, Senses};
-use super::TrainError;
 use crate::env::consts::{STATE_H, STATE_W};
 use crate::env::raster::crop_scene;
 use crate::env::{Env, EnvError};

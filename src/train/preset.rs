@@ -9,10 +9,10 @@ use serde::{Deserialize, Serialize};
 
 use super::bootstrap::CrashReplay;
 use super::budget::{self, MemoryEstimate};
+use super::error::TrainError;
 use super::features::FeatureSet;
 pub use super::schema::{MAX_ENSEMBLE, MAX_EPISODES};
 use super::stages::{StageConfig, StageReward};
-use super::TrainError;
 use crate::rl::noise::OuConfig;
 use crate::rl::pixel_replay::DEFAULT_PIXEL_REPLAY_CAPACITY;
 use crate::rl::DdpgConfig;

@@ -9,8 +9,8 @@
 
 use serde::Serialize;
 
+use super::error::TrainError;
 use super::eval::Driver;
-use super::TrainError;
 use crate::env::{Action, Env, EnvConfig, EnvError, Termination};
 
 /// Most cars in a race: enough for "baseline vs ensemble vs you", few enough to follow.

@@ -7,9 +7,9 @@
 
 use super::agent::{Observation, Policy};
 use super::bootstrap::RecentCopies;
+use super::error::TrainError;
 use super::features::{observe, FeatureSet, Normalisation};
 use super::preset::TrainConfig;
-use super::TrainError;
 use crate::env::Env;
 use crate::rl::noise::OrnsteinUhlenbeck;
 use crate::rl::{Batch, ReplayBuffer};

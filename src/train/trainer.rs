@@ -8,13 +8,13 @@
 use super::agent::Policy;
 use super::agent_file::{AgentFile, TrainingSummary};
 use super::episode::{train_track_seed, EpisodeLog, EpisodeSums};
+use super::error::TrainError;
 use super::eval::Driver;
 use super::features::{to_env_action, Normalisation};
 use super::pixels::PixelSenses;
 use super::preset::TrainConfig;
 use super::senses::{Senses, SensorSenses};
 use super::stages::StageConfig;
-use super::TrainError;
 use crate::env::track::Track;
 use crate::env::{Env, EnvConfig, Termination};
 use crate::rl::noise::OrnsteinUhlenbeck;
