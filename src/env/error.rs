@@ -3,7 +3,7 @@
 use core::fmt;
 
 use super::consts::MAX_CARS;
-use super::Termination;
+use super::outcome::Termination;
 
 /// Errors from configuring or stepping the env.
 #[derive(Clone, Debug, PartialEq)]

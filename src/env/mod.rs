@@ -14,6 +14,7 @@ pub mod contact;
 pub mod error;
 pub mod geom;
 pub mod multi;
+pub mod outcome;
 pub mod raster;
 pub mod reward;
 pub mod rollout;
@@ -21,6 +22,7 @@ pub mod sensors;
 pub mod track;
 
 pub use self::action::Action;
-pub use self::car_racing::{Env, EnvConfig, Rewards, StepOutcome, Termination};
+pub use self::car_racing::{Env, EnvConfig};
 pub use self::error::EnvError;
+pub use self::outcome::{Rewards, StepOutcome, Termination};
 pub use self::rollout::{rollout_hash, scripted_action, ROLLOUT_HASH_GOLDEN};

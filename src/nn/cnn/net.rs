@@ -1,7 +1,7 @@
 //! The body both CNN nets share: three convolutions, flatten, an optional extra vector
 //! appended, then dense layers, over one flat parameter vector and one gradient vector.
 
-use super::{Arch, CnnLayerWeights, CnnWeights, LayerInfo, FINAL_LAYER_RANGE};
+use super::arch::{Arch, CnnLayerWeights, CnnWeights, LayerInfo, FINAL_LAYER_RANGE};
 use crate::nn::conv::Conv2d;
 use crate::nn::dense::Dense;
 use crate::nn::{check_len, NnError};

@@ -1,5 +1,6 @@
 //! Shapes and parameter counts of Tables I–II, gradient checks, agent-file round trips and bad input.
 
+use super::arch::FINAL_LAYER_RANGE;
 use super::*;
 
 fn frames(batch: usize, rng: &mut Rng) -> Vec<u8> {
