@@ -2,13 +2,7 @@
 // the store and writes the store, and never talks to another control. A number outside its
 // range is refused with a hint beside the field and never reaches the store (nor the worker).
 // Also the keyboard driver (arrows / WASD).
-import { CHOICES, FIELDS, METHODS, checkField } from "./state.js";
-
-const OPTION_LABELS = {
-  ddpg: "DDPG", td3: "TD3", mean: "mean", learned: "learned", paper: "paper (7)",
-  lookahead: "+ lookahead", track: "track (laps)", realtime: "real time", "4x": "4×", max: "maximum",
-  overview: "whole track", chase: "chase",
-};
+import { CHOICES, FIELDS, checkField } from "./state.js";
 
 let uid = 0;
 const id = (name) => `er-${name}-${++uid}`;
@@ -109,13 +103,14 @@ export function optionalSlider(store, key) {
   return wrap;
 }
 
-/** A labelled select bound to `store` key `key`. */
-export function choiceField(store, key, labels = OPTION_LABELS) {
+/** A labelled select bound to `store` key `key`, its options labelled (and titled) as CHOICES says. */
+export function choiceField(store, key) {
   const spec = CHOICES[key];
   const hintText = help(spec.help);
   const select = el("select", { id: id(key), name: key, "data-key": key, "aria-describedby": hintText.id, title: spec.help });
   for (const option of spec.options) {
-    select.append(el("option", { value: option, text: labels[option] ?? METHODS[option]?.label ?? option }));
+    const title = spec.titles?.[option];
+    select.append(el("option", { value: option, text: spec.labels?.[option] ?? option, ...(title ? { title } : {}) }));
   }
   hintText.hidden = true;
   const wrap = el("div", { class: "field" }, el("label", { for: select.id, text: spec.label }), select, hintText);

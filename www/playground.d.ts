@@ -1,17 +1,66 @@
 // Types of the playground (`import { mountPlayground } from "ensemble-racer"`) and of the JSON
 // the wasm facade (`ensemble-racer/facade`) takes and returns as text.
 
-/** The methods a configuration names: the paper's five and the project's laps recipe. */
-export type Method = "sensor" | "bootstrap" | "multistage" | "ensemble" | "cnn" | "laps";
+// The unions of values the library owns are its catalogue's lists (`catalogue()`, in Rust's
+// order); tests/e2e/catalogue.test.mjs fails when one here names a value Rust lacks or misses one.
+
+/** The methods a configuration names (`methods`): the paper's five and the project's laps recipe. */
+export type Method = "cnn" | "sensor" | "bootstrap" | "multistage" | "ensemble" | "laps";
+
+/** The learning algorithm under every method (`backbones`). */
+export type Backbone = "ddpg" | "td3";
+
+/** How the ensemble combines its members' actions (`ensembleWeights`). */
+export type EnsembleWeights = "mean" | "learned";
+
+/** Which sensors feed the nets (`featureSets`). */
+export type FeatureSet = "paper" | "lookahead" | "track";
+
+/** The shaped reward a stage pays (`stageRewards`), as `stages.stage1_reward` names it. */
+export type StageReward = "F1" | "F2" | "Progress";
+
+/** One value of a catalogue list: its name, what a menu shows, and a sentence or three of help. */
+export interface CatalogueEntry<Name extends string> {
+  name: Name;
+  label: string;
+  help: string;
+}
+
+/** What `catalogue()` (in `ensemble-racer/facade`) returns, parsed: every value the page offers and the shared constants. */
+export interface Catalogue {
+  /** In the page's menu order; `unusedSettings`: the page's keys that mean nothing for the method. */
+  methods: (CatalogueEntry<Method> & { unusedSettings: string[] })[];
+  featureSets: CatalogueEntry<FeatureSet>[];
+  backbones: CatalogueEntry<Backbone>[];
+  ensembleWeights: CatalogueEntry<EnsembleWeights>[];
+  /** `weights`: the key of its weights under `stages`; `keys`: the schema keys of those weights. */
+  stageRewards: (CatalogueEntry<StageReward> & { weights: string; keys: string[] })[];
+  /** The schema keys (`configSchema()`) whose settings take effect on a running trainer's next tick. */
+  liveFields: string[];
+  /** The test tracks every headline number is measured on. */
+  testTracks: { seed_start: number; episodes: number; label: string };
+  constants: {
+    /** Env ticks per simulated second (gym's FPS). */
+    ticksPerS: number;
+    /** Numbers per quad in a track's tile and kerb arrays. */
+    floatsPerQuad: number;
+    /** Bytes of the agent's-eye picture (84 × 96 RGB). */
+    sceneLen: number;
+    /** Most cars in one race. */
+    maxRaceCars: number;
+    /** Largest seed a JavaScript number holds exactly (2^53 − 1). */
+    maxExactSeed: number;
+  };
+}
 
 /** Every setting of the playground, as the URL hash and `store.get()` hold them. */
 export interface PlaygroundState {
   /** Track seed of the track on screen. */
   seed: number;
   method: Method;
-  backbone: "ddpg" | "td3";
-  weights: "mean" | "learned";
-  features: "paper" | "lookahead" | "track";
+  backbone: Backbone;
+  weights: EnsembleWeights;
+  features: FeatureSet;
   members: number;
   episodes: number;
   trainSeed: number;
@@ -99,11 +148,11 @@ export interface TrainConfig {
   episodes: number;
   seed: number;
   track_seed: number;
-  features: "paper" | "lookahead" | "track";
+  features: FeatureSet;
   policy: {
-    backbone: "ddpg" | "td3";
+    backbone: Backbone;
     ensemble_size: number;
-    ensemble_weights: "mean" | "learned";
+    ensemble_weights: EnsembleWeights;
     net: NetConfig;
     [key: string]: unknown;
   };
@@ -111,6 +160,7 @@ export interface TrainConfig {
     speed_cap: number | null;
     stage2_speed_cap: number | null;
     stage_switch: number | null;
+    stage1_reward: StageReward;
     f1: RewardWeights;
     f2: RewardWeights;
     progress: RewardWeights;

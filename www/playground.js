@@ -30,7 +30,7 @@ import { COMMAND, EVENT, PURPOSE, STARTUP } from "./protocol.js";
 import { raceTableView } from "./race-table.js";
 import { evaluationView } from "./report.js";
 import {
-  CURRENT_AGENT, applySchema, createRunStore, createStore, defaultState, hashFromState, hashProblems,
+  CURRENT_AGENT, applyCatalogue, applySchema, createRunStore, createStore, defaultState, hashFromState, hashProblems,
   stageConfig, stateFromHash, trainConfig,
 } from "./state.js";
 import { statusView } from "./status.js";
@@ -46,7 +46,6 @@ const FAILED = {
   [COMMAND.STAGES]: "The worker refused the reward settings", [COMMAND.RACE]: "Could not start",
   [COMMAND.EVALUATE]: "Could not evaluate", [STARTUP]: "Simulation",
 };
-const REWARD_KEY = /^(f1|f2|progress)/;
 /** What `options.controls` can ask for. */
 const CONTROLS = ["full", "watch"];
 
@@ -106,9 +105,15 @@ export function mountPlayground(element, options = {}) {
   const onEvent = {
     [EVENT.READY](msg) {
       const first = !run.get().library;
-      if (first) applySchema(msg.schema);
-      run.set({ library: { presets: msg.presets, shape: msg.shape, fields: msg.fields, raceCars: msg.raceCars,
-        testTracks: msg.testTracks, unused: msg.unused, paperRows: msg.paperRows } });
+      if (first) {
+        applySchema(msg.schema);
+        applyCatalogue(msg.catalogue);
+      }
+      const c = msg.catalogue;
+      run.set({ library: { presets: msg.presets, shape: msg.shape, fields: msg.fields, paperRows: msg.paperRows,
+        catalogue: c, raceCars: c.constants.maxRaceCars, testTracks: c.testTracks,
+        unused: Object.fromEntries(c.methods.map((m) => [m.name, m.unusedSettings])),
+        live: new Set(c.liveFields), rewardKeys: new Set(c.stageRewards.flatMap((r) => r.keys)) } });
       // A restarted worker: settings are kept, the run is gone.
       if (first) init();
       else run.set({ trainerConfig: null });
@@ -356,12 +361,13 @@ export function mountPlayground(element, options = {}) {
     if (storage) localStorage.setItem(STORAGE_SETTINGS, hash);
     if (changed.includes("speedCap")) requestCapWarning();
     if (changed.includes("grassEnds")) agents.relabel();
-    const { trainerConfig, logs, settingMarks, running } = run.get();
-    if (trainerConfig && changed.some((k) => ["speedCap", "stage2SpeedCap", "stageSwitch"].includes(k) || REWARD_KEY.test(k))) {
+    const { trainerConfig, logs, settingMarks, running, library: { live, rewardKeys } } = run.get();
+    // The live settings (caps, stage switch, reward weights) reach the running trainer at once.
+    if (trainerConfig && changed.some((k) => live.has(k))) {
       send({ type: COMMAND.STAGES, stages: stageConfig(state, presets()) });
       // Cap changes show in the logs themselves; a reward edit is marked where it happened.
       const last = settingMarks[settingMarks.length - 1];
-      if (changed.some((k) => REWARD_KEY.test(k)) && logs.length && last?.x !== logs.length + 0.5) {
+      if (changed.some((k) => rewardKeys.has(k)) && logs.length && last?.x !== logs.length + 0.5) {
         run.set({ settingMarks: settingMarks.concat([{ x: logs.length + 0.5, label: "reward edited" }]) });
       }
     }

@@ -41,9 +41,9 @@ export const COMMAND = Object.freeze({
 
 /** Worker → page. */
 export const EVENT = Object.freeze({
-  /** { presets, schema, shape, fields, raceCars, testTracks, unused, paperRows }: the facade loaded: each method's preset, the config schema, the car's shape, the car-view field offsets, the most cars in a race, the test tracks ({ seed_start, episodes, label }), each method's unused settings (page keys), the paper's Table V rows (`paperTable()`). */
+  /** { presets, schema, catalogue, shape, fields, paperRows }: the facade loaded: each method's preset, the config schema, the catalogue (`catalogue()`: every method and choice with its label and help, each method's unused settings, the live fields and reward keys, the test tracks and the shared constants), the car's shape, the car-view field offsets, the paper's Table V rows (`paperTable()`). */
   READY: "ready",
-  /** { key, tiles, kerbs, kerbRed, playfieldM, tileCount, lengthM, attempts }: the track that the next frames (or `key`) are on. */
+  /** { key, tiles, kerbs, kerbRed, floatsPerQuad, playfieldM, tileCount, lengthM, attempts }: the track that the next frames (or `key`) are on; `tiles` and `kerbs` hold `floatsPerQuad` numbers per quad. */
   TRACK: "track",
   /** { text }: why the speed cap cannot finish a lap ("" when it can). */
   CAP_WARNING: "cap-warning",

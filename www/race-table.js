@@ -4,8 +4,6 @@ import { el } from "./controls.js";
 import { ENDINGS, grassRule } from "./layout.js";
 import { carColour } from "./render.js";
 
-const TICKS_PER_S = 50;
-
 function swatch(shape, car) {
   const s = el("span", { class: "swatch" });
   s.style.background = carColour(shape, car);
@@ -35,9 +33,10 @@ export function raceTableView(root, run) {
 
   function showRanking(msg, names, { library, raceRule }) {
     const shape = library.shape;
+    const seconds = (ticks) => (ticks / library.catalogue.constants.ticksPerS).toFixed(1);
     const rows = [...msg.results].sort((a, b) => a.place - b.place);
     const table = el("table", { class: "er-ranking" });
-    table.append(el("caption", { text: `Race over after ${msg.steps} ticks (${(msg.steps / TICKS_PER_S).toFixed(1)} s) ` +
+    table.append(el("caption", { text: `Race over after ${msg.steps} ticks (${seconds(msg.steps)} s) ` +
       `on track ${msg.seed}, ${grassRule(raceRule.grassEnds)}` }));
     const head = el("tr");
     for (const h of ["#", "car", "result", "tiles", "time", "gym score"]) head.append(el("th", { text: h }));
@@ -46,7 +45,7 @@ export function raceTableView(root, run) {
       const tr = el("tr", { "data-place": String(r.place), "data-ending": r.ending, "data-ticks": String(r.ticks) });
       tr.append(el("td", { text: String(r.place) }), el("td", {}, swatch(shape, r.car), names[r.car] ?? `car ${r.car + 1}`),
         el("td", { text: ENDINGS[r.ending] ?? r.ending }), el("td", { text: `${r.tiles} / ${r.tileCount}` }),
-        el("td", { text: `${(r.ticks / TICKS_PER_S).toFixed(1)} s` }), el("td", { text: r.gymScore.toFixed(0) }));
+        el("td", { text: `${seconds(r.ticks)} s` }), el("td", { text: r.gymScore.toFixed(0) }));
       table.append(tr);
     }
     box.replaceChildren(table);

@@ -13,7 +13,6 @@ const VISITED = "rgba(70, 120, 230, 0.35)";
 const WHEEL = "rgb(0, 0, 0)";
 const PATH = "rgba(255, 235, 59, 0.95)";
 export const MEMBER_COLOURS = ["#ffb300", "#00acc1", "#ab47bc", "#7cb342", "#f4511e", "#3949ab", "#d81b60", "#6d4c41"];
-const FLOATS_PER_QUAD = 8;
 // Spec §6.2: patches of side PLAYFIELD / 20 at every other cell in x and in y.
 const GRASS_CELLS_PER_HALF = 20;
 // Margin around the track's bounding box, metres.
@@ -36,8 +35,9 @@ function roadColour(i) {
   return `rgb(${c}, ${c}, ${c})`;
 }
 
-function quadPath(ctx, flat, q) {
-  const o = q * FLOATS_PER_QUAD;
+/** Quad `q` of a track's flat array, `stride` (the track event's `floatsPerQuad`) numbers each. */
+function quadPath(ctx, flat, stride, q) {
+  const o = q * stride;
   ctx.beginPath();
   ctx.moveTo(flat[o], flat[o + 1]);
   ctx.lineTo(flat[o + 2], flat[o + 3]);
@@ -98,9 +98,9 @@ function drawGrass(ctx, playfield) {
 }
 
 function drawRoad(ctx, geometry) {
-  const { tiles, kerbs, kerbRed } = geometry;
-  for (let q = 0; q < tiles.length / FLOATS_PER_QUAD; q++) {
-    quadPath(ctx, tiles, q);
+  const { tiles, kerbs, kerbRed, floatsPerQuad } = geometry;
+  for (let q = 0; q < tiles.length / floatsPerQuad; q++) {
+    quadPath(ctx, tiles, floatsPerQuad, q);
     ctx.fillStyle = roadColour(q);
     ctx.fill();
     // Hairline of the same colour hides the anti-aliasing seams between neighbouring tiles.
@@ -109,18 +109,18 @@ function drawRoad(ctx, geometry) {
     ctx.stroke();
   }
   for (let k = 0; k < kerbRed.length; k++) {
-    quadPath(ctx, kerbs, k);
+    quadPath(ctx, kerbs, floatsPerQuad, k);
     ctx.fillStyle = kerbRed[k] ? KERB_RED : KERB_WHITE;
     ctx.fill();
   }
 }
 
-function drawVisited(ctx, tiles, touched) {
+function drawVisited(ctx, geometry, touched) {
   if (!touched) return;
   ctx.fillStyle = VISITED;
   for (let q = 0; q < touched.length; q++) {
     if (!touched[q]) continue;
-    quadPath(ctx, tiles, q);
+    quadPath(ctx, geometry.tiles, geometry.floatsPerQuad, q);
     ctx.fill();
   }
 }
@@ -227,7 +227,7 @@ export function drawFrame(canvas, scene, shape, cars, { camera, touched, path, m
     ctx.drawImage(scene.layer, 0, 0);
     toWorld(ctx, canvas, scene.view);
   }
-  drawVisited(ctx, scene.geometry.tiles, touched);
+  drawVisited(ctx, scene.geometry, touched);
   if (path) drawPath(ctx, path.points, path.upTo);
   const zoom = camera === "chase" ? 1 : overviewZoom(canvas, scene.view);
   for (let i = cars.length - 1; i >= 0; i--) drawCar(ctx, shape, cars[i], zoom);

@@ -4,59 +4,26 @@
 // what the worker is doing, the logs, agents, track and frame on screen, which no link carries.
 // Method-dependent defaults (speed caps, stage switch, ensemble size, net settings) come from the
 // Rust presets (`presetConfig`), so no number of the paper is repeated here; the hash only
-// carries what differs from them.
+// carries what differs from them. The methods and the options of every choice the library owns
+// (with their labels), and the largest seed, come from its catalogue (`catalogue()`).
 
-/** The methods of Table V and our laps recipe, with our own two or three sentences on each. */
-export const METHODS = {
-  laps: {
-    label: "Laps (our recipe)",
-    text: "Not from the paper: the project's recipe for finishing laps. TD3 on the car's own motion " +
-      "and 12 points of the centre line up to 150 m ahead, deciding every second tick. It is paid " +
-      "for progress along the centre line and for each new tile (1000 per lap each, gym's tiles " +
-      "being the second), charged 0.1 per tick and 100 for leaving the road. No speed cap: it " +
-      "learns when to brake.",
-  },
-  sensor: {
-    label: "Sensor DDPG",
-    text: "The baseline: DDPG on the paper's seven sensor readings (heading, angle to the road, " +
-      "grass, reversing, distances to both edges, speed) instead of pixels. It learns fast but " +
-      "tends to floor it and fly off at the first bend.",
-  },
-  bootstrap: {
-    label: "Bootstrapped",
-    text: "Adds the paper's two fixes for early crashes: the 50 ticks before each crash are " +
-      "stored in the replay buffer again, so rare failures are learned from twice, and a speed " +
-      "cap cuts the gas while the car is too fast to steer.",
-  },
-  multistage: {
-    label: "Multi-stage",
-    text: "Bootstrapping plus a second training stage: after the switch episode the reward " +
-      "f2 only pays for pointing along the road and staying central, and the cap drops, so the " +
-      "agent refines its steering instead of chasing speed.",
-  },
-  ensemble: {
-    label: "Ensemble",
-    text: "Bootstrapping with K actors trained side by side, MADDPG style: each critic sees " +
-      "every member's action, and the car executes their mean. Averaging smooths out one " +
-      "member's bad idea; the arrows beside the car show each member's proposal.",
-  },
-  cnn: {
-    label: "CNN (pixels)",
-    text: "The pixel baseline: the agent sees the 84 × 96 picture in the corner of the track view " +
-      "(the 96 × 96 observation without its dashboard). Learning from pixels is far slower, which is " +
-      "why the paper turned to sensors.",
-  },
-};
+/**
+ * The methods of Table V and our laps recipe, name → { label, text }, in the library's order:
+ * filled from the library's catalogue (`catalogue()`) by `applyCatalogue`, empty before it.
+ */
+export const METHODS = {};
 
 /**
  * Every setting a control can change. The training configuration's numbers (those with a `path`
  * once `applySchema` has run) take their range, unit, path and help text from the library's
  * schema (`configSchema()`), so no range is written here; the page only names them. The other
- * three (the track seed, the episodes to add, the drawing rate) are the page's own. A value
- * outside its range is refused by the control with `hint`, never stored.
+ * three (the track seed, the episodes to add, the drawing rate) are the page's own; the seed's
+ * range, up to the largest seed a number holds exactly, comes with the catalogue
+ * (`applyCatalogue`). A value outside its range is refused by the control with `hint`, never
+ * stored.
  */
 export const FIELDS = {
-  seed: { label: "Track seed", min: 0, max: 2 ** 53 - 1, int: true, def: 0,
+  seed: { label: "Track seed", int: true, def: 0,
     help: "Which track to watch, race or drive on (the same seed always gives the same track)." },
   episodes: { label: "Episodes" },
   trainSeed: { label: "Training seed" },
@@ -102,28 +69,59 @@ export function applySchema(schema) {
     const f = byKey.get(key);
     if (!f) throw new Error(`the configuration schema has no field ${key}`);
     Object.assign(spec, { min: f.min, max: f.max, int: f.int, path: f.path, help: f.doc,
-      unit: f.unit || undefined, optional: f.optional || undefined, live: f.live || undefined });
+      unit: f.unit || undefined, optional: f.optional || undefined });
   }
   for (const key of byKey.keys()) {
     if (!FIELDS[key]) throw new Error(`the page has no field for the schema's ${key}`);
   }
 }
 
-/** Choices (selects and radio groups); the first option is the default unless the preset says. */
+/**
+ * Choices (selects and radio groups): `options` (names), `labels` and `titles` (name → what the
+ * menu shows, and its help); the first option is the default unless `def` or the preset says.
+ * The options of `catalogue` choices are the library's (the catalogue's list of that name, in
+ * its order, filled by `applyCatalogue`); `sim` and `camera` are the page's own.
+ */
 export const CHOICES = {
-  method: { label: "Method", options: Object.keys(METHODS), def: "laps",
+  method: { label: "Method", catalogue: "methods", options: [], def: "laps",
     help: "Our laps recipe, or one of the paper's methods (Table V)." },
-  backbone: { label: "Backbone", options: ["ddpg", "td3"], path: ["policy", "backbone"],
+  backbone: { label: "Backbone", catalogue: "backbones", options: [], path: ["policy", "backbone"],
     help: "DDPG as in the paper, or TD3 (twin critics, delayed actor): the paper's open question 1." },
-  weights: { label: "Ensemble weights", options: ["mean", "learned"], path: ["policy", "ensemble_weights"],
+  weights: { label: "Ensemble weights", catalogue: "ensembleWeights", options: [], path: ["policy", "ensemble_weights"],
     help: "Plain mean of the members (paper) or softmax weights learned from the critics (question 2)." },
-  features: { label: "Sensors", options: ["paper", "lookahead", "track"], path: ["features"],
+  features: { label: "Sensors", catalogue: "featureSets", options: [], path: ["features"],
     help: "The paper's 7 sensors; those plus 4 lookahead points on the centre line; or the laps recipe's track features (the car's motion and 12 points up to 150 m ahead). The last two are not in the paper." },
   sim: { label: "Simulation speed", options: ["realtime", "4x", "max"], def: "max",
-    help: "Real time (50 ticks/s), 4× or as fast as the worker can; at maximum only every Nth episode is drawn." },
+    labels: { realtime: "real time", "4x": "4×", max: "maximum" },
+    help: (ticksPerS) => `Real time (${ticksPerS} ticks/s), 4× or as fast as the worker can; at maximum only every Nth episode is drawn.` },
   camera: { label: "Camera", options: ["overview", "chase"], def: "overview",
+    labels: { overview: "whole track", chase: "chase" },
     help: "The whole track, or a camera that follows the first car." },
 };
+
+/**
+ * Fills METHODS, the options of every `catalogue` choice (names, labels, help), the track seed's
+ * range and the help texts that quote the library's constants (a function of them until then)
+ * from the library's catalogue (the facade's `catalogue()`). Throws if the catalogue lacks a list
+ * a choice reads.
+ */
+export function applyCatalogue(catalogue) {
+  for (const key of Object.keys(METHODS)) delete METHODS[key];
+  for (const m of catalogue.methods) METHODS[m.name] = { label: m.label, text: m.help };
+  for (const spec of Object.values(CHOICES)) {
+    if (!spec.catalogue) continue;
+    const list = catalogue[spec.catalogue];
+    if (!Array.isArray(list)) throw new Error(`the catalogue has no list ${spec.catalogue}`);
+    Object.assign(spec, {
+      options: list.map((c) => c.name),
+      labels: Object.fromEntries(list.map((c) => [c.name, c.label])),
+      titles: Object.fromEntries(list.map((c) => [c.name, c.help])),
+    });
+  }
+  const { maxExactSeed, ticksPerS } = catalogue.constants;
+  Object.assign(FIELDS.seed, { min: 0, max: maxExactSeed });
+  if (typeof CHOICES.sim.help === "function") CHOICES.sim.help = CHOICES.sim.help(ticksPerS);
+}
 
 /**
  * Flags: embedding (`#embed=1&controls=0`) and the grass rule, which governs the agents' labels,
@@ -154,7 +152,7 @@ function presetValue(preset, spec) {
  */
 export function checkField(key, raw, state) {
   const spec = FIELDS[key];
-  if (spec.min === undefined) throw new Error(`field ${key} has no range: call applySchema first`);
+  if (spec.min === undefined) throw new Error(`field ${key} has no range: call applySchema and applyCatalogue first`);
   const value = typeof raw === "number" ? raw : Number(String(raw).trim());
   const range = `${spec.min} to ${spec.max}${spec.unit ? ` ${spec.unit}` : ""}`;
   if (String(raw).trim() === "" || !Number.isFinite(value)) {
@@ -241,7 +239,11 @@ export const CURRENT_AGENT = "current";
  */
 export function createRunStore() {
   return observable({
-    /** { presets, shape, fields, raceCars } from the worker's ready event, or null before it. */
+    /**
+     * What the library told the worker's ready event, or null before it: { presets, shape, fields,
+     * paperRows, catalogue } and, read from the catalogue, { raceCars, testTracks, unused (method →
+     * page keys it hides), live (the keys a running trainer takes), rewardKeys (its reward weights) }.
+     */
     library: null,
     /** What the page has asked the worker to do: idle, train, watch, race or drive. */
     running: "idle",

@@ -12,7 +12,6 @@ import { MEMBER_COLOURS, carsFromViews, drawFrame, drawScene, overviewView, trac
 const REPLAY_SPEED = 4;
 const REPLAY_HOLD_TICKS = 40;
 const LIVE_FRESH_MS = 400;
-const TICKS_PER_S = 50;
 // On a narrower track view the members' arrows would be unreadably small: a table goes below.
 const NARROW_TRACK_PX = 600;
 const MEMBER_TABLE_MS = 200;
@@ -94,7 +93,8 @@ export function trackView(root, run, settings) {
   /** The latest finished episode, replayed with the line it drove, while training runs flat out. */
   function drawReplay(now, state) {
     let replay = state.replay;
-    let tick = Math.floor(((now - replay.startedAt) / 1000) * TICKS_PER_S * REPLAY_SPEED);
+    const ticksPerS = state.library.catalogue.constants.ticksPerS;
+    let tick = Math.floor(((now - replay.startedAt) / 1000) * ticksPerS * REPLAY_SPEED);
     if (tick > replay.path.length / 3 + REPLAY_HOLD_TICKS && state.nextReplay) {
       run.set({ replay: { ...state.nextReplay, startedAt: performance.now() }, nextReplay: null });
       replay = run.get().replay;

@@ -6,21 +6,21 @@
 // track changes, episode logs, stats, evaluation progress and reports, and errors.
 import { COMMAND, EVENT, STARTUP } from "./protocol.js";
 import init, {
-  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, configSchema, lastPanic, maxRaceCars, methods, paperTable, presetConfig, testTracks, trackGeometry, unusedSettings,
+  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, catalogue, configSchema, lastPanic, paperTable, presetConfig, trackGeometry,
 } from "./pkg/ensemble_racer.js";
 
-const TICKS_PER_S = 50; // gym's FPS
 const FRAME_MS = 16; // snapshot rate while drawing, ≈ 60 per second
 const SLICE_S = 0.03; // one training slice at maximum speed
 const EVAL_SLICE_MS = 30;
 const LOG_FLUSH_MS = 150;
 const WATCH_MAX_STEPS = 1000; // gym's TimeLimit
-const DRIVE_MAX_STEPS = 50 * 3600;
+const DRIVE_MAX_S = 3600;
 const RESTART_PAUSE_MS = 1500;
 const SPEED = { realtime: 1, "4x": 4 };
 const REPLAY_EVERY_MS = 1000; // at most one finished episode's path per second to the page
 
 let wasm;
+let constants = null; // the catalogue's constants (ticks per second, layouts), once the facade has loaded
 let trainer = null;
 let race = null;
 let evaluator = null;
@@ -59,7 +59,7 @@ function reportError(err, context) {
 function geometryMessage(geometry, key) {
   const msg = {
     type: EVENT.TRACK, key,
-    tiles: geometry.tiles, kerbs: geometry.kerbs, kerbRed: geometry.kerbRed,
+    tiles: geometry.tiles, kerbs: geometry.kerbs, kerbRed: geometry.kerbRed, floatsPerQuad: constants.floatsPerQuad,
     playfieldM: geometry.playfieldM, tileCount: geometry.tileCount,
     lengthM: geometry.lengthM, attempts: geometry.attempts,
   };
@@ -86,7 +86,7 @@ function postFrame(now) {
   let scene = null;
   if (mode === "train" ? wantScene : raceScene) {
     const scenePtr = mode === "train" ? trainer.scenePtr() : race.scenePtr(0);
-    scene = new Uint8Array(wasm.memory.buffer, scenePtr, 84 * 96 * 3).slice();
+    scene = new Uint8Array(wasm.memory.buffer, scenePtr, constants.sceneLen).slice();
   }
   const frame = {
     type: EVENT.FRAME, mode, key, views, touched, scene,
@@ -124,7 +124,8 @@ function postStats(now) {
 
 /** Ticks owed since the last call at `speed`× real time (at most a quarter second's worth). */
 function ticksDue(now, speed) {
-  tickDebt = Math.min(tickDebt + ((now - lastTick) / 1000) * TICKS_PER_S * speed, TICKS_PER_S * speed / 4);
+  const perS = constants.ticksPerS * speed;
+  tickDebt = Math.min(tickDebt + ((now - lastTick) / 1000) * perS, perS / 4);
   lastTick = now;
   const n = Math.floor(tickDebt);
   tickDebt -= n;
@@ -324,7 +325,7 @@ const handlers = {
       throw new Error("train an agent first (or pick a pretrained one)");
     }
     training = false;
-    const maxSteps = kind === "drive" ? DRIVE_MAX_STEPS : WATCH_MAX_STEPS;
+    const maxSteps = kind === "drive" ? DRIVE_MAX_S * constants.ticksPerS : WATCH_MAX_STEPS;
     startRace({ cars, seed, grassEnds, maxSteps });
     if (kind === "watch") {
       const [car] = cars;
@@ -381,12 +382,12 @@ self.onmessage = (event) => {
 // A promise, not a top-level await: bundlers emit workers in formats (iife) that have none.
 init().then((instance) => {
   wasm = instance;
-  const names = JSON.parse(methods());
-  const presets = Object.fromEntries(names.map((m) => [m, JSON.parse(presetConfig(m))]));
-  const unused = Object.fromEntries(names.map((m) => [m, JSON.parse(unusedSettings(m))]));
+  const library = JSON.parse(catalogue());
+  constants = library.constants;
+  const presets = Object.fromEntries(library.methods.map((m) => [m.name, JSON.parse(presetConfig(m.name))]));
   const fields = Object.fromEntries(carViewFields().map((name, i) => [name, i]));
-  post({ type: EVENT.READY, presets, schema: JSON.parse(configSchema()), shape: carShape(), fields, raceCars: maxRaceCars(),
-    testTracks: JSON.parse(testTracks()), unused, paperRows: JSON.parse(paperTable()) });
+  post({ type: EVENT.READY, presets, schema: JSON.parse(configSchema()), catalogue: library, shape: carShape(), fields,
+    paperRows: JSON.parse(paperTable()) });
 }).catch((err) => {
   post({ type: EVENT.ERROR, context: STARTUP, message: `could not start the simulation: ${err.message}`, fatal: true });
 });

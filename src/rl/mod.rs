@@ -41,3 +41,18 @@ pub enum Backbone {
     #[serde(alias = "Td3")]
     Td3,
 }
+
+every_variant!(
+    /// Both backbones, the paper's first.
+    Backbone: Ddpg, Td3
+);
+
+impl Backbone {
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backbone::Ddpg => "ddpg",
+            Backbone::Td3 => "td3",
+        }
+    }
+}

@@ -55,10 +55,12 @@ pub const TRACK_LOOKAHEAD_DISTANCES_M: [f64; 12] = [
 /// speed, sideways speed, yaw rate.
 pub const MOTION_FEATURES: usize = 3;
 
-impl FeatureSet {
-    /// Every feature set.
-    pub const ALL: [FeatureSet; 3] = [FeatureSet::Paper, FeatureSet::Lookahead, FeatureSet::Track];
+every_variant!(
+    /// Every feature set, the paper's first.
+    FeatureSet: Paper, Lookahead, Track
+);
 
+impl FeatureSet {
     /// The name used on the command line and in files.
     pub fn name(self) -> &'static str {
         match self {

@@ -36,17 +36,12 @@ pub enum Method {
     Laps,
 }
 
-impl Method {
+every_variant!(
     /// Every method, in Table V order, then the laps recipe.
-    pub const ALL: [Method; 6] = [
-        Method::Cnn,
-        Method::Sensor,
-        Method::Bootstrap,
-        Method::Multistage,
-        Method::Ensemble,
-        Method::Laps,
-    ];
+    Method: Cnn, Sensor, Bootstrap, Multistage, Ensemble, Laps
+);
 
+impl Method {
     /// The name used on the command line and in files.
     pub fn name(self) -> &'static str {
         match self {
@@ -118,6 +113,21 @@ pub enum EnsembleWeights {
     Mean,
     /// Softmax weights trained to maximise the critics' value (§VII question 2).
     Learned,
+}
+
+every_variant!(
+    /// Both ways of combining the members' actions, the paper's first.
+    EnsembleWeights: Mean, Learned
+);
+
+impl EnsembleWeights {
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            EnsembleWeights::Mean => "mean",
+            EnsembleWeights::Learned => "learned",
+        }
+    }
 }
 
 impl std::str::FromStr for EnsembleWeights {

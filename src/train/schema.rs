@@ -77,6 +77,10 @@ pub const MAX_ENSEMBLE: usize = 8;
 /// [`crate::train::Trainer::add_episodes`]).
 pub const MAX_EPISODES: u32 = 1_000_000;
 
+/// Largest seed a JavaScript number holds exactly (2^53 − 1): the page and its links carry seeds
+/// as plain numbers, so larger ones would silently change on the way.
+pub const MAX_EXACT_SEED: f64 = 9_007_199_254_740_991.0;
+
 const WEIGHT: (f64, f64) = (-1e4, 1e4);
 const PROGRESS_WEIGHT: (f64, f64) = (-1e5, 1e5);
 
@@ -96,7 +100,7 @@ pub const FIELDS: &[FieldSpec] = &[
         &["seed"],
         "Seeds the nets, the noise and replay sampling: the same seed trains the same agent.",
         "",
-        (0.0, 9_007_199_254_740_991.0),
+        (0.0, MAX_EXACT_SEED),
     )),
     int(field(
         "members",

@@ -40,6 +40,32 @@ pub enum StageReward {
     Progress,
 }
 
+every_variant!(
+    /// Every stage reward, the paper's two first.
+    StageReward: F1, F2, Progress
+);
+
+impl StageReward {
+    /// The name in files (`"stage1_reward": "Progress"`), as serde writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            StageReward::F1 => "F1",
+            StageReward::F2 => "F2",
+            StageReward::Progress => "Progress",
+        }
+    }
+
+    /// The key of its weights in [`StageConfig`] (`stages.f1`, …), which is also how the
+    /// schema's keys of those weights begin (`f1Speed`).
+    pub fn weights_key(self) -> &'static str {
+        match self {
+            StageReward::F1 => "f1",
+            StageReward::F2 => "f2",
+            StageReward::Progress => "progress",
+        }
+    }
+}
+
 /// What applies during one episode.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Stage {

@@ -6,7 +6,7 @@ use serde::Serialize;
 use wasm_bindgen::prelude::*;
 
 use super::{js_error, seed_from_js, to_json, WasmTrainer};
-use crate::train::{AgentFile, Driver, EvalConfig, Evaluator, Method, Policy, TEST_TRACKS};
+use crate::train::{AgentFile, Driver, EvalConfig, Evaluator, Method, Policy};
 
 /// What the page shows about an agent file before using it.
 #[derive(Serialize)]
@@ -57,17 +57,6 @@ fn eval_config(episodes: f64, seed_start: f64, grass_ends: bool) -> Result<EvalC
         grass_terminates: grass_ends,
         ..EvalConfig::default()
     })
-}
-
-/// The test tracks every headline number is measured on, as JSON
-/// `{ seed_start, episodes, label }` (`train::TEST_TRACKS`; the label reads "tracks 0–99").
-#[wasm_bindgen(js_name = testTracks)]
-pub fn test_tracks() -> Result<String, JsError> {
-    to_json(&serde_json::json!({
-        "seed_start": TEST_TRACKS.seed_start,
-        "episodes": TEST_TRACKS.episodes,
-        "label": TEST_TRACKS.describe(),
-    }))
 }
 
 #[wasm_bindgen]

@@ -10,6 +10,7 @@ use wasm_bindgen::prelude::*;
 
 mod bench;
 mod car;
+mod catalogue;
 mod env;
 mod eval;
 mod race;
@@ -20,14 +21,16 @@ mod train;
 
 pub use bench::{bench_env, bench_learn};
 pub use car::car_shape;
+pub use catalogue::{catalogue, catalogue_of_library, Catalogue};
 pub use env::{WasmEnv, ACTION_LEN, CAR_STATE_FIELDS, CAR_STATE_LEN};
-pub use eval::{agent_info, test_tracks, WasmEvaluator};
+pub use eval::{agent_info, WasmEvaluator};
 pub use race::WasmRace;
 pub use snapshot::{car_view_fields, CarView, CAR_VIEW_FIELDS, CAR_VIEW_LEN, SCENE_LEN};
 pub use table::{paper_rows, paper_table, PaperRow};
 pub use track::{track_geometry, TrackGeometry, FLOATS_PER_QUAD};
 pub use train::{preset_config, WasmTrainer};
 
+use crate::train::schema::MAX_EXACT_SEED;
 use std::sync::Mutex;
 
 /// The message of the last Rust panic, kept so the page can show it: after a panic the wasm
@@ -113,17 +116,13 @@ pub fn count_from_js(x: f64, what: &str, min: u32, max: u32) -> Result<u32, BadI
     }
 }
 
-/// Largest integer a JavaScript number holds exactly (2^53 - 1): the page passes seeds as plain
-/// numbers, not BigInts, so seeds above this cannot be typed in without silently changing.
-pub const MAX_JS_SEED: f64 = 9_007_199_254_740_991.0;
-
 /// Turns a JavaScript number into a track / episode seed: a whole number in 0 ..= 2^53 - 1.
 pub fn seed_from_js(seed: f64) -> Result<u64, BadInput> {
-    if seed.is_finite() && seed.fract() == 0.0 && (0.0..=MAX_JS_SEED).contains(&seed) {
+    if seed.is_finite() && seed.fract() == 0.0 && (0.0..=MAX_EXACT_SEED).contains(&seed) {
         Ok(seed as u64)
     } else {
         Err(BadInput(format!(
-            "seed must be a whole number from 0 to {MAX_JS_SEED}, got {seed}"
+            "seed must be a whole number from 0 to {MAX_EXACT_SEED}, got {seed}"
         )))
     }
 }
@@ -135,8 +134,8 @@ mod tests {
     #[test]
     fn seeds_must_be_whole_safe_non_negative_numbers() {
         assert_eq!(seed_from_js(0.0), Ok(0));
-        assert_eq!(seed_from_js(MAX_JS_SEED), Ok(9_007_199_254_740_991));
-        for bad in [-1.0, 0.5, f64::NAN, f64::INFINITY, MAX_JS_SEED + 2.0] {
+        assert_eq!(seed_from_js(MAX_EXACT_SEED), Ok(9_007_199_254_740_991));
+        for bad in [-1.0, 0.5, f64::NAN, f64::INFINITY, MAX_EXACT_SEED + 2.0] {
             let err = seed_from_js(bad).unwrap_err();
             assert!(err.0.contains("seed must be a whole number"), "{err}");
         }

@@ -7,14 +7,8 @@ use wasm_bindgen::prelude::*;
 use super::snapshot::{CarView, Proposer};
 use super::{js_error, seed_from_js, to_json, WasmTrainer};
 use crate::env::{Action, Env};
-use crate::train::race::{Race, Seat, MAX_RACE_CARS};
+use crate::train::race::{Race, Seat};
 use crate::train::{AgentFile, Driver};
-
-/// Most cars in one race ([`MAX_RACE_CARS`]), for the page's race picker.
-#[wasm_bindgen(js_name = maxRaceCars)]
-pub fn max_race_cars() -> usize {
-    MAX_RACE_CARS
-}
 
 /// Cars are added first (`addAgent`, `addTrainerAgent`, `addHuman`), then `start` builds the
 /// env; `step` advances every car by one tick.

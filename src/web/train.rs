@@ -10,7 +10,7 @@ use crate::train::features::Normalisation;
 use crate::train::stages::StageConfig;
 use crate::train::{AgentFile, EpisodeLog, Method, TrainConfig, Trainer};
 
-/// The preset of `method` (one of `methods()`: the paper's settings, or the laps recipe's)
+/// The preset of `method` (a name in `catalogue().methods`: the paper's settings, or the laps recipe's)
 /// as TrainConfig JSON: the page edits this object and passes it to `new WasmTrainer`.
 #[wasm_bindgen(js_name = presetConfig)]
 pub fn preset_config(method: JsValue) -> Result<String, JsError> {
@@ -25,21 +25,6 @@ pub fn preset_config(method: JsValue) -> Result<String, JsError> {
 #[wasm_bindgen(js_name = configSchema)]
 pub fn config_schema() -> Result<String, JsError> {
     to_json(&crate::train::schema::schema_json())
-}
-
-/// Every method's name (`Method::ALL`), in the order the page lists them, as a JSON array.
-#[wasm_bindgen]
-pub fn methods() -> Result<String, JsError> {
-    to_json(&Method::ALL.map(Method::name))
-}
-
-/// The settings that mean nothing for `method` (`Method::unused_settings`) as a JSON array of
-/// the page's keys: the page hides their fields while the method is chosen.
-#[wasm_bindgen(js_name = unusedSettings)]
-pub fn unused_settings(method: JsValue) -> Result<String, JsError> {
-    let method = super::text_arg(&method, "unusedSettings's method").map_err(js_error)?;
-    let method: Method = method.parse().map_err(|e: String| JsError::new(&e))?;
-    to_json(&method.unused_settings())
 }
 
 /// The warning for a speed cap that cannot finish a lap of `track_length_m` in `max_steps`

@@ -114,9 +114,9 @@ test("sizes past the budget in a configuration or an agent file are refused by n
   assert.match(attempt(() => wasm.WasmEvaluator.forAgent(agentText, -1, 0), "episodes"), /whole number from 1/);
 });
 
-test("maxRaceCars is the number of cars a race takes, one more is refused", () => {
-  const max = wasm.maxRaceCars();
-  assert.ok(Number.isInteger(max) && max >= 2, `maxRaceCars() = ${max}`);
+test("the catalogue's maxRaceCars is the number of cars a race takes, one more is refused", () => {
+  const max = JSON.parse(wasm.catalogue()).constants.maxRaceCars;
+  assert.ok(Number.isInteger(max) && max >= 2, `maxRaceCars = ${max}`);
   const race = new wasm.WasmRace(true, 100);
   for (let i = 0; i < max; i += 1) race.addHuman();
   assert.match(attempt(() => race.addHuman(), "one more"), new RegExp(`at most ${max} cars`));
@@ -126,7 +126,7 @@ test("maxRaceCars is the number of cars a race takes, one more is refused", () =
 
 test("paperTable is the paper's five Table V rows, each for a method the facade names", () => {
   const rows = JSON.parse(wasm.paperTable());
-  const methods = JSON.parse(wasm.methods());
+  const methods = JSON.parse(wasm.catalogue()).methods.map((m) => m.name);
   assert.deepEqual(rows.map((r) => r.key), ["cnn", "sensor", "bootstrap", "multistage", "ensemble"]);
   for (const r of rows) {
     assert.ok(methods.includes(r.method), `${r.key}: method ${r.method}`);

@@ -5,11 +5,15 @@
 import assert from "node:assert/strict";
 import { test } from "node:test";
 import { loadFacade, rng } from "./harness.mjs";
-import { CHOICES, FIELDS, applySchema, checkField, hashFromState, hashProblems, stateFromHash } from "../../www/state.js";
+import {
+  CHOICES, FIELDS, applyCatalogue, applySchema, checkField, hashFromState, hashProblems, stateFromHash,
+} from "../../www/state.js";
 
 const wasm = await loadFacade();
+const catalogue = JSON.parse(wasm.catalogue());
 applySchema(JSON.parse(wasm.configSchema()));
-const presets = Object.fromEntries(JSON.parse(wasm.methods()).map((m) => [m, JSON.parse(wasm.presetConfig(m))]));
+applyCatalogue(catalogue);
+const presets = Object.fromEntries(catalogue.methods.map((m) => [m.name, JSON.parse(wasm.presetConfig(m.name))]));
 
 
 test("generated links never throw, keep only in-range values and round-trip", () => {
