@@ -188,13 +188,15 @@ fn races_and_evaluations_refuse_what_is_not_an_agent() {
     assert!(rejection(WasmEvaluator::for_agent(
         JsValue::from_str("[1, 2]"),
         3.0,
-        0.0
+        0.0,
+        false
     ))
     .contains("agent file"));
     assert!(rejection(WasmEvaluator::for_agent(
         js_sys::Object::new().into(),
         2.0,
-        0.0
+        0.0,
+        false
     ))
     .contains("must be a string"));
 
@@ -220,7 +222,7 @@ fn races_and_evaluations_refuse_what_is_not_an_agent() {
     assert_eq!(race.view_len(), 2 * CAR_VIEW_LEN);
     assert!(race.is_agent(0) && !race.is_agent(1));
 
-    let mut eval = WasmEvaluator::for_trainer(&trainer, 1.0, 0.0).expect("evaluator");
+    let mut eval = WasmEvaluator::for_trainer(&trainer, 1.0, 0.0, false).expect("evaluator");
     while !eval.finished() {
         eval.run(500.0).expect("evaluates");
     }

@@ -7,6 +7,7 @@ use ensemble_racer::env::reward::{f1, f2, F1Weights, F2Weights};
 use ensemble_racer::env::{Action, Env, EnvConfig, Termination};
 use ensemble_racer::train::features::observe;
 use ensemble_racer::train::features::FeatureSet;
+use ensemble_racer::train::schema::FIELDS;
 use ensemble_racer::train::AgentFile;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3};
 use pyo3::exceptions::PyValueError;
@@ -128,11 +129,14 @@ impl Envs {
             }
         };
         if let Some(cap) = speed_cap {
-            if !(cap.is_finite() && cap > 0.0 && cap <= 100.0) {
-                return Err(value_error(format!(
-                    "speed_cap must be in (0, 100] m/s, got {cap}"
-                )));
-            }
+            // The range a training run's cap has (`train::schema`, the one owner of it).
+            let field = FIELDS
+                .iter()
+                .find(|f| f.key == "speedCap")
+                .ok_or_else(|| value_error("the configuration schema has no speed cap"))?;
+            field
+                .check_value(cap, "speed_cap", "None")
+                .map_err(value_error)?;
         }
         let cfg = EnvConfig {
             num_cars,
