@@ -94,14 +94,16 @@ pub use crate::rl::Backbone;
 impl std::str::FromStr for Backbone {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "ddpg" => Ok(Backbone::Ddpg),
-            "td3" => Ok(Backbone::Td3),
-            _ => Err(format!(
-                "unknown backbone '{}' (expected ddpg or td3)",
-                crate::text::excerpt(s)
-            )),
-        }
+        Backbone::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| {
+                format!(
+                    "unknown backbone '{}' (expected {})",
+                    crate::text::excerpt(s),
+                    Backbone::ALL.map(Backbone::name).join(" or ")
+                )
+            })
     }
 }
 
@@ -133,14 +135,16 @@ impl EnsembleWeights {
 impl std::str::FromStr for EnsembleWeights {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "mean" => Ok(EnsembleWeights::Mean),
-            "learned" => Ok(EnsembleWeights::Learned),
-            _ => Err(format!(
-                "unknown ensemble weights '{}' (expected mean or learned)",
-                crate::text::excerpt(s)
-            )),
-        }
+        EnsembleWeights::ALL
+            .into_iter()
+            .find(|w| w.name() == s)
+            .ok_or_else(|| {
+                format!(
+                    "unknown ensemble weights '{}' (expected {})",
+                    crate::text::excerpt(s),
+                    EnsembleWeights::ALL.map(EnsembleWeights::name).join(" or ")
+                )
+            })
     }
 }
 

@@ -6,6 +6,7 @@ use clap::{Arg, ArgAction, Command};
 
 use ensemble_racer::train::checkpoint::DEFAULT_VALIDATION_SEED;
 use ensemble_racer::train::features::FeatureSet;
+use ensemble_racer::train::preset::{Backbone, EnsembleWeights};
 use ensemble_racer::train::schema::FIELDS;
 use ensemble_racer::train::{Method, TEST_TRACKS};
 
@@ -55,9 +56,13 @@ fn train_command() -> Command {
         ))
         .arg(opt("log", "FILE", "One JSON line per episode (and per validation), flushed as written; replaces FILE when the run succeeds"))
         .arg(opt("init", "AGENT", "Go on training this agent file (its weights and learner state)"))
-        .arg(opt("backbone", "B", "Learning algorithm: ddpg or td3"))
+        .arg(opt("backbone", "B", format!("Learning algorithm: {}", names(&Backbone::ALL, Backbone::name))))
         .arg(opt("features", "F", format!("What the nets see: {}", names(&FeatureSet::ALL, FeatureSet::name))))
-        .arg(opt("ensemble-weights", "W", "How the ensemble combines its actors: mean or learned"))
+        .arg(opt(
+            "ensemble-weights",
+            "W",
+            format!("How the ensemble combines its actors: {}", names(&EnsembleWeights::ALL, EnsembleWeights::name)),
+        ))
         .arg(opt("track-seed", "T", "Seed of the first training track [default: --seed + 1]"))
         .arg(opt("keep-best", "E", "Drive the validation tracks every E episodes (no grass termination) and write the best agent to --out"))
         .arg(opt("validate-episodes", "N", "Validation tracks [default: 20]"))
