@@ -36,17 +36,12 @@ pub enum Method {
     Laps,
 }
 
-impl Method {
+every_variant!(
     /// Every method, in Table V order, then the laps recipe.
-    pub const ALL: [Method; 6] = [
-        Method::Cnn,
-        Method::Sensor,
-        Method::Bootstrap,
-        Method::Multistage,
-        Method::Ensemble,
-        Method::Laps,
-    ];
+    Method: Cnn, Sensor, Bootstrap, Multistage, Ensemble, Laps
+);
 
+impl Method {
     /// The name used on the command line and in files.
     pub fn name(self) -> &'static str {
         match self {
@@ -99,14 +94,16 @@ pub use crate::rl::Backbone;
 impl std::str::FromStr for Backbone {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "ddpg" => Ok(Backbone::Ddpg),
-            "td3" => Ok(Backbone::Td3),
-            _ => Err(format!(
-                "unknown backbone '{}' (expected ddpg or td3)",
-                crate::text::excerpt(s)
-            )),
-        }
+        Backbone::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| {
+                format!(
+                    "unknown backbone '{}' (expected {})",
+                    crate::text::excerpt(s),
+                    Backbone::ALL.map(Backbone::name).join(" or ")
+                )
+            })
     }
 }
 
@@ -120,17 +117,34 @@ pub enum EnsembleWeights {
     Learned,
 }
 
+every_variant!(
+    /// Both ways of combining the members' actions, the paper's first.
+    EnsembleWeights: Mean, Learned
+);
+
+impl EnsembleWeights {
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            EnsembleWeights::Mean => "mean",
+            EnsembleWeights::Learned => "learned",
+        }
+    }
+}
+
 impl std::str::FromStr for EnsembleWeights {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "mean" => Ok(EnsembleWeights::Mean),
-            "learned" => Ok(EnsembleWeights::Learned),
-            _ => Err(format!(
-                "unknown ensemble weights '{}' (expected mean or learned)",
-                crate::text::excerpt(s)
-            )),
-        }
+        EnsembleWeights::ALL
+            .into_iter()
+            .find(|w| w.name() == s)
+            .ok_or_else(|| {
+                format!(
+                    "unknown ensemble weights '{}' (expected {})",
+                    crate::text::excerpt(s),
+                    EnsembleWeights::ALL.map(EnsembleWeights::name).join(" or ")
+                )
+            })
     }
 }
 
