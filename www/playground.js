@@ -120,11 +120,12 @@ export function mountPlayground(element, options = {}) {
     },
     [EVENT.TRACK](msg) {
       run.set({ track: msg });
-      // Watch moves on to the next track after each episode: the seed field follows it.
-      const [kind, seed] = msg.key.split("-");
-      if (kind === "race" && run.get().running === "watch" && Number(seed) !== settings.get().seed) {
+      // Watch moves on to the next track after each episode: the seed field follows it (only then:
+      // the first track of a race is the seed field's, or an earlier race's arriving late).
+      const seed = Number(msg.key.split("-")[1]);
+      if (msg.movedOn && run.get().running === "watch" && seed !== settings.get().seed) {
         followingWatch = true;
-        settings.set({ seed: Number(seed) });
+        settings.set({ seed });
         followingWatch = false;
       }
       requestCapWarning();
@@ -262,8 +263,9 @@ export function mountPlayground(element, options = {}) {
       track.scrollIntoView({ block: "nearest", behavior: "instant" });
       track.focus({ preventScroll: true });
     }
-    send({ type: COMMAND.RACE, kind, cars, seed: state.seed, grassEnds,
-      scene: cars[0].method === "cnn" });
+    // The seed field now, not when the race was asked for: it can change while an agent loads.
+    const seed = settings.get().seed;
+    send({ type: COMMAND.RACE, kind, cars, seed, grassEnds, scene: cars[0].method === "cnn" });
     setRunning(kind);
     if (pausedTraining) {
       run.set({ episodesNote: run.get().episodesNote + ` · training paused while you ${kind}; press Continue training to go on` });

@@ -43,7 +43,7 @@ export const COMMAND = Object.freeze({
 export const EVENT = Object.freeze({
   /** { presets, schema, catalogue, shape, fields, paperRows }: the facade loaded: each method's preset, the config schema, the catalogue (`catalogue()`: every method and choice with its label and help, each method's unused settings, the live fields and reward keys, the test tracks and the shared constants), the car's shape, the car-view field offsets, the paper's Table V rows (`paperTable()`). */
   READY: "ready",
-  /** { key, tiles, kerbs, kerbRed, floatsPerQuad, playfieldM, tileCount, lengthM, attempts }: the track that the next frames (or `key`) are on; `tiles` and `kerbs` hold `floatsPerQuad` numbers per quad. */
+  /** { key, tiles, kerbs, kerbRed, floatsPerQuad, playfieldM, tileCount, lengthM, attempts, movedOn }: the track that the next frames (or `key`) are on; `tiles` and `kerbs` hold `floatsPerQuad` numbers per quad; `movedOn` (races only): a watch went on to this next track by itself. */
   TRACK: "track",
   /** { text }: why the speed cap cannot finish a lap ("" when it can). */
   CAP_WARNING: "cap-warning",

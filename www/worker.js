@@ -74,7 +74,9 @@ function postFrame(now) {
   const key = mode === "train" ? `train-${trainer.episodesDone}` : `race-${raceSpec?.seed}-${raceSpec?.serial}`;
   if (mode === "train" && trainer.episodeSteps === 0) return; // between episodes: old track
   if (sentTrack !== key) {
-    post(geometryMessage(mode === "train" ? trainer.geometry() : race.geometry(), key));
+    const msg = geometryMessage(mode === "train" ? trainer.geometry() : race.geometry(), key);
+    if (mode !== "train") msg.movedOn = Boolean(raceSpec?.movedOn);
+    post(msg);
     sentTrack = key;
   }
   // Each pointer is taken before `memory.buffer` is read: producing it may grow the memory,
@@ -150,6 +152,7 @@ function trainSlice(now) {
   if (trainer.finished || (stopAfterEpisode && trainer.episodesDone > before)) {
     training = false;
     stopAfterEpisode = false;
+    flushLogs(now, true); // the page counts every episode before it hears of the pause
     post({ type: EVENT.PAUSED, finished: trainer.finished });
   }
 }
@@ -174,7 +177,7 @@ function drawingThisEpisode() {
 
 function raceSlice(now) {
   if (restartAt) {
-    if (now >= restartAt) startRace({ ...raceSpec, seed: raceSpec.seed + 1 });
+    if (now >= restartAt) startRace({ ...raceSpec, seed: raceSpec.seed + 1, movedOn: true });
     return;
   }
   if (!armed) {
@@ -291,6 +294,7 @@ const handlers = {
   [COMMAND.PAUSE]() {
     if (!training) return;
     training = false;
+    flushLogs(performance.now(), true); // the page counts every episode before it hears of the pause
     post({ type: EVENT.PAUSED, finished: trainer.finished });
   },
   [COMMAND.MORE]({ episodes }) {
