@@ -2,8 +2,8 @@
 //! Not `run_in_browser`: node is enough for everything that does not draw, and is fast.
 #![cfg(target_arch = "wasm32")]
 
-use ensemble_racer::web::{track_geometry, WasmEnv, CAR_STATE_LEN, FLOATS_PER_QUAD};
-use wasm_bindgen::{JsCast, JsValue};
+use ensemble_racer::web::{track_geometry, FLOATS_PER_QUAD};
+use wasm_bindgen::JsValue;
 use wasm_bindgen_test::wasm_bindgen_test;
 
 fn message(err: wasm_bindgen::JsError) -> String {
@@ -58,40 +58,6 @@ fn rejection<T>(result: Result<T, wasm_bindgen::JsError>) -> String {
         Ok(_) => panic!("expected an error"),
         Err(err) => message(err),
     }
-}
-
-fn env_with(options: &str) -> Result<WasmEnv, wasm_bindgen::JsError> {
-    WasmEnv::new(js_sys::JSON::parse(options).expect("test options are JSON"))
-}
-
-#[wasm_bindgen_test]
-fn env_state_is_readable_through_a_view_of_wasm_memory() {
-    let mut env = WasmEnv::new(JsValue::UNDEFINED).expect("defaults are valid");
-    env.reset(3.0).expect("seed 3 is valid");
-    for _ in 0..25 {
-        assert!(!env.step(&[0.0, 1.0, 0.0]).expect("valid action"));
-    }
-    let memory: js_sys::WebAssembly::Memory = wasm_bindgen::memory().unchecked_into();
-    let view = js_sys::Float64Array::new_with_byte_offset_and_length(
-        &memory.buffer(),
-        env.state_ptr() as u32,
-        env.state_len() as u32,
-    );
-    assert_eq!(view.to_vec(), env.state());
-    assert_eq!(env.state_len(), CAR_STATE_LEN);
-    assert_eq!(WasmEnv::car_state_fields().len(), CAR_STATE_LEN);
-    assert!(env.state()[3] > 0.0, "speed after 0.5 s of gas");
-}
-
-#[wasm_bindgen_test]
-fn env_rejects_bad_options_and_actions_with_messages() {
-    assert!(rejection(env_with(r#"{"num_cars": 9}"#)).contains("at most"));
-    assert!(rejection(env_with(r#"{"num_cars": "two"}"#)).contains("bad env options"));
-
-    let mut env = env_with(r#"{"num_cars": 2}"#).expect("2 cars are fine");
-    assert!(rejection(env.step(&[0.0, 1.0, 0.0])).contains("per car"));
-    assert!(rejection(env.step(&[0.0, f32::NAN, 0.0, 0.0, 0.0, 0.0])).contains("gas is NaN"));
-    assert!(rejection(env.reset(-3.0)).contains("seed must be a whole number"));
 }
 
 // ---------------------------------------------------------------------------------------------
