@@ -133,17 +133,16 @@ def train(ticks, seed, out):
     return model, venv, summary
 
 
-def evaluate(decide, action_repeat, episodes, first_seed):
-    """`racer eval --no-grass-termination`'s episodes and metrics (src/train/eval.rs): `decide`
-    maps a raw observation to the actor's two outputs, taken every `action_repeat` ticks."""
+def evaluate(act, episodes, first_seed):
+    """`racer eval --no-grass-termination`'s episodes and metrics (src/train/eval.rs): `act(obs,
+    env, tick)` gives the env action of every tick."""
     env = gymnasium.make("EnsembleRacer-v0", observation="track", grass_terminates=False)
     per_episode = []
     for seed in range(first_seed, first_seed + episodes):
         obs, _ = env.reset(seed=seed)
         ticks, score, speed, done = 0, 0.0, 0.0, False
         while not done:
-            if ticks % action_repeat == 0:
-                action = env_action(decide(obs))
+            action = act(obs, env, ticks)
             obs, r, terminated, truncated, info = env.step(action)
             ticks, score, speed = ticks + 1, score + r, speed + float(obs[6])  # obs[6]: speed, m/s
             done = terminated or truncated
@@ -175,10 +174,9 @@ def main():
     torch.set_num_threads(1)
 
     if args.agent:
+        # Our agent drives as `racer eval` drives it: its action repeat and cap are the Rust policy's.
         agent = ensemble_racer.load_agent(args.agent)
-        with open(args.agent) as f:
-            repeat = json.load(f)["config"]["action_repeat"]
-        result = {"agent": args.agent, **evaluate(agent.outputs, repeat, args.episodes, args.eval_seed)}
+        result = {"agent": args.agent, **evaluate(lambda _obs, env, _tick: agent.act(env), args.episodes, args.eval_seed)}
     else:
         if args.same_budget_as:
             with open(args.same_budget_as) as f:
@@ -188,7 +186,15 @@ def main():
         args.out.mkdir(parents=True, exist_ok=True)
         model, venv, summary = train(args.ticks, args.seed, args.out)
         decide = lambda obs: model.predict(venv.normalize_obs(obs), deterministic=True)[0]
-        result = {"seed": args.seed, **summary, **evaluate(decide, ACTION_REPEAT, args.episodes, args.eval_seed)}
+        held = {}
+
+        def act(obs, _env, tick):
+            # SB3's decision, held for ACTION_REPEAT ticks as in its training.
+            if tick % ACTION_REPEAT == 0:
+                held["action"] = env_action(decide(obs))
+            return held["action"]
+
+        result = {"seed": args.seed, **summary, **evaluate(act, args.episodes, args.eval_seed)}
         (args.out / "eval.json").write_text(json.dumps(result, indent=1) + "\n")
 
     if args.json:

@@ -4,9 +4,9 @@
 observation (``observation="lookahead"`` or ``"track"`` adds the centre line ahead);
 ``"EnsembleRacerPixels-v0"`` gives 96 × 96 × 3 pictures. ``reset(seed=S)`` drives the track
 ``racer track --seed S`` describes. ``RacerVecEnv`` steps N environments in one call, and
-``load_agent`` acts with an agent file trained by ``racer train`` or the playground: a numpy
-forward pass of a sensor agent's actor, or ``load_driver``, the Rust policy that ``racer eval``
-drives with (every kind of agent, the CNN included).
+``load_agent`` drives a car with an agent file trained by ``racer train`` or the playground,
+through the Rust policy ``racer eval`` drives with (every kind of agent, the CNN included, with
+the file's action repeat and speed cap).
 """
 
 import json
@@ -16,8 +16,9 @@ import numpy as np
 from gymnasium import spaces
 
 from ._ensemble_racer import Driver, Envs
+from ._ensemble_racer import env_action as _env_action
 
-__all__ = ["Envs", "RacerEnv", "RacerVecEnv", "Agent", "load_agent", "RustDriver", "load_driver", "env_action"]
+__all__ = ["Envs", "RacerEnv", "RacerVecEnv", "Agent", "load_agent", "env_action"]
 
 _ACTIONS = spaces.Box(
     low=np.array([-1.0, 0.0, 0.0]), high=np.array([1.0, 1.0, 1.0]), dtype=np.float64
@@ -133,66 +134,6 @@ class RacerVecEnv(gymnasium.vector.VectorEnv):
         return obs, rewards, terminated, truncated, {}
 
 
-def _actor_layers(actor):
-    return [
-        (np.asarray(l["weights"], np.float32).reshape(l["in_dim"], l["out_dim"]),
-         np.asarray(l["bias"], np.float32), l["activation"])
-        for l in actor["net"]["layers"]
-    ]
-
-
-class Agent:
-    """An agent file's actor as a numpy forward pass (ddpg, td3 and ensemble agents;
-    docs/formats.md). An ensemble's action is its members' mean, or their softmax-weighted mean
-    when it learned its weights."""
-
-    def __init__(self, agent):
-        weights = agent["weights"]
-        kind = weights["kind"]
-        if kind in ("ddpg", "td3"):
-            self._members = [_actor_layers(weights["actor"])]
-            self._weights = np.ones(1, np.float32)
-        elif kind == "ensemble":
-            self._members = [_actor_layers(m["actor"]) for m in weights["members"]]
-            if weights["config"]["learned_weights"]:
-                z = np.asarray(weights["logits"], np.float32)
-                e = np.exp(z - z.max())
-                self._weights = e / e.sum()
-            else:
-                self._weights = np.full(len(self._members), 1 / len(self._members), np.float32)
-        else:
-            raise ValueError(
-                f"load_agent reads ddpg, td3 and ensemble agents, not {kind} (load_driver drives any)"
-            )
-        self.features = agent["config"]["features"]
-        self.speed_cap = agent["config"]["stages"].get("speed_cap")
-        self._offset = np.asarray(agent["normalisation"]["offset"], np.float32)
-        self._scale = np.asarray(agent["normalisation"]["scale"], np.float32)
-
-    def outputs(self, observation):
-        """The actor's two outputs in [−1, 1]: steer and the gas (> 0) / brake (< 0) axis."""
-        state = (np.asarray(observation, np.float32) - self._offset) * self._scale
-        out = np.zeros(2, np.float32)
-        for layers, weight in zip(self._members, self._weights):
-            x = state
-            for w, b, activation in layers:
-                x = x @ w + b
-                x = np.maximum(x, 0) if activation == "Relu" else np.tanh(x) if activation == "Tanh" else x
-            out += weight * x
-        return out
-
-    def act(self, observation):
-        """The env action ``[steer, gas, brake]`` for one observation of the agent's features."""
-        return env_action(self.outputs(observation))
-
-
-def env_action(outputs):
-    """An actor's two outputs (steer, and one gas > 0 / brake < 0 axis), clipped to [−1, 1],
-    as the env action ``[steer, gas, brake]``: how every agent of ours drives."""
-    steer, axis = (float(v) for v in np.clip(outputs, -1.0, 1.0))
-    return np.array([steer, max(axis, 0.0), max(-axis, 0.0)])
-
-
 def _read_agent(path):
     with open(path) as f:
         text = f.read()
@@ -202,12 +143,7 @@ def _read_agent(path):
     return text, agent
 
 
-def load_agent(path):
-    """Reads an agent file (``racer train --out``, ``www/agents/*.json``) as an :class:`Agent`."""
-    return Agent(_read_agent(path)[1])
-
-
-class RustDriver:
+class Agent:
     """An agent file's policy as ``racer eval`` runs it, in Rust: any kind of agent, with its
     action repeat and speed cap. It reads the state of the env it drives (a ``RacerEnv`` or a
     wrapper of one), so a CNN agent sees its own rendered view whatever the env observes."""
@@ -228,9 +164,16 @@ class RustDriver:
         return np.array(self._driver.act(env.unwrapped._envs, 0, car)[1], np.float32)
 
 
-def load_driver(path):
-    """Reads an agent file as a :class:`RustDriver`."""
-    return RustDriver(path)
+def env_action(outputs):
+    """An actor's two outputs (steer, and one gas > 0 / brake < 0 axis), clipped to [−1, 1], as
+    the env action ``[steer, gas, brake]``: how every agent of ours drives (mapped in Rust)."""
+    steer, axis = (float(v) for v in outputs)
+    return np.array(_env_action([steer, axis]))
+
+
+def load_agent(path):
+    """Reads an agent file (``racer train --out``, ``www/agents/*.json``) as an :class:`Agent`."""
+    return Agent(path)
 
 
 gymnasium.register(id="EnsembleRacer-v0", entry_point="ensemble_racer:RacerEnv", max_episode_steps=None)

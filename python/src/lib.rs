@@ -5,7 +5,7 @@
 
 use ensemble_racer::env::reward::{f1, f2, F1Weights, F2Weights};
 use ensemble_racer::env::{Action, Env, EnvConfig, Termination};
-use ensemble_racer::train::features::observe;
+use ensemble_racer::train::features::{observe, speed_capped, to_env_action};
 use ensemble_racer::train::features::FeatureSet;
 use ensemble_racer::train::schema::FIELDS;
 use ensemble_racer::train::AgentFile;
@@ -221,14 +221,9 @@ impl Envs {
             }
             step_actions.clear();
             for car in 0..self.num_cars {
-                let mut action = Action::checked([0, 1, 2].map(|k| a[[i, car, k]]))
+                let action = Action::checked([0, 1, 2].map(|k| a[[i, car, k]]))
                     .map_err(|e| value_error(format!("environment {i}, car {car}: {e}")))?;
-                if let Some(cap) = self.speed_cap {
-                    if env.car(car).speed() > cap {
-                        action.gas = 0.0;
-                    }
-                }
-                step_actions.push(action);
+                step_actions.push(speed_capped(action, env.car(car).speed(), self.speed_cap));
             }
             let outcome = env
                 .step(&step_actions)
@@ -319,9 +314,18 @@ impl Driver {
     }
 }
 
+/// An actor's two outputs (steer, and one gas > 0 / brake < 0 axis), clipped to [−1, 1], as the
+/// env action `[steer, gas, brake]`: how every agent of ours drives (`train::features`).
+#[pyfunction]
+fn env_action(outputs: [f32; 2]) -> [f64; 3] {
+    let a = to_env_action(outputs, 0.0, None);
+    [a.steer, a.gas, a.brake]
+}
+
 #[pymodule]
 fn _ensemble_racer(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Envs>()?;
     m.add_class::<Driver>()?;
+    m.add_function(wrap_pyfunction!(env_action, m)?)?;
     Ok(())
 }

@@ -13,7 +13,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import ensemble_racer
-from ensemble_racer import Envs, RacerEnv, RacerVecEnv, load_agent, load_driver
+from ensemble_racer import Envs, RacerEnv, RacerVecEnv, env_action, load_agent
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -147,7 +147,7 @@ def test_an_agent_file_drives_a_lap_in_python():
     obs, _ = env.reset(seed=0)
     score = 0.0
     for _ in range(1000):
-        obs, reward, terminated, truncated, info = env.step(agent.act(obs))
+        obs, reward, terminated, truncated, info = env.step(agent.act(env))
         score += reward
         if terminated or truncated:
             break
@@ -165,19 +165,24 @@ def _drive(env, act, seed):
             return ticks, score, info["termination"]
 
 
-def test_the_numpy_ensemble_actor_matches_the_rust_policy():
-    path = ROOT / "docs" / "runs" / "ensemble-learned-seed0.agent.json"
-    agent, driver = load_agent(path), load_driver(path)
+def test_env_action_is_the_agents_mapping():
+    # One gas/brake axis, clipped: gas or brake, never both.
+    np.testing.assert_allclose(env_action([0.3, 0.5]), [0.3, 0.5, 0.0])
+    np.testing.assert_allclose(env_action([-2.0, -0.25]), [-1.0, 0.0, 0.25])
+    np.testing.assert_allclose(env_action(np.array([0.0, 3.0], np.float32)), [0.0, 1.0, 0.0])
+
+
+def test_an_ensemble_agent_drives_and_its_outputs_give_its_action():
+    agent = load_agent(ROOT / "docs" / "runs" / "ensemble-learned-seed0.agent.json")
     env = RacerEnv(observation=agent.features)
-    obs, _ = env.reset(seed=3)
-    for _ in range(200):
-        np.testing.assert_allclose(agent.outputs(obs), driver.outputs(env), atol=1e-5)
-        obs, _, terminated, truncated, _ = env.step(driver.act(env))
-        if terminated or truncated:
-            break
+    env.reset(seed=3)
+    for _ in range(50):
+        np.testing.assert_allclose(env_action(agent.outputs(env)), agent.act(env), atol=1e-6)
+        _, _, terminated, truncated, _ = env.step(agent.act(env))
+        assert not (terminated or truncated)
 
 
-def test_a_rust_driver_drives_as_racer_eval_does():
+def test_an_agent_drives_as_racer_eval_does():
     # The CNN agent (its own rendered view) and the laps agent (action repeat, speed cap) on the
     # tracks `racer eval` drives: ticks and endings must be the ones the CLI reports.
     for name in ["docs/runs/cnn-seed0.agent.json", "www/agents/laps.json"]:
@@ -185,7 +190,7 @@ def test_a_rust_driver_drives_as_racer_eval_does():
                       "--no-grass-termination").splitlines()
         episodes = [json.loads(line) for line in lines if line.startswith("{")]
         assert len(episodes) == 2
-        driver = load_driver(ROOT / name)
+        driver = load_agent(ROOT / name)
         env = RacerEnv(observation="paper")
         for episode in episodes:
             ticks, _, termination = _drive(env, lambda _obs: driver.act(env), episode["seed"])

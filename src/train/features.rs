@@ -194,22 +194,26 @@ pub fn observe(env: &Env, car: usize, features: FeatureSet, out: &mut [f32]) {
 
 /// Maps the actor's two outputs in [−1, 1] onto the environment's action. Output 0 is steer
 /// (+1 = right, as gym's action). Output 1 is one gas/brake axis: positive is gas, negative is
-/// brake, so the net cannot press both at once. `speed_cap` (the paper's bootstrapping speed
-/// limit, §III-B): while the car is faster than the cap, the gas part is cut to 0.
+/// brake, so the net cannot press both at once. Then [`speed_capped`].
 pub fn to_env_action(out: [f32; 2], speed_m_per_s: f64, speed_cap: Option<f64>) -> Action {
     let steer = (out[0] as f64).clamp(-1.0, 1.0);
     let axis = (out[1] as f64).clamp(-1.0, 1.0);
-    let (mut gas, brake) = if axis >= 0.0 {
+    let (gas, brake) = if axis >= 0.0 {
         (axis, 0.0)
     } else {
         (0.0, -axis)
     };
-    if let Some(cap) = speed_cap {
-        if speed_m_per_s > cap {
-            gas = 0.0;
-        }
+    speed_capped(Action { steer, gas, brake }, speed_m_per_s, speed_cap)
+}
+
+/// `speed_cap` (the paper's bootstrapping speed limit, §III-B): while the car is faster than
+/// the cap, the gas is cut to 0. The one place the cap acts, for agents and for the Python
+/// binding's env alike.
+pub fn speed_capped(action: Action, speed_m_per_s: f64, speed_cap: Option<f64>) -> Action {
+    match speed_cap {
+        Some(cap) if speed_m_per_s > cap => Action { gas: 0.0, ..action },
+        _ => action,
     }
-    Action { steer, gas, brake }
 }
 
 #[cfg(test)]
