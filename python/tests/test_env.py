@@ -172,14 +172,22 @@ def test_env_action_is_the_agents_mapping():
     np.testing.assert_allclose(env_action(np.array([0.0, 3.0], np.float32)), [0.0, 1.0, 0.0])
 
 
-def test_an_ensemble_agent_drives_and_its_outputs_give_its_action():
+def test_an_agent_acts_on_its_outputs_with_its_speed_cap():
+    # The ensemble agent was trained with a 40 m/s cap: its action is its outputs' mapping, with
+    # the gas cut while the car (speed: the last of the 7 sensors) is faster than the cap.
     agent = load_agent(ROOT / "docs" / "runs" / "ensemble-learned-seed0.agent.json")
     env = RacerEnv(observation=agent.features)
-    env.reset(seed=3)
-    for _ in range(50):
-        np.testing.assert_allclose(env_action(agent.outputs(env)), agent.act(env), atol=1e-6)
-        _, _, terminated, truncated, _ = env.step(agent.act(env))
+    obs, _ = env.reset(seed=3)
+    capped = 0
+    for _ in range(80):
+        expected = env_action(agent.outputs(env))
+        if obs[6] > 40.0:
+            expected[1], capped = 0.0, capped + 1
+        action = agent.act(env)
+        np.testing.assert_allclose(action, expected, atol=1e-6)
+        obs, _, terminated, truncated, _ = env.step(action)
         assert not (terminated or truncated)
+    assert capped > 0, "the car reached the cap"
 
 
 def test_an_agent_drives_as_racer_eval_does():
