@@ -16,7 +16,9 @@ macro_rules! every_variant {
         };
     };
 }
+pub mod agent;
 pub mod bench;
+pub mod config;
 pub mod env;
 pub mod experiment;
 pub mod files;

@@ -6,12 +6,13 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
+use ensemble_racer::config::{Method, TrainConfig};
 use ensemble_racer::rl::ddpg::{Ddpg, DdpgConfig};
 use ensemble_racer::rl::ensemble::{Ensemble, EnsembleConfig};
 use ensemble_racer::rl::replay::{Batch, ReplayBuffer};
 use ensemble_racer::rl::Backbone;
 use ensemble_racer::rng::Rng;
-use ensemble_racer::train::{Method, TrainConfig, Trainer};
+use ensemble_racer::train::Trainer;
 
 thread_local! {
     static ALLOCS: Cell<usize> = const { Cell::new(0) };

@@ -4,9 +4,10 @@
 //! or asks for more memory than the budget.
 #![cfg(not(target_arch = "wasm32"))]
 
-use ensemble_racer::train::budget::MEMORY_BUDGET_BYTES;
-use ensemble_racer::train::config::config_from_json;
-use ensemble_racer::train::{AgentFile, Method};
+use ensemble_racer::agent::AgentFile;
+use ensemble_racer::config::budget::MEMORY_BUDGET_BYTES;
+use ensemble_racer::config::json::config_from_json;
+use ensemble_racer::config::Method;
 use proptest::prelude::*;
 use serde_json::Value;
 

@@ -1,13 +1,15 @@
 //! The laps recipe: its preset, the progress reward, the stall limit, action repeat in training
 //! and in the driver, and that a short run is deterministic. Nothing here is timed.
 
+use ensemble_racer::agent::{evaluate, AgentFile, Driver, EvalConfig};
+use ensemble_racer::config::features::{observe, FeatureSet};
+use ensemble_racer::config::preset::{Backbone, Method};
+use ensemble_racer::config::stages::StageReward;
+use ensemble_racer::config::TrainConfig;
 use ensemble_racer::env::reward::{lap_position, progress_reward, ProgressWeights};
 use ensemble_racer::env::{Action, Env, EnvConfig, Termination};
-use ensemble_racer::train::features::{observe, FeatureSet};
 use ensemble_racer::train::fingerprint::history_fingerprint;
-use ensemble_racer::train::preset::{Backbone, Method};
-use ensemble_racer::train::stages::StageReward;
-use ensemble_racer::train::{evaluate, AgentFile, Driver, EvalConfig, TrainConfig, Trainer};
+use ensemble_racer::train::Trainer;
 
 fn small() -> TrainConfig {
     let mut cfg = TrainConfig::preset(Method::Laps);

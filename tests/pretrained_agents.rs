@@ -1,7 +1,7 @@
 //! Every pretrained agent the playground lists (www/agents/index.json) scores what its entry
 //! says, evaluated as the entry says, and was never picked on the tracks it is evaluated on.
 
-use ensemble_racer::train::{evaluate, AgentFile, Driver, EvalConfig, TEST_TRACKS};
+use ensemble_racer::agent::{evaluate, AgentFile, Driver, EvalConfig, TEST_TRACKS};
 use serde_json::Value;
 
 fn index() -> Value {

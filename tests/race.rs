@@ -2,9 +2,9 @@
 //! in a way that fits what the car did, the ranking follows the race's rule, a seed always races
 //! the same, and a race of one agent is an evaluation episode of it.
 
+use ensemble_racer::agent::race::{CarResult, Ending, Race, Seat};
+use ensemble_racer::agent::{evaluate, AgentFile, Driver, EvalConfig};
 use ensemble_racer::env::Action;
-use ensemble_racer::train::race::{CarResult, Ending, Race, Seat};
-use ensemble_racer::train::{evaluate, AgentFile, Driver, EvalConfig};
 
 /// The driver of www/agents/`name`.json.
 fn pretrained(name: &str) -> Driver {

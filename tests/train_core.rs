@@ -1,10 +1,10 @@
 //! Integration tests of the learning core: configuration checks, the chunked trainer, agent files
 //! and evaluation.
 
-use ensemble_racer::train::Method;
-use ensemble_racer::train::{
-    evaluate, AgentFile, Driver, EvalConfig, TrainConfig, TrainError, Trainer,
-};
+use ensemble_racer::agent::{evaluate, AgentFile, Driver, EvalConfig};
+use ensemble_racer::config::Method;
+use ensemble_racer::config::{TrainConfig, TrainError};
+use ensemble_racer::train::Trainer;
 
 fn small(method: Method) -> TrainConfig {
     let mut cfg = TrainConfig::preset(method);

@@ -2,8 +2,10 @@
 //! training episodes run, the learning curve moves, and an agent file round-trips exactly.
 #![cfg(target_arch = "wasm32")]
 
-use ensemble_racer::train::Method;
-use ensemble_racer::train::{AgentFile, TrainConfig, Trainer};
+use ensemble_racer::agent::AgentFile;
+use ensemble_racer::config::Method;
+use ensemble_racer::config::TrainConfig;
+use ensemble_racer::train::Trainer;
 use wasm_bindgen_test::wasm_bindgen_test;
 
 #[wasm_bindgen_test]

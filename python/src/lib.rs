@@ -5,10 +5,10 @@
 
 use ensemble_racer::env::reward::{f1, f2, F1Weights, F2Weights};
 use ensemble_racer::env::{Action, Env, EnvConfig, Termination};
-use ensemble_racer::train::features::{observe, speed_capped, to_env_action};
-use ensemble_racer::train::features::FeatureSet;
-use ensemble_racer::train::schema::FIELDS;
-use ensemble_racer::train::AgentFile;
+use ensemble_racer::config::features::{observe, speed_capped, to_env_action};
+use ensemble_racer::config::features::FeatureSet;
+use ensemble_racer::config::schema::FIELDS;
+use ensemble_racer::agent::AgentFile;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -279,7 +279,7 @@ impl Envs {
 /// and its last stage's speed cap.
 #[pyclass(module = "ensemble_racer._ensemble_racer")]
 struct Driver {
-    driver: ensemble_racer::train::Driver,
+    driver: ensemble_racer::agent::Driver,
 }
 
 #[pymethods]
@@ -289,7 +289,7 @@ impl Driver {
     fn new(agent_json: &str) -> PyResult<Driver> {
         let (file, policy) = AgentFile::from_json(agent_json).map_err(value_error)?;
         Ok(Driver {
-            driver: ensemble_racer::train::Driver::from_file(&file, policy),
+            driver: ensemble_racer::agent::Driver::from_file(&file, policy),
         })
     }
 

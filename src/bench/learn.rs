@@ -2,6 +2,7 @@
 //! its batches from a replay buffer pre-filled with random transitions, as training does.
 
 use super::{per_second, warm_up};
+use crate::config::{Method, TrainConfig};
 use crate::nn::cnn::{FRAME_LEN, FRAME_W};
 use crate::nn::NnError;
 use crate::rl::ddpg::{Ddpg, DdpgConfig};
@@ -11,7 +12,6 @@ use crate::rl::replay::{Batch, ReplayBuffer};
 use crate::rl::td3::{Td3, Td3Config};
 use crate::rl::UpdateStats;
 use crate::rng::Rng;
-use crate::train::{Method, TrainConfig};
 
 /// State width of the paper's sensor net (§III-A).
 const STATE_DIM: usize = 7;

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use super::variants::{run_config, Run, Variant};
-use crate::train::EvalConfig;
+use crate::agent::EvalConfig;
 
 /// Where a run's cached result lives: `<out>/runs/<key>-seed<S>.json` (and `.agent.json`).
 pub fn run_cache_path(out_dir: &Path, key: &str, seed: u64) -> std::path::PathBuf {
@@ -36,7 +36,7 @@ pub fn load_cached_run(
         Ok(t) => t,
         Err(e) => return stale(format!("its agent file {}: {e}", agent_path.display())),
     };
-    let file = match crate::train::AgentFile::from_json(&agent_json) {
+    let file = match crate::agent::AgentFile::from_json(&agent_json) {
         Ok((f, _)) => f,
         Err(e) => return stale(format!("its agent file: {e}")),
     };

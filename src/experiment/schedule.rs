@@ -9,7 +9,7 @@ use std::sync::Mutex;
 
 use super::cache::{load_cached_run, run_cache_path, save_run};
 use super::variants::{train_and_evaluate, variants, Run, Variant};
-use crate::train::EvalConfig;
+use crate::agent::EvalConfig;
 
 /// One training run of the table: a row (index into [`Plan::variants`]) and a training seed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -4,7 +4,7 @@
 fn a_cached_run_is_reused_only_for_the_configuration_it_was_trained_with() {
     use super::cache::{load_cached_run, save_run};
     use super::{train_and_evaluate, variants};
-    use crate::train::EvalConfig;
+    use crate::agent::EvalConfig;
     let dir = std::env::temp_dir().join(format!("racer-cache-{}", std::process::id()));
     let mut v = variants(2).into_iter().find(|v| v.key == "sensor").unwrap();
     v.config.warmup_steps = 50;
@@ -43,7 +43,7 @@ fn a_cached_run_is_reused_only_for_the_configuration_it_was_trained_with() {
 fn the_laps_row_keeps_its_best_validated_agent_and_caches_by_the_validation() {
     use super::cache::{load_cached_run, save_run};
     use super::{train_and_evaluate, variants, KeepBest};
-    use crate::train::{evaluate, AgentFile, Driver, EvalConfig};
+    use crate::agent::{evaluate, AgentFile, Driver, EvalConfig};
     let dir = std::env::temp_dir().join(format!("racer-laps-cache-{}", std::process::id()));
     let budget = |key: &str| {
         let all = variants(400);

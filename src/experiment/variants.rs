@@ -1,13 +1,13 @@
 //! The rows of Table V: each method with its settings ([`Variant`]), and one training seed of
 //! one row trained and evaluated ([`train_and_evaluate`]) into a [`Run`].
 
+use crate::agent::eval::Driver;
+use crate::agent::{evaluate, EvalConfig, EvalReport, Policy};
+use crate::config::features::FeatureSet;
+use crate::config::preset::{Backbone, EnsembleWeights, Method};
+use crate::config::{TrainConfig, TrainError};
 use crate::train::checkpoint::{train_to_end, BestKeeper, DEFAULT_VALIDATION_SEED};
-use crate::train::eval::Driver;
-use crate::train::features::FeatureSet;
-use crate::train::preset::{Backbone, EnsembleWeights, Method};
-use crate::train::{
-    evaluate, EpisodeLog, EvalConfig, EvalReport, Policy, TrainConfig, TrainError, Trainer,
-};
+use crate::train::{EpisodeLog, Trainer};
 
 /// One row of the table: a method and its settings.
 #[derive(Clone, Debug)]

@@ -6,9 +6,10 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::{hstack, BinChart, Canvas, LineChart, Series, PALETTE};
+use crate::agent::insight::{Binned, Insight};
+use crate::agent::{EvalConfig, EvalReport};
 use crate::experiment::{Run, Variant};
-use crate::train::insight::{Binned, Insight};
-use crate::train::{EpisodeLog, EvalConfig, EvalReport};
+use crate::train::EpisodeLog;
 
 /// Mean and sample standard deviation (n − 1; 0 for a single value).
 fn mean_std(xs: &[f64]) -> (f64, f64) {

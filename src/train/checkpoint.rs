@@ -7,11 +7,11 @@
 //! report) and from training tracks (≥ 2^63). Validation drives as gym evaluates: no grass
 //! termination, the 1000-tick limit.
 
-use super::agent_file::AgentFile;
 use super::episode::EpisodeLog;
-use super::error::TrainError;
-use super::eval::{evaluate, EvalConfig};
 use super::trainer::Trainer;
+use crate::agent::eval::{evaluate, EvalConfig};
+use crate::agent::file::AgentFile;
+use crate::config::error::TrainError;
 use serde::Serialize;
 
 /// Where validation tracks start unless told otherwise: far from the 100 evaluation tracks.
@@ -138,9 +138,9 @@ pub fn train_to_end<E: From<TrainError>>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::eval::Driver;
-    use crate::train::preset::Method;
-    use crate::train::preset::TrainConfig;
+    use crate::agent::eval::Driver;
+    use crate::config::preset::Method;
+    use crate::config::preset::TrainConfig;
 
     fn short_run(episodes: u32) -> Trainer {
         let mut cfg = TrainConfig::preset(Method::Sensor);

@@ -1,10 +1,12 @@
 //! One training episode: the track it trains on ([`train_track_seed`]), its running sums
 //! (`EpisodeSums`: the stage reward, f1 terms, gym score, speed and the car's path) and the
-//! log the learning curves plot ([`EpisodeLog`]).
+//! log the learning curves plot ([`EpisodeLog`]) and the summary an agent file keeps of them
+//! ([`training_summary`]).
 
 use serde::{Deserialize, Serialize};
 
-use super::stages::{StageConfig, StageReward};
+use crate::agent::file::TrainingSummary;
+use crate::config::stages::{StageConfig, StageReward};
 use crate::env::reward::{f1, f2, lap_position, progress_reward};
 use crate::env::{Env, Termination};
 use crate::rng::Rng;
@@ -41,6 +43,27 @@ pub struct EpisodeLog {
     pub speed_cap: Option<f64>,
     /// Exploration σ in force.
     pub noise_sigma: f64,
+}
+
+/// Summarises a run's history for its agent file.
+pub fn training_summary(history: &[EpisodeLog], steps: u64, updates: u64) -> TrainingSummary {
+    let tail = &history[history.len().saturating_sub(20)..];
+    let mean = |f: &dyn Fn(&EpisodeLog) -> f64| {
+        if tail.is_empty() {
+            0.0
+        } else {
+            tail.iter().map(f).sum::<f64>() / tail.len() as f64
+        }
+    };
+    TrainingSummary {
+        episodes: history.len() as u32,
+        steps,
+        updates,
+        last20_stage_reward: mean(&|l| l.stage_reward),
+        last20_length: mean(&|l| l.length as f64),
+        last20_gym_score: mean(&|l| l.gym_score),
+        evaluation: None,
+    }
 }
 
 /// Per-episode running sums.

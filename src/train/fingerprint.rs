@@ -3,10 +3,11 @@
 //! tests on node and the page in Chromium (`referenceRuns()`) all assert the same values, so a
 //! change in the env, the nets, a learner or the trainer that changes behaviour anywhere shows.
 
-use super::error::TrainError;
-use super::features::FeatureSet;
-use super::preset::{Backbone, EnsembleWeights, Method};
-use super::{EpisodeLog, TrainConfig, Trainer};
+use super::{EpisodeLog, Trainer};
+use crate::config::error::TrainError;
+use crate::config::features::FeatureSet;
+use crate::config::preset::{Backbone, EnsembleWeights, Method};
+use crate::config::TrainConfig;
 
 /// FNV-1a over the bit patterns of every episode's stage reward, gym score and length: a
 /// fingerprint of a whole training run.

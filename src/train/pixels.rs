@@ -1,64 +1,33 @@
-//! Training and driving on pixels: the paper's CNN baseline (§III-A, Tables I–II). The
-//! episode loop is the one [`crate::train::Trainer`] runs for every method, with frames for
-//! states (`PixelSenses`): the same tracks, noise, stage rewards, speed caps, action repeat,
-//! stalls, grass termination, crash replay, reward scale, warm-up and time-limit handling, so
-//! the CNN row of Table V differs from the sensor rows only in what the nets see.
+//! Training on pixels: the paper's CNN baseline (§III-A, Tables I–II). The episode loop is the
+//! one [`crate::train::Trainer`] runs for every method, with frames for states (`PixelSenses`):
+//! the same tracks, noise, stage rewards, speed caps, action repeat, stalls, grass termination,
+//! crash replay, reward scale, warm-up and time-limit handling, so the CNN row of Table V differs
+//! from the sensor rows only in what the nets see.
 //!
 //! What pixels change:
 //! - After every decision the car's 96×96×3 observation is rendered and cropped to the 84×96×3
-//!   scene ([`crate::env::raster::crop_scene`]); frames go into a [`PixelReplay`], once each.
+//!   scene ([`PixelObserver`], as when the agent drives); frames go into a [`PixelReplay`],
+//!   once each.
 //! - A CNN update costs about a hundred sensor-net updates, so the learner updates once every
 //!   [`PixelConfig::update_every`] env steps (each time `updates_per_step` updates) instead of
 //!   after every step.
 //! - The replay holds [`PixelConfig::replay_capacity`] transitions (DDPG's `buffer_capacity`
 //!   of 10⁶ would be 24 GB of frames).
+//!
+//! [`PixelConfig::update_every`]: crate::config::preset::PixelConfig::update_every
+//! [`PixelConfig::replay_capacity`]: crate::config::preset::PixelConfig::replay_capacity
 
-use super::agent::{Observation, Policy};
 use super::bootstrap::RecentCopies;
-use super::error::TrainError;
-pub use super::preset::PixelConfig;
-use super::preset::{Backbone, Method, TrainConfig};
 use super::senses::{Pace, Senses};
-use crate::env::consts::{STATE_H, STATE_W};
-use crate::env::raster::crop_scene;
-use crate::env::{Env, EnvError};
-use crate::nn::cnn::FRAME_LEN;
+use crate::agent::frame::PixelObserver;
+use crate::agent::policy::{Observation, Policy};
+use crate::config::error::TrainError;
+use crate::config::preset::{Backbone, Method, TrainConfig};
+use crate::env::Env;
 use crate::rl::cnn_ddpg::CnnDdpg;
 use crate::rl::noise::OrnsteinUhlenbeck;
 use crate::rl::pixel_replay::{FrameId, PixelBatch, PixelReplay, PixelTransition};
 use crate::rng::Rng;
-
-/// Renders a car's view and crops it to what the CNN sees, into buffers allocated once.
-#[derive(Clone, Debug)]
-pub struct PixelObserver {
-    /// The full 96×96×3 observation.
-    observation: Vec<u8>,
-    /// Its 84×96×3 scene.
-    frame: Vec<u8>,
-}
-
-impl Default for PixelObserver {
-    fn default() -> Self {
-        PixelObserver {
-            observation: vec![0; STATE_H * STATE_W * 3],
-            frame: vec![0; FRAME_LEN],
-        }
-    }
-}
-
-impl PixelObserver {
-    /// Renders car `car` of `env` and returns its 84×96×3 frame.
-    pub fn observe(&mut self, env: &Env, car: usize) -> Result<&[u8], TrainError> {
-        env.observation(car, &mut self.observation)?;
-        crop_scene(&self.observation, &mut self.frame).map_err(EnvError::Render)?;
-        Ok(&self.frame)
-    }
-
-    /// The frame of the last [`PixelObserver::observe`].
-    pub fn frame(&self) -> &[u8] {
-        &self.frame
-    }
-}
 
 /// Where the episode in progress stands in the replay: the frames and action the next
 /// transition starts from.
@@ -178,9 +147,11 @@ impl Senses for PixelSenses {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::bootstrap::CrashReplay;
+    use crate::config::features::{to_env_action, FeatureSet, Normalisation};
+    use crate::config::preset::PixelConfig;
     use crate::env::EnvConfig;
-    use crate::train::bootstrap::CrashReplay;
-    use crate::train::features::{to_env_action, FeatureSet, Normalisation};
+    use crate::train::bootstrap::replay_crash;
     use crate::train::Trainer;
 
     /// A run small enough for a unit test: two short episodes, tiny replay and batch.
@@ -238,7 +209,7 @@ mod tests {
         env.reset(3);
         senses.begin(&env).unwrap();
         let frame = senses.observer.frame();
-        assert_eq!(frame.len(), FRAME_LEN);
+        assert_eq!(frame.len(), crate::nn::cnn::FRAME_LEN);
         assert!(frame.iter().any(|&v| v != frame[0]), "a blank frame");
         let action = crate::env::Action {
             steer: 0.0,
@@ -255,7 +226,7 @@ mod tests {
             crash_replay_ticks: 50,
             crash_replay_copies: 2,
         };
-        assert_eq!(crash.apply(senses.replay(), 40), 80);
+        assert_eq!(replay_crash(&crash, senses.replay(), 40), 80);
         assert_eq!(senses.replay.len(), 120);
     }
 
@@ -288,7 +259,7 @@ mod tests {
         let mut env = Env::new(EnvConfig::default()).unwrap();
         env.reset(3);
         let mut learner = cnn(&t);
-        let mut driver = crate::train::Driver::new(
+        let mut driver = crate::agent::Driver::new(
             t.policy().clone(),
             FeatureSet::Paper,
             Normalisation::for_features(FeatureSet::Paper),

@@ -46,8 +46,8 @@ pub fn recent_means(history: &[EpisodeLog], episode: u32, n: usize) -> (f64, f64
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::{Method, TrainConfig};
     use crate::env::Termination;
-    use crate::train::{Method, TrainConfig};
 
     fn log(episode: u32, stage_reward: f64, length: u32) -> EpisodeLog {
         EpisodeLog {

@@ -5,11 +5,11 @@
 //! speed caps, action repeat, stalls, crash replay, warm-up, updates) is the loop's, the same
 //! for both.
 
-use super::agent::{Observation, Policy};
 use super::bootstrap::RecentCopies;
-use super::error::TrainError;
-use super::features::{observe, FeatureSet, Normalisation};
-use super::preset::TrainConfig;
+use crate::agent::policy::{Observation, Policy};
+use crate::config::error::TrainError;
+use crate::config::features::{observe, FeatureSet, Normalisation};
+use crate::config::preset::TrainConfig;
 use crate::env::Env;
 use crate::rl::noise::OrnsteinUhlenbeck;
 use crate::rl::{Batch, ReplayBuffer};
@@ -35,7 +35,7 @@ pub(super) trait Senses: Send {
     /// on next.
     fn store(&mut self, env: &Env, reward: f32, terminal: bool) -> Result<(), TrainError>;
 
-    /// The replay, for [`crate::train::bootstrap::CrashReplay::apply`].
+    /// The replay, for [`crate::train::bootstrap::replay_crash`].
     fn replay(&mut self) -> &mut dyn RecentCopies;
 
     /// True once the replay holds a minibatch.

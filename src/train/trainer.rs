@@ -5,16 +5,17 @@
 //! `run_for(seconds)`) so a browser worker can interleave training with messages; the CLI, the
 //! Table V runs and the browser facade all train through [`Trainer`].
 
-use super::agent::Policy;
-use super::agent_file::{AgentFile, TrainingSummary};
-use super::episode::{train_track_seed, EpisodeLog, EpisodeSums};
-use super::error::TrainError;
-use super::eval::Driver;
-use super::features::{to_env_action, Normalisation};
+use super::bootstrap::replay_crash;
+use super::episode::{train_track_seed, training_summary, EpisodeLog, EpisodeSums};
 use super::pixels::PixelSenses;
-use super::preset::TrainConfig;
 use super::senses::{Senses, SensorSenses};
-use super::stages::StageConfig;
+use crate::agent::eval::Driver;
+use crate::agent::file::AgentFile;
+use crate::agent::policy::Policy;
+use crate::config::error::TrainError;
+use crate::config::features::{to_env_action, Normalisation};
+use crate::config::preset::TrainConfig;
+use crate::config::stages::StageConfig;
 use crate::env::track::Track;
 use crate::env::{Env, EnvConfig, Termination};
 use crate::rl::noise::OrnsteinUhlenbeck;
@@ -336,9 +337,11 @@ impl Trainer {
             .store(&self.env, reward as f32 * self.cfg.reward_scale, terminal)?;
         self.transitions += 1;
         if crashed {
-            self.cfg
-                .crash_replay
-                .apply(self.senses.replay(), self.transitions as usize);
+            replay_crash(
+                &self.cfg.crash_replay,
+                self.senses.replay(),
+                self.transitions as usize,
+            );
         }
         self.learn()
     }
@@ -401,7 +404,7 @@ impl Trainer {
             // carries it too, for its feature set).
             Normalisation::for_features(self.cfg.features),
             self.policy.weights()?,
-            TrainingSummary::from_history(&self.history, self.total_steps, self.updates),
+            training_summary(&self.history, self.total_steps, self.updates),
         ))
     }
 

@@ -12,14 +12,15 @@ use wasm_bindgen::prelude::*;
 use super::snapshot::SCENE_LEN;
 use super::to_json;
 use super::track::FLOATS_PER_QUAD;
+use crate::agent::race::MAX_RACE_CARS;
+use crate::agent::TEST_TRACKS;
+use crate::config::features::{FeatureSet, LOOKAHEAD_DISTANCES_M, TRACK_LOOKAHEAD_DISTANCES_M};
+use crate::config::preset::EnsembleWeights;
+use crate::config::schema::{FIELDS, MAX_EXACT_SEED};
+use crate::config::stages::StageReward;
+use crate::config::Method;
 use crate::env::consts::FPS;
 use crate::rl::Backbone;
-use crate::train::features::{FeatureSet, LOOKAHEAD_DISTANCES_M, TRACK_LOOKAHEAD_DISTANCES_M};
-use crate::train::preset::EnsembleWeights;
-use crate::train::race::MAX_RACE_CARS;
-use crate::train::schema::{FIELDS, MAX_EXACT_SEED};
-use crate::train::stages::StageReward;
-use crate::train::{Method, TEST_TRACKS};
 
 /// One value of an enum as a menu offers it.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -303,7 +304,7 @@ pub fn catalogue() -> Result<String, JsError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::stages::StageConfig;
+    use crate::config::stages::StageConfig;
     use std::collections::HashSet;
 
     /// The names of `choices`, and that each is what serde writes and reads for its variant.

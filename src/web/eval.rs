@@ -6,17 +6,18 @@ use serde::Serialize;
 use wasm_bindgen::prelude::*;
 
 use super::{js_error, seed_from_js, to_json, WasmTrainer};
-use crate::train::{AgentFile, Driver, EvalConfig, Evaluator, Method, Policy};
+use crate::agent::{AgentFile, Driver, EvalConfig, Evaluator, Policy};
+use crate::config::Method;
 
 /// What the page shows about an agent file before using it.
 #[derive(Serialize)]
 struct AgentInfo {
     method: Method,
-    backbone: crate::train::preset::Backbone,
+    backbone: crate::config::preset::Backbone,
     members: usize,
-    features: crate::train::features::FeatureSet,
+    features: crate::config::features::FeatureSet,
     speed_cap: Option<f64>,
-    summary: crate::train::agent_file::TrainingSummary,
+    summary: crate::agent::file::TrainingSummary,
 }
 
 fn info(file: &AgentFile, policy: &Policy) -> AgentInfo {

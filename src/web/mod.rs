@@ -28,7 +28,7 @@ pub use table::{paper_rows, paper_table, PaperRow};
 pub use track::{track_geometry, TrackGeometry, FLOATS_PER_QUAD};
 pub use train::{preset_config, WasmTrainer};
 
-use crate::train::schema::MAX_EXACT_SEED;
+use crate::config::schema::MAX_EXACT_SEED;
 use std::sync::Mutex;
 
 /// The message of the last Rust panic, kept so the page can show it: after a panic the wasm
@@ -85,10 +85,10 @@ impl std::fmt::Display for BadInput {
 impl std::error::Error for BadInput {}
 
 /// A JavaScript argument that must be text (a method name, JSON): anything else, or text
-/// longer than [`crate::train::config::MAX_JSON_BYTES`], is refused with a message naming
+/// longer than [`crate::config::json::MAX_JSON_BYTES`], is refused with a message naming
 /// `what` (wasm-bindgen's own conversion of a non-string would trap).
 pub(crate) fn text_arg(value: &JsValue, what: &str) -> Result<String, BadInput> {
-    let max = crate::train::config::MAX_JSON_BYTES;
+    let max = crate::config::json::MAX_JSON_BYTES;
     match value.as_string() {
         Some(text) if text.len() <= max => Ok(text),
         Some(text) => Err(BadInput(format!(

@@ -1,4 +1,4 @@
-//! Watching and racing for the page: [`crate::train::race::Race`] (one track, up to four cars,
+//! Watching and racing for the page: [`crate::agent::race::Race`] (one track, up to four cars,
 //! each driven by an agent or the keyboard) behind JavaScript's arguments, with the car-view
 //! buffer the worker draws from.
 
@@ -6,9 +6,9 @@ use wasm_bindgen::prelude::*;
 
 use super::snapshot::{CarView, Proposer};
 use super::{js_error, seed_from_js, to_json, WasmTrainer};
+use crate::agent::race::{Race, Seat};
+use crate::agent::{AgentFile, Driver};
 use crate::env::{Action, Env};
-use crate::train::race::{Race, Seat};
-use crate::train::{AgentFile, Driver};
 
 /// Cars are added first (`addAgent`, `addTrainerAgent`, `addHuman`), then `start` builds the
 /// env; `step` advances every car by one tick.
@@ -185,7 +185,7 @@ impl WasmRace {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::{Method, TrainConfig};
+    use crate::config::{Method, TrainConfig};
 
     #[test]
     fn a_race_reports_its_results_as_the_page_reads_them() {

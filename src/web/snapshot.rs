@@ -4,11 +4,12 @@
 //! memory and posts a copy; the layout is named by [`CAR_VIEW_FIELDS`] so JavaScript never
 //! hard-codes an offset.
 
+use crate::agent::Policy;
+use crate::config::features::{observe, FeatureSet, Normalisation};
+use crate::config::preset::MAX_ENSEMBLE;
+use crate::config::TrainError;
 use crate::env::raster::crop_scene;
 use crate::env::Env;
-use crate::train::features::{observe, FeatureSet, Normalisation};
-use crate::train::preset::MAX_ENSEMBLE;
-use crate::train::{Policy, TrainError};
 
 /// Names of the per-car entries, in buffer order, with units. Member actions follow as
 /// `member_steer_k, member_axis_k` for k in 0..MAX_ENSEMBLE (only the first `members` are set).
@@ -140,8 +141,8 @@ impl CarView {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::preset::{Method, PolicyConfig};
     use crate::env::EnvConfig;
-    use crate::train::preset::{Method, PolicyConfig};
 
     #[test]
     fn views_hold_pose_and_every_member() {

@@ -5,7 +5,7 @@ use serde::Serialize;
 use wasm_bindgen::prelude::*;
 
 use super::to_json;
-use crate::train::Method;
+use crate::config::Method;
 
 /// One row of the paper's Table V.
 #[derive(Debug, PartialEq, Serialize)]

@@ -6,9 +6,11 @@ use wasm_bindgen::prelude::*;
 
 use super::snapshot::{CarView, Proposer};
 use super::{from_json, js_error, to_json};
-use crate::train::features::Normalisation;
-use crate::train::stages::StageConfig;
-use crate::train::{AgentFile, EpisodeLog, Method, TrainConfig, Trainer};
+use crate::agent::AgentFile;
+use crate::config::features::Normalisation;
+use crate::config::stages::StageConfig;
+use crate::config::{Method, TrainConfig};
+use crate::train::{EpisodeLog, Trainer};
 
 /// The preset of `method` (a name in `catalogue().methods`: the paper's settings, or the laps recipe's)
 /// as TrainConfig JSON: the page edits this object and passes it to `new WasmTrainer`.
@@ -24,7 +26,7 @@ pub fn preset_config(method: JsValue) -> Result<String, JsError> {
 /// their validation come from it.
 #[wasm_bindgen(js_name = configSchema)]
 pub fn config_schema() -> Result<String, JsError> {
-    to_json(&crate::train::schema::schema_json())
+    to_json(&crate::config::schema::schema_json())
 }
 
 /// The warning for a speed cap that cannot finish a lap of `track_length_m` in `max_steps`
@@ -37,7 +39,7 @@ pub fn cap_warning(speed_cap: f64, max_steps: f64, track_length_m: f64) -> Strin
     if !(speed_cap.is_finite() && speed_cap > 0.0 && track_length_m.is_finite()) {
         return String::new();
     }
-    crate::train::stages::cap_warning(speed_cap, max_steps, track_length_m).unwrap_or_default()
+    crate::config::stages::cap_warning(speed_cap, max_steps, track_length_m).unwrap_or_default()
 }
 
 /// Every pinned reference training run (one per method and option, `train::fingerprint`) in
@@ -69,7 +71,7 @@ pub struct WasmTrainer {
 
 impl WasmTrainer {
     /// The run for `cfg`.
-    pub fn from_config(cfg: TrainConfig) -> Result<WasmTrainer, crate::train::TrainError> {
+    pub fn from_config(cfg: TrainConfig) -> Result<WasmTrainer, crate::config::TrainError> {
         let norm = Normalisation::for_features(cfg.features);
         Ok(WasmTrainer {
             trainer: Trainer::new(cfg)?,
@@ -84,10 +86,10 @@ impl WasmTrainer {
     pub fn from_saved(
         agent_json: &str,
         logs_json: &str,
-    ) -> Result<WasmTrainer, crate::train::TrainError> {
+    ) -> Result<WasmTrainer, crate::config::TrainError> {
         let (file, policy) = AgentFile::from_json(agent_json)?;
         let history: Vec<EpisodeLog> = serde_json::from_str(logs_json).map_err(|e| {
-            crate::train::TrainError::AgentFile(format!("bad episode logs of the saved run: {e}"))
+            crate::config::TrainError::AgentFile(format!("bad episode logs of the saved run: {e}"))
         })?;
         let norm = Normalisation::for_features(file.config.features);
         Ok(WasmTrainer {
@@ -127,7 +129,7 @@ impl WasmTrainer {
         let text = super::text_arg(&config_json, "the training configuration").map_err(js_error)?;
         // Fields left out come from the preset of the object's "method"; unknown keys, wrong
         // types and sizes past the memory budget are refused.
-        let cfg = crate::train::config::config_from_json(&text, None).map_err(js_error)?;
+        let cfg = crate::config::json::config_from_json(&text, None).map_err(js_error)?;
         WasmTrainer::from_config(cfg).map_err(js_error)
     }
 

@@ -4,8 +4,8 @@
 use clap::ArgMatches;
 
 use crate::error::{usage, CliError};
+use ensemble_racer::config::json::MAX_JSON_BYTES;
 use ensemble_racer::text::excerpt;
-use ensemble_racer::train::config::MAX_JSON_BYTES;
 
 /// The value of option `name`, parsed; `None` when it is absent.
 pub fn value<T: std::str::FromStr>(m: &ArgMatches, name: &str) -> Result<Option<T>, CliError>

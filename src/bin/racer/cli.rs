@@ -4,11 +4,12 @@
 
 use clap::{Arg, ArgAction, Command};
 
+use ensemble_racer::agent::TEST_TRACKS;
+use ensemble_racer::config::features::FeatureSet;
+use ensemble_racer::config::preset::{Backbone, EnsembleWeights};
+use ensemble_racer::config::schema::FIELDS;
+use ensemble_racer::config::Method;
 use ensemble_racer::train::checkpoint::DEFAULT_VALIDATION_SEED;
-use ensemble_racer::train::features::FeatureSet;
-use ensemble_racer::train::preset::{Backbone, EnsembleWeights};
-use ensemble_racer::train::schema::FIELDS;
-use ensemble_racer::train::{Method, TEST_TRACKS};
 
 /// An option that takes a value. Negative numbers are taken as values, so that `--seed -4` is
 /// refused by the number's own check ("--seed '-4': …"), not as an unknown option.

@@ -2,10 +2,10 @@
 //! run), the [`out!`] macro for standard output, and clap's errors cut to [`one_line`]. A reader
 //! of our output that goes away (`racer rollout … | head -1`) ends the command quietly.
 
+use ensemble_racer::config::TrainError;
 use ensemble_racer::env::EnvError;
 use ensemble_racer::nn::NnError;
 use ensemble_racer::text::excerpt;
-use ensemble_racer::train::TrainError;
 
 /// What a command ends with when it does not succeed: a usage or input error (exit 2) or a
 /// run-time failure such as diverged training or a file that cannot be written (exit 1).

@@ -5,7 +5,7 @@ use clap::ArgMatches;
 
 use crate::args::{count, read_bounded, required, value};
 use crate::error::{out, CliError};
-use ensemble_racer::train::{evaluate, AgentFile, Driver, EvalConfig, TEST_TRACKS};
+use ensemble_racer::agent::{evaluate, AgentFile, Driver, EvalConfig, TEST_TRACKS};
 
 /// `racer eval`.
 pub fn run(m: &ArgMatches) -> Result<(), CliError> {

@@ -6,10 +6,10 @@ use clap::ArgMatches;
 use crate::args::{count, text};
 use crate::clock::now_s;
 use crate::error::{out, usage, CliError};
+use ensemble_racer::agent::{EvalConfig, TEST_TRACKS};
+use ensemble_racer::config::preset::MAX_EPISODES;
 use ensemble_racer::experiment::{Event, Outcome, Plan};
 use ensemble_racer::report::table5::write_results;
-use ensemble_racer::train::preset::MAX_EPISODES;
-use ensemble_racer::train::{EvalConfig, TEST_TRACKS};
 
 /// `racer table5`; `args` are its arguments, which the report quotes as its command.
 pub fn run(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {

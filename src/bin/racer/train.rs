@@ -11,6 +11,9 @@ use crate::args::{count, read_bounded, required, text, value};
 use crate::clock::now_s;
 use crate::error::{usage, CliError};
 use crate::train_options;
+use ensemble_racer::agent::AgentFile;
+use ensemble_racer::config::stages::cap_warning;
+use ensemble_racer::config::TrainConfig;
 use ensemble_racer::env::track::Track;
 use ensemble_racer::files::{check_writable, write_atomic, PartialFile};
 use ensemble_racer::train::checkpoint::{
@@ -18,8 +21,7 @@ use ensemble_racer::train::checkpoint::{
 };
 use ensemble_racer::train::episode::train_track_seed;
 use ensemble_racer::train::progress::{episode_line, recent_means, validation_line};
-use ensemble_racer::train::stages::cap_warning;
-use ensemble_racer::train::{AgentFile, EpisodeLog, TrainConfig, Trainer};
+use ensemble_racer::train::{EpisodeLog, Trainer};
 
 /// `racer train`.
 pub fn run(m: &ArgMatches) -> Result<(), CliError> {

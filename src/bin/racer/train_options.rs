@@ -7,11 +7,11 @@ use serde_json::Value;
 
 use crate::args::{read_bounded, required, text, value};
 use crate::error::{usage, CliError};
-use ensemble_racer::train::config::{config_from_value, fill_dependent_defaults, json_object};
-use ensemble_racer::train::features::FeatureSet;
-use ensemble_racer::train::preset::{Backbone, EnsembleWeights};
-use ensemble_racer::train::schema::{self, FIELDS};
-use ensemble_racer::train::{Method, TrainConfig};
+use ensemble_racer::config::features::FeatureSet;
+use ensemble_racer::config::json::{config_from_value, fill_dependent_defaults, json_object};
+use ensemble_racer::config::preset::{Backbone, EnsembleWeights};
+use ensemble_racer::config::schema::{self, FIELDS};
+use ensemble_racer::config::{Method, TrainConfig};
 
 /// The configuration `racer train`'s options ask for.
 pub fn config(m: &ArgMatches) -> Result<TrainConfig, CliError> {

@@ -1,5 +1,5 @@
 //! The one list of the training configuration's tunable numbers: each field's key (as the page
-//! and its links name it), where it lives in [`crate::train::TrainConfig`]'s JSON, what it
+//! and its links name it), where it lives in [`crate::config::TrainConfig`]'s JSON, what it
 //! means, its unit, its range, and whether 0 means "off" (`null` in the configuration).
 //! [`check`] enforces the ranges for every configuration (`TrainConfig::validate`); the facade
 //! exports the list as `configSchema()`, from which the page builds its fields and their
@@ -416,7 +416,7 @@ pub fn schema_json() -> Value {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::{Method, TrainConfig};
+    use crate::config::{Method, TrainConfig};
 
     #[test]
     fn every_field_is_in_every_preset_and_every_preset_is_in_range() {

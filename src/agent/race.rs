@@ -9,8 +9,8 @@
 
 use serde::Serialize;
 
-use super::error::TrainError;
 use super::eval::Driver;
+use crate::config::error::TrainError;
 use crate::env::{Action, Env, EnvConfig, EnvError, Termination};
 
 /// Most cars in a race: enough for "baseline vs ensemble vs you", few enough to follow.
@@ -333,7 +333,8 @@ fn rank(results: &mut [CarResult]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::{Method, TrainConfig, Trainer};
+    use crate::config::{Method, TrainConfig};
+    use crate::train::Trainer;
 
     /// A noise-free driver of a fresh `method` learner with a tiny replay.
     fn untrained(method: Method) -> Seat {

@@ -1,12 +1,12 @@
 //! The agent's learner: [`Policy`], the DDPG or TD3 pair, the ensemble or the CNN baseline
 //! behind a method, how it acts (with exploration noise while training) and learns, and its
 //! weights as agent files store them ([`PolicyWeights`]; the file itself is
-//! [`crate::train::agent_file`]).
+//! [`crate::agent::file`]).
 
 use serde::{Deserialize, Serialize};
 
-use super::error::TrainError;
-use super::preset::{Backbone, EnsembleWeights, Method, PolicyConfig, MAX_ENSEMBLE};
+use crate::config::error::TrainError;
+use crate::config::preset::{Backbone, EnsembleWeights, Method, PolicyConfig, MAX_ENSEMBLE};
 use crate::rl::cnn_ddpg::CnnDdpg;
 use crate::rl::ensemble::{Ensemble, EnsembleConfig};
 use crate::rl::noise::OrnsteinUhlenbeck;
@@ -35,7 +35,7 @@ pub enum Policy {
     Td3(Td3),
     /// K members with centralised critics (either backbone).
     Ensemble(Ensemble),
-    /// The CNN baseline: acts on frames, not on a state vector (see [`crate::train::Driver`]).
+    /// The CNN baseline: acts on frames, not on a state vector (see [`crate::agent::Driver`]).
     Cnn(Box<CnnDdpg>),
 }
 

@@ -207,7 +207,7 @@ pub fn fill_dependent_defaults(partial: &mut Value, method: Method) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::train::budget::MEMORY_BUDGET_BYTES;
+    use crate::config::budget::MEMORY_BUDGET_BYTES;
 
     fn err(text: &str) -> String {
         config_from_json(text, Some(Method::Sensor))

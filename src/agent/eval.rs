@@ -7,11 +7,11 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::agent::Policy;
-use super::error::TrainError;
-use super::features::{observe, to_env_action, FeatureSet, Normalisation};
+use super::frame::PixelObserver;
 use super::insight::Insight;
-use super::pixels::PixelObserver;
+use super::policy::Policy;
+use crate::config::error::TrainError;
+use crate::config::features::{observe, to_env_action, FeatureSet, Normalisation};
 use crate::env::reward::{f1, F1Weights};
 use crate::env::{Action, Env, EnvConfig, Termination};
 

@@ -4,12 +4,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::agent::{Policy, PolicyWeights};
-use super::episode::EpisodeLog;
-use super::error::TrainError;
 use super::eval::{Driver, EvalReport};
-use super::features::Normalisation;
-use super::preset::{Method, TrainConfig};
+use super::policy::{Policy, PolicyWeights};
+use crate::config::error::TrainError;
+use crate::config::features::Normalisation;
+use crate::config::preset::{Method, TrainConfig};
 
 /// What the file says about the run that produced it.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -29,29 +28,6 @@ pub struct TrainingSummary {
     /// Evaluation metrics, when the file was evaluated after training.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub evaluation: Option<EvalReport>,
-}
-
-impl TrainingSummary {
-    /// Summarises a run's history.
-    pub fn from_history(history: &[EpisodeLog], steps: u64, updates: u64) -> TrainingSummary {
-        let tail = &history[history.len().saturating_sub(20)..];
-        let mean = |f: &dyn Fn(&EpisodeLog) -> f64| {
-            if tail.is_empty() {
-                0.0
-            } else {
-                tail.iter().map(f).sum::<f64>() / tail.len() as f64
-            }
-        };
-        TrainingSummary {
-            episodes: history.len() as u32,
-            steps,
-            updates,
-            last20_stage_reward: mean(&|l| l.stage_reward),
-            last20_length: mean(&|l| l.length as f64),
-            last20_gym_score: mean(&|l| l.gym_score),
-            evaluation: None,
-        }
-    }
 }
 
 /// Identifies our agent files.
@@ -102,7 +78,7 @@ impl AgentFile {
     /// Parses and checks a file: format, version, configuration, normalisation and every
     /// weight shape. Any mismatch is an error naming what is wrong.
     pub fn from_json(json: &str) -> Result<(AgentFile, Policy), TrainError> {
-        let max = super::config::MAX_JSON_BYTES;
+        let max = crate::config::json::MAX_JSON_BYTES;
         if json.len() > max {
             return Err(TrainError::AgentFile(format!(
                 "{} bytes is longer than the {max} an agent file may be",

@@ -1,9 +1,9 @@
 //! What a training run is: [`TrainConfig`] (one-line doc per field, validated against
-//! [`crate::train::schema`]), the method catalogue ([`Method`], the learner's [`Backbone`] and
+//! [`crate::config::schema`]), the method catalogue ([`Method`], the learner's [`Backbone`] and
 //! [`EnsembleWeights`], [`PolicyConfig`]) and each method's preset, the paper's settings
 //! (§III, Table V) or the laps recipe's. A method is a preset: a new idea that is only new
 //! settings is a new arm of [`TrainConfig::preset`]. Reading a configuration from JSON lives in
-//! [`crate::train::config`].
+//! [`crate::config::json`].
 
 use serde::{Deserialize, Serialize};
 
@@ -353,8 +353,8 @@ impl TrainConfig {
     }
 
     /// Raises the episode budget by `more`, refused when `more` is 0 or the total passes
-    /// [`MAX_EPISODES`].
-    pub(super) fn add_episodes(&mut self, more: u32) -> Result<(), TrainError> {
+    /// [`MAX_EPISODES`]. For a run in progress ([`crate::train::Trainer::add_episodes`]).
+    pub(crate) fn add_episodes(&mut self, more: u32) -> Result<(), TrainError> {
         let episodes = self.episodes;
         match episodes.checked_add(more) {
             Some(total) if more > 0 && total <= MAX_EPISODES => {
@@ -369,8 +369,8 @@ impl TrainConfig {
     }
 
     /// Replaces the shaped rewards, stage switch and caps after validating them against the
-    /// episode count.
-    pub(super) fn replace_stages(&mut self, stages: StageConfig) -> Result<(), TrainError> {
+    /// episode count. For a run in progress ([`crate::train::Trainer::set_stages`]).
+    pub(crate) fn replace_stages(&mut self, stages: StageConfig) -> Result<(), TrainError> {
         // The whole configuration with the new stages must hold, ranges included.
         let mut next = self.clone();
         next.stages = stages;

@@ -1,5 +1,5 @@
 //! The memory budget: what a run's replay buffer and nets take, and the most one run may plan
-//! for. [`crate::train::TrainConfig::memory_estimate`] describes a configuration in these terms
+//! for. [`crate::config::TrainConfig::memory_estimate`] describes a configuration in these terms
 //! and its `validate` refuses one past [`MEMORY_BUDGET_BYTES`].
 
 use crate::rl::pixel_replay::PixelReplay;
