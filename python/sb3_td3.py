@@ -32,7 +32,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 import ensemble_racer
 from ensemble_racer import env_action
 
-# The laps preset's numbers (TrainConfig::preset(Method::Laps), src/train/preset.rs; docs/methods.md).
+# The laps preset's numbers (TrainConfig::preset(Method::Laps), src/config/preset.rs; docs/methods.md).
 ACTION_REPEAT = 2  # ticks each decision is held for
 STALL_TICKS = 100  # a training episode without a new tile for this long ends as a crash
 CRASH_PENALTY = 100.0  # what a stall pays, as gym's crash does
@@ -134,7 +134,7 @@ def train(ticks, seed, out):
 
 
 def evaluate(act, episodes, first_seed):
-    """`racer eval --no-grass-termination`'s episodes and metrics (src/train/eval.rs): `act(obs,
+    """`racer eval --no-grass-termination`'s episodes and metrics (src/agent/eval.rs): `act(obs,
     env, tick)` gives the env action of every tick."""
     env = gymnasium.make("EnsembleRacer-v0", observation="track", grass_terminates=False)
     per_episode = []

@@ -129,7 +129,7 @@ impl Envs {
             }
         };
         if let Some(cap) = speed_cap {
-            // The range a training run's cap has (`train::schema`, the one owner of it).
+            // The range a training run's cap has (`config::schema`, the one owner of it).
             let field = FIELDS
                 .iter()
                 .find(|f| f.key == "speedCap")
@@ -315,7 +315,7 @@ impl Driver {
 }
 
 /// An actor's two outputs (steer, and one gas > 0 / brake < 0 axis), clipped to [−1, 1], as the
-/// env action `[steer, gas, brake]`: how every agent of ours drives (`train::features`).
+/// env action `[steer, gas, brake]`: how every agent of ours drives (`config::features`).
 #[pyfunction]
 fn env_action(outputs: [f32; 2]) -> [f64; 3] {
     let a = to_env_action(outputs, 0.0, None);

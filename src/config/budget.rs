@@ -80,7 +80,7 @@ fn gib(bytes: u64) -> String {
 
 /// Refuses an estimate past [`MEMORY_BUDGET_BYTES`], naming `knob`, the setting to lower.
 pub fn check(m: MemoryEstimate, knob: &str) -> Result<(), String> {
-    // The batch and the ensemble size have their ranges in the schema (`train::schema`), layer
+    // The batch and the ensemble size have their ranges in the schema (`config::schema`), layer
     // widths and counts in the learner's own check (`rl::ddpg::DdpgConfig::validate`).
     if m.total() > MEMORY_BUDGET_BYTES {
         return Err(format!(

@@ -72,7 +72,7 @@ pub struct Constants {
     pub max_exact_seed: f64,
 }
 
-/// The test tracks every headline number is measured on (`train::TEST_TRACKS`).
+/// The test tracks every headline number is measured on (`agent::TEST_TRACKS`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TestTracks {
     /// Seed of the first track.

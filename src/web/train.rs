@@ -21,7 +21,7 @@ pub fn preset_config(method: JsValue) -> Result<String, JsError> {
     to_json(&TrainConfig::preset(method))
 }
 
-/// Every tunable number of the training configuration (`train::schema::FIELDS`) as a JSON
+/// Every tunable number of the training configuration (`config::schema::FIELDS`) as a JSON
 /// array of `{ key, path, doc, unit, min, max, int, optional, live }`: the page's fields and
 /// their validation come from it.
 #[wasm_bindgen(js_name = configSchema)]
@@ -30,7 +30,7 @@ pub fn config_schema() -> Result<String, JsError> {
 }
 
 /// The warning for a speed cap that cannot finish a lap of `track_length_m` in `max_steps`
-/// ticks, or "" when it can (see `train::stages::cap_warning`).
+/// ticks, or "" when it can (see `config::stages::cap_warning`).
 #[wasm_bindgen(js_name = capWarning)]
 pub fn cap_warning(speed_cap: f64, max_steps: f64, track_length_m: f64) -> String {
     let Ok(max_steps) = super::count_from_js(max_steps, "max_steps", 1, u32::MAX) else {

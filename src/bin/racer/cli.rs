@@ -1,6 +1,6 @@
 //! The command line's shape: every command and option with its help text, in one place.
 //! `racer train`'s training options are not written here but generated from the
-//! configuration's schema (`train::schema::FIELDS`): flag, unit, range and help.
+//! configuration's schema (`config::schema::FIELDS`): flag, unit, range and help.
 
 use clap::{Arg, ArgAction, Command};
 

@@ -1,5 +1,5 @@
 //! `racer`: the native command line of ensemble-racer. Thin: it parses arguments (clap; the
-//! training options come from the configuration's schema, `train::schema::FIELDS`), calls the
+//! training options come from the configuration's schema, `config::schema::FIELDS`), calls the
 //! library and prints JSON on stdout; progress and errors go to stderr. Bad input exits 2 with
 //! one line, a failed run exits 1.
 //!

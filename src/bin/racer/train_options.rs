@@ -1,6 +1,6 @@
 //! `racer train`'s options as a training configuration: a `--config` file (or nothing), each
 //! option set on top of it (the schema's fields by their flags), resolved by the library's one
-//! function for partial configurations, `train::config::config_from_value`.
+//! function for partial configurations, `config::json::config_from_value`.
 
 use clap::ArgMatches;
 use serde_json::Value;
