@@ -32,7 +32,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 import ensemble_racer
 from ensemble_racer import env_action
 
-# The laps preset's numbers (TrainConfig::preset(Method::Laps), src/config/preset.rs; docs/methods.md).
+# The laps preset's numbers (TrainConfig::preset(Method::Laps), src/config/preset.rs;
+# docs/methods.md).
 ACTION_REPEAT = 2  # ticks each decision is held for
 STALL_TICKS = 100  # a training episode without a new tile for this long ends as a crash
 CRASH_PENALTY = 100.0  # what a stall pays, as gym's crash does

@@ -1,8 +1,8 @@
 //! What works with a trained agent: the policy a learner becomes ([`policy`]), the agent file
-//! ([`file`]), driving and evaluating it with the Table V metrics ([`eval`], [`frame`] for the
-//! CNN's view), the Fig. 4 state→action bins ([`insight`]) and races of agents and the keyboard
-//! on one track ([`race`]). It imports the configuration ([`crate::config`]) and not the episode
-//! loop ([`crate::train`]), which imports it.
+//! ([`file`](mod@file)), driving and evaluating it with the Table V metrics ([`eval`], [`frame`]
+//! for the CNN's view), the Fig. 4 state→action bins ([`insight`]) and races of agents and the
+//! keyboard on one track ([`race`]). It imports the configuration ([`crate::config`]) and not the
+//! episode loop ([`crate::train`]), which imports it.
 
 pub mod eval;
 pub mod file;
@@ -11,6 +11,6 @@ pub mod insight;
 pub mod policy;
 pub mod race;
 
-pub use eval::{evaluate, Driver, EvalConfig, EvalReport, Evaluator, TrackSet, TEST_TRACKS};
+pub use eval::{evaluate, Driver, EvalConfig, EvalReport, Evaluator, TEST_TRACKS};
 pub use file::AgentFile;
 pub use policy::Policy;
