@@ -1,17 +1,17 @@
 //! `racer train`'s options as a training configuration: a `--config` file (or nothing), each
 //! option set on top of it (the schema's fields by their flags), resolved by the library's one
-//! function for partial configurations, `train::config::config_from_value`.
+//! function for partial configurations, `config::json::config_from_value`.
 
 use clap::ArgMatches;
 use serde_json::Value;
 
 use crate::args::{read_bounded, required, text, value};
 use crate::error::{usage, CliError};
-use ensemble_racer::train::config::{config_from_value, fill_dependent_defaults, json_object};
-use ensemble_racer::train::features::FeatureSet;
-use ensemble_racer::train::preset::{Backbone, EnsembleWeights};
-use ensemble_racer::train::schema::{self, FIELDS};
-use ensemble_racer::train::{Method, TrainConfig};
+use ensemble_racer::config::features::FeatureSet;
+use ensemble_racer::config::json::{config_from_value, fill_dependent_defaults, json_object};
+use ensemble_racer::config::preset::{Backbone, EnsembleWeights};
+use ensemble_racer::config::schema::{self, FIELDS};
+use ensemble_racer::config::{Method, TrainConfig};
 
 /// The configuration `racer train`'s options ask for.
 pub fn config(m: &ArgMatches) -> Result<TrainConfig, CliError> {

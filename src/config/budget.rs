@@ -1,5 +1,5 @@
 //! The memory budget: what a run's replay buffer and nets take, and the most one run may plan
-//! for. [`crate::train::TrainConfig::memory_estimate`] describes a configuration in these terms
+//! for. [`crate::config::TrainConfig::memory_estimate`] describes a configuration in these terms
 //! and its `validate` refuses one past [`MEMORY_BUDGET_BYTES`].
 
 use crate::rl::pixel_replay::PixelReplay;
@@ -80,7 +80,7 @@ fn gib(bytes: u64) -> String {
 
 /// Refuses an estimate past [`MEMORY_BUDGET_BYTES`], naming `knob`, the setting to lower.
 pub fn check(m: MemoryEstimate, knob: &str) -> Result<(), String> {
-    // The batch and the ensemble size have their ranges in the schema (`train::schema`), layer
+    // The batch and the ensemble size have their ranges in the schema (`config::schema`), layer
     // widths and counts in the learner's own check (`rl::ddpg::DdpgConfig::validate`).
     if m.total() > MEMORY_BUDGET_BYTES {
         return Err(format!(
