@@ -808,3 +808,43 @@ fn a_reader_that_goes_away_ends_the_output_quietly() {
     assert!(out.status.success(), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn bench_kernels_reports_every_kernel_by_either_clock() {
+    for clock in ["wall", "cpu"] {
+        let out = racer(
+            &[
+                "bench",
+                "kernels",
+                "--json",
+                "--seconds",
+                "0.3",
+                "--clock",
+                clock,
+            ],
+            "",
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let fields = report.as_object().unwrap();
+        assert!(
+            fields.contains_key("adam_ns_per_param")
+                && fields.contains_key("gemm_tn_64x64x64_gmac_per_s")
+        );
+        for (name, v) in fields {
+            assert!(
+                v.as_f64().is_some_and(|v| v.is_finite() && v > 0.0),
+                "{clock}: {name} = {v}"
+            );
+        }
+    }
+    fails_with(
+        &["bench", "kernels", "--clock", "sundial"],
+        "",
+        "possible values: wall, cpu",
+    );
+}

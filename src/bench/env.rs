@@ -135,20 +135,3 @@ pub fn renders_per_s(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
     let Ok(rate) = per_second(seconds, now, round);
     rate
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// `cargo test --release --lib bench::env -- --ignored --nocapture` prints every rate.
-    #[test]
-    #[ignore]
-    fn print_env_rates() {
-        let clock = std::time::Instant::now();
-        let now = || clock.elapsed().as_secs_f64();
-        println!("sensor steps/s: {:.0}", sensor_steps_per_s(2.0, &now));
-        println!("pixel steps/s: {:.0}", pixel_steps_per_s(2.0, &now));
-        println!("reset ms: {:.3}", reset_ms(2.0, &now));
-        println!("renders/s: {:.0}", renders_per_s(2.0, &now));
-    }
-}

@@ -1,12 +1,15 @@
-//! Every benchmark, native and wasm alike: what `racer bench env|learn` prints and what the
+//! Every benchmark, native and wasm alike: what `racer bench env|learn|kernels` prints and what the
 //! facade's `benchEnv` and `benchLearn` return. Time comes in as a closure (seconds), so the same
 //! code runs natively (`Instant`) and in wasm (`Date.now()`); the library itself reads no clock.
 //!
 //! [`env`] times the environment (sensor steps, rendered steps, resets, renders), [`learn`] the
-//! learners' updates. Both follow the same rule: an untimed `warm_up`, then `per_second`.
+//! learners' updates, [`kernels`] Adam and the matrix products under them. Both follow the same rule: an untimed `warm_up`, then `per_second`.
 
 pub mod env;
+pub mod kernels;
 pub mod learn;
+
+pub use kernels::bench_kernels;
 
 use serde_json::{json, Value};
 

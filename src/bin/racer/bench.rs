@@ -1,9 +1,10 @@
-//! `racer bench env|learn`: the library's benchmarks, printed as a table or one JSON object.
+//! `racer bench env|learn|kernels`: the library's benchmarks, printed as a table or one JSON
+//! object, timed by the wall clock or (`--clock cpu`) by this thread's CPU time.
 
 use clap::ArgMatches;
 
 use crate::args::value;
-use crate::clock::now_s;
+use crate::clock::{now_s, thread_cpu_s};
 use crate::error::{out, usage, CliError};
 
 /// `racer bench`.
@@ -14,9 +15,20 @@ pub fn run(m: &ArgMatches) -> Result<(), CliError> {
             "--seconds must be in (0, 3600], got {seconds}"
         )));
     }
+    let cpu = || thread_cpu_s().unwrap_or(f64::NAN);
+    let now: &dyn Fn() -> f64 = match m.get_one::<String>("clock").map(String::as_str) {
+        Some("cpu") if thread_cpu_s().is_none() => {
+            return Err(usage(
+                "--clock cpu needs /proc/thread-self/schedstat (Linux); use --clock wall",
+            ));
+        }
+        Some("cpu") => &cpu,
+        _ => &now_s,
+    };
     let result = match m.get_one::<String>("what").map(String::as_str) {
-        Some("learn") => ensemble_racer::bench::bench_learn(seconds, &now_s)?,
-        _ => ensemble_racer::bench::bench_env(seconds, &now_s),
+        Some("learn") => ensemble_racer::bench::bench_learn(seconds, now)?,
+        Some("kernels") => ensemble_racer::bench::bench_kernels(seconds, now)?,
+        _ => ensemble_racer::bench::bench_env(seconds, now),
     };
     if m.get_flag("json") {
         out!("{result}");

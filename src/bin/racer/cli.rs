@@ -114,15 +114,22 @@ pub fn cli() -> Command {
         )
         .subcommand(
             Command::new("bench")
-                .about("The environment's or the learner's speed on this machine")
+                .about("The environment's, the learners' or their kernels' speed on this machine")
                 .arg(
                     Arg::new("what")
                         .required(true)
-                        .value_parser(["env", "learn"])
-                        .help("env or learn"),
+                        .value_parser(["env", "learn", "kernels"])
+                        .help("env, learn or kernels (Adam and the matrix products)"),
                 )
                 .arg(flag("json", "One JSON object"))
-                .arg(opt("seconds", "T", "How long each measurement runs [default: 3]")),
+                .arg(opt("seconds", "T", "How long each measurement runs [default: 3]"))
+                .arg(
+                    Arg::new("clock")
+                        .long("clock")
+                        .value_name("wall|cpu")
+                        .value_parser(["wall", "cpu"])
+                        .help("Time by the wall clock, or by this thread's CPU time (Linux) [default: wall]"),
+                ),
         )
         .subcommand(
             Command::new("plot")
