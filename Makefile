@@ -98,16 +98,15 @@ test: setup setup-chromium test-native test-wasm-node test-e2e test-package test
 test-native:
 	cargo test
 
-# The wasm suites are the tests/*.rs files that are wasm32-only as a whole
-# (`#![cfg(target_arch = "wasm32")]`), run on node by wasm-bindgen-test-runner. This is what
-# `wasm-pack test --node` does, minus its build step: that one passes `cargo build --tests`,
-# which compiles every native suite for wasm32 too, and proptest's getrandom cannot.
+# The wasm suites are the library's own wasm tests (`--lib`: the pinned frame) and the tests/*.rs
+# files that are wasm32-only as a whole (`#![cfg(target_arch = "wasm32")]`), run on node by
+# wasm-bindgen-test-runner. The native-only suites are not built for wasm32.
 WASM_NODE_TESTS := $(basename $(notdir $(shell grep -l '^\#!\[cfg(target_arch = "wasm32")\]' tests/*.rs)))
 
 test-wasm-node: setup
 	@test -n '$(WASM_NODE_TESTS)' || { echo 'no wasm32-only test files in tests/' >&2; exit 1; }
 	CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner WASM_BINDGEN_TEST_ONLY_NODE=1 \
-	  cargo test --target $(WASM_TARGET) $(addprefix --test ,$(WASM_NODE_TESTS))
+	  cargo test --target $(WASM_TARGET) --lib $(addprefix --test ,$(WASM_NODE_TESTS))
 
 test-e2e: wasm setup-chromium
 	node --test tests/e2e/

@@ -1,5 +1,5 @@
 //! The env's determinism pin, run as wasm on node
-//! (`wasm-pack test --node -- --test env_wasm`): the scripted rollout must hash to the same
+//! (`make test-wasm-node`): the scripted rollout must hash to the same
 //! golden value as natively, which holds because all physics trig goes through `libm`.
 #![cfg(target_arch = "wasm32")]
 

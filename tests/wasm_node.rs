@@ -1,4 +1,4 @@
-//! The wasm-bindgen facade, run as wasm on node (`wasm-pack test --node -- --test wasm_node`).
+//! The wasm-bindgen facade, run as wasm on node (`make test-wasm-node`).
 //! Not `run_in_browser`: node is enough for everything that does not draw, and is fast.
 #![cfg(target_arch = "wasm32")]
 

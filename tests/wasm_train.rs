@@ -1,4 +1,4 @@
-//! The learning core as wasm on node (`wasm-pack test --node -- --test wasm_train`): a few
+//! The learning core as wasm on node (`make test-wasm-node`): a few
 //! training episodes run, the learning curve moves, and an agent file round-trips exactly.
 #![cfg(target_arch = "wasm32")]
 
