@@ -90,7 +90,7 @@ export const CHOICES = {
   weights: { label: "Ensemble weights", catalogue: "ensembleWeights", options: [], path: ["policy", "ensemble_weights"],
     help: "Plain mean of the members (paper) or softmax weights learned from the critics (question 2)." },
   features: { label: "Sensors", catalogue: "featureSets", options: [], path: ["features"],
-    help: "The paper's 7 sensors; those plus 4 lookahead points on the centre line; or the laps recipe's track features (the car's motion and 12 points up to 150 m ahead). The last two are not in the paper." },
+    help: "What the nets see: the paper's sensors, or those with the centre line ahead (not in the paper); each choice's own description says what it holds." },
   sim: { label: "Simulation speed", options: ["realtime", "4x", "max"], def: "max",
     labels: { realtime: "real time", "4x": "4×", max: "maximum" },
     help: (ticksPerS) => `Real time (${ticksPerS} ticks/s), 4× or as fast as the worker can; at maximum only every Nth episode is drawn.` },
