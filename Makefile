@@ -211,5 +211,7 @@ sb3-compare: setup-sb3
 fmt:
 	cargo fmt --all -- --check
 
+# Also: no function over 120 lines in www/*.js or src/ outside test code (tools/function-length.mjs).
 lint: fmt
 	cargo clippy --all-targets -- -D warnings
+	node tools/function-length.mjs
