@@ -13,34 +13,19 @@ function structuralPart(cfg) {
 }
 
 /**
- * Builds the controls into `root`'s slots. `actions`: { play (train or pause), race(kind), stop,
- * evaluate, step, reset, restoreDefaults, save, upload(json, name) }; `driving`: the driverInput
- * the pad feeds; `signal` ends the pad's listeners. No button is ever `disabled` (that would drop
- * the keyboard's focus when it is pressed): one that cannot act now is `aria-disabled` and
- * ignores presses.
+ * The primary actions, the agent menu and the grass rule, into `slot` (under the track, so that
+ * they are on screen with it); returns { grass, agentPick }.
  */
-export function buildPanel(root, { settings, run, presets, actions, driving, signal }) {
-  const $ = (sel) => root.querySelector(sel);
-  const tracks = run.get().library.testTracks.label;
-  $("[data-out=test-tracks]").textContent = tracks;
-  const section = (title, ...children) => el("fieldset", {}, el("legend", { text: title }), ...children);
-  const field = (key, opts) => numberField(settings, key, opts);
-  const compact = (...keys) => keys.map((k) => field(k, { compact: true }));
-  const methodText = el("p", { class: "teach", "data-out": "method-text" });
-  const note = el("p", { class: "note", "data-out": "reset-note", hidden: "" });
-  const capWarning = el("p", { class: "note", "data-out": "cap-warning", hidden: "" });
-  const agentInfo = el("p", { class: "muted", "data-out": "agent-info" });
-
+function primaryActions(slot, { settings, run, actions, tracks }) {
   // The one grass rule: the agents' labels, Watch, Race and Evaluate all follow it.
   const grass = el("input", { type: "checkbox", id: "er-grass", "data-key": "grassEnds",
     title: "On: a car that reaches the grass ends its run, as the paper trains and evaluates. Off: it drives on, as gym scores it. The agents' numbers, Watch, Race and Evaluate all follow this." });
   grass.checked = settings.get().grassEnds;
   grass.addEventListener("change", () => settings.set({ grassEnds: grass.checked }));
 
-  // The primary actions and the grass rule sit under the track, so that they are on screen with it.
   const agentPick = el("select", { "data-key": "agent", id: "er-agent", title: "The agent Watch drives and Evaluate tests." });
   agentPick.addEventListener("change", () => run.set({ agent: agentPick.value }));
-  $("[data-slot=actions]").append(
+  slot.append(
     el("div", { class: "buttons" },
       button("play", "Train", "Start or continue training in the worker; press again to pause (the agent is kept).",
         actions.play).node,
@@ -52,18 +37,11 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
     el("div", { class: "er-actions-row" },
       el("div", { class: "field er-agent-field" }, el("label", { for: agentPick.id, text: "Agent" }), agentPick,
         el("div", { class: "field inline" }, grass, el("label", { for: grass.id, text: "a car on the grass ends its run (the paper's rule; off: gym's)" })))));
+  return { grass, agentPick };
+}
 
-  const training = el("div", { class: "buttons" },
-    button("step", "Step one episode", "Train exactly one more episode, then pause.", actions.step).node,
-    button("reset", "Reset", "Forget the agent being trained; the next Train starts afresh with the current settings.", actions.reset).node,
-    button("defaults", "Restore defaults", "Every setting back to the page's defaults (the laps recipe, track 0).", actions.restoreDefaults).node);
-
-  const rewardF1 = el("p", { class: "formula", "data-out": "f1" });
-  const rewardF2 = el("p", { class: "formula", "data-out": "f2" });
-  const rewardProgress = el("p", { class: "formula", "data-out": "progress" });
-  const seedRow = el("div", { class: "row" }, field("seed", { compact: true }),
-    button("random-track", "Random track", "A new random track seed.", () => settings.set({ seed: randomSeed() })).node);
-
+/** The race list and the Save and Load buttons: { raceList, saveButtons }. */
+function raceAndSave(run, actions) {
   const upload = el("input", { type: "file", accept: ".json,application/json", "data-action": "upload", id: "er-upload",
     title: "Load an agent file saved by this page or by racer train." });
   upload.addEventListener("change", async () => {
@@ -82,6 +60,96 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
   const saveButtons = el("div", { class: "buttons" },
     button("save", "Save agent", "Download the agent being trained as JSON.", actions.save).node,
     el("label", { for: upload.id, class: "file-label", text: "Load agent…" }), upload);
+  return { raceList, saveButtons };
+}
+
+/** The agent menu `agentPick`: the agents to pick from (options are only ever added or renamed) and the one picked. */
+function showAgents(agentPick, { agents, agent }) {
+  for (const [name, a] of agents) {
+    let option = [...agentPick.options].find((o) => o.value === name);
+    if (!option) {
+      option = el("option", { value: name });
+      agentPick.append(option);
+    }
+    option.textContent = a.label;
+    if (a.title) option.title = a.title;
+  }
+  agentPick.value = agent;
+}
+
+/** The race list, rebuilt when the agents change: one box per agent and one for the person. */
+function listRaceCars(raceList, { agents, racePicks }, run) {
+  raceList.replaceChildren();
+  const box = (value, text) => {
+    const cb = el("input", { type: "checkbox", value, id: `er-race-${value}` });
+    cb.checked = racePicks.includes(value);
+    raceList.append(el("div", { class: "field inline" }, cb, el("label", { for: cb.id, text })));
+  };
+  for (const [name, a] of agents) box(name, a.label);
+  box(YOU, "you (arrow keys / WASD / on-screen pad)");
+  limitRacePicks(raceList, racePicks, run);
+}
+
+/** With as many cars ticked as a race takes, the other boxes cannot be ticked. */
+function limitRacePicks(raceList, racePicks, run) {
+  const full = racePicks.length >= run.get().library.raceCars;
+  for (const cb of raceList.querySelectorAll("input")) cb.disabled = full && !cb.checked;
+}
+
+/**
+ * The method's text, the reward formulas with their numbers, and which reward's editor shows,
+ * for settings `state`.
+ */
+function showMethodText(root, state, { run, presets, methodText, rewardF1, rewardF2, rewardProgress }) {
+  const $ = (sel) => root.querySelector(sel);
+  methodText.textContent = METHODS[state.method].text;
+  const f = formulas(state);
+  rewardF1.textContent = f.f1;
+  rewardF2.textContent = f.f2;
+  rewardProgress.textContent = f.progress;
+  const unused = run.get().library.unused[state.method];
+  for (const input of root.querySelectorAll(".er-panel [data-key]")) {
+    input.closest(".field").hidden = unused.includes(input.dataset.key);
+  }
+  const progressReward = presets[state.method].stages.stage1_reward === "Progress";
+  $("[data-reward=progress]").hidden = !progressReward;
+  $("[data-reward=paper]").hidden = progressReward;
+}
+
+/**
+ * Builds the controls into `root`'s slots. `actions`: { play (train or pause), race(kind), stop,
+ * evaluate, step, reset, restoreDefaults, save, upload(json, name) }; `driving`: the driverInput
+ * the pad feeds; `signal` ends the pad's listeners. No button is ever `disabled` (that would drop
+ * the keyboard's focus when it is pressed): one that cannot act now is `aria-disabled` and
+ * ignores presses.
+ */
+export function buildPanel(root, { settings, run, presets, actions, driving, signal }) {
+  const $ = (sel) => root.querySelector(sel);
+  const tracks = run.get().library.testTracks.label;
+  $("[data-out=test-tracks]").textContent = tracks;
+  const section = (title, ...children) => el("fieldset", {}, el("legend", { text: title }), ...children);
+  const field = (key, opts) => numberField(settings, key, opts);
+  const compact = (...keys) => keys.map((k) => field(k, { compact: true }));
+  const methodText = el("p", { class: "teach", "data-out": "method-text" });
+  const note = el("p", { class: "note", "data-out": "reset-note", hidden: "" });
+  const capWarning = el("p", { class: "note", "data-out": "cap-warning", hidden: "" });
+  const agentInfo = el("p", { class: "muted", "data-out": "agent-info" });
+
+  const { grass, agentPick } = primaryActions($("[data-slot=actions]"), { settings, run, actions, tracks });
+
+  const training = el("div", { class: "buttons" },
+    button("step", "Step one episode", "Train exactly one more episode, then pause.", actions.step).node,
+    button("reset", "Reset", "Forget the agent being trained; the next Train starts afresh with the current settings.", actions.reset).node,
+    button("defaults", "Restore defaults", "Every setting back to the page's defaults (the laps recipe, track 0).", actions.restoreDefaults).node);
+
+  const rewardF1 = el("p", { class: "formula", "data-out": "f1" });
+  const rewardF2 = el("p", { class: "formula", "data-out": "f2" });
+  const rewardProgress = el("p", { class: "formula", "data-out": "progress" });
+  const showMethod = (state) => showMethodText(root, state, { run, presets, methodText, rewardF1, rewardF2, rewardProgress });
+  const seedRow = el("div", { class: "row" }, field("seed", { compact: true }),
+    button("random-track", "Random track", "A new random track seed.", () => settings.set({ seed: randomSeed() })).node);
+
+  const { raceList, saveButtons } = raceAndSave(run, actions);
 
   $("[data-slot=panel]").append(
     section("Method", choiceField(settings, "method"), methodText,
@@ -112,22 +180,6 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
   const touch = $("[data-slot=touch]");
   touch.append(touchPad(driving, { signal }));
 
-  /** The method's text, the reward formulas with their numbers, and which reward's editor shows. */
-  function showMethod(state) {
-    methodText.textContent = METHODS[state.method].text;
-    const f = formulas(state);
-    rewardF1.textContent = f.f1;
-    rewardF2.textContent = f.f2;
-    rewardProgress.textContent = f.progress;
-    const unused = run.get().library.unused[state.method];
-    for (const input of root.querySelectorAll(".er-panel [data-key]")) {
-      input.closest(".field").hidden = unused.includes(input.dataset.key);
-    }
-    const progressReward = presets[state.method].stages.stage1_reward === "Progress";
-    $("[data-reward=progress]").hidden = !progressReward;
-    $("[data-reward=paper]").hidden = progressReward;
-  }
-
   /** Which actions can be pressed now, Train's words, the pad, and whether the settings still fit the run. */
   function showButtons() {
     const { running, trainerConfig, finished, raceHasHuman, evaluating } = run.get();
@@ -156,39 +208,6 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
     note.textContent = "Settings changed: press Reset, then Train, to train with them.";
   }
 
-  /** The agents to pick from (options are only ever added or renamed) and the one picked. */
-  function showAgents({ agents, agent }) {
-    for (const [name, a] of agents) {
-      let option = [...agentPick.options].find((o) => o.value === name);
-      if (!option) {
-        option = el("option", { value: name });
-        agentPick.append(option);
-      }
-      option.textContent = a.label;
-      if (a.title) option.title = a.title;
-    }
-    agentPick.value = agent;
-  }
-
-  /** The race list, rebuilt when the agents change: one box per agent and one for the person. */
-  function listRaceCars({ agents, racePicks }) {
-    raceList.replaceChildren();
-    const box = (value, text) => {
-      const cb = el("input", { type: "checkbox", value, id: `er-race-${value}` });
-      cb.checked = racePicks.includes(value);
-      raceList.append(el("div", { class: "field inline" }, cb, el("label", { for: cb.id, text })));
-    };
-    for (const [name, a] of agents) box(name, a.label);
-    box(YOU, "you (arrow keys / WASD / on-screen pad)");
-    limitRacePicks(racePicks);
-  }
-
-  /** With as many cars ticked as a race takes, the other boxes cannot be ticked. */
-  function limitRacePicks(racePicks) {
-    const full = racePicks.length >= run.get().library.raceCars;
-    for (const cb of raceList.querySelectorAll("input")) cb.disabled = full && !cb.checked;
-  }
-
   settings.subscribe((state, changed) => {
     if (changed.includes("grassEnds")) grass.checked = state.grassEnds;
     showMethod(state);
@@ -197,11 +216,11 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
   run.subscribe((state, changed) => {
     const has = (...keys) => keys.some((k) => changed.includes(k));
     if (has("running", "trainerConfig", "finished", "raceHasHuman", "evaluating")) showButtons();
-    if (has("agents", "agent")) showAgents(state);
-    if (has("agents")) listRaceCars(state);
+    if (has("agents", "agent")) showAgents(agentPick, state);
+    if (has("agents")) listRaceCars(raceList, state, run);
     else if (has("racePicks")) {
       for (const cb of raceList.querySelectorAll("input")) cb.checked = state.racePicks.includes(cb.value);
-      limitRacePicks(state.racePicks);
+      limitRacePicks(raceList, state.racePicks, run);
     }
     if (has("capWarning")) {
       capWarning.textContent = state.capWarning;
@@ -211,6 +230,6 @@ export function buildPanel(root, { settings, run, presets, actions, driving, sig
   });
   showMethod(settings.get());
   showButtons();
-  showAgents(run.get());
-  listRaceCars(run.get());
+  showAgents(agentPick, run.get());
+  listRaceCars(raceList, run.get(), run);
 }

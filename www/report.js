@@ -24,6 +24,58 @@ function list(items) {
   return items.length < 2 ? items.join("") : `${items.slice(0, -1).join(", ")} and ${items[items.length - 1]}`;
 }
 
+/** A row of the page's Table V for evaluation `e`; its Remove button calls `remove`. */
+function evalRow(e, presets, remove) {
+  const r = e.report;
+  const f1 = f1Of(e, presets);
+  const tr = el("tr", { "data-row": "eval", "data-id": String(e.id), "data-method": e.method ?? "",
+    "data-rule": e.grassEnds ? "grass-ends" : "gym", "data-tracks": tracksOf(e) });
+  if (f1 !== null) tr.dataset.f1 = String(f1);
+  const button = el("button", { type: "button", "data-remove": String(e.id), text: "Remove",
+    "aria-label": `Remove row ${e.id} (${e.name})` });
+  button.addEventListener("click", remove);
+  const cells = [String(e.id), e.name, METHODS[e.method]?.label ?? e.method ?? "?", shortRule(e.grassEnds), tracksOf(e),
+    r.avg_length.toFixed(1), r.avg_speed.toFixed(1), r.avg_gym_score.toFixed(1),
+    `${(100 * r.laps_completed).toFixed(0)} %`, f1 === null ? NONE : f1.toFixed(0)];
+  for (const c of cells) tr.append(el("td", { text: c }));
+  tr.append(el("td", {}, button));
+  tr.children[3].title = grassRule(e.grassEnds);
+  if (f1 === null) tr.children[9].title = "This method is not paid f1: its f1 sum would say nothing about it.";
+  return tr;
+}
+
+/** A row of the paper's own Table V (`paperTable()`). */
+function paperRow(p) {
+  const tr = el("tr", { "data-row": "paper", "data-key": p.key, "data-method": p.method,
+    "data-reward": String(p.reward), "data-length": String(p.length), "data-speed": String(p.speed), class: "er-paper-row" });
+  for (const c of ["", "the paper", p.label, shortRule(true), "the paper's", String(p.length), String(p.speed), NONE, NONE,
+    String(p.reward), ""]) tr.append(el("td", { text: c }));
+  tr.children[3].title = grassRule(true);
+  return tr;
+}
+
+/**
+ * Fig. 4: the canvas the layout placed, moved into a figure with its caption and the two agent
+ * menus, which write the run store's `fig4`.
+ */
+function fig4Figure(root, run) {
+  const insight = root.querySelector(".er-insight");
+  const shownPick = el("select", { id: "er-fig4-shown", "data-key": "fig4-shown" });
+  const comparePick = el("select", { id: "er-fig4-compare", "data-key": "fig4-compare" });
+  const fig4Caption = el("figcaption", { "data-out": "fig4-caption" });
+  const figure = el("figure", { class: "er-fig4", hidden: "" },
+    el("div", { class: "er-fig4-picks" },
+      el("div", { class: "field inline" }, el("label", { for: shownPick.id, text: "Fig. 4 of" }), shownPick),
+      el("div", { class: "field inline" }, el("label", { for: comparePick.id, text: "compare with" }), comparePick)));
+  insight.replaceWith(figure);
+  figure.append(insight, fig4Caption);
+  insight.hidden = false;
+  shownPick.addEventListener("change", () => run.set({ fig4: { ...run.get().fig4, shown: Number(shownPick.value) } }));
+  comparePick.addEventListener("change", () =>
+    run.set({ fig4: { ...run.get().fig4, compare: comparePick.value ? Number(comparePick.value) : null } }));
+  return { figure, insight, shownPick, comparePick, fig4Caption };
+}
+
 /** Fills the evaluation slot of `root` and keeps it in step with `run`. */
 export function evaluationView(root, run) {
   // Shown only while an evaluation runs: an empty bar before any would promise one.
@@ -43,21 +95,7 @@ export function evaluationView(root, run) {
     "aria-label": "Table V on this page (scrolls sideways)" }, table, note));
   const summary = root.querySelector("[data-out=eval-summary]");
 
-  // Fig. 4: the canvas the layout placed, in a figure with its caption and the two agent menus.
-  const insight = root.querySelector(".er-insight");
-  const shownPick = el("select", { id: "er-fig4-shown", "data-key": "fig4-shown" });
-  const comparePick = el("select", { id: "er-fig4-compare", "data-key": "fig4-compare" });
-  const fig4Caption = el("figcaption", { "data-out": "fig4-caption" });
-  const figure = el("figure", { class: "er-fig4", hidden: "" },
-    el("div", { class: "er-fig4-picks" },
-      el("div", { class: "field inline" }, el("label", { for: shownPick.id, text: "Fig. 4 of" }), shownPick),
-      el("div", { class: "field inline" }, el("label", { for: comparePick.id, text: "compare with" }), comparePick)));
-  insight.replaceWith(figure);
-  figure.append(insight, fig4Caption);
-  insight.hidden = false;
-  shownPick.addEventListener("change", () => run.set({ fig4: { ...run.get().fig4, shown: Number(shownPick.value) } }));
-  comparePick.addEventListener("change", () =>
-    run.set({ fig4: { ...run.get().fig4, compare: comparePick.value ? Number(comparePick.value) : null } }));
+  const { figure, insight, shownPick, comparePick, fig4Caption } = fig4Figure(root, run);
 
   function showProgress(progress, started) {
     bar.value = progress;
@@ -95,32 +133,8 @@ export function evaluationView(root, run) {
     caption.textContent = "Table V on this page: one row per Evaluate" +
       (evaluations.length ? `, on tracks ${list(tracks)}; ${list(rules)}.` : " (none yet: press Evaluate).") +
       ` Then the paper's rows, on its own tracks; ${grassRule(true)}.`;
-    const rows = evaluations.map((e) => {
-      const r = e.report;
-      const f1 = f1Of(e, presets);
-      const tr = el("tr", { "data-row": "eval", "data-id": String(e.id), "data-method": e.method ?? "",
-        "data-rule": e.grassEnds ? "grass-ends" : "gym", "data-tracks": tracksOf(e) });
-      if (f1 !== null) tr.dataset.f1 = String(f1);
-      const remove = el("button", { type: "button", "data-remove": String(e.id), text: "Remove",
-        "aria-label": `Remove row ${e.id} (${e.name})` });
-      remove.addEventListener("click", () => removeRow(e.id));
-      const cells = [String(e.id), e.name, METHODS[e.method]?.label ?? e.method ?? "?", shortRule(e.grassEnds), tracksOf(e),
-        r.avg_length.toFixed(1), r.avg_speed.toFixed(1), r.avg_gym_score.toFixed(1),
-        `${(100 * r.laps_completed).toFixed(0)} %`, f1 === null ? NONE : f1.toFixed(0)];
-      for (const c of cells) tr.append(el("td", { text: c }));
-      tr.append(el("td", {}, remove));
-      tr.children[3].title = grassRule(e.grassEnds);
-      if (f1 === null) tr.children[9].title = "This method is not paid f1: its f1 sum would say nothing about it.";
-      return tr;
-    });
-    for (const p of library.paperRows ?? []) {
-      const tr = el("tr", { "data-row": "paper", "data-key": p.key, "data-method": p.method,
-        "data-reward": String(p.reward), "data-length": String(p.length), "data-speed": String(p.speed), class: "er-paper-row" });
-      for (const c of ["", "the paper", p.label, shortRule(true), "the paper's", String(p.length), String(p.speed), NONE, NONE,
-        String(p.reward), ""]) tr.append(el("td", { text: c }));
-      tr.children[3].title = grassRule(true);
-      rows.push(tr);
-    }
+    const rows = evaluations.map((e) => evalRow(e, presets, () => removeRow(e.id)));
+    for (const p of library.paperRows ?? []) rows.push(paperRow(p));
     body.replaceChildren(...rows);
   }
 

@@ -28,6 +28,41 @@ function trainedCap(live, watching) {
   return watching.speedCap === null ? " · no speed cap" : ` · trained with speed cap ${watching.speedCap} m/s`;
 }
 
+/** Each member's proposal (and the mean the car executes) as a table. */
+function memberTable(car) {
+  const f = (v) => (v >= 0 ? "+" : "−") + Math.abs(v).toFixed(2);
+  const rows = car.members.map((m, k) => [`member ${k + 1}`, m, MEMBER_COLOURS[k % MEMBER_COLOURS.length]])
+    .concat([["mean (executed)", car.mean, "#1d232a"]]);
+  const table = el("table", { class: "er-members" });
+  table.append(el("tr", {}, el("th", { text: "" }), el("th", { text: "steer" }), el("th", { text: "gas / brake" })));
+  for (const [name, [steer, axis], colour] of rows) {
+    const label = el("td", {}, el("span", { class: "swatch" }), name);
+    label.firstChild.style.background = colour;
+    table.append(el("tr", {}, label, el("td", { text: f(steer) }), el("td", { text: f(axis) })));
+  }
+  return table;
+}
+
+/**
+ * The badge over live frame `live` while the page runs `running`: { kind, text }. `watching`: the
+ * latest watch (for its speed cap); `watchOnly`: the watch-only mode, which has no cap to name.
+ */
+function frameBadge(live, running, watching, watchOnly) {
+  const pretrained = live.mode !== "train" && live.seats[0]?.startsWith("pretrained");
+  // The worker's last frame may predate a pause: the page's own state says whether it trains.
+  const training = live.mode === "train" && running === "train";
+  // A watch, race or drive the person stopped (or that ended) says so, not who is driving.
+  const over = live.mode !== "train" && running !== live.mode;
+  const kind = over ? "paused" : live.mode === "train" ? (training ? "live" : "paused") : pretrained ? "pretrained" : "";
+  const who = live.seats?.length > 1 ? `race · ${live.seats.length} cars` : live.seats?.[0];
+  const text = live.mode === "train"
+    ? `${training ? "training live" : "training paused"} · episode ${live.episode} · stage ${live.stage}`
+    : over ? `${who} · ${live.termination === "Running" ? "stopped" : "ended"}` : who +
+      // Watch-only has no speed cap to set: naming one there would point at nothing.
+      (watchOnly ? "" : trainedCap(live, watching));
+  return { kind, text };
+}
+
 /** The track view of `root`, reading `run` and the settings store; returns { draw(now) }. */
 export function trackView(root, run, settings) {
   const canvas = root.querySelector(".er-track");
@@ -77,17 +112,7 @@ export function trackView(root, run, settings) {
     const now = performance.now();
     if (now - memberTableAt < MEMBER_TABLE_MS) return;
     memberTableAt = now;
-    const f = (v) => (v >= 0 ? "+" : "−") + Math.abs(v).toFixed(2);
-    const rows = car.members.map((m, k) => [`member ${k + 1}`, m, MEMBER_COLOURS[k % MEMBER_COLOURS.length]])
-      .concat([["mean (executed)", car.mean, "#1d232a"]]);
-    const table = el("table", { class: "er-members" });
-    table.append(el("tr", {}, el("th", { text: "" }), el("th", { text: "steer" }), el("th", { text: "gas / brake" })));
-    for (const [name, [steer, axis], colour] of rows) {
-      const label = el("td", {}, el("span", { class: "swatch" }), name);
-      label.firstChild.style.background = colour;
-      table.append(el("tr", {}, label, el("td", { text: f(steer) }), el("td", { text: f(axis) })));
-    }
-    members.replaceChildren(table);
+    members.replaceChildren(memberTable(car));
   }
 
   /** The latest finished episode, replayed with the line it drove, while training runs flat out. */
@@ -136,19 +161,9 @@ export function trackView(root, run, settings) {
       return;
     }
     const car = cars[0];
-    const pretrained = live.mode !== "train" && live.seats[0]?.startsWith("pretrained");
-    // The worker's last frame may predate a pause: the page's own state says whether it trains.
-    const training = live.mode === "train" && running === "train";
-    badge.dataset.kind = live.mode === "train" ? (training ? "live" : "paused") : pretrained ? "pretrained" : "";
-    // A watch, race or drive the person stopped (or that ended) says so, not who is driving.
-    const over = live.mode !== "train" && running !== live.mode;
-    const who = live.seats?.length > 1 ? `race · ${live.seats.length} cars` : live.seats?.[0];
-    badge.textContent = live.mode === "train"
-      ? `${training ? "training live" : "training paused"} · episode ${live.episode} · stage ${live.stage}`
-      : over ? `${who} · ${live.termination === "Running" ? "stopped" : "ended"}` : who +
-        // Watch-only has no speed cap to set: naming one there would point at nothing.
-        (root.classList.contains("er-watch-only") ? "" : trainedCap(live, state.watching));
-    if (over) badge.dataset.kind = "paused";
+    const { kind, text } = frameBadge(live, running, state.watching, root.classList.contains("er-watch-only"));
+    badge.dataset.kind = kind;
+    badge.textContent = text;
     legend.hidden = !cars.some((c) => c.members.length);
     sceneFigure.hidden = !(live.scene);
     const tiles = scene.geometry.tileCount;

@@ -125,6 +125,18 @@ pub fn write_results(
     let img = out_dir.join("img");
     std::fs::create_dir_all(&img).map_err(|e| format!("{}: {e}", img.display()))?;
     let mut md = String::new();
+    write_intro(&mut md, command, eval);
+    write_table(&mut md, results);
+    write_ordering(&mut md, results);
+    write_curves(&mut md, results, &img)?;
+    write_insights(&mut md, results, &img)?;
+    write_terminations(&mut md, results);
+    let path = out_dir.join("table5.md");
+    crate::files::write_atomic(&path, md.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The heading and how the numbers were made: the command, the runs' cache, the test tracks.
+fn write_intro(md: &mut String, command: &str, eval: &EvalConfig) {
     let _ = writeln!(md, "# Table V: every method over its training seeds\n");
     let _ = writeln!(
         md,
@@ -149,6 +161,10 @@ pub fn write_results(
         eval.seed_start + eval.episodes as u64,
         if eval.grass_terminates { "" } else { " switched off" }
     );
+}
+
+/// Table V itself, one row per method beside the paper's, and how to read it.
+fn write_table(md: &mut String, results: &[(Variant, Vec<Run>)]) {
     let _ = writeln!(
         md,
         "| Method | Paper reward | Paper length | Paper speed | Our reward | Our length | Our speed (m/s) | Gym score | Laps completed | Seeds | Episodes | Train time / seed |"
@@ -182,6 +198,10 @@ pub fn write_results(
          car scores well on it (and on the f1 sum, which pays every tick); the speed and the gym score \
          (which pays for new tiles and charges 0.1 per tick) show how far and how fast it got.\n"
     );
+}
+
+/// Whether the paper's ordering by episode length holds, and each paper row beaten or missed.
+fn write_ordering(md: &mut String, results: &[(Variant, Vec<Run>)]) {
     // Does the paper's ordering (by episode length) hold?
     let paper_rows: Vec<(&Variant, f64)> = results
         .iter()
@@ -243,6 +263,14 @@ pub fn write_results(
             );
         }
     }
+}
+
+/// The learning curves (Fig. 8–10), drawn into `img`.
+fn write_curves(
+    md: &mut String,
+    results: &[(Variant, Vec<Run>)],
+    img: &Path,
+) -> Result<(), String> {
     let _ = writeln!(md, "\n## Learning curves (Fig. 8–10)\n");
     let _ = writeln!(
         md,
@@ -274,6 +302,15 @@ pub fn write_results(
         .save_png(&img.join("learning_length.png"))?;
     let _ = writeln!(md, "![training reward](img/learning_reward.png)\n");
     let _ = writeln!(md, "![training episode length](img/learning_length.png)\n");
+    Ok(())
+}
+
+/// The state → action panels (Fig. 4–7) of each method, drawn into `img`.
+fn write_insights(
+    md: &mut String,
+    results: &[(Variant, Vec<Run>)],
+    img: &Path,
+) -> Result<(), String> {
     let _ = writeln!(md, "## State → action (Fig. 4–7)\n");
     let _ = writeln!(
         md,
@@ -286,6 +323,11 @@ pub fn write_results(
         insight_panels(&merged_insight(runs), &v.key).save_png(&img.join(&name))?;
         let _ = writeln!(md, "### {}\n\n![{}](img/{name})\n", v.label, v.key);
     }
+    Ok(())
+}
+
+/// How the evaluation episodes ended, per method over all its seeds.
+fn write_terminations(md: &mut String, results: &[(Variant, Vec<Run>)]) {
     let _ = writeln!(md, "## Termination causes (all seeds)\n");
     for (v, runs) in results {
         let mut t = std::collections::BTreeMap::new();
@@ -296,6 +338,4 @@ pub fn write_results(
         }
         let _ = writeln!(md, "- {}: {:?}", v.label, t);
     }
-    let path = out_dir.join("table5.md");
-    crate::files::write_atomic(&path, md.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
 }
