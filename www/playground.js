@@ -59,17 +59,20 @@ export function mountPlayground(element, options = {}) {
   // Every listener the playground puts outside its own elements ends with this.
   const listeners = new AbortController();
   const send = (msg) => worker?.postMessage(msg);
+  const storage = options.storage ?? true;
+  const agents = agentList(run, agentsBase, () => settings.get().grassEnds);
+  const curves = curvesView(root, run, storage);
+  statusView(root, run);
+  raceTableView(root, run);
+  const keeper = runKeeper(run, send, storage);
+  leaveGuard(run, listeners.signal);
   /** The playground's parts, as events.js, actions.js and the settings' followers below use them. */
   const pg = {
-    root, run, send, options,
+    root, run, send, options, agents, curves, keeper, storage,
     useHash: options.hash ?? false,
-    storage: options.storage ?? true,
     get settings() {
       return settings;
     },
-    agents: agentList(run, agentsBase, () => settings.get().grassEnds),
-    curves: null,
-    keeper: null,
     showError: (message) => run.set({ error: message }),
     clearError: () => run.set({ error: null }),
     setRunning: (running) => run.set({ running }),
@@ -78,11 +81,6 @@ export function mountPlayground(element, options = {}) {
     /** The pretrained agents are listed and the first watch has begun. */
     started: false,
   };
-  pg.curves = curvesView(root, run, pg.storage);
-  statusView(root, run);
-  raceTableView(root, run);
-  pg.keeper = runKeeper(run, send, pg.storage);
-  leaveGuard(run, listeners.signal);
   const driving = driverInput((action) => send({ type: COMMAND.KEYS, action }));
   const actions = playgroundActions(pg);
   const follow = settingsFollower(pg, actions.race);
@@ -108,7 +106,7 @@ export function mountPlayground(element, options = {}) {
 
   /** Once the worker is ready: the settings, the controls and views, the listeners, then autoplay. */
   function init() {
-    const stored = pg.storage ? localStorage.getItem(STORAGE_SETTINGS) : null;
+    const stored = storage ? localStorage.getItem(STORAGE_SETTINGS) : null;
     const initialHash = (pg.useHash && location.hash) || options.state || stored || "";
     settings = createStore(pg.presets(), stateFromHash(initialHash, pg.presets()));
     const { signal } = listeners;
@@ -125,9 +123,9 @@ export function mountPlayground(element, options = {}) {
     keyboardDriver(window, () => ["drive", "race"].includes(run.get().running), driving, { signal });
     window.addEventListener("keydown", (event) => onRestartKey(pg, actions, event), { signal });
     // The run's lock goes with the page, before the next page (a reload) looks for a free run.
-    window.addEventListener("pagehide", () => pg.keeper.release(), { signal });
+    window.addEventListener("pagehide", () => keeper.release(), { signal });
     window.addEventListener("keydown", (event) => onSpaceKey(pg, actions, event), { signal });
-    pg.curves.load();
+    curves.load();
     start(pg, actions, follow, initialHash, () => destroyed);
   }
 
@@ -135,7 +133,7 @@ export function mountPlayground(element, options = {}) {
     if (destroyed) return;
     frames++;
     view?.draw(performance.now());
-    pg.curves.draw();
+    curves.draw();
     requestAnimationFrame(draw);
   }
 
@@ -151,7 +149,7 @@ export function mountPlayground(element, options = {}) {
     destroy() {
       destroyed = true;
       listeners.abort();
-      pg.keeper.release();
+      keeper.release();
       worker?.terminate();
       worker = null;
       element.replaceChildren();
