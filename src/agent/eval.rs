@@ -264,12 +264,7 @@ impl Evaluator {
     /// Prepares `cfg.episodes` episodes.
     pub fn new(cfg: EvalConfig) -> Result<Evaluator, TrainError> {
         cfg.validate()?;
-        let env = Env::new(EnvConfig {
-            num_cars: 1,
-            grass_terminates: cfg.grass_terminates,
-            max_steps: cfg.max_steps,
-            ..EnvConfig::default()
-        })?;
+        let env = Env::new(EnvConfig::one_car(cfg.grass_terminates, cfg.max_steps))?;
         Ok(Evaluator {
             cfg,
             env,

@@ -40,6 +40,18 @@ impl Default for EnvConfig {
     }
 }
 
+impl EnvConfig {
+    /// One car (CarRacing-v0) under `grass_terminates`, ending at `max_steps`: what training and
+    /// evaluation drive.
+    pub fn one_car(grass_terminates: bool, max_steps: u32) -> EnvConfig {
+        EnvConfig {
+            grass_terminates,
+            max_steps,
+            ..EnvConfig::default()
+        }
+    }
+}
+
 /// Seed stream label of the start-grid permutation (keeps it independent of the track's draws).
 const GRID_STREAM: u64 = 0x6772_6964;
 

@@ -138,12 +138,7 @@ impl Trainer {
             Policy::Cnn(cnn) => Box::new(PixelSenses::new(&cfg, cnn)?),
             sensor => Box::new(SensorSenses::new(&cfg, sensor.replay_action_dim())?),
         };
-        let env = Env::new(EnvConfig {
-            num_cars: 1,
-            grass_terminates: cfg.grass_terminates,
-            max_steps: cfg.max_steps,
-            ..EnvConfig::default()
-        })?;
+        let env = Env::new(EnvConfig::one_car(cfg.grass_terminates, cfg.max_steps))?;
         let noise = (0..policy.members())
             .map(|_| OrnsteinUhlenbeck::new(cfg.noise.clone(), 2))
             .collect();
