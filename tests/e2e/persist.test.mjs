@@ -45,9 +45,9 @@ function savedRuns(page) {
 
 /** The saved runs of `method`, once `ok(runs)` holds (within 10 s). */
 async function runsOnce(page, method, ok) {
-  for (let i = 0; i < 100; i++) {
+  for (let i = 0; i < 200; i++) {
     const runs = (await savedRuns(page)).filter((r) => r.method === method);
-    if (ok(runs)) return runs;
+    if (await ok(runs)) return runs;
     await page.waitForTimeout(100);
   }
   assert.fail(`the saved ${method} runs never matched: ${JSON.stringify(await savedRuns(page))}`);
@@ -96,8 +96,9 @@ test("a paused run comes back after a reload with its curves and count, and Trai
     Number(document.querySelector("[data-out=episodes]").dataset.episodes) >= 3, null, { timeout: 15_000 });
   await page.click("[data-action=play]");
   await page.waitForSelector(".er-root[data-running=idle]");
-  const before = await episodes(page);
-  await runsOnce(page, "sensor", (runs) => runs.length === 1 && runs[0].episodes.length === before);
+  // The save Pause asks for lands a moment later: wait until the kept run is the one on screen.
+  const [kept] = await runsOnce(page, "sensor", async (runs) => runs.length === 1 && runs[0].episodes.length === await episodes(page));
+  const before = kept.episodes.length;
 
   await reload(page);
   await page.waitForSelector("[data-out=persist]:has-text('Restored')", { timeout: 10_000 });
@@ -114,10 +115,11 @@ test("a paused run comes back after a reload with its curves and count, and Trai
     Number(document.querySelector("[data-out=episodes]").dataset.episodes) >= n + 2, before, { timeout: 15_000 });
   await page.click("[data-action=play]");
   await page.waitForSelector(".er-root[data-running=idle]");
-  const after = await episodes(page);
   // The worker's own episode numbers go on after the restored ones: a run started from 0 would
   // log episode 0 again.
-  const [run] = await runsOnce(page, "sensor", (runs) => runs[0]?.episodes.length === after);
+  const [run] = await runsOnce(page, "sensor", async (runs) => runs[0]?.episodes.length === await episodes(page));
+  const after = run.episodes.length;
+  assert.ok(after >= before + 2);
   assert.deepEqual(run.episodes, [...Array(after).keys()]);
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
