@@ -141,20 +141,6 @@ def test_bad_input_is_a_value_error_with_a_message():
             RacerEnv(**kwargs)
 
 
-def test_an_agent_file_drives_a_lap_in_python():
-    agent = load_agent(ROOT / "www" / "agents" / "laps.json")
-    env = RacerEnv(observation=agent.features)
-    obs, _ = env.reset(seed=0)
-    score = 0.0
-    for _ in range(1000):
-        obs, reward, terminated, truncated, info = env.step(agent.act(env))
-        score += reward
-        if terminated or truncated:
-            break
-    assert info["termination"] == "AllTilesVisited"
-    assert score > 900, score
-
-
 def _drive(env, act, seed):
     obs, _ = env.reset(seed=seed)
     ticks, score = 0, 0.0
@@ -163,6 +149,14 @@ def _drive(env, act, seed):
         ticks, score = ticks + 1, score + reward
         if terminated or truncated:
             return ticks, score, info["termination"]
+
+
+def test_an_agent_file_drives_a_lap_in_python():
+    agent = load_agent(ROOT / "www" / "agents" / "laps.json")
+    env = RacerEnv(observation=agent.features)
+    _, score, termination = _drive(env, lambda _obs: agent.act(env), 0)
+    assert termination == "AllTilesVisited"
+    assert score > 900, score
 
 
 def test_env_action_is_the_agents_mapping():
