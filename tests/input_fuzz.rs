@@ -179,7 +179,18 @@ fn huge_nets_inside_an_agent_files_weights_are_refused() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("actor_hidden: a layer of 1000000000 is wider than 2048"),
+        e.contains(
+            "says policy.net.actor_hidden [64] but the weights are [1000000000, 1000000000]"
+        ),
+        "{e}"
+    );
+    // With the configuration saying the same, the width's range refuses it.
+    v["config"]["policy"]["net"]["actor_hidden"] = serde_json::json!([1_000_000_000u64]);
+    let e = AgentFile::from_json(&v.to_string())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("policy.net.actor_hidden[0] must be a whole number from 1 to 2048"),
         "{e}"
     );
 }

@@ -88,7 +88,7 @@ fn bad_training_configs_are_errors_with_messages() {
     assert!(rejection(WasmTrainer::new(text(
         r#"{"method": "sensor", "episodes": 0}"#
     )))
-    .contains("episodes must be at least 1"));
+    .contains("episodes must be a whole number from 1 to"));
     assert!(rejection(WasmTrainer::new(text(
         r#"{"method": "ensemble", "policy": {"ensemble_size": 12}}"#
     )))

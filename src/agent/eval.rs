@@ -127,6 +127,7 @@ pub const TEST_TRACKS: TrackSet = TrackSet {
 /// Where and how long to evaluate.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct EvalConfig {
     /// Episodes (one track each).
     pub episodes: u32,
@@ -182,6 +183,7 @@ impl EvalConfig {
 
 /// One evaluated episode.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EvalEpisode {
     /// Track seed.
     pub seed: u64,
@@ -204,6 +206,7 @@ pub struct EvalEpisode {
 
 /// The Table V metrics and their companions.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EvalReport {
     /// Mean over episodes of the f1 sum (the paper's "average reward").
     pub avg_reward: f64,

@@ -12,6 +12,7 @@ use crate::config::preset::{Method, TrainConfig};
 
 /// What the file says about the run that produced it.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TrainingSummary {
     /// Episodes trained.
     pub episodes: u32,
@@ -37,6 +38,7 @@ pub const AGENT_VERSION: u32 = 1;
 
 /// A saved agent: everything needed to drive exactly as it did after training.
 #[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AgentFile {
     /// Always [`AGENT_FORMAT`].
     pub format: String,
@@ -85,16 +87,23 @@ impl AgentFile {
                 json.len()
             )));
         }
-        let value: serde_json::Value = serde_json::from_str(json)
+        // The header first, every other field skipped unread: a file that is not ours says so
+        // before anything large is built.
+        #[derive(Deserialize)]
+        struct Header {
+            format: Option<serde_json::Value>,
+            version: Option<serde_json::Value>,
+        }
+        let header: Header = serde_json::from_str(json)
             .map_err(|e| TrainError::AgentFile(format!("not valid JSON: {e}")))?;
-        let format = value.get("format").and_then(|f| f.as_str());
+        let format = header.format.as_ref().and_then(|f| f.as_str());
         if format != Some(AGENT_FORMAT) {
             return Err(TrainError::AgentFile(format!(
                 "not an ensemble-racer agent (format is {:?}, expected \"{AGENT_FORMAT}\")",
-                format.unwrap_or("missing")
+                crate::text::excerpt(format.unwrap_or("missing"))
             )));
         }
-        match value.get("version") {
+        match header.version {
             Some(v) if v.as_u64() == Some(AGENT_VERSION as u64) => {}
             Some(v) if v.as_u64().is_some() => {
                 return Err(TrainError::AgentFile(format!(
@@ -113,15 +122,19 @@ impl AgentFile {
                 )))
             }
         }
-        let file: AgentFile = serde_path_to_error::deserialize(value).map_err(|e| {
-            TrainError::AgentFile(format!("malformed agent file: {}: {}", e.path(), e.inner()))
-        })?;
+        // Then the whole file, strictly: unknown keys (at the top, in the configuration, in a
+        // layer) and keys given twice are refused.
+        let file: AgentFile = crate::config::json::read_strict(json)
+            .map_err(|e| TrainError::AgentFile(format!("malformed agent file: {e}")))?;
         file.config.validate()?;
         file.normalisation
             .validate(file.config.features)
             .map_err(TrainError::AgentFile)?;
         file.weights
             .check_fits(file.config.method, &file.config.policy)
+            .map_err(TrainError::AgentFile)?;
+        file.weights
+            .check_shape(&file.config.policy)
             .map_err(TrainError::AgentFile)?;
         if !matches!(file.weights, PolicyWeights::Cnn(_))
             && file.weights.state_dim() != file.config.features.dim()

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 /// Mean of `y` over equal-width bins of `x` in [lo, hi); values outside are clamped into the
 /// end bins so that nothing recorded is lost.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Binned {
     /// Lower edge of the first bin.
     pub lo: f64,
@@ -74,6 +75,7 @@ impl Binned {
 
 /// The three panels of Fig. 4.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Insight {
     /// Speed (m/s) → mean gas/brake axis (+1 full gas, −1 full brake).
     pub speed_vs_gas: Binned,

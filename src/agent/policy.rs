@@ -64,6 +64,57 @@ impl PolicyWeights {
         }
     }
 
+    /// Checks that the shape the weights embed is the one `cfg` asks for: the layer widths,
+    /// and for an ensemble the member count, backbone and weighting. (The learner rebuilt from
+    /// the weights checks every layer against that embedded shape.)
+    pub fn check_shape(&self, cfg: &PolicyConfig) -> Result<(), String> {
+        let (net, ensemble) = match self {
+            PolicyWeights::Ddpg(w) => (&w.config, None),
+            PolicyWeights::Td3(w) => (&w.config.ddpg, None),
+            PolicyWeights::Ensemble(w) => (&w.config.ddpg, Some(w)),
+            // The CNN's architecture is fixed; its nets are checked when rebuilt.
+            PolicyWeights::Cnn(_) => return Ok(()),
+        };
+        let want = &cfg.net;
+        for (name, has, asked) in [
+            ("actor_hidden", &net.actor_hidden, &want.actor_hidden),
+            (
+                "critic_state_hidden",
+                &net.critic_state_hidden,
+                &want.critic_state_hidden,
+            ),
+            (
+                "critic_joint_hidden",
+                &net.critic_joint_hidden,
+                &want.critic_joint_hidden,
+            ),
+        ] {
+            if has != asked {
+                return Err(format!(
+                    "the configuration says policy.net.{name} {asked:?} but the weights are {has:?}"
+                ));
+            }
+        }
+        if let Some(e) = ensemble {
+            let learned = cfg.ensemble_weights == EnsembleWeights::Learned;
+            if e.members.len() != cfg.ensemble_size || e.config.members != cfg.ensemble_size {
+                return Err(format!(
+                    "the configuration says {} ensemble members but the weights hold {}",
+                    cfg.ensemble_size,
+                    e.members.len()
+                ));
+            }
+            if e.config.backbone != cfg.backbone || e.config.learned_weights != learned {
+                return Err(format!(
+                    "the configuration says the {:?} backbone with {:?} weights but the weights \
+                     are {:?} with learned weights {}",
+                    cfg.backbone, cfg.ensemble_weights, e.config.backbone, e.config.learned_weights
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Checks that these weights are what `method` with `cfg` trains.
     pub fn check_fits(&self, method: Method, cfg: &PolicyConfig) -> Result<(), String> {
         let kind = match self {

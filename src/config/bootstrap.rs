@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 /// How much of a crash is replayed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct CrashReplay {
     /// Ticks before the crash that are stored again (paper: 50; 0 = off).
     pub crash_replay_ticks: usize,

@@ -1,5 +1,5 @@
-//! The memory budget: what a run's replay buffer and nets take, and the most one run may plan
-//! for. [`crate::config::TrainConfig::memory_estimate`] describes a configuration in these terms
+//! The memory budget: what a run's replay buffer, nets and episode records take, and the most
+//! one run may plan for. [`crate::config::TrainConfig::memory_estimate`] describes a configuration in these terms
 //! and its `validate` refuses one past [`MEMORY_BUDGET_BYTES`].
 
 use crate::rl::pixel_replay::PixelReplay;
@@ -20,12 +20,28 @@ pub struct MemoryEstimate {
     pub replay: u64,
     /// Every net with its target, Adam moments and gradients.
     pub nets: u64,
+    /// What grows with the episode count and length: one record per episode (the learning
+    /// curve) and the episode's path, held for a replay.
+    pub episodes: u64,
+}
+
+/// Bytes one episode's record takes at most (`train::EpisodeLog`; a test there holds it).
+pub const EPISODE_LOG_BYTES: u64 = 160;
+/// Bytes one tick of an episode's path takes (x, y, angle), kept for the current episode and
+/// the last finished one.
+const PATH_TICK_BYTES: u64 = 2 * 12;
+
+/// The records of `episodes` episodes of up to `max_steps` ticks.
+pub fn episode_records(episodes: u32, max_steps: u32) -> u64 {
+    u64::from(episodes) * EPISODE_LOG_BYTES + u64::from(max_steps) * PATH_TICK_BYTES
 }
 
 impl MemoryEstimate {
-    /// Both together.
+    /// All together.
     pub fn total(&self) -> u64 {
-        self.replay.saturating_add(self.nets)
+        self.replay
+            .saturating_add(self.nets)
+            .saturating_add(self.episodes)
     }
 }
 
@@ -45,6 +61,7 @@ pub fn frames(replay_capacity: usize) -> MemoryEstimate {
     MemoryEstimate {
         replay: PixelReplay::memory_bytes(replay_capacity).map_or(u64::MAX, |b| b as u64),
         nets: 64 << 20,
+        episodes: 0,
     }
 }
 
@@ -71,7 +88,11 @@ pub fn vectors(
     let nets = per_member
         .saturating_mul(members as u64)
         .saturating_mul(5 * 4);
-    MemoryEstimate { replay, nets }
+    MemoryEstimate {
+        replay,
+        nets,
+        episodes: 0,
+    }
 }
 
 fn gib(bytes: u64) -> String {
@@ -84,11 +105,12 @@ pub fn check(m: MemoryEstimate, knob: &str) -> Result<(), String> {
     // widths and counts in the learner's own check (`rl::ddpg::DdpgConfig::validate`).
     if m.total() > MEMORY_BUDGET_BYTES {
         return Err(format!(
-            "this configuration needs about {} (replay {}, nets {}), more than the {} one run may \
-             use: lower {knob} or the net sizes",
+            "this configuration needs about {} (replay {}, nets {}, episode records {}), more than \
+             the {} one run may use: lower {knob} or the net sizes",
             gib(m.total()),
             gib(m.replay),
             gib(m.nets),
+            gib(m.episodes),
             gib(MEMORY_BUDGET_BYTES),
         ));
     }

@@ -83,6 +83,7 @@ impl FeatureSet {
 /// Fixed per-feature affine normalisation `(x − offset) · scale`, stored in agent files so a
 /// loaded agent sees exactly what it was trained on.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Normalisation {
     /// Subtracted first.
     pub offset: Vec<f32>,

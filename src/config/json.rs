@@ -10,6 +10,7 @@ use serde_json::Value;
 
 use super::error::TrainError;
 use super::preset::{Method, TrainConfig};
+use super::stages::StageConfig;
 
 /// The learner's own size bounds (`rl::ddpg`, which every learner's config checks), named here
 /// for the schema and the memory budget.
@@ -91,6 +92,137 @@ fn check_keys(
     Ok(())
 }
 
+/// A JSON value that refuses a key given twice in one object, at any depth (`serde_json::Value`
+/// keeps the last one silently).
+struct Strict(Value);
+
+impl<'de> serde::Deserialize<'de> for Strict {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(StrictVisitor).map(Strict)
+    }
+}
+
+struct StrictVisitor;
+
+impl<'de> serde::de::Visitor<'de> for StrictVisitor {
+    type Value = Value;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a JSON value")
+    }
+    fn visit_bool<E>(self, v: bool) -> Result<Value, E> {
+        Ok(Value::Bool(v))
+    }
+    fn visit_i64<E>(self, v: i64) -> Result<Value, E> {
+        Ok(v.into())
+    }
+    fn visit_u64<E>(self, v: u64) -> Result<Value, E> {
+        Ok(v.into())
+    }
+    fn visit_f64<E>(self, v: f64) -> Result<Value, E> {
+        Ok(v.into())
+    }
+    fn visit_str<E>(self, v: &str) -> Result<Value, E> {
+        Ok(Value::String(v.into()))
+    }
+    fn visit_string<E>(self, v: String) -> Result<Value, E> {
+        Ok(Value::String(v))
+    }
+    fn visit_unit<E>(self) -> Result<Value, E> {
+        Ok(Value::Null)
+    }
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Value, A::Error> {
+        let mut items = Vec::new();
+        while let Some(Strict(v)) = seq.next_element()? {
+            items.push(v);
+        }
+        Ok(Value::Array(items))
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Value, A::Error> {
+        let mut out = serde_json::Map::new();
+        while let Some(key) = map.next_key::<String>()? {
+            let Strict(v) = map.next_value()?;
+            if out.contains_key(&key) {
+                return Err(serde::de::Error::custom(format!(
+                    "key '{}' is given twice",
+                    crate::text::excerpt(&key)
+                )));
+            }
+            out.insert(key, v);
+        }
+        Ok(Value::Object(out))
+    }
+}
+
+/// JSON text as a value, strictly: a key given twice in one object is refused (the error says
+/// which and where), as are text past [`MAX_JSON_BYTES`] and anything after the value.
+pub fn strict_value(text: &str) -> Result<Value, String> {
+    if text.len() > MAX_JSON_BYTES {
+        return Err(format!(
+            "{} bytes is longer than the {MAX_JSON_BYTES} this reads",
+            text.len()
+        ));
+    }
+    serde_json::from_str::<Strict>(text)
+        .map(|s| s.0)
+        .map_err(|e| e.to_string())
+}
+
+/// Reads `text` as a `T` directly (no intermediate value, so a large file costs what `T` holds)
+/// and strictly: every struct it reaches refuses unknown fields (`deny_unknown_fields`), which
+/// this names with the nearest known one, and a field given twice. The error names the field's
+/// path.
+pub fn read_strict<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+    if text.len() > MAX_JSON_BYTES {
+        return Err(format!(
+            "{} bytes is longer than the {MAX_JSON_BYTES} this reads",
+            text.len()
+        ));
+    }
+    let mut de = serde_json::Deserializer::from_str(text);
+    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        if let Some(hint) = did_you_mean(&inner.to_string(), &path) {
+            return hint;
+        }
+        if path == "." || inner.is_syntax() || inner.is_eof() {
+            inner.to_string()
+        } else {
+            format!("{path}: {inner}")
+        }
+    })?;
+    de.end().map_err(|e| e.to_string())?;
+    Ok(value)
+}
+
+/// serde's "unknown field `x`, expected one of `a`, `b`" for the field at `path` as "unknown
+/// key 'path' (did you mean 'a'?)", naming the nearest known key the way [`config_from_json`]
+/// does.
+fn did_you_mean(message: &str, path: &str) -> Option<String> {
+    let rest = message.strip_prefix("unknown field `")?;
+    let (key, rest) = rest.split_once('`')?;
+    let known: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
+    let parent = path
+        .strip_suffix(key)
+        .map_or("", |p| p.strip_suffix('.').unwrap_or(p));
+    let full = |k: &str| {
+        if parent.is_empty() || parent == "." {
+            k.to_string()
+        } else {
+            format!("{parent}.{k}")
+        }
+    };
+    let nearest = known
+        .iter()
+        .min_by_key(|k| (!(k.contains(key) || key.contains(**k)), distance(key, k)));
+    let here = crate::text::excerpt(&full(key));
+    Some(match nearest {
+        Some(k) => format!("unknown key '{here}' (did you mean '{}'?)", full(k)),
+        None => format!("unknown key '{here}'"),
+    })
+}
+
 fn merge(value: &mut Value, defaults: &Value) {
     if let (Value::Object(v), Value::Object(d)) = (value, defaults) {
         for (key, default) in d {
@@ -121,8 +253,8 @@ pub fn json_object(text: &str) -> Result<Value, TrainError> {
             text.len()
         )));
     }
-    let value: Value = serde_json::from_str(text)
-        .map_err(|e| TrainError::Config(format!("not valid JSON: {e}")))?;
+    let value =
+        strict_value(text).map_err(|e| TrainError::Config(format!("not valid JSON: {e}")))?;
     if !value.is_object() {
         return Err(TrainError::Config(format!(
             "a training configuration must be a JSON object, got {}",
@@ -184,15 +316,37 @@ pub fn config_from_value(
     Ok(cfg)
 }
 
+/// The stage settings `current` with the partial object in `text` set on top (the running
+/// trainer's `setStages`): a field the object leaves out keeps its current value, and keys that
+/// are unknown or given twice are refused by name, so a misspelt key cannot reset the others.
+pub fn stages_from_json(current: &StageConfig, text: &str) -> Result<StageConfig, TrainError> {
+    let bad = |m: String| TrainError::Config(format!("stage configuration: {m}"));
+    let mut given = strict_value(text).map_err(|e| bad(format!("not valid JSON: {e}")))?;
+    let known = serde_json::to_value(current).map_err(|e| bad(e.to_string()))?;
+    let (Value::Object(g), Value::Object(k)) = (&given, &known) else {
+        return Err(bad(format!("must be a JSON object, got {}", kind(&given))));
+    };
+    check_keys(g, k, "").map_err(|e| match e {
+        TrainError::Config(m) => bad(m),
+        other => other,
+    })?;
+    merge(&mut given, &known);
+    serde_path_to_error::deserialize(given).map_err(|e| bad(format!("{}: {}", e.path(), e.inner())))
+}
+
 /// Fills in the settings of a partial configuration whose defaults follow other settings: the
 /// first training track, `track_seed`, is `seed` + 1, and [`Method::Multistage`] switches stage
 /// half-way through its `episodes`. The presets hold both for their own seed and episode count;
 /// `racer train` fills them after setting its options, so that `--seed` and `--episodes` carry
 /// them along. A value the configuration gives (a `null` switch included) is kept.
 pub fn fill_dependent_defaults(partial: &mut Value, method: Method) {
-    let seed = partial["seed"].as_u64().unwrap_or(0);
+    let seed = partial["seed"]
+        .as_u64()
+        .unwrap_or(0)
+        .min(super::schema::MAX_SEED);
     if partial.get("track_seed").is_none() {
-        partial["track_seed"] = seed.wrapping_add(1).into();
+        // The next seed, wrapping within the seeds' range (0 to 2^53 − 1).
+        partial["track_seed"] = ((seed + 1) & super::schema::MAX_SEED).into();
     }
     let switch_given = partial
         .get("stages")
@@ -259,6 +413,30 @@ mod tests {
     }
 
     #[test]
+    fn stage_settings_change_only_what_is_given_and_refuse_unknown_keys() {
+        let current = TrainConfig::preset(Method::Multistage).stages;
+        let capped = stages_from_json(&current, r#"{"speed_cap": 10}"#).unwrap();
+        assert_eq!(capped.speed_cap, Some(10.0));
+        assert_eq!(capped.stage2_speed_cap, current.stage2_speed_cap);
+        assert_eq!(stages_from_json(&current, "{}").unwrap(), current);
+        for (text, want) in [
+            (
+                r#"{"speed_capp": 10}"#,
+                "unknown key 'speed_capp' (did you mean 'speed_cap'?)",
+            ),
+            (
+                r#"{"speed_cap": 1, "speed_cap": 2}"#,
+                "key 'speed_cap' is given twice",
+            ),
+            ("[]", "must be a JSON object"),
+            (r#"{"f1": {"speed": "fast"}}"#, "f1.speed: invalid type"),
+        ] {
+            let e = stages_from_json(&current, text).unwrap_err().to_string();
+            assert!(e.contains(want), "{text}: {e}");
+        }
+    }
+
+    #[test]
     fn the_track_seed_follows_the_seed_and_the_switch_the_episodes_unless_given() {
         let mut v = serde_json::json!({"seed": 4, "episodes": 10});
         fill_dependent_defaults(&mut v, Method::Multistage);
@@ -287,12 +465,12 @@ mod tests {
                 "from 1 to 4096",
             ),
             (
-                r#"{"policy": {"net": {"buffer_capacity": 1000000000000}}}"#,
+                r#"{"policy": {"net": {"buffer_capacity": 500000000}}}"#,
                 "GiB one run may use",
             ),
             (
                 r#"{"policy": {"net": {"actor_hidden": [100000, 100000]}}}"#,
-                "wider than 2048",
+                "actor_hidden[0] must be a whole number from 1 to 2048",
             ),
             (
                 r#"{"policy": {"net": {"actor_hidden": [8,8,8,8,8,8,8,8,8]}}}"#,

@@ -151,6 +151,7 @@ impl std::str::FromStr for EnsembleWeights {
 /// The learner's settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct PolicyConfig {
     /// DDPG or TD3.
     pub backbone: Backbone,
@@ -192,6 +193,7 @@ impl PolicyConfig {
 /// The settings only pixel training has. One-line doc per field.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct PixelConfig {
     /// Transitions the pixel replay holds (memory ≈ 25.7 KB each: 10,000 ≈ 257 MB).
     pub replay_capacity: usize,
@@ -231,6 +233,7 @@ impl PixelConfig {
 /// reads this as JSON (missing fields take the method's preset).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct TrainConfig {
     /// The paper's method this run reproduces.
     pub method: Method,
@@ -381,39 +384,9 @@ impl TrainConfig {
 
     /// Rejects what cannot train: zero episodes, bad rewards or caps, bad net settings.
     pub fn validate(&self) -> Result<(), TrainError> {
-        if self.episodes == 0 {
-            return Err(TrainError::Config("episodes must be at least 1".into()));
-        }
-        if self.max_steps == 0 {
-            return Err(TrainError::Config("max_steps must be at least 1".into()));
-        }
-        if !(1..=MAX_ACTION_REPEAT).contains(&self.action_repeat) {
-            return Err(TrainError::Config(format!(
-                "action_repeat must be 1 to {MAX_ACTION_REPEAT} ticks, got {}",
-                self.action_repeat
-            )));
-        }
-        if self.stall_ticks == Some(0) {
-            return Err(TrainError::Config(
-                "stall_ticks must be at least 1 (or null for no limit)".into(),
-            ));
-        }
-        if !(self.reward_scale.is_finite() && self.reward_scale > 0.0) {
-            return Err(TrainError::Config(format!(
-                "reward_scale must be a positive number, got {}",
-                self.reward_scale
-            )));
-        }
-        let n = &self.noise;
-        let non_negative = |x: f64| x.is_finite() && x >= 0.0;
-        if !(non_negative(n.sigma)
-            && non_negative(n.theta)
-            && (0.0..=1.0).contains(&n.sigma_decay_per_episode))
-        {
-            return Err(TrainError::Config(
-                "noise: sigma and theta must be ≥ 0 and sigma_decay_per_episode in [0, 1]".into(),
-            ));
-        }
+        // Every number in the range the schema gives it (the page's fields share it) first.
+        let json = serde_json::to_value(self).map_err(|e| TrainError::Config(e.to_string()))?;
+        super::schema::check(&json).map_err(TrainError::Config)?;
         self.stages
             .validate(self.episodes)
             .map_err(TrainError::Config)?;
@@ -432,9 +405,6 @@ impl TrainConfig {
         }
         self.policy.validate().map_err(TrainError::Config)?;
         self.pixels.validate()?;
-        // Every tunable number in the range the schema gives it (the page's fields share it).
-        let json = serde_json::to_value(self).map_err(|e| TrainError::Config(e.to_string()))?;
-        super::schema::check(&json).map_err(TrainError::Config)?;
         // Sizes last: a config that is wrong in kind says so before it is told it is too big.
         let knob = if self.method == Method::Cnn {
             "pixels.replay_capacity"
@@ -446,6 +416,13 @@ impl TrainConfig {
 
     /// What this run's replay and nets take in memory.
     pub fn memory_estimate(&self) -> MemoryEstimate {
+        let mut m = self.learner_memory();
+        m.episodes = budget::episode_records(self.episodes, self.max_steps);
+        m
+    }
+
+    /// What the replay and the nets take.
+    fn learner_memory(&self) -> MemoryEstimate {
         if self.method == Method::Cnn {
             return budget::frames(self.pixels.replay_capacity);
         }

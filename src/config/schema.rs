@@ -8,6 +8,8 @@
 use serde::Serialize;
 use serde_json::Value;
 
+use crate::rl::ddpg::MAX_LAYER_WIDTH;
+
 /// One tunable number of the configuration.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct FieldSpec {
@@ -31,6 +33,9 @@ pub struct FieldSpec {
     pub optional: bool,
     /// Takes effect on the running trainer's next tick (a stage setting).
     pub live: bool,
+    /// The configuration holds a list of such numbers (layer widths): the range is each one's.
+    #[serde(skip)]
+    pub each: bool,
 }
 
 const fn field(
@@ -52,6 +57,7 @@ const fn field(
         int: false,
         optional: false,
         live: false,
+        each: false,
     }
 }
 
@@ -70,6 +76,21 @@ const fn live(mut f: FieldSpec) -> FieldSpec {
     f
 }
 
+const fn each(mut f: FieldSpec) -> FieldSpec {
+    f.each = true;
+    f
+}
+
+/// A number only a configuration file sets (no page field, no `racer train` option).
+const fn file_only(
+    path: &'static [&'static str],
+    doc: &'static str,
+    unit: &'static str,
+    range: (f64, f64),
+) -> FieldSpec {
+    field("", "", path, doc, unit, range)
+}
+
 /// Largest ensemble.
 pub const MAX_ENSEMBLE: usize = 8;
 
@@ -78,8 +99,14 @@ pub const MAX_ENSEMBLE: usize = 8;
 pub const MAX_EPISODES: u32 = 1_000_000;
 
 /// Largest seed a JavaScript number holds exactly (2^53 − 1): the page and its links carry seeds
-/// as plain numbers, so larger ones would silently change on the way.
-pub const MAX_EXACT_SEED: f64 = 9_007_199_254_740_991.0;
+/// as plain numbers, so larger ones would silently change on the way. Every seed (the CLI's,
+/// files', the page's, Python's) is a whole number from 0 to this.
+pub const MAX_SEED: u64 = (1 << 53) - 1;
+/// [`MAX_SEED`] as a range bound.
+pub const MAX_EXACT_SEED: f64 = MAX_SEED as f64;
+
+/// Longest episode, ticks (gym's is 1000): an episode's buffers are sized by it.
+pub const MAX_EPISODE_TICKS: u32 = 100_000;
 
 const WEIGHT: (f64, f64) = (-1e4, 1e4);
 const PROGRESS_WEIGHT: (f64, f64) = (-1e5, 1e5);
@@ -299,6 +326,121 @@ pub const FIELDS: &[FieldSpec] = &[
     )),
 ];
 
+/// Every other number of the training configuration: those only a configuration file (or an
+/// agent file's configuration) sets. [`check`] holds them to these ranges as it does
+/// [`FIELDS`]; together the two lists name every number a configuration has (a test walks the
+/// configuration's serde fields against them).
+pub const LIMITS: &[FieldSpec] = &[
+    int(file_only(
+        &["track_seed"],
+        "Seed of the first training track.",
+        "",
+        (0.0, MAX_EXACT_SEED),
+    )),
+    int(file_only(
+        &["policy", "net", "buffer_capacity"],
+        "Transitions the replay buffer holds (the memory budget bounds it further).",
+        "",
+        (1.0, 1e9),
+    )),
+    each(int(file_only(
+        &["policy", "net", "actor_hidden"],
+        "Width of each hidden layer of the actor.",
+        "",
+        (1.0, MAX_LAYER_WIDTH as f64),
+    ))),
+    each(int(file_only(
+        &["policy", "net", "critic_state_hidden"],
+        "Width of each hidden layer of the critic's state branch.",
+        "",
+        (1.0, MAX_LAYER_WIDTH as f64),
+    ))),
+    each(int(file_only(
+        &["policy", "net", "critic_joint_hidden"],
+        "Width of each hidden layer of the critic after the action joins.",
+        "",
+        (1.0, MAX_LAYER_WIDTH as f64),
+    ))),
+    file_only(
+        &["stages", "progress", "grass"],
+        "Progress reward: charged every tick on grass.",
+        "",
+        WEIGHT,
+    ),
+    int(file_only(
+        &["crash_replay", "crash_replay_copies"],
+        "Times each transition before a crash is stored again.",
+        "",
+        (1.0, 100.0),
+    )),
+    file_only(
+        &["noise", "dt"],
+        "Time step of the Ornstein–Uhlenbeck noise.",
+        "",
+        (1e-6, 1.0),
+    ),
+    file_only(
+        &["noise", "sigma_decay_per_episode"],
+        "Factor sigma is multiplied by after each episode.",
+        "",
+        (0.0, 1.0),
+    ),
+    int(file_only(
+        &["warmup_steps"],
+        "Env steps before the first update.",
+        "",
+        (0.0, 1e8),
+    )),
+    int(file_only(
+        &["updates_per_step"],
+        "Gradient updates per env step after the warm-up.",
+        "",
+        (1.0, 64.0),
+    )),
+    file_only(
+        &["reward_scale"],
+        "Factor on the stage reward before it reaches the critic.",
+        "",
+        (1e-6, 1e3),
+    ),
+    int(file_only(
+        &["max_steps"],
+        "Tick limit of an episode.",
+        "",
+        (1.0, MAX_EPISODE_TICKS as f64),
+    )),
+    int(file_only(
+        &["action_repeat"],
+        "Ticks each decision of the actor is held for.",
+        "",
+        (1.0, crate::config::preset::MAX_ACTION_REPEAT as f64),
+    )),
+    optional(int(file_only(
+        &["stall_ticks"],
+        "Ticks without a new tile before a training episode ends as a crash; null = never.",
+        "",
+        (0.0, MAX_EPISODE_TICKS as f64),
+    ))),
+    int(file_only(
+        &["pixels", "replay_capacity"],
+        "Frame transitions the CNN method's replay holds (the memory budget bounds it further).",
+        "",
+        (1.0, 1e7),
+    )),
+    int(file_only(
+        &["pixels", "update_every"],
+        "Env steps per round of CNN updates.",
+        "",
+        (1.0, 1000.0),
+    )),
+    file_only(
+        &["pixels", "pre_tanh_l2"],
+        "λ of the CNN actor's pre-tanh penalty.",
+        "",
+        (0.0, 100.0),
+    ),
+];
+
 fn at<'a>(value: &'a Value, path: &[&str]) -> Option<&'a Value> {
     path.iter().try_fold(value, |v, k| v.get(k))
 }
@@ -308,10 +450,11 @@ impl FieldSpec {
     /// a configuration, its option on the command line) and `off` how "off" is spelt there
     /// (`null`, `0`).
     pub fn check_value(&self, x: f64, name: &str, off: &str) -> Result<(), String> {
-        // Single-precision fields (rates, weights) come back a hair off their decimal value:
-        // 0.1f32 is 0.10000000149. A relative slack of 1e-6 accepts them and nothing else.
-        let slack = |b: f64| b.abs() * 1e-6;
-        let inside = x >= self.min - slack(self.min) && x <= self.max + slack(self.max);
+        // Whole numbers are compared exactly. A single-precision field (a rate, a weight) set to
+        // its bound comes back as that bound's nearest f32 (0.1 is 0.10000000149): that one
+        // value is accepted at each end, and nothing else beyond the bound.
+        let at_bound = |b: f64| !self.int && x == f64::from(b as f32);
+        let inside = (x >= self.min || at_bound(self.min)) && (x <= self.max || at_bound(self.max));
         if inside && !(self.optional && x == 0.0) && !(self.int && x.fract() != 0.0) {
             return Ok(());
         }
@@ -389,10 +532,11 @@ pub fn set_at(config: &mut Value, path: &[&str], value: Value) {
     at[*last] = value;
 }
 
-/// Checks every field of `config` (a TrainConfig as JSON) against its range; the error names
-/// the field by its path.
+/// Checks every number of `config` (a TrainConfig as JSON) against its range ([`FIELDS`] and
+/// [`LIMITS`]); the error names the field by its path. Whole numbers are read as integers, so
+/// a seed past 2^53 is refused, not rounded.
 pub fn check(config: &Value) -> Result<(), String> {
-    for f in FIELDS {
+    for f in FIELDS.iter().chain(LIMITS) {
         let Some(v) = at(config, f.path) else {
             continue;
         };
@@ -400,12 +544,41 @@ pub fn check(config: &Value) -> Result<(), String> {
             continue;
         }
         let name = f.path.join(".");
-        let x = v
-            .as_f64()
-            .ok_or_else(|| format!("{name} must be a number, got {v}"))?;
-        f.check_value(x, &name, "null")?;
+        match (f.each, v) {
+            (true, Value::Array(items)) => {
+                for (i, item) in items.iter().enumerate() {
+                    f.check_number(item, &format!("{name}[{i}]"))?;
+                }
+            }
+            (true, _) => return Err(format!("{name} must be a list of numbers, got {v}")),
+            (false, _) => f.check_number(v, &name)?,
+        }
     }
     Ok(())
+}
+
+impl FieldSpec {
+    /// [`FieldSpec::check_value`] for a JSON number: a whole-number field's integer is compared
+    /// as an integer.
+    fn check_number(&self, v: &Value, name: &str) -> Result<(), String> {
+        let x = v.as_f64().ok_or_else(|| {
+            format!(
+                "{name} must be a number, got {}",
+                crate::text::excerpt(&v.to_string())
+            )
+        })?;
+        if self.int {
+            if let Some(u) = v.as_u64() {
+                if u > self.max as u64 {
+                    return Err(format!(
+                        "{name} must be a whole number from {} to {}, got {u}",
+                        self.min, self.max
+                    ));
+                }
+            }
+        }
+        self.check_value(x, name, "null")
+    }
 }
 
 /// The list as JSON, for `configSchema()`.

@@ -9,6 +9,7 @@ use crate::env::reward::{F1Weights, F2Weights, ProgressWeights};
 /// The reward schedule and speed caps of a training run; every number can change at run time.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct StageConfig {
     /// Weights of f1, the stage-1 reward and the evaluation reward.
     pub f1: F1Weights,

@@ -16,6 +16,7 @@ use super::outcome::{Rewards, StepOutcome, Termination};
 /// What kind of episode the env runs.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct EnvConfig {
     /// Cars on the track, 1..=8. One car is CarRacing-v0; more is MultiCarRacing-v0 (§8).
     pub num_cars: usize,

@@ -121,6 +121,7 @@ fn check(field: &'static str, value: f64) -> Result<(), InvalidWeight> {
 /// driving backwards), a dense signal without the tiles' 3.5 m steps.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct ProgressWeights {
     /// Paid over one whole lap along the centre line.
     pub lap: f64,
@@ -218,6 +219,7 @@ pub enum AngleTerm {
 /// f1 = speed·v − angle·|ψ| − margin·|right − left| − grass·on_grass.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct F1Weights {
     /// Per m/s of speed (paper: 5).
     pub speed: f64,
@@ -257,6 +259,7 @@ impl F1Weights {
 /// f2 = a·(π/4 − |angle_difference|) + b·(c − |right − left|) − grass·on_grass.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct F2Weights {
     /// Heading weight a (paper: 10).
     pub a: f64,

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 /// An input fed into a later layer: layer `layer` sees `[previous output, extra]`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ExtraInput {
     /// Index of the layer whose input gets the extra values appended (0 = the first layer).
     pub layer: usize,
@@ -18,6 +19,7 @@ pub struct ExtraInput {
 
 /// The architecture of an [`Mlp`].
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MlpSpec {
     /// Number of inputs of the first layer (the state dimension).
     pub input_dim: usize,
@@ -29,6 +31,7 @@ pub struct MlpSpec {
 
 /// One layer's parameters as stored in agent files.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DenseParams {
     /// Number of inputs.
     pub in_dim: usize,
@@ -45,6 +48,7 @@ pub struct DenseParams {
 /// A network's parameters as stored in agent files, validated on load against the network
 /// they are loaded into.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MlpParams {
     /// The layers, first to last.
     pub layers: Vec<DenseParams>,

@@ -58,6 +58,7 @@ pub struct CnnDdpg {
 
 /// Everything needed to rebuild a trained pixel DDPG agent (the weights of an agent file).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CnnDdpgWeights {
     /// The configuration it was trained with.
     pub config: DdpgConfig,

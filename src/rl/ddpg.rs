@@ -27,6 +27,7 @@ pub const MAX_LAYERS: usize = 8;
 /// Every hyper-parameter of DDPG. Defaults are Lillicrap et al.'s and the paper's nets.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct DdpgConfig {
     /// Adam step size of the actor.
     pub actor_lr: f32,
@@ -141,6 +142,7 @@ pub struct Ddpg {
 
 /// Everything needed to rebuild a trained DDPG agent (an agent file).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DdpgWeights {
     /// The configuration it was trained with (it fixes the architecture).
     pub config: DdpgConfig,

@@ -58,6 +58,7 @@ pub struct Tracked {
 
 /// The serialised form of a [`Tracked`] network (the optimiser state is not saved).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TrackedParams {
     /// θ.
     pub net: MlpParams,

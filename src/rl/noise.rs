@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 /// Parameters of the Ornstein–Uhlenbeck process.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct OuConfig {
     /// Mean-reversion rate θ.
     pub theta: f64,

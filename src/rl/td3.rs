@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 /// The TD3-specific hyper-parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct Td3Params {
     /// Standard deviation of the target policy smoothing noise.
     pub policy_noise: f32,
@@ -66,6 +67,7 @@ impl Td3Params {
 /// Every hyper-parameter of TD3: DDPG's plus the TD3 extras.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct Td3Config {
     /// Learning rates, γ, τ, batch, buffer and net sizes, as for DDPG.
     pub ddpg: DdpgConfig,
@@ -103,6 +105,7 @@ pub struct Td3 {
 
 /// Everything needed to rebuild a trained TD3 agent.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Td3Weights {
     /// The configuration it was trained with.
     pub config: Td3Config,

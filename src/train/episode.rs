@@ -20,6 +20,7 @@ pub fn train_track_seed(track_seed: u64, episode: u32) -> u64 {
 
 /// One finished training episode, as the learning curves plot it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EpisodeLog {
     /// 0-based episode index.
     pub episode: u32,
@@ -179,5 +180,14 @@ impl EpisodeSums {
             speed_cap,
             noise_sigma,
         }
+    }
+}
+
+#[cfg(test)]
+mod record_size {
+    #[test]
+    fn an_episode_record_fits_what_the_memory_budget_counts_for_it() {
+        let bytes = std::mem::size_of::<super::EpisodeLog>() as u64;
+        assert!(bytes <= crate::config::budget::EPISODE_LOG_BYTES, "{bytes}");
     }
 }

@@ -93,6 +93,7 @@ pub struct LayerInfo {
 
 /// The weights of one layer as stored in agent files.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CnnLayerWeights {
     /// Layer name as in [`LayerInfo::name`].
     pub name: String,
@@ -107,6 +108,7 @@ pub struct CnnLayerWeights {
 /// A network's weights as stored in agent files, validated against the architecture on load
 /// ([`CnnActor::load_weights`], [`CnnCritic::load_weights`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CnnWeights {
     /// `"CnnActor"` or `"CnnCritic"`.
     pub net: String,

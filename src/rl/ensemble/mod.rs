@@ -49,6 +49,7 @@ pub const MAX_MEMBERS: usize = 8;
 /// Every hyper-parameter of the ensemble.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
+#[serde(deny_unknown_fields)]
 pub struct EnsembleConfig {
     /// Number of members K, 1–8.
     pub members: usize,
@@ -116,6 +117,7 @@ struct Member {
 
 /// A saved member.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MemberParams {
     /// Actor and its target.
     pub actor: TrackedParams,
@@ -125,6 +127,7 @@ pub struct MemberParams {
 
 /// Everything needed to rebuild a trained ensemble (an agent file).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EnsembleParams {
     /// The configuration it was trained with.
     pub config: EnsembleConfig,
