@@ -450,7 +450,7 @@ fn a_config_that_is_not_an_object_or_has_an_unknown_key_is_refused_in_one_line()
             "from 1 to 4096",
         ),
         (
-            r#"{"policy": {"net": {"buffer_capacity": 1000000000000}}}"#,
+            r#"{"policy": {"net": {"buffer_capacity": 500000000}}}"#,
             "GiB one run may use",
         ),
     ] {

@@ -38,13 +38,13 @@ fn bad_configs_are_refused_with_a_reason() {
     assert!(err(cfg).contains("batch_size"));
     let mut cfg = small(Method::Ensemble);
     cfg.policy.ensemble_size = 9;
-    assert!(err(cfg).contains("ensemble size"));
+    assert!(err(cfg).contains("ensemble_size"));
     let mut cfg = small(Method::Multistage);
     cfg.stages.stage_switch = Some(10);
     assert!(err(cfg).contains("stage switch"));
     let mut cfg = small(Method::Bootstrap);
     cfg.stages.speed_cap = Some(-1.0);
-    assert!(err(cfg).contains("speed cap"));
+    assert!(err(cfg).contains("speed_cap"));
     let mut cfg = small(Method::Sensor);
     cfg.stages.f1.speed = f64::NAN;
     assert!(Trainer::new(cfg).is_err(), "NaN reward weight accepted");

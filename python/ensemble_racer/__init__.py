@@ -9,13 +9,13 @@ through the Rust policy ``racer eval`` drives with (every kind of agent, the CNN
 the file's action repeat and speed cap).
 """
 
-import json
+import os
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from ._ensemble_racer import Driver, Envs
+from ._ensemble_racer import FRAME_SHAPE, MAX_SEED, Driver, Envs
 from ._ensemble_racer import env_action as _env_action
 
 __all__ = ["Envs", "RacerEnv", "RacerVecEnv", "Agent", "load_agent", "env_action"]
@@ -26,8 +26,8 @@ _ACTIONS = spaces.Box(
 
 
 def _observation_space(envs, num_cars):
-    if envs.obs_len == 96 * 96 * 3:
-        shape = (96, 96, 3)
+    if envs.obs_len == int(np.prod(FRAME_SHAPE)):
+        shape = tuple(FRAME_SHAPE)
         one = spaces.Box(0, 255, shape=shape, dtype=np.uint8)
     else:
         shape = (envs.obs_len,)
@@ -76,7 +76,7 @@ class RacerEnv(gymnasium.Env):
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        track = seed if seed is not None else int(self.np_random.integers(0, 2**62))
+        track = seed if seed is not None else int(self.np_random.integers(0, MAX_SEED + 1))
         obs = self._one(self._envs.reset(0, track))
         self._last = obs
         return obs, {"track_seed": track, **self._envs.track(0)}
@@ -118,7 +118,7 @@ class RacerVecEnv(gymnasium.vector.VectorEnv):
     def reset(self, *, seed=None, options=None):
         self._rng = np.random.default_rng(seed)
         seeds = [seed + i for i in range(self.num_envs)] if seed is not None else \
-            [int(s) for s in self._rng.integers(0, 2**62, self.num_envs)]
+            [int(s) for s in self._rng.integers(0, MAX_SEED + 1, self.num_envs)]
         obs = np.stack([self._envs.reset(i, s)[0] for i, s in enumerate(seeds)])
         self._ended[:] = False
         return obs, {"track_seed": np.array(seeds)}
@@ -127,20 +127,11 @@ class RacerVecEnv(gymnasium.vector.VectorEnv):
         a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 1, 3)
         restart = self._ended.copy()
         for i in np.flatnonzero(restart):
-            self._envs.reset(int(i), int(self._rng.integers(0, 2**62)))
+            self._envs.reset(int(i), int(self._rng.integers(0, MAX_SEED + 1)))
         obs, rewards, terminated, truncated = self._envs.step(a, restart.tolist())
         obs, rewards = obs[:, 0], rewards[:, 0]
         self._ended = terminated | truncated
         return obs, rewards, terminated, truncated, {}
-
-
-def _read_agent(path):
-    with open(path) as f:
-        text = f.read()
-    agent = json.loads(text)
-    if agent.get("format") != "ensemble-racer-agent":
-        raise ValueError(f"{path}: not an ensemble-racer agent file")
-    return text, agent
 
 
 class Agent:
@@ -149,10 +140,10 @@ class Agent:
     wrapper of one), so a CNN agent sees its own rendered view whatever the env observes."""
 
     def __init__(self, path):
-        text, agent = _read_agent(path)
-        self._driver = Driver(text)
-        self.features = agent["config"]["features"]
-        self.method = agent["config"]["method"]
+        # Read and checked in Rust, by the library's reader: anything wrong is a ValueError.
+        self._driver = Driver(os.fspath(path))
+        self.features = self._driver.features
+        self.method = self._driver.method
 
     def act(self, env, car=0):
         """The action ``[steer, gas, brake]`` for car ``car`` of ``env`` in its current state."""

@@ -4,27 +4,72 @@
 //! on top of it (python/ensemble_racer/__init__.py).
 
 use ensemble_racer::env::reward::{f1, f2, F1Weights, F2Weights};
+use ensemble_racer::env::consts::{STATE_H, STATE_W};
 use ensemble_racer::env::{Action, Env, EnvConfig, Termination};
 use ensemble_racer::config::features::{observe, speed_capped, to_env_action};
 use ensemble_racer::config::features::FeatureSet;
-use ensemble_racer::config::schema::FIELDS;
+use ensemble_racer::config::json::MAX_JSON_BYTES;
+use ensemble_racer::config::schema::{FIELDS, LIMITS, MAX_SEED};
+use ensemble_racer::config::stages::StageReward;
+use ensemble_racer::text::excerpt;
 use ensemble_racer::agent::AgentFile;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-/// Bytes of one car's 96 × 96 × 3 picture.
-const PIXELS: usize = 96 * 96 * 3;
+/// Bytes of one car's picture (the env's 96 × 96 × 3 state frame).
+const PIXELS: usize = STATE_H * STATE_W * 3;
 
-/// What a step pays each car.
-#[derive(Clone, Copy)]
-enum Reward {
-    /// CarRacing's own reward.
-    Gym,
-    /// The paper's f1 (stage 1), default weights.
-    F1,
-    /// The paper's f2 (stage 2), default weights.
-    F2,
+/// What a step pays each car: CarRacing's own reward (`None`, "gym") or one of the library's
+/// stage rewards, by the name of its weights (`StageReward::weights_key`: "f1", "f2", …), with
+/// default weights.
+type Reward = Option<StageReward>;
+
+/// Whether this env can pay `reward` every tick: from the car's sensors alone, yes; the
+/// progress reward pays the distance gained since the last tick, which needs the episode's
+/// history this env does not keep.
+fn pays_per_tick(reward: StageReward) -> bool {
+    match reward {
+        StageReward::F1 | StageReward::F2 => true,
+        StageReward::Progress => false,
+    }
+}
+
+/// The stage reward of car `car` after a tick (0 for one [`pays_per_tick`] refuses).
+fn per_tick(reward: StageReward, env: &Env, car: usize) -> f64 {
+    match reward {
+        StageReward::F1 => f1(env.sensors(car), &F1Weights::default()).total,
+        StageReward::F2 => f2(env.sensors(car), &F2Weights::default()).total,
+        StageReward::Progress => 0.0,
+    }
+}
+
+/// The reward named `name`: "gym" or a stage reward this env pays per tick.
+fn reward_named(name: &str) -> PyResult<Reward> {
+    if name == "gym" {
+        return Ok(None);
+    }
+    let offered = StageReward::ALL.into_iter().filter(|r| pays_per_tick(*r));
+    let names = std::iter::once("gym")
+        .chain(offered.clone().map(StageReward::weights_key))
+        .collect::<Vec<_>>()
+        .join(", ");
+    offered
+        .into_iter()
+        .find(|r| r.weights_key() == name)
+        .map(Some)
+        .ok_or_else(|| value_error(format!("unknown reward '{}' (one of {names})", excerpt(name))))
+}
+
+/// The range `config::schema` declares for the configuration number at `path`, checked for
+/// `x` (named `name` in the message): the binding's arguments share the library's ranges.
+fn check_range(path: &[&str], x: f64, name: &str) -> PyResult<()> {
+    let spec = FIELDS
+        .iter()
+        .chain(LIMITS)
+        .find(|f| f.path == path)
+        .ok_or_else(|| value_error(format!("the configuration schema has no {}", path.join("."))))?;
+    spec.check_value(x, name, "None").map_err(value_error)
 }
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
@@ -118,26 +163,11 @@ impl Envs {
             "pixels" => None,
             other => Some(other.parse::<FeatureSet>().map_err(value_error)?),
         };
-        let reward = match reward {
-            "gym" => Reward::Gym,
-            "f1" => Reward::F1,
-            "f2" => Reward::F2,
-            other => {
-                return Err(value_error(format!(
-                    "unknown reward '{other}' (gym, f1 or f2)"
-                )))
-            }
-        };
+        let reward = reward_named(reward)?;
         if let Some(cap) = speed_cap {
-            // The range a training run's cap has (`config::schema`, the one owner of it).
-            let field = FIELDS
-                .iter()
-                .find(|f| f.key == "speedCap")
-                .ok_or_else(|| value_error("the configuration schema has no speed cap"))?;
-            field
-                .check_value(cap, "speed_cap", "None")
-                .map_err(value_error)?;
+            check_range(&["stages", "speed_cap"], cap, "speed_cap")?;
         }
+        check_range(&["max_steps"], f64::from(max_steps), "max_steps")?;
         let cfg = EnvConfig {
             num_cars,
             grass_terminates,
@@ -170,6 +200,11 @@ impl Envs {
             .envs
             .get_mut(index)
             .ok_or_else(|| value_error(format!("no environment {index}")))?;
+        if seed > MAX_SEED {
+            return Err(value_error(format!(
+                "seed must be a whole number from 0 to {MAX_SEED}, got {seed}"
+            )));
+        }
         env.reset(seed);
         let env = &self.envs[index];
         let obs = self.observations(py, &[env])?;
@@ -230,9 +265,8 @@ impl Envs {
                 .map_err(|e| value_error(format!("environment {i}: {e}")))?;
             for car in 0..self.num_cars {
                 rewards.push(match self.reward {
-                    Reward::Gym => outcome.rewards[car],
-                    Reward::F1 => f1(env.sensors(car), &F1Weights::default()).total,
-                    Reward::F2 => f2(env.sensors(car), &F2Weights::default()).total,
+                    None => outcome.rewards[car],
+                    Some(r) => per_tick(r, env, car),
                 });
             }
             terminated.push(outcome.done && outcome.termination != Termination::TimeLimit);
@@ -280,17 +314,49 @@ impl Envs {
 #[pyclass(module = "ensemble_racer._ensemble_racer")]
 struct Driver {
     driver: ensemble_racer::agent::Driver,
+    features: String,
+    method: String,
 }
 
 #[pymethods]
 impl Driver {
-    /// Reads the text of an agent file (`racer train --out`, `www/agents/*.json`).
+    /// Reads the agent file at `path` (`racer train --out`, `www/agents/*.json`) with the
+    /// library's reader: at most its size limit is read (a FIFO or `/dev/zero` is refused, not
+    /// waited on), and anything wrong in it is a ValueError naming what.
     #[new]
-    fn new(agent_json: &str) -> PyResult<Driver> {
-        let (file, policy) = AgentFile::from_json(agent_json).map_err(value_error)?;
+    fn new(path: std::path::PathBuf) -> PyResult<Driver> {
+        use std::io::Read;
+        let name = path.display().to_string();
+        let fail = |e: String| value_error(format!("{}: {e}", excerpt(&name)));
+        let file = std::fs::File::open(&path).map_err(|e| fail(e.to_string()))?;
+        let mut bytes = Vec::new();
+        file.take(MAX_JSON_BYTES as u64 + 1)
+            .read_to_end(&mut bytes)
+            .map_err(|e| fail(e.to_string()))?;
+        if bytes.len() > MAX_JSON_BYTES {
+            return Err(fail(format!("longer than the {MAX_JSON_BYTES} bytes an agent file may be")));
+        }
+        let text = String::from_utf8(bytes).map_err(|_| fail("not UTF-8 text".into()))?;
+        let (file, policy) = AgentFile::from_json(&text).map_err(|e| fail(e.to_string()))?;
+        let features = file.config.features.name().to_string();
+        let method = file.config.method.name().to_string();
         Ok(Driver {
             driver: ensemble_racer::agent::Driver::from_file(&file, policy),
+            features,
+            method,
         })
+    }
+
+    /// The feature set the agent's nets see ("paper", "track", …).
+    #[getter]
+    fn features(&self) -> String {
+        self.features.clone()
+    }
+
+    /// The method that trained it ("laps", "ensemble", …).
+    #[getter]
+    fn method(&self) -> String {
+        self.method.clone()
     }
 
     /// The action `[steer, gas, brake]` for car `car` of environment `index` of `envs`, and the
@@ -327,5 +393,9 @@ fn _ensemble_racer(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Envs>()?;
     m.add_class::<Driver>()?;
     m.add_function(wrap_pyfunction!(env_action, m)?)?;
+    // The largest seed (2^53 − 1), the library's: `reset` refuses larger ones.
+    m.add("MAX_SEED", MAX_SEED)?;
+    // The shape of a pixel observation, rows × columns × RGB.
+    m.add("FRAME_SHAPE", (STATE_H, STATE_W, 3))?;
     Ok(())
 }

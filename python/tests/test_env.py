@@ -141,6 +141,56 @@ def test_bad_input_is_a_value_error_with_a_message():
             RacerEnv(**kwargs)
 
 
+def test_every_argument_has_the_librarys_range():
+    for kwargs, match in [({"max_steps": 0}, "max_steps must be a whole number from 1 to 100000"),
+                          ({"max_steps": 10**6}, "max_steps"), ({"num_cars": 99}, "car"),
+                          ({"reward": "progress"}, r"one of gym, f1, f2")]:
+        with pytest.raises(ValueError, match=match):
+            RacerEnv(**kwargs)
+    env = RacerEnv()
+    with pytest.raises(ValueError, match="seed must be a whole number from 0 to 9007199254740991"):
+        env.reset(seed=2**53)
+    env.reset(seed=2**53 - 1)
+
+
+def _agent_text(**change):
+    agent = json.loads((ROOT / "www" / "agents" / "sensor.json").read_text())
+    for path, value in change.items():
+        *parents, last = path.split("__")
+        at = agent
+        for key in parents:
+            at = at[int(key)] if isinstance(at, list) else at[key]
+        at[last] = value
+    return json.dumps(agent)
+
+
+def test_a_hostile_agent_file_is_a_value_error_naming_what(tmp_path):
+    layer = "weights__actor__net__layers__0"
+    cases = [
+        (_agent_text(version=2), "version 2 is not supported"),
+        (_agent_text(**{f"{layer}__bias": [1e300] * 64}), "NaN or infinite"),
+        (_agent_text(**{"weights__state_dim": -1}), "state_dim"),
+        (_agent_text(comment="x"), "unknown key 'comment'"),
+        (_agent_text().replace('"version": 1', '"version": 1, "version": 1', 1), "duplicate field"),
+        ("[" * 100000 + "]" * 100000, "recursion limit"),
+        ('{"format": "ensemble-racer-agent", "version": 1}', "missing field"),
+        ("", "EOF"),
+        ("x" * (64 * 2**20 + 1), "longer than"),
+    ]
+    for i, (text, match) in enumerate(cases):
+        path = tmp_path / f"agent{i}.json"
+        path.write_text(text)
+        with pytest.raises(ValueError, match=match):
+            load_agent(path)
+    (tmp_path / "bad.json").write_bytes(b"\xff\xfe")
+    with pytest.raises(ValueError, match="not UTF-8"):
+        load_agent(tmp_path / "bad.json")
+    with pytest.raises(ValueError, match="longer than"):
+        load_agent("/dev/zero")
+    with pytest.raises(ValueError, match="No such file"):
+        load_agent(tmp_path / "missing.json")
+
+
 def _drive(env, act, seed):
     obs, _ = env.reset(seed=seed)
     ticks, score = 0, 0.0

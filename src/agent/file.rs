@@ -87,6 +87,11 @@ impl AgentFile {
                 json.len()
             )));
         }
+        if !json.trim_start().starts_with('{') {
+            return Err(TrainError::AgentFile(
+                "not an ensemble-racer agent (an agent file is a JSON object)".into(),
+            ));
+        }
         // The header first, every other field skipped unread: a file that is not ours says so
         // before anything large is built.
         #[derive(Deserialize)]

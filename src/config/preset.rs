@@ -11,7 +11,7 @@ use super::bootstrap::CrashReplay;
 use super::budget::{self, MemoryEstimate};
 use super::error::TrainError;
 use super::features::FeatureSet;
-pub use super::schema::{MAX_ENSEMBLE, MAX_EPISODES};
+pub use super::schema::{MAX_ACTION_REPEAT, MAX_ENSEMBLE, MAX_EPISODES};
 use super::stages::{StageConfig, StageReward};
 use crate::rl::noise::OuConfig;
 use crate::rl::pixel_replay::DEFAULT_PIXEL_REPLAY_CAPACITY;
@@ -285,9 +285,6 @@ impl Default for TrainConfig {
         TrainConfig::preset(Method::Sensor)
     }
 }
-
-/// Longest action repeat, ticks.
-pub const MAX_ACTION_REPEAT: u32 = 8;
 
 impl TrainConfig {
     /// The paper's settings for `method` (§III, Table V).

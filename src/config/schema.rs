@@ -105,6 +105,9 @@ pub const MAX_SEED: u64 = (1 << 53) - 1;
 /// [`MAX_SEED`] as a range bound.
 pub const MAX_EXACT_SEED: f64 = MAX_SEED as f64;
 
+/// Longest action repeat, ticks.
+pub const MAX_ACTION_REPEAT: u32 = 8;
+
 /// Longest episode, ticks (gym's is 1000): an episode's buffers are sized by it.
 pub const MAX_EPISODE_TICKS: u32 = 100_000;
 
@@ -399,9 +402,10 @@ pub const LIMITS: &[FieldSpec] = &[
     )),
     file_only(
         &["reward_scale"],
-        "Factor on the stage reward before it reaches the critic.",
+        "Factor on the stage reward before it reaches the critic (large ones make training \
+         diverge, which stops it with an error).",
         "",
-        (1e-6, 1e3),
+        (1e-6, 1e38),
     ),
     int(file_only(
         &["max_steps"],
@@ -413,7 +417,7 @@ pub const LIMITS: &[FieldSpec] = &[
         &["action_repeat"],
         "Ticks each decision of the actor is held for.",
         "",
-        (1.0, crate::config::preset::MAX_ACTION_REPEAT as f64),
+        (1.0, MAX_ACTION_REPEAT as f64),
     )),
     optional(int(file_only(
         &["stall_ticks"],

@@ -315,32 +315,6 @@ fn the_same_inputs_give_the_same_bytes() {
     assert_eq!(render(&track, &[car], 0.5), render(&track, &[car], 0.5));
 }
 
-/// Writes two frames to /tmp/raster_first.ppm and /tmp/raster_settled.ppm, to look at:
-/// `cargo test --release --lib env::raster -- --ignored`
-#[test]
-#[ignore]
-fn save_frames() {
-    let track = Track::generate(3);
-    let (pos, beta) = track.start();
-    let mut car = parked(pos, beta);
-    car.velocity = 25.0 * DVec2::new(-libm::sin(beta), libm::cos(beta));
-    car.wheel_omega = [46.0, 46.0, 50.0, 50.0];
-    car.wheel_phase = [-0.8, -0.8, -1.4, -1.4];
-    car.steer_angle = 0.2;
-    car.angular_velocity = 0.6;
-    let mut other = parked(track.points[6].pos(), track.points[6].beta);
-    other.color = [0, 0, 204];
-    for (name, t, ego_pos) in [("first", 0.02, pos), ("settled", 1.5, pos)] {
-        let mut c = car;
-        c.position = ego_pos;
-        let mut out = vec![0u8; FRAME_LEN];
-        render_state(&track, &[], &[c, other], 0, t, &mut out).unwrap();
-        let mut ppm = format!("P6\n{STATE_W} {STATE_H}\n255\n").into_bytes();
-        ppm.extend_from_slice(&out);
-        std::fs::write(format!("/tmp/raster_{name}.ppm"), ppm).unwrap();
-    }
-}
-
 /// FNV-1a of the bytes, to pin a frame across targets.
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
