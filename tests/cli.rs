@@ -718,8 +718,19 @@ fn table5_jobs_run_as_separate_processes_in_any_order_give_the_same_report() {
             "bootstrap:1"
         ]
     );
-    // Before any job ran, the report names what is missing.
+    // Before any job ran, the report names what is missing: a failure that writes nothing,
+    // unless --allow-missing writes the report without them.
     let early = run(with(&spread, &["--report-only"]));
+    let err = String::from_utf8_lossy(&early.stderr);
+    assert_eq!(early.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("5 of 5 jobs are not in")
+            && err.contains("(sensor:0, bootstrap:0, laps:0, sensor:1, bootstrap:1)"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(!spread.join("table5.md").exists());
+    let early = run(with(&spread, &["--report-only", "--allow-missing"]));
     let err = String::from_utf8_lossy(&early.stderr);
     assert!(early.status.success(), "{err}");
     assert!(err.contains("left out of the report"), "{err}");
@@ -761,7 +772,10 @@ fn table5_jobs_run_as_separate_processes_in_any_order_give_the_same_report() {
             let text =
                 std::fs::read_to_string(d.join("runs").join(format!("{name}.json"))).unwrap();
             let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-            v.as_object_mut().unwrap().remove("train_s");
+            // The wall time differs, and so the record's hash of itself.
+            for field in ["train_s", "record_sha256"] {
+                v.as_object_mut().unwrap().remove(field);
+            }
             v
         };
         assert_eq!(record(&single), record(&spread), "{job}");

@@ -235,7 +235,7 @@ mod tests {
         plan.variants[0].config.policy.net.buffer_capacity = 2_000;
         let job = plan.jobs[0];
         std::fs::create_dir_all(dir.join("runs")).unwrap();
-        std::fs::write(plan.cache_path(job), "{}").unwrap();
+        std::fs::write(plan.cache_path(job), "not a record").unwrap();
         let heard = Mutex::new(Vec::new());
         let listen = |_: Job, event: Event| {
             heard.lock().unwrap().push(match event {

@@ -34,8 +34,64 @@ fn a_cached_run_is_reused_only_for_the_configuration_it_was_trained_with() {
     let agent = dir.join("runs").join("sensor-seed0.agent.json");
     let text = std::fs::read_to_string(&agent).unwrap();
     std::fs::write(&agent, &text[..text.len() / 2]).unwrap();
-    assert!(load_cached_run(&dir, &v, 0, &eval).is_err());
+    let e = load_cached_run(&dir, &v, 0, &eval).unwrap_err();
+    assert!(e.contains("not the agent it was saved with"), "{e}");
     assert!(load_cached_run(&dir, &v, 1, &eval).unwrap().is_none());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Two writers of one job interleaved without the lock: A's agent, B's agent, B's record, A's
+/// record. What is left, A's record beside B's agent, is not used by either configuration.
+#[test]
+fn a_record_beside_another_runs_agent_is_not_cached() {
+    use super::cache::{agent_path, load_cached_run, record_text, run_cache_path, save_run};
+    use super::{run_config, train_and_evaluate, variants};
+    use crate::agent::EvalConfig;
+    let dir = std::env::temp_dir().join(format!("racer-cache-mixed-{}", std::process::id()));
+    let mut short = variants(2).into_iter().find(|v| v.key == "sensor").unwrap();
+    short.config.warmup_steps = 50;
+    short.config.policy.net.buffer_capacity = 2_000;
+    let mut long = short.clone();
+    long.config.episodes = 3;
+    let eval = EvalConfig {
+        episodes: 1,
+        ..EvalConfig::default()
+    };
+    let a = train_and_evaluate(&short, 0, &eval, &|| 0.0).unwrap();
+    let b = train_and_evaluate(&long, 0, &eval, &|| 0.0).unwrap();
+    save_run(&dir, "sensor", &a).unwrap();
+    let record = run_cache_path(&dir, "sensor", 0);
+    std::fs::write(agent_path(&record), &b.agent_json).unwrap();
+    let e = load_cached_run(&dir, &short, 0, &eval).unwrap_err();
+    assert!(e.contains("not the agent it was saved with"), "{e}");
+    assert!(!e.contains('\n'), "{e}");
+    let e = load_cached_run(&dir, &long, 0, &eval).unwrap_err();
+    assert!(e.contains("another configuration"), "{e}");
+    // B's record beside A's agent: the same.
+    let b_record = record_text(&b, &run_config(&long, 0)).unwrap();
+    std::fs::write(&record, &b_record).unwrap();
+    std::fs::write(agent_path(&record), &a.agent_json).unwrap();
+    for v in [&short, &long] {
+        assert!(load_cached_run(&dir, v, 0, &eval).is_err());
+    }
+    // B's whole pair is B's run, for B's configuration only.
+    std::fs::write(agent_path(&record), &b.agent_json).unwrap();
+    let back = load_cached_run(&dir, &long, 0, &eval).unwrap().unwrap();
+    assert_eq!(back.history.len(), 3);
+    assert_eq!(back.agent_json, b.agent_json);
+    assert!(load_cached_run(&dir, &short, 0, &eval).is_err());
+    // A record of the first format (no hashes) is never used; one digit changed is damage.
+    let mut first: serde_json::Value = serde_json::from_str(&b_record).unwrap();
+    for field in ["format", "record_sha256", "agent_sha256", "config"] {
+        first.as_object_mut().unwrap().remove(field);
+    }
+    std::fs::write(&record, first.to_string()).unwrap();
+    let e = load_cached_run(&dir, &long, 0, &eval).unwrap_err();
+    assert!(e.contains("older racer"), "{e}");
+    let damaged = b_record.replacen("\"length\":", "\"length\":1", 1);
+    std::fs::write(&record, damaged).unwrap();
+    let e = load_cached_run(&dir, &long, 0, &eval).unwrap_err();
+    assert!(e.contains("damaged"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

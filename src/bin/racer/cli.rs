@@ -148,7 +148,8 @@ pub fn cli() -> Command {
                 .arg(opt("methods", "a,b,..", "Only these rows"))
                 .arg(opt("out", "DIR", "Where table5.md and runs/ are [default: docs]"))
                 .arg(opt("threads", "N", "Jobs run at once [default: 2]"))
-                .arg(flag("report-only", "Train nothing: build the report from the cached runs and name the missing ones"))
+                .arg(flag("report-only", "Train nothing: build the report from the cached runs; with any job missing, name them, write no report and exit 1"))
+                .arg(flag("allow-missing", "With --report-only: write the report without the missing jobs, naming them on stderr, instead of failing").requires("report-only"))
                 .arg(flag("list-jobs", "Print one line per job (name, cache file, state) and stop"))
                 .arg(opt("job", "NAME", "Run only this job (method:seed, as --list-jobs names it) and write its cache entry; no report")),
         )

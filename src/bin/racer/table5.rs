@@ -1,5 +1,9 @@
 //! `racer table5`: the plan of Table V's jobs from the options, listed (`--list-jobs`), run
 //! here on a few threads or one at a time (`--job`), and the report written from the results.
+//! `--out` is checked before any job starts; `--report-only` with jobs missing from the cache
+//! writes no report and exits 1 unless `--allow-missing` is given.
+
+use std::path::{Path, PathBuf};
 
 use clap::ArgMatches;
 
@@ -8,8 +12,22 @@ use crate::clock::now_s;
 use crate::error::{out, usage, CliError};
 use ensemble_racer::agent::{EvalConfig, TEST_TRACKS};
 use ensemble_racer::config::preset::MAX_EPISODES;
-use ensemble_racer::experiment::{Event, Outcome, Plan};
+use ensemble_racer::experiment::{Event, Outcome, Plan, Table};
+use ensemble_racer::files::check_writable;
 use ensemble_racer::report::table5::write_results;
+
+/// What a `racer table5` invocation does.
+#[derive(Clone, Copy, PartialEq)]
+enum Mode {
+    /// `--list-jobs`: read the cache, write nothing.
+    List,
+    /// `--job NAME`: train one job into `runs/`, no report.
+    One,
+    /// `--report-only`: train nothing, write the report.
+    ReportOnly,
+    /// Every job, then the report.
+    All,
+}
 
 /// `racer table5`; `args` are its arguments, which the report quotes as its command.
 pub fn run(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
@@ -21,11 +39,26 @@ pub fn run(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
         ..EvalConfig::default()
     };
     let threads = count(m, "threads", 2, 1, 256)? as usize;
-    let out_dir = std::path::PathBuf::from(text(m, "out").unwrap_or_else(|| "docs".into()));
     let methods = text(m, "methods");
     let wanted: Option<Vec<&str>> = methods
         .as_deref()
         .map(|l| l.split(',').map(str::trim).collect());
+    let mode = match (
+        m.get_flag("list-jobs"),
+        text(m, "job").is_some(),
+        m.get_flag("report-only"),
+    ) {
+        (true, _, _) => Mode::List,
+        (_, true, true) => {
+            return Err(usage(
+                "--job runs one job; --report-only runs none: give one of them",
+            ))
+        }
+        (_, true, false) => Mode::One,
+        (_, false, true) => Mode::ReportOnly,
+        (_, false, false) => Mode::All,
+    };
+    let out_dir = check_out(&text(m, "out").unwrap_or_else(|| "docs".into()), mode)?;
     let plan = Plan::new(
         episodes,
         seeds,
@@ -35,36 +68,16 @@ pub fn run(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
         &out_dir,
     )
     .map_err(usage)?;
-    if m.get_flag("list-jobs") {
-        for &job in &plan.jobs {
-            let state = match plan.cached(job) {
-                Ok(Some(_)) => "cached".to_string(),
-                Ok(None) => "missing".to_string(),
-                Err(why) => format!("stale ({why})"),
-            };
-            out!(
-                "{}\t{}\t{state}",
-                plan.name(job),
-                plan.cache_path(job).display()
-            );
-        }
-        return Ok(());
-    }
-    let (jobs, one) = match text(m, "job") {
-        Some(name) => (vec![plan.find(&name).map_err(usage)?], true),
-        None => (plan.jobs.clone(), false),
+    let jobs = match (mode, text(m, "job")) {
+        (Mode::List, _) => return list_jobs(&plan),
+        (_, Some(name)) => vec![plan.find(&name).map_err(usage)?],
+        (_, None) => plan.jobs.clone(),
     };
-    let report_only = m.get_flag("report-only");
-    if one && report_only {
-        return Err(usage(
-            "--job runs one job; --report-only runs none: give one of them",
-        ));
-    }
     let start = now_s();
     let outcomes = plan.run(
         &jobs,
         threads,
-        !report_only,
+        mode != Mode::ReportOnly,
         &now_s,
         &|job, event| match event {
             Event::Retraining(why) => eprintln!("racer: not reusing the cached run: {why}"),
@@ -86,17 +99,15 @@ pub fn run(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
     for (name, why) in &table.failed {
         eprintln!("racer: {name} failed: {why}");
     }
-    if !one {
-        if !table.missing.is_empty() {
-            eprintln!(
-                "racer: left out of the report, not in {}: {}",
-                out_dir.join("runs").display(),
-                table.missing.join(", ")
-            );
-        }
-        let command = format!("racer table5 {}", args.join(" "));
-        write_results(&out_dir, &table.rows, command.trim(), &eval).map_err(CliError::Failed)?;
-        eprintln!("wrote {}", out_dir.join("table5.md").display());
+    if mode != Mode::One {
+        report(
+            &table,
+            total,
+            &out_dir,
+            args,
+            &eval,
+            m.get_flag("allow-missing"),
+        )?;
     }
     if !table.failed.is_empty() {
         // What succeeded is written; the failures make the run a failure.
@@ -105,5 +116,91 @@ pub fn run(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
             table.failed.len()
         )));
     }
+    Ok(())
+}
+
+/// `--list-jobs`: one line per job, its name, cache file and state.
+fn list_jobs(plan: &Plan) -> Result<(), CliError> {
+    for &job in &plan.jobs {
+        let state = match plan.cached(job) {
+            Ok(Some(_)) => "cached".to_string(),
+            Ok(None) => "missing".to_string(),
+            Err(why) => format!("stale ({why})"),
+        };
+        out!(
+            "{}\t{}\t{state}",
+            plan.name(job),
+            plan.cache_path(job).display()
+        );
+    }
+    Ok(())
+}
+
+/// `--out` as a folder `mode` can use, refused (exit 2) before any job starts: empty, a file,
+/// a `runs/` in it that is a file, or a folder this process cannot write in where `mode`
+/// writes (`runs/` for a job, the folder itself for the report). A missing folder is made.
+fn check_out(given: &str, mode: Mode) -> Result<PathBuf, CliError> {
+    if given.trim().is_empty() {
+        return Err(usage(
+            "--out is empty: give the folder where table5.md and runs/ are",
+        ));
+    }
+    let dir = PathBuf::from(given);
+    let runs = dir.join("runs");
+    for (path, what) in [(&dir, "--out"), (&runs, "--out's runs/")] {
+        if path.exists() && !path.is_dir() {
+            return Err(usage(format!(
+                "{what} {} is a file, not a folder",
+                path.display()
+            )));
+        }
+    }
+    let writes: &[&Path] = match mode {
+        Mode::List => &[],
+        Mode::One => &[&runs],
+        Mode::ReportOnly => &[&dir],
+        Mode::All => &[&runs, &dir],
+    };
+    for folder in writes {
+        std::fs::create_dir_all(folder)
+            .and_then(|()| check_writable(&folder.join("table5.check")))
+            .map_err(|e| usage(format!("--out: cannot write in {}: {e}", folder.display())))?;
+    }
+    Ok(dir)
+}
+
+/// The report of a whole table or `--report-only`: written unless jobs are missing from the
+/// cache, which (without `allow_missing`) is a failure that names them and writes nothing.
+fn report(
+    table: &Table,
+    total: usize,
+    out_dir: &Path,
+    args: &[String],
+    eval: &EvalConfig,
+    allow_missing: bool,
+) -> Result<(), CliError> {
+    let runs = out_dir.join("runs");
+    if !table.missing.is_empty() {
+        if !allow_missing {
+            const SHOWN: usize = 5;
+            let mut names = table.missing[..table.missing.len().min(SHOWN)].join(", ");
+            if table.missing.len() > SHOWN {
+                names.push_str(&format!(" and {} more", table.missing.len() - SHOWN));
+            }
+            return Err(CliError::Failed(format!(
+                "{} of {total} jobs are not in {} ({names}); table5.md not written (--allow-missing writes it without them)",
+                table.missing.len(),
+                runs.display()
+            )));
+        }
+        eprintln!(
+            "racer: left out of the report, not in {}: {}",
+            runs.display(),
+            table.missing.join(", ")
+        );
+    }
+    let command = format!("racer table5 {}", args.join(" "));
+    write_results(out_dir, &table.rows, command.trim(), eval).map_err(CliError::Failed)?;
+    eprintln!("wrote {}", out_dir.join("table5.md").display());
     Ok(())
 }
