@@ -34,7 +34,7 @@ NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
         setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e \
-        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare
+        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -110,6 +110,12 @@ test-wasm-node: setup
 
 test-e2e: wasm setup-chromium
 	node --test tests/e2e/
+
+# Optional, not part of `make test` (which runs 20 rounds): tests/run_cache.rs's race of two
+# writers of one table5 job on one --out, as threads and as two `racer table5 --job` processes,
+# for 100 rounds each; every round must leave one whole run (record and agent agree).
+race-cache:
+	RACE_CACHE_ROUNDS=100 cargo test --test run_cache two_ -- --nocapture
 
 # ---------------------------------------------------------------------------------------------
 # Package: pkg/ as wasm-pack emits it, then the fields pkg-config/ owns merged into package.json.
