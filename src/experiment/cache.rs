@@ -65,11 +65,18 @@ struct RecordHead {
     config: Option<TrainConfig>,
 }
 
+/// Where the value of a record's first `record_sha256` is in its text (`None`: there is no
+/// `record_sha256` followed by 64 characters).
+fn own_hash_range(text: &str) -> Option<std::ops::Range<usize>> {
+    let at = text.find(OWN_HASH_KEY)? + OWN_HASH_KEY.len();
+    text.get(at..at + ZERO_HASH.len())?;
+    Some(at..at + ZERO_HASH.len())
+}
+
 /// The SHA-256 a record's text must carry as `record_sha256`: of its bytes with that value
 /// replaced by zeros (`None`: the text has no `record_sha256` of 64 characters).
 pub fn record_hash(text: &str) -> Option<String> {
-    let at = text.find(OWN_HASH_KEY)? + OWN_HASH_KEY.len();
-    text.get(at..at + ZERO_HASH.len())?;
+    let at = own_hash_range(text)?.start;
     let mut zeroed = String::with_capacity(text.len());
     zeroed.push_str(&text[..at]);
     zeroed.push_str(ZERO_HASH);
@@ -229,10 +236,11 @@ pub fn record_text(run: &Run, config: &TrainConfig) -> Result<String, String> {
         run,
     })
     .map_err(|e| e.to_string())?;
-    let own = record_hash(&unsealed).ok_or("a record without its record_sha256")?;
-    let at = unsealed.find(OWN_HASH_KEY).unwrap_or(0) + OWN_HASH_KEY.len();
+    let (Some(own), Some(range)) = (record_hash(&unsealed), own_hash_range(&unsealed)) else {
+        return Err("a record without its record_sha256".into());
+    };
     let mut sealed = unsealed;
-    sealed.replace_range(at..at + ZERO_HASH.len(), &own);
+    sealed.replace_range(range, &own);
     Ok(sealed)
 }
 
