@@ -295,8 +295,10 @@ proptest! {
         let path = dir.join("runs").join("sensor-seed0.json");
         std::fs::write(&path, &record).unwrap();
         std::fs::write(agent_path(&path), &agent).unwrap();
-        for (v, _) in two_runs() {
-            match load_cached_run(&dir, v, 0, &eval()) {
+        let read: Vec<_> = two_runs().iter().map(|(v, _)| load_cached_run(&dir, v, 0, &eval())).collect();
+        std::fs::remove_dir_all(&dir).unwrap();
+        for got in read {
+            match got {
                 Ok(Some(run)) => prop_assert!(false, "{d:?} read as cached ({} episodes)", run.history.len()),
                 Ok(None) => prop_assert!(false, "{d:?}: the record was not found"),
                 Err(why) => prop_assert!(!why.contains('\n') && why.len() < 400, "{why}"),
