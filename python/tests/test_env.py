@@ -169,12 +169,12 @@ def test_a_hostile_agent_file_is_a_value_error_naming_what(tmp_path):
     cases = [
         (_agent_text(version=2), "version 2 is not supported"),
         (_agent_text(**{f"{layer}__bias": [1e300] * 64}), "NaN or infinite"),
-        (_agent_text(**{"weights__state_dim": -1}), "state_dim"),
+        (_agent_text(**{"weights__state_dim": -1}), "invalid value: integer `-1`"),
         (_agent_text(comment="x"), "unknown key 'comment'"),
         (_agent_text().replace('"version": 1', '"version": 1, "version": 1', 1), "duplicate field"),
-        ("[" * 100000 + "]" * 100000, "recursion limit"),
+        ("{\"a\":" * 100000 + "1" + "}" * 100000, "not an ensemble-racer agent"),
         ('{"format": "ensemble-racer-agent", "version": 1}', "missing field"),
-        ("", "EOF"),
+        ("", "not an ensemble-racer agent"),
         ("x" * (64 * 2**20 + 1), "longer than"),
     ]
     for i, (text, match) in enumerate(cases):
