@@ -67,6 +67,16 @@ use ensemble_racer::web::{
     agent_info, car_view_fields, preset_config, WasmEvaluator, WasmRace, WasmTrainer, CAR_VIEW_LEN,
 };
 
+/// A JavaScript number.
+fn num(x: f64) -> JsValue {
+    JsValue::from_f64(x)
+}
+
+/// A JavaScript Float32Array of `xs`.
+fn numbers(xs: &[f32]) -> JsValue {
+    js_sys::Float32Array::from(xs).into()
+}
+
 /// The sensor preset with a replay buffer small enough for a test.
 fn small_config(method: &str) -> String {
     let mut cfg: serde_json::Value =
@@ -115,7 +125,7 @@ fn bad_training_configs_are_errors_with_messages() {
 fn the_trainer_runs_reports_and_takes_new_stages() {
     let mut t = WasmTrainer::new(JsValue::from_str(&small_config("ensemble"))).expect("valid");
     let logs: Vec<serde_json::Value> =
-        serde_json::from_str(&t.run(300.0).expect("runs")).expect("JSON");
+        serde_json::from_str(&t.run(num(300.0)).expect("runs")).expect("JSON");
     assert!(t.total_steps() == 300.0 && logs.len() as u32 == t.episodes_done());
     assert_eq!(t.speed_cap(), 40.0);
     let mut stages: serde_json::Value =
@@ -132,7 +142,9 @@ fn the_trainer_runs_reports_and_takes_new_stages() {
             .contains("bad stage configuration")
     );
     assert!(rejection(t.set_stages(js_sys::Object::new().into())).contains("must be a string"));
-    assert!(rejection(t.run(-1.0)).contains("whole number from 0"));
+    assert!(rejection(t.run(num(-1.0))).contains("whole number from 0"));
+    assert!(rejection(t.run(JsValue::from_str("5"))).contains("must be a number, got string"));
+    assert!(rejection(t.run_for(num(61.0))).contains("from 0 to 60"));
 
     t.view_ptr().expect("view");
     assert_eq!(t.view_len(), CAR_VIEW_LEN);
@@ -153,16 +165,16 @@ fn races_and_evaluations_refuse_what_is_not_an_agent() {
         .contains("version 99 is not supported"));
     assert!(rejection(WasmEvaluator::for_agent(
         JsValue::from_str("[1, 2]"),
-        3.0,
-        0.0,
-        false
+        num(3.0),
+        num(0.0),
+        JsValue::FALSE
     ))
     .contains("agent file"));
     assert!(rejection(WasmEvaluator::for_agent(
         js_sys::Object::new().into(),
-        2.0,
-        0.0,
-        false
+        num(2.0),
+        num(0.0),
+        JsValue::FALSE
     ))
     .contains("must be a string"));
 
@@ -174,23 +186,26 @@ fn races_and_evaluations_refuse_what_is_not_an_agent() {
     );
     assert!(rejection(race.add_agent(js_sys::Object::new().into())).contains("must be a string"));
     assert!(rejection(WasmRace::new(false, -1.0)).contains("whole number from 1"));
-    assert!(rejection(race.start(1.0)).contains("add at least one car"));
+    assert!(rejection(race.start(num(1.0))).contains("add at least one car"));
     race.add_trainer_agent(&trainer).expect("agent");
     race.add_human().expect("human");
-    assert!(rejection(race.start(-1.0)).contains("seed must be a whole number"));
-    race.start(1.0).expect("starts");
+    assert!(rejection(race.start(num(-1.0))).contains("seed must be a whole number"));
+    race.start(num(1.0)).expect("starts");
     assert!(rejection(race.add_human()).contains("before start"));
     for _ in 0..20 {
-        race.step(&[0.0, 1.0, 0.0]).expect("steps");
+        race.step(numbers(&[0.0, 1.0, 0.0])).expect("steps");
     }
-    assert!(rejection(race.step(&[0.0])).contains("[steer, gas, brake]"));
+    assert!(rejection(race.step(numbers(&[0.0]))).contains("[steer, gas, brake]"));
+    assert!(rejection(race.step(JsValue::NULL)).contains("must be an array of 3 numbers, got null"));
     race.view_ptr().expect("view");
     assert_eq!(race.view_len(), 2 * CAR_VIEW_LEN);
-    assert!(race.is_agent(0) && !race.is_agent(1));
+    assert!(race.is_agent(num(0.0)).expect("car 0") && !race.is_agent(num(1.0)).expect("car 1"));
+    assert!(rejection(race.is_agent(num(4.0))).contains("car must be a whole number from 0 to 3"));
 
-    let mut eval = WasmEvaluator::for_trainer(&trainer, 1.0, 0.0, false).expect("evaluator");
+    let mut eval = WasmEvaluator::for_trainer(&trainer, num(1.0), num(0.0), JsValue::FALSE)
+        .expect("evaluator");
     while !eval.finished() {
-        eval.run(500.0).expect("evaluates");
+        eval.run(num(500.0)).expect("evaluates");
     }
     assert!(eval.report_json().expect("report").contains("avg_length"));
 }
@@ -204,7 +219,7 @@ fn a_saved_run_continues_from_its_agent_and_logs_and_refuses_damage() {
     let mut logs = Vec::new();
     while t.episodes_done() < 2 {
         logs.extend(
-            serde_json::from_str::<Vec<serde_json::Value>>(&t.run(1.0).expect("runs"))
+            serde_json::from_str::<Vec<serde_json::Value>>(&t.run(num(1.0)).expect("runs"))
                 .expect("JSON"),
         );
     }
@@ -215,7 +230,7 @@ fn a_saved_run_continues_from_its_agent_and_logs_and_refuses_damage() {
     assert_eq!(resumed.episodes_done(), 2);
     assert_eq!(resumed.total_steps(), t.total_steps());
     let more: Vec<serde_json::Value> =
-        serde_json::from_str(&resumed.run(1000.0).expect("runs")).expect("JSON");
+        serde_json::from_str(&resumed.run(num(1000.0)).expect("runs")).expect("JSON");
     assert_eq!(more.first().map(|l| l["episode"].clone()), Some(2.into()));
     assert!(resumed.finished() && resumed.episodes_done() == 5);
     // Damage of every kind is a message, never a trap.
@@ -233,6 +248,16 @@ fn a_saved_run_continues_from_its_agent_and_logs_and_refuses_damage() {
     .contains("bad episode logs"));
     assert!(rejection(WasmTrainer::from_agent(text(&agent), text("[]")))
         .contains("logs (0) do not match"));
+    // The logs are read strictly: a key twice, or one an EpisodeLog does not have.
+    let twice = logs.replacen("\"episode\":0", "\"episode\":0,\"episode\":0", 1);
+    let m = rejection(WasmTrainer::from_agent(text(&agent), text(&twice)));
+    assert!(m.contains("duplicate key 'episode'"), "{m}");
+    let extra = logs.replacen("\"episode\":0", "\"episode\":0,\"gym_scor\":1", 1);
+    let m = rejection(WasmTrainer::from_agent(text(&agent), text(&extra)));
+    assert!(
+        m.contains("unknown key '[0].gym_scor' (did you mean 'gym_score'?)"),
+        "{m}"
+    );
     assert!(
         rejection(WasmTrainer::from_agent(JsValue::from_f64(1.0), text(&logs)))
             .contains("must be a string")

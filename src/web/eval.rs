@@ -5,7 +5,8 @@
 use serde::Serialize;
 use wasm_bindgen::prelude::*;
 
-use super::{js_error, seed_from_js, to_json, WasmTrainer};
+use super::args::{count_arg, flag_arg, seed_arg};
+use super::{js_error, to_json, WasmTrainer, MAX_STEPS_PER_CALL};
 use crate::agent::{AgentFile, Driver, EvalConfig, Evaluator, Policy};
 use crate::config::Method;
 
@@ -51,32 +52,39 @@ pub struct WasmEvaluator {
 /// Most episodes one evaluation runs.
 pub const MAX_EVAL_EPISODES: u32 = 100_000;
 
-fn eval_config(episodes: f64, seed_start: f64, grass_ends: bool) -> Result<EvalConfig, JsError> {
+/// The evaluation `forAgent` and `forTrainer` ask for, read from JavaScript without coercion
+/// (a `valueOf` there could free the trainer that `forTrainer` has borrowed).
+fn eval_config(
+    episodes: &JsValue,
+    seed_start: &JsValue,
+    grass_ends: &JsValue,
+) -> Result<EvalConfig, JsError> {
     Ok(EvalConfig {
-        episodes: super::count_from_js(episodes, "episodes", 1, MAX_EVAL_EPISODES)?,
-        seed_start: seed_from_js(seed_start)?,
-        grass_terminates: grass_ends,
+        episodes: count_arg(episodes, "episodes", 1, MAX_EVAL_EPISODES)?,
+        seed_start: seed_arg(seed_start)?,
+        grass_terminates: flag_arg(grass_ends, "grass_ends")?,
         ..EvalConfig::default()
     })
 }
 
 #[wasm_bindgen]
 impl WasmEvaluator {
-    /// Evaluates the agent in `agent_json` on `episodes` tracks from seed `seed_start` (unseen:
-    /// training tracks live above 2^63); with `grass_ends` a car on the grass ends its episode
-    /// (the paper's rule), without it the episode goes on (gym's).
+    /// Evaluates the agent in `agent_json` on `episodes` tracks (1 to [`MAX_EVAL_EPISODES`])
+    /// from seed `seed_start` (unseen: training tracks live above 2^63); with `grass_ends` (true
+    /// or false) a car on the grass ends its episode (the paper's rule), without it the episode
+    /// goes on (gym's).
     #[wasm_bindgen(js_name = forAgent)]
     pub fn for_agent(
         agent_json: JsValue,
-        episodes: f64,
-        seed_start: f64,
-        grass_ends: bool,
+        #[wasm_bindgen(unchecked_param_type = "number")] episodes: JsValue,
+        #[wasm_bindgen(unchecked_param_type = "number")] seed_start: JsValue,
+        #[wasm_bindgen(unchecked_param_type = "boolean")] grass_ends: JsValue,
     ) -> Result<WasmEvaluator, JsError> {
+        let config = eval_config(&episodes, &seed_start, &grass_ends)?;
         let text = super::text_arg(&agent_json, "the agent file").map_err(js_error)?;
         let (file, policy) = AgentFile::from_json(&text).map_err(js_error)?;
         Ok(WasmEvaluator {
-            evaluator: Evaluator::new(eval_config(episodes, seed_start, grass_ends)?)
-                .map_err(js_error)?,
+            evaluator: Evaluator::new(config).map_err(js_error)?,
             driver: Driver::from_file(&file, policy),
         })
     }
@@ -85,21 +93,24 @@ impl WasmEvaluator {
     #[wasm_bindgen(js_name = forTrainer)]
     pub fn for_trainer(
         trainer: &WasmTrainer,
-        episodes: f64,
-        seed_start: f64,
-        grass_ends: bool,
+        #[wasm_bindgen(unchecked_param_type = "number")] episodes: JsValue,
+        #[wasm_bindgen(unchecked_param_type = "number")] seed_start: JsValue,
+        #[wasm_bindgen(unchecked_param_type = "boolean")] grass_ends: JsValue,
     ) -> Result<WasmEvaluator, JsError> {
+        let config = eval_config(&episodes, &seed_start, &grass_ends)?;
         let driver = trainer.trainer().driver().map_err(js_error)?;
         Ok(WasmEvaluator {
-            evaluator: Evaluator::new(eval_config(episodes, seed_start, grass_ends)?)
-                .map_err(js_error)?,
+            evaluator: Evaluator::new(config).map_err(js_error)?,
             driver,
         })
     }
 
-    /// Runs up to `ticks` env steps.
-    pub fn run(&mut self, ticks: f64) -> Result<(), JsError> {
-        let ticks = super::count_from_js(ticks, "run's ticks", 0, u32::MAX).map_err(js_error)?;
+    /// Runs up to `ticks` env steps (a whole number from 0 to [`MAX_STEPS_PER_CALL`]).
+    pub fn run(
+        &mut self,
+        #[wasm_bindgen(unchecked_param_type = "number")] ticks: JsValue,
+    ) -> Result<(), JsError> {
+        let ticks = count_arg(&ticks, "run's ticks", 0, MAX_STEPS_PER_CALL)?;
         self.evaluator
             .run(&mut self.driver, ticks)
             .map_err(js_error)

@@ -1,19 +1,25 @@
 //! The wasm-bindgen facade: the functions and classes the page in `www/` calls.
 //!
 //! Thin on purpose: it validates what JavaScript passes in, calls the library and lays results out
-//! as flat typed arrays. Every fallible call returns `Result<_, JsError>` with a message the page
-//! can show, and a panic hook turns any remaining panic into a console error with a Rust message
-//! instead of an opaque `unreachable` trap. The items compile natively too, so the layout code is
-//! unit-tested without a browser.
+//! as flat typed arrays. Every fallible call returns `Result<_, JsError>` with a one-line message
+//! the page can show. Methods read their arguments as `JsValue`s ([`args`]), so no JavaScript of
+//! the caller's runs while an object is borrowed except through catching calls; every number has
+//! a declared range. The wasm build aborts on a panic: the instance traps (a
+//! `WebAssembly.RuntimeError`), the object the call had borrowed stays borrowed, and the page
+//! restarts its worker; the panic hook keeps the message for [`last_panic`]. The checks here are
+//! what keeps arguments from reaching a panic. The items compile natively too, so the layout code
+//! is unit-tested without a browser.
 
 use wasm_bindgen::prelude::*;
 
+mod args;
 mod bench;
 mod car;
 mod catalogue;
 mod eval;
 mod race;
 mod snapshot;
+mod strict;
 mod table;
 mod track;
 mod train;
@@ -28,8 +34,19 @@ pub use table::{paper_rows, paper_table, PaperRow};
 pub use track::{track_geometry, TrackGeometry, FLOATS_PER_QUAD};
 pub use train::{preset_config, WasmTrainer};
 
+pub(crate) use args::text_arg;
+
 use crate::config::schema::MAX_EXACT_SEED;
 use std::sync::Mutex;
+
+/// Most env steps (or evaluation ticks) one `run` call takes: the page asks for a frame's worth.
+pub const MAX_STEPS_PER_CALL: u32 = 1_000_000;
+
+/// Longest wall-clock slice one `runFor` call trains for, seconds.
+pub const MAX_SLICE_S: f64 = 60.0;
+
+/// Longest wall-clock time one `benchEnv` / `benchLearn` call measures for, seconds.
+pub const MAX_BENCH_S: f64 = 600.0;
 
 /// The message of the last Rust panic, kept so the page can show it: after a panic the wasm
 /// instance traps, and JavaScript only sees an opaque `RuntimeError: unreachable`.
@@ -83,24 +100,6 @@ impl std::fmt::Display for BadInput {
 }
 
 impl std::error::Error for BadInput {}
-
-/// A JavaScript argument that must be text (a method name, JSON): anything else, or text
-/// longer than [`crate::config::json::MAX_JSON_BYTES`], is refused with a message naming
-/// `what` (wasm-bindgen's own conversion of a non-string would trap).
-pub(crate) fn text_arg(value: &JsValue, what: &str) -> Result<String, BadInput> {
-    let max = crate::config::json::MAX_JSON_BYTES;
-    match value.as_string() {
-        Some(text) if text.len() <= max => Ok(text),
-        Some(text) => Err(BadInput(format!(
-            "{what}: {} bytes is longer than the {max} this reads",
-            text.len()
-        ))),
-        None => Err(BadInput(format!(
-            "{what} must be a string (JSON text), got {}",
-            value.js_typeof().as_string().unwrap_or_default()
-        ))),
-    }
-}
 
 /// A JavaScript number that must be a whole count from `min` to `max` (wasm-bindgen's own u32
 /// conversion wraps: -1 would become 4,294,967,295).

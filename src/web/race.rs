@@ -4,9 +4,10 @@
 
 use wasm_bindgen::prelude::*;
 
+use super::args::{car_arg, numbers_arg, seed_arg};
 use super::snapshot::{CarView, Proposer};
-use super::{js_error, seed_from_js, to_json, WasmTrainer};
-use crate::agent::race::{Race, Seat};
+use super::{js_error, to_json, WasmTrainer};
+use crate::agent::race::{Race, Seat, MAX_RACE_CARS};
 use crate::agent::{AgentFile, Driver};
 use crate::env::{Action, Env};
 
@@ -21,6 +22,20 @@ pub struct WasmRace {
 impl WasmRace {
     fn env(&self) -> Result<&Env, JsError> {
         self.race.env().map_err(js_error)
+    }
+
+    /// `start` with the seed already read.
+    pub fn start_seed(&mut self, seed: u64) -> Result<(), JsError> {
+        self.race.start(seed).map_err(js_error)?;
+        self.view.truncate(self.race.num_cars());
+        Ok(())
+    }
+
+    /// `step` with the keyboard's steer, gas and brake already read.
+    pub fn step_action(&mut self, [steer, gas, brake]: [f64; 3]) -> Result<bool, JsError> {
+        self.race
+            .step(Action { steer, gas, brake })
+            .map_err(js_error)
     }
 }
 
@@ -65,28 +80,26 @@ impl WasmRace {
         self.race.add(Seat::Human).map_err(js_error)
     }
 
-    /// Builds the env for the cars added and starts on the track of `seed`.
-    pub fn start(&mut self, seed: f64) -> Result<(), JsError> {
-        let seed = seed_from_js(seed)?;
-        self.race.start(seed).map_err(js_error)?;
-        self.view.truncate(self.race.num_cars());
-        Ok(())
+    /// Builds the env for the cars added and starts on the track of `seed` (a whole number,
+    /// 0 ..= 2^53 - 1).
+    pub fn start(
+        &mut self,
+        #[wasm_bindgen(unchecked_param_type = "number")] seed: JsValue,
+    ) -> Result<(), JsError> {
+        let seed = seed_arg(&seed)?;
+        self.start_seed(seed)
     }
 
-    /// One tick for every car; `human` is steer, gas, brake for keyboard cars. Returns whether
-    /// the race has ended (`termination` says why).
-    pub fn step(&mut self, human: &[f32]) -> Result<bool, JsError> {
-        let [steer, gas, brake] = match human {
-            &[s, g, b] => [s, g, b].map(f64::from),
-            _ => {
-                return Err(JsError::new(
-                    "step needs [steer, gas, brake] for keyboard cars",
-                ))
-            }
-        };
-        self.race
-            .step(Action { steer, gas, brake })
-            .map_err(js_error)
+    /// One tick for every car; `human` is steer, gas, brake for keyboard cars (an array or
+    /// Float32Array of 3 numbers, each taken at f32 precision). Returns whether the race has
+    /// ended (`termination` says why).
+    pub fn step(
+        &mut self,
+        #[wasm_bindgen(unchecked_param_type = "Float32Array | number[]")] human: JsValue,
+    ) -> Result<bool, JsError> {
+        let keys = numbers_arg(&human, "step's [steer, gas, brake]", 3)?;
+        let [steer, gas, brake] = [0, 1, 2].map(|i| f64::from(keys[i] as f32));
+        self.step_action([steer, gas, brake])
     }
 
     /// Cars in the race.
@@ -95,10 +108,14 @@ impl WasmRace {
         self.race.num_cars()
     }
 
-    /// Whether car `car` is an agent (else the keyboard drives it).
+    /// Whether car `car` (a whole number below `maxRaceCars`) is an agent; false for the
+    /// keyboard's cars and for indices past the race's cars.
     #[wasm_bindgen(js_name = isAgent)]
-    pub fn is_agent(&self, car: usize) -> bool {
-        self.race.is_agent(car)
+    pub fn is_agent(
+        &self,
+        #[wasm_bindgen(unchecked_param_type = "number")] car: JsValue,
+    ) -> Result<bool, JsError> {
+        Ok(self.race.is_agent(car_arg(&car, MAX_RACE_CARS)?))
     }
 
     /// Ticks since start.
@@ -123,7 +140,11 @@ impl WasmRace {
 
     /// Gym return of `car` so far.
     #[wasm_bindgen(js_name = totalReward)]
-    pub fn total_reward(&self, car: usize) -> Result<f64, JsError> {
+    pub fn total_reward(
+        &self,
+        #[wasm_bindgen(unchecked_param_type = "number")] car: JsValue,
+    ) -> Result<f64, JsError> {
+        let car = car_arg(&car, MAX_RACE_CARS)?;
         let env = self.env()?;
         env.check_car(car).map_err(js_error)?;
         Ok(env.total_reward(car))
@@ -174,7 +195,11 @@ impl WasmRace {
 
     /// Renders what car `car` sees, cropped to the CNN's 84 × 96; returns its address.
     #[wasm_bindgen(js_name = scenePtr)]
-    pub fn scene_ptr(&mut self, car: usize) -> Result<*const u8, JsError> {
+    pub fn scene_ptr(
+        &mut self,
+        #[wasm_bindgen(unchecked_param_type = "number")] car: JsValue,
+    ) -> Result<*const u8, JsError> {
+        let car = car_arg(&car, MAX_RACE_CARS)?;
         let env = self.race.env().map_err(js_error)?;
         env.check_car(car).map_err(js_error)?;
         self.view.write_scene(env, car).map_err(js_error)?;
@@ -195,8 +220,8 @@ mod tests {
         let mut race = WasmRace::new(false, 20.0).expect("race");
         assert_eq!(race.add_trainer_agent(&trainer).expect("seat"), 0);
         assert_eq!(race.add_human().expect("seat"), 1);
-        race.start(3.0).expect("start");
-        while !race.step(&[0.0, 1.0, 0.0]).expect("steps") {}
+        race.start_seed(3).expect("start");
+        while !race.step_action([0.0, 1.0, 0.0]).expect("steps") {}
         assert_eq!(race.termination(), "TimeLimit");
         let results: serde_json::Value =
             serde_json::from_str(&race.results_json().expect("results")).expect("JSON");

@@ -4,10 +4,12 @@
 
 use wasm_bindgen::prelude::*;
 
+use super::args::{count_arg, number_arg};
 use super::snapshot::{CarView, Proposer};
-use super::{from_json, js_error, to_json};
+use super::{from_json, js_error, to_json, MAX_SLICE_S, MAX_STEPS_PER_CALL};
 use crate::agent::AgentFile;
 use crate::config::features::Normalisation;
+use crate::config::schema::MAX_EPISODES;
 use crate::config::stages::StageConfig;
 use crate::config::{Method, TrainConfig};
 use crate::train::{EpisodeLog, Trainer};
@@ -80,17 +82,18 @@ impl WasmTrainer {
         })
     }
 
-    /// The run an agent file (JSON) and the run's episode logs (a JSON array of EpisodeLog)
-    /// were saved from, continued ([`Trainer::resume`]): the file's own configuration, the
-    /// episode counter after the logs, an empty replay buffer.
+    /// The run an agent file (JSON) and the run's episode logs (a JSON array of EpisodeLog, read
+    /// strictly: a key given twice or one EpisodeLog lacks is refused) were saved from, continued
+    /// ([`Trainer::resume`]): the file's own configuration, the episode counter after the logs,
+    /// an empty replay buffer.
     pub fn from_saved(
         agent_json: &str,
         logs_json: &str,
     ) -> Result<WasmTrainer, crate::config::TrainError> {
         let (file, policy) = AgentFile::from_json(agent_json)?;
-        let history: Vec<EpisodeLog> = serde_json::from_str(logs_json).map_err(|e| {
-            crate::config::TrainError::AgentFile(format!("bad episode logs of the saved run: {e}"))
-        })?;
+        let history: Vec<EpisodeLog> =
+            super::strict::strict_from_json(logs_json, "bad episode logs of the saved run")
+                .map_err(|e| crate::config::TrainError::AgentFile(e.0))?;
         let norm = Normalisation::for_features(file.config.features);
         Ok(WasmTrainer {
             trainer: Trainer::resume(&file, policy, history)?,
@@ -105,19 +108,32 @@ impl WasmTrainer {
     }
 }
 
+/// `object.method()` as a number, or None when it is not a function, throws or returns
+/// something else. Every step is a catching call, so nothing the page defined unwinds through
+/// the trainer's borrow.
+fn call_number(object: &JsValue, method: &str) -> Option<f64> {
+    let f = js_sys::Reflect::get(object, &JsValue::from_str(method)).ok()?;
+    if !f.is_function() {
+        return None;
+    }
+    js_sys::Function::from(f).call0(object).ok()?.as_f64()
+}
+
 /// Seconds on the page's clock: `performance.now()` where there is one (page, worker), else
-/// `Date.now()` (node without the global).
-fn now_s() -> f64 {
-    let perf = js_sys::Reflect::get(&js_sys::global(), &JsValue::from_str("performance"))
-        .ok()
-        .filter(|p| !p.is_undefined());
-    let ms = perf
-        .and_then(|p| {
-            let now = js_sys::Reflect::get(&p, &JsValue::from_str("now")).ok()?;
-            js_sys::Function::from(now).call0(&p).ok()?.as_f64()
-        })
-        .unwrap_or_else(js_sys::Date::now);
-    ms / 1000.0
+/// `Date.now()`; None when neither gives a number.
+fn now_s() -> Option<f64> {
+    let global: JsValue = js_sys::global().into();
+    let from = |name: &str, method: &str| {
+        let object = js_sys::Reflect::get(&global, &JsValue::from_str(name)).ok()?;
+        if object.is_object() || object.is_function() {
+            call_number(&object, method).filter(|ms| ms.is_finite())
+        } else {
+            None
+        }
+    };
+    from("performance", "now")
+        .or_else(|| from("Date", "now"))
+        .map(|ms| ms / 1000.0)
 }
 
 #[wasm_bindgen]
@@ -144,27 +160,55 @@ impl WasmTrainer {
         WasmTrainer::from_saved(&agent, &logs).map_err(js_error)
     }
 
-    /// Trains for about `seconds` of wall-clock time; returns the episodes that ended, as a
-    /// JSON array of EpisodeLog.
+    /// Trains for about `seconds` (0 to [`MAX_SLICE_S`]) of wall-clock time on the page's
+    /// clock; returns the episodes that ended, as a JSON array of EpisodeLog. A clock that gives
+    /// no number (`performance.now` and `Date.now` replaced or throwing) is an error.
     #[wasm_bindgen(js_name = runFor)]
-    pub fn run_for(&mut self, seconds: f64) -> Result<String, JsError> {
-        let logs = self.trainer.run_for(seconds, &now_s).map_err(js_error)?;
+    pub fn run_for(
+        &mut self,
+        #[wasm_bindgen(unchecked_param_type = "number")] seconds: JsValue,
+    ) -> Result<String, JsError> {
+        let seconds = number_arg(&seconds, "runFor's seconds")?;
+        if !(0.0..=MAX_SLICE_S).contains(&seconds) {
+            return Err(JsError::new(&format!(
+                "runFor's seconds must be from 0 to {MAX_SLICE_S}, got {seconds}"
+            )));
+        }
+        let broken = std::cell::Cell::new(false);
+        let clock = || {
+            now_s().unwrap_or_else(|| {
+                broken.set(true);
+                f64::NAN
+            })
+        };
+        let logs = self.trainer.run_for(seconds, &clock).map_err(js_error)?;
+        if broken.get() {
+            return Err(JsError::new(
+                "runFor: neither performance.now() nor Date.now() gave a number",
+            ));
+        }
         to_json(&logs)
     }
 
-    /// Runs at most `steps` env steps (real-time and 4× modes); returns ended episodes as JSON.
-    pub fn run(&mut self, steps: f64) -> Result<String, JsError> {
-        let steps = super::count_from_js(steps, "run's steps", 0, u32::MAX).map_err(js_error)?;
+    /// Runs at most `steps` env steps (a whole number from 0 to [`MAX_STEPS_PER_CALL`]; the
+    /// real-time and 4× modes); returns ended episodes as JSON.
+    pub fn run(
+        &mut self,
+        #[wasm_bindgen(unchecked_param_type = "number")] steps: JsValue,
+    ) -> Result<String, JsError> {
+        let steps = count_arg(&steps, "run's steps", 0, MAX_STEPS_PER_CALL)?;
         let logs = self.trainer.run(steps).map_err(js_error)?;
         to_json(&logs)
     }
 
-    /// Gives the run `more` further episodes (a whole number from 1; the total at most 1,000,000),
-    /// so a finished run trains on.
+    /// Gives the run `more` further episodes (a whole number from 1; the total at most
+    /// [`MAX_EPISODES`]), so a finished run trains on.
     #[wasm_bindgen(js_name = addEpisodes)]
-    pub fn add_episodes(&mut self, more: f64) -> Result<(), JsError> {
-        let more =
-            super::count_from_js(more, "addEpisodes' episodes", 1, u32::MAX).map_err(js_error)?;
+    pub fn add_episodes(
+        &mut self,
+        #[wasm_bindgen(unchecked_param_type = "number")] more: JsValue,
+    ) -> Result<(), JsError> {
+        let more = count_arg(&more, "addEpisodes' episodes", 1, MAX_EPISODES)?;
         self.trainer.add_episodes(more).map_err(js_error)
     }
 
@@ -377,7 +421,7 @@ mod tests {
             t.trainer.run(100).expect("runs");
         }
         assert_eq!(t.episodes_done(), 1);
-        t.add_episodes(2.0).expect("two more");
+        t.trainer.add_episodes(2).expect("two more");
         assert!(!t.finished());
         while !t.finished() {
             t.trainer.run(100).expect("runs");
