@@ -2,7 +2,7 @@
 // training here, the pretrained ones of the manifest (agents/index.json), the last one trained here
 // and uploaded files. A pretrained agent's file is fetched the first time it drives, then kept.
 import { grassRule } from "./layout.js";
-import { CURRENT_AGENT, METHODS } from "./state.js";
+import { CURRENT_AGENT, METHODS, own } from "./state.js";
 
 /** The name `racePicks` gives the person driving. */
 export const YOU = "you";
@@ -14,7 +14,7 @@ export function describeAgent(info, source) {
   const m = info.summary?.evaluation;
   const metrics = m ? ` · on unseen tracks: ${m.avg_length.toFixed(0)} ticks, ${m.avg_speed.toFixed(1)} m/s, gym score ${m.avg_gym_score.toFixed(0)}` : "";
   const cap = info.speed_cap == null ? "no speed cap" : `trained with speed cap ${info.speed_cap} m/s`;
-  return `${source}: ${METHODS[info.method]?.label ?? info.method}, ` +
+  return `${source}: ${own(METHODS, info.method)?.label ?? info.method}, ` +
     `${info.members} member${info.members === 1 ? "" : "s"}, ${info.summary.episodes} episodes, ${cap}${metrics}`;
 }
 
@@ -68,7 +68,7 @@ export function agentList(run, agentsBase, grassEnds) {
       const entries = manifest.agents ?? [];
       const agents = new Map(run.get().agents);
       for (const entry of entries) {
-        const name = `pretrained ${entry.label ?? METHODS[entry.method]?.label ?? entry.method}`;
+        const name = `pretrained ${entry.label ?? own(METHODS, entry.method)?.label ?? entry.method}`;
         // `key` tells apart two agents of one method (default: the method).
         agents.set(`${PRETRAINED}${entry.key ?? entry.method}`, {
           ...pretrainedLabel(name, entry, grassEnds()), name, entry, file: entry.file, source: "pretrained", method: entry.method,

@@ -4,7 +4,7 @@
 // the worker sends to `workerEvents(…)[msg.type]`.
 import { describeAgent } from "./agents.js";
 import { COMMAND, EVENT, PURPOSE, STARTUP } from "./protocol.js";
-import { CURRENT_AGENT, applyCatalogue, applySchema } from "./state.js";
+import { CURRENT_AGENT, applyCatalogue, applySchema, own } from "./state.js";
 
 /** The agent menu's name for the run saved in this browser. */
 const LAST_TRAINED = "last-trained";
@@ -127,7 +127,7 @@ export function workerEvents(pg, { init, followWatch, requestCapWarning, downloa
     },
     [EVENT.ERROR](msg) {
       if (msg.context === COMMAND.RESTORE) keeper.refused(msg.message);
-      else showError(`${FAILED[msg.context] ?? "Error"}: ${msg.message}`);
+      else showError(`${own(FAILED, msg.context) ?? "Error"}: ${msg.message}`);
       if (msg.context === COMMAND.TRAIN || msg.context === COMMAND.STEP_EPISODE) setRunning("idle");
       if (msg.context === COMMAND.EVALUATE) run.set({ evaluating: null });
       if (msg.fatal && msg.context !== STARTUP) {

@@ -5,7 +5,7 @@
 // write the same run. A record this page cannot read (damaged, or of another format) is
 // discarded with one line saying why; the worker checks the agent and logs themselves.
 import { COMMAND, PURPOSE } from "./protocol.js";
-import { METHODS } from "./state.js";
+import { METHODS, own } from "./state.js";
 
 const DB_NAME = "ensemble-racer";
 const DB_VERSION = 1;
@@ -32,7 +32,7 @@ function recordProblem(value) {
   if (value.format !== RUN_FORMAT) {
     return `it was saved by another version of the playground (format ${JSON.stringify(value.format) ?? "missing"}, this page reads ${RUN_FORMAT})`;
   }
-  if (typeof value.agent !== "string" || !Array.isArray(value.logs) || !METHODS[value.method]) {
+  if (typeof value.agent !== "string" || !Array.isArray(value.logs) || !own(METHODS, value.method)) {
     return "it is damaged (its agent, episode logs or method are missing)";
   }
   return "";
@@ -216,7 +216,7 @@ export function runKeeper(run, send, enabled) {
     saved(json) {
       const state = run.get();
       const method = state.trainerConfig?.method;
-      if (METHODS[method]) write((db) => inStore(db, "readwrite", (s) => s.put(record(method, json, state), key)));
+      if (own(METHODS, method)) write((db) => inStore(db, "readwrite", (s) => s.put(record(method, json, state), key)));
     },
     forget() {
       write((db) => inStore(db, "readwrite", (s) => s.delete(key)));

@@ -95,7 +95,7 @@ export function mountPlayground(element, options = {}) {
     worker = options.base === undefined
       ? new Worker(new URL("./worker.js", import.meta.url), { type: "module" })
       : new Worker(new URL("worker.js", base), { type: "module" });
-    worker.onmessage = (event) => !destroyed && onEvent[event.data.type]?.(event.data);
+    worker.onmessage = (event) => !destroyed && Object.hasOwn(onEvent, event.data?.type) && onEvent[event.data.type](event.data);
     worker.onerror = (event) => pg.showError(`simulation worker failed: ${event.message ?? "unknown error"}`);
   }
   function restartWorker() {

@@ -14,6 +14,14 @@
 export const METHODS = {};
 
 /**
+ * `table[key]` if `key` is the table's own key, else undefined: a key from a link, a saved run
+ * or a file never reaches a prototype's member ("constructor", "__proto__", "toString").
+ */
+export function own(table, key) {
+  return table != null && Object.hasOwn(table, key) ? table[key] : undefined;
+}
+
+/**
  * Every setting a control can change. The training configuration's numbers (those with a `path`
  * once `applySchema` has run) take their range, unit, path and help text from the library's
  * schema (`configSchema()`), so no range is written here; the page only names them. The other
@@ -72,7 +80,7 @@ export function applySchema(schema) {
       unit: f.unit || undefined, optional: f.optional || undefined });
   }
   for (const key of byKey.keys()) {
-    if (!FIELDS[key]) throw new Error(`the page has no field for the schema's ${key}`);
+    if (!own(FIELDS, key)) throw new Error(`the page has no field for the schema's ${key}`);
   }
 }
 
@@ -151,7 +159,8 @@ function presetValue(preset, spec) {
  * value reaches the state, so the worker never sees an out-of-range number.
  */
 export function checkField(key, raw, state) {
-  const spec = FIELDS[key];
+  const spec = own(FIELDS, key);
+  if (!spec) throw new Error(`the page has no field ${key}`);
   if (spec.min === undefined) throw new Error(`field ${key} has no range: call applySchema and applyCatalogue first`);
   const value = typeof raw === "number" ? raw : Number(String(raw).trim());
   const range = `${spec.min} to ${spec.max}${spec.unit ? ` ${spec.unit}` : ""}`;
@@ -316,16 +325,16 @@ export function createRunStore() {
 /** Reads a state from a hash like "#method=bootstrap&speedCap=45"; bad entries are ignored. */
 export function stateFromHash(hash, presets) {
   const params = new URLSearchParams(hash.replace(/^#/, ""));
-  const method = METHODS[params.get("method")] ? params.get("method") : CHOICES.method.def;
+  const method = own(METHODS, params.get("method")) ? params.get("method") : CHOICES.method.def;
   const state = defaultState(presets, method);
   for (const [key, raw] of params) {
-    if (FIELDS[key]) {
+    if (own(FIELDS, key)) {
       // An invalid value keeps the default: it never reaches the store, the worker or storage.
       const checked = checkField(key, raw, null);
       if (checked.ok) state[key] = checked.value;
-    } else if (CHOICES[key] && CHOICES[key].options.includes(raw)) {
+    } else if (own(CHOICES, key)?.options.includes(raw)) {
       state[key] = raw;
-    } else if (key in FLAGS) {
+    } else if (Object.hasOwn(FLAGS, key)) {
       state[key] = raw === "1" || raw === "true";
     } else if (key === AGENT_KEY) {
       state[key] = raw.slice(0, 100);
@@ -342,9 +351,9 @@ export function hashProblems(hash) {
   const params = new URLSearchParams(hash.replace(/^#/, ""));
   const quote = (text) => JSON.stringify(text.length > 40 ? `${text.slice(0, 40)}…` : text);
   return [...params].map(([key, raw]) => {
-    if (FIELDS[key]) return checkField(key, raw, null).hint;
-    if (CHOICES[key]) return CHOICES[key].options.includes(raw) ? undefined : `${key}: no option ${quote(raw)}`;
-    if (key in FLAGS || key === AGENT_KEY) return undefined;
+    if (own(FIELDS, key)) return checkField(key, raw, null).hint;
+    if (own(CHOICES, key)) return CHOICES[key].options.includes(raw) ? undefined : `${key}: no option ${quote(raw)}`;
+    if (Object.hasOwn(FLAGS, key) || key === AGENT_KEY) return undefined;
     return `unknown key ${quote(key)}`;
   }).filter(Boolean);
 }

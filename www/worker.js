@@ -50,10 +50,11 @@ let lastReplay = { episode: -1, t: 0 };
 const post = (msg, transfer) => self.postMessage(msg, transfer ?? []);
 
 function reportError(err, context) {
-  // After a Rust panic the instance has trapped: its message is in lastPanic, and the page
-  // restarts the worker.
-  const panic = err instanceof WebAssembly.RuntimeError ? lastPanic() : "";
-  post({ type: EVENT.ERROR, context, message: panic || err.message || String(err), fatal: Boolean(panic) });
+  // A trap (a Rust panic, whose message is in lastPanic, or an abort without one) leaves the
+  // instance unusable: the error is fatal and the page restarts the worker.
+  const trapped = err instanceof WebAssembly.RuntimeError;
+  const panic = trapped ? lastPanic() : "";
+  post({ type: EVENT.ERROR, context, message: panic || err?.message || String(err), fatal: trapped });
 }
 
 function geometryMessage(geometry, key) {
@@ -376,9 +377,11 @@ const handlers = {
 self.onmessage = (event) => {
   const msg = event.data;
   try {
+    // Only the handlers' own names: "constructor" or "toString" is no command.
+    if (!Object.hasOwn(handlers, msg?.type)) throw new Error(`the worker has no command ${JSON.stringify(msg?.type)}`);
     handlers[msg.type](msg);
   } catch (err) {
-    reportError(err, msg.type);
+    reportError(err, msg?.type);
   }
   schedule();
 };
