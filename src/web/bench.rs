@@ -14,7 +14,7 @@ fn bench_seconds(seconds: f64) -> Result<f64, JsError> {
         Ok(seconds)
     } else {
         Err(JsError::new(&format!(
-            "seconds must be more than 0 and at most {max}, got {seconds}"
+            "seconds must be > 0 and at most {max}, got {seconds}"
         )))
     }
 }
