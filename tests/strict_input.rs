@@ -311,3 +311,30 @@ proptest! {
         prop_assert!(!e.contains('\n'));
     }
 }
+
+#[test]
+fn saved_episode_logs_are_read_strictly() {
+    use ensemble_racer::config::json::read_strict;
+    use ensemble_racer::train::EpisodeLog;
+    let log = json!({
+        "episode": 0, "stage": 1, "stage_reward": 1.5, "f1_terms": [0.0, 0.0, 0.0, 0.0],
+        "gym_score": 10.0, "length": 20, "mean_speed": 3.0, "tiles_fraction": 0.1,
+        "termination": "TimeLimit", "speed_cap": null, "noise_sigma": 0.1
+    });
+    let read = |v: &str| read_strict::<Vec<EpisodeLog>>(v);
+    let good = Value::from(vec![log.clone(), log.clone()]).to_string();
+    assert_eq!(read(&good).unwrap().len(), 2);
+    let mut extra = log.clone();
+    extra["stage_rewrd"] = 1.into();
+    let e = read(&Value::from(vec![extra]).to_string()).unwrap_err();
+    assert_eq!(
+        e,
+        "unknown key '[0].stage_rewrd' (did you mean '[0].stage_reward'?)"
+    );
+    let twice = good.replacen("\"stage\":1", "\"stage\":1,\"stage\":2", 1);
+    assert!(read(&twice)
+        .unwrap_err()
+        .contains("duplicate field `stage`"));
+    assert!(read("[] []").unwrap_err().contains("trailing characters"));
+    assert!(!read("[{]").unwrap_err().contains('\n'));
+}

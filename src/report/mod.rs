@@ -18,6 +18,7 @@ pub use chart::{BinChart, LineChart, PALETTE};
 pub use series::{moving_average, Series};
 
 pub mod runs;
+pub mod stats;
 pub mod table5;
 #[cfg(test)]
 mod tests;

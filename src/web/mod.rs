@@ -19,7 +19,6 @@ mod catalogue;
 mod eval;
 mod race;
 mod snapshot;
-mod strict;
 mod table;
 mod track;
 mod train;
@@ -73,14 +72,6 @@ pub fn last_panic() -> String {
 /// Any library error as a JavaScript `Error` carrying its message.
 pub(crate) fn js_error(e: impl std::fmt::Display) -> JsError {
     JsError::new(&e.to_string())
-}
-
-/// Parses the JSON text JavaScript sent; `what` names it in the message.
-pub(crate) fn from_json<T: serde::de::DeserializeOwned>(
-    json: &str,
-    what: &str,
-) -> Result<T, JsError> {
-    serde_json::from_str(json).map_err(|e| JsError::new(&format!("bad {what}: {e}")))
 }
 
 /// Serialises a library value as JSON text for JavaScript's `JSON.parse` (JSON rather than

@@ -6,11 +6,10 @@ use wasm_bindgen::prelude::*;
 
 use super::args::{count_arg, number_arg};
 use super::snapshot::{CarView, Proposer};
-use super::{from_json, js_error, to_json, MAX_SLICE_S, MAX_STEPS_PER_CALL};
+use super::{js_error, to_json, MAX_SLICE_S, MAX_STEPS_PER_CALL};
 use crate::agent::AgentFile;
 use crate::config::features::Normalisation;
 use crate::config::schema::MAX_EPISODES;
-use crate::config::stages::StageConfig;
 use crate::config::{Method, TrainConfig};
 use crate::train::{EpisodeLog, Trainer};
 
@@ -92,8 +91,11 @@ impl WasmTrainer {
     ) -> Result<WasmTrainer, crate::config::TrainError> {
         let (file, policy) = AgentFile::from_json(agent_json)?;
         let history: Vec<EpisodeLog> =
-            super::strict::strict_from_json(logs_json, "bad episode logs of the saved run")
-                .map_err(|e| crate::config::TrainError::AgentFile(e.0))?;
+            crate::config::json::read_strict(logs_json).map_err(|e| {
+                crate::config::TrainError::AgentFile(format!(
+                    "bad episode logs of the saved run: {e}"
+                ))
+            })?;
         let norm = Normalisation::for_features(file.config.features);
         Ok(WasmTrainer {
             trainer: Trainer::resume(&file, policy, history)?,
@@ -212,11 +214,14 @@ impl WasmTrainer {
         self.trainer.add_episodes(more).map_err(js_error)
     }
 
-    /// Replaces rewards, stage switch and speed caps (StageConfig JSON); the next tick uses them.
+    /// Sets rewards, stage switch and speed caps from a partial StageConfig JSON (what it leaves
+    /// out keeps its value); the next tick uses them.
     #[wasm_bindgen(js_name = setStages)]
     pub fn set_stages(&mut self, stages_json: JsValue) -> Result<(), JsError> {
         let text = super::text_arg(&stages_json, "the stage configuration").map_err(js_error)?;
-        let stages: StageConfig = from_json(&text, "stage configuration")?;
+        // Only what the object names changes; unknown and repeated keys are refused.
+        let stages = crate::config::json::stages_from_json(&self.trainer.config().stages, &text)
+            .map_err(js_error)?;
         self.trainer.set_stages(stages).map_err(js_error)
     }
 
