@@ -13,7 +13,7 @@
 //! cannot start JSON.
 
 use std::fs::{File, OpenOptions};
-use std::hash::{BuildHasher, Hash, Hasher};
+use std::hash::BuildHasher;
 use std::io::{ErrorKind, Read, Write};
 use std::path::{Path, PathBuf};
 
@@ -37,9 +37,7 @@ fn temporary_name(path: &Path) -> PathBuf {
         .map_or(0, |d| d.as_nanos());
     // RandomState's keys come from the system's randomness: the tag is not predictable from
     // the pid, the counter or the time.
-    let mut hasher = std::collections::hash_map::RandomState::new().build_hasher();
-    (pid, count, nanos).hash(&mut hasher);
-    let tag = hasher.finish();
+    let tag = std::collections::hash_map::RandomState::new().hash_one((pid, count, nanos));
     let name = path
         .file_name()
         .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
@@ -386,7 +384,8 @@ mod tests {
         let victim = dir.join("victim.txt");
         std::fs::write(&victim, "precious").unwrap();
         let path = dir.join("out.json");
-        // The names a temporary file of this process had before they were unguessable.
+        // Links at `.<name>.partial-<pid>`, the names a temporary file named by the pid alone
+        // would have.
         let pid = std::process::id();
         for name in ["out.json", "run.jsonl"] {
             let old = dir.join(format!(".{name}.partial-{pid}"));

@@ -89,7 +89,6 @@ pub fn cli() -> Command {
         .version(env!("CARGO_PKG_VERSION"))
         .about("ensemble-racer's command line: the CarRacing environment, training, evaluation, benchmarks and Table V")
         .subcommand_required(true)
-        .arg_required_else_help(true)
         .subcommand(
             Command::new("track")
                 .about("One track's summary as JSON")

@@ -5,14 +5,14 @@ use std::io::{BufRead, Write};
 
 use clap::ArgMatches;
 
-use crate::args::{required, text};
+use crate::args::{text, whole};
 use crate::error::{out, usage, CliError};
 use ensemble_racer::env::track::Track;
 use ensemble_racer::env::{Action, Env, EnvConfig};
 
 /// `racer track`: the summary of the track with `--seed`, as one JSON object.
 pub fn track(m: &ArgMatches) -> Result<(), CliError> {
-    let seed: u64 = required(m, "seed")?;
+    let seed = track_seed(m)?;
     let track = Track::generate(seed);
     let (start, angle) = track.start();
     let out = serde_json::json!({
@@ -26,9 +26,14 @@ pub fn track(m: &ArgMatches) -> Result<(), CliError> {
     Ok(())
 }
 
+/// The `--seed` of a track: any whole number a track seed can be, read exactly.
+fn track_seed(m: &ArgMatches) -> Result<u64, CliError> {
+    whole(m, "seed", 0, u64::MAX)?.ok_or_else(|| usage("--seed is required"))
+}
+
 /// `racer rollout`: one JSON object per action line, written as the step happens.
 pub fn rollout(m: &ArgMatches) -> Result<(), CliError> {
-    let seed: u64 = required(m, "seed")?;
+    let seed = track_seed(m)?;
     let reader: Box<dyn BufRead> = match text(m, "actions") {
         Some(path) => Box::new(std::io::BufReader::new(
             std::fs::File::open(&path).map_err(|e| usage(format!("--actions {path}: {e}")))?,

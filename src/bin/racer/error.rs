@@ -1,6 +1,7 @@
 //! How a command fails and what it says: [`CliError`] (exit 2 for bad input, 1 for a failed
 //! run), the [`out!`] macro for standard output, and clap's errors cut to [`one_line`]. A reader
-//! of our output that goes away (`racer rollout … | head -1`) ends the command quietly.
+//! of our output that goes away (`racer rollout … | head -1`) ends the command quietly; a
+//! standard output that was closed when `racer` started (`racer track >&-`) is an error.
 
 use ensemble_racer::config::TrainError;
 use ensemble_racer::env::EnvError;
@@ -62,9 +63,46 @@ pub fn end_quietly_if_broken_pipe(e: &std::io::Error) {
     }
 }
 
+/// Whether file descriptor 1 was closed when the process started, as recorded by
+/// [`RECORD_STDOUT`] before Rust's runtime starts. The runtime then opens `/dev/null` in its
+/// place (and its standard output ignores `EBADF` in any case), so writes would succeed and the
+/// output vanish; this is the one place the closed descriptor can still be seen.
+static STDOUT_CLOSED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Records whether descriptor 1 is open, by duplicating it (which fails with `EBADF` only when
+/// it is closed). Run from `.init_array`, before `main` and before the runtime's own set-up.
+#[cfg(target_os = "linux")]
+extern "C" fn record_stdout() {
+    // SAFETY: descriptor 1 is only borrowed for the duplication, which does not close it or
+    // change it; whether it is open is what is being found out.
+    let fd = unsafe { std::os::fd::BorrowedFd::borrow_raw(1) };
+    if let Err(e) = fd.try_clone_to_owned() {
+        if e.raw_os_error() == Some(9) {
+            STDOUT_CLOSED.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    }
+}
+
+/// [`record_stdout`], run by the loader with the program's other initialisers.
+#[cfg(target_os = "linux")]
+#[used]
+#[link_section = ".init_array"]
+static RECORD_STDOUT: extern "C" fn() = record_stdout;
+
+/// Fails when standard output was closed at start: what is printed would be lost.
+pub fn stdout_open() -> Result<(), CliError> {
+    if STDOUT_CLOSED.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(CliError::Failed(
+            "standard output is closed: Bad file descriptor (os error 9)".into(),
+        ));
+    }
+    Ok(())
+}
+
 /// One line on standard output, from a function that returns `Result<_, CliError>`.
 macro_rules! out {
     ($($arg:tt)*) => {
+        $crate::error::stdout_open()?;
         if let Err(e) = {
             use std::io::Write as _;
             writeln!(std::io::stdout(), $($arg)*)

@@ -3,15 +3,13 @@
 
 use clap::ArgMatches;
 
-use crate::args::{count, read_bounded, required, value};
+use crate::args::{count, read_agent, required};
 use crate::error::{out, CliError};
-use ensemble_racer::agent::{evaluate, AgentFile, Driver, EvalConfig, TEST_TRACKS};
+use ensemble_racer::agent::{evaluate, Driver, EvalConfig, TEST_TRACKS};
 
 /// `racer eval`.
 pub fn run(m: &ArgMatches) -> Result<(), CliError> {
     let path: String = required(m, "agent")?;
-    let text = read_bounded(&path, "--agent")?;
-    let (file, policy) = AgentFile::from_json(&text)?;
     let cfg = EvalConfig {
         episodes: count(
             m,
@@ -20,10 +18,11 @@ pub fn run(m: &ArgMatches) -> Result<(), CliError> {
             1,
             u32::MAX as u64,
         )? as u32,
-        seed_start: value(m, "seed")?.unwrap_or(TEST_TRACKS.seed_start),
+        seed_start: count(m, "seed", TEST_TRACKS.seed_start, 0, (1 << 63) - 1)?,
         grass_terminates: !m.get_flag("no-grass-termination"),
         ..EvalConfig::default()
     };
+    let (file, policy) = read_agent(&path, "--agent")?;
     let mut driver = Driver::from_file(&file, policy);
     let report = evaluate(&mut driver, &cfg)?;
     if m.get_flag("per-episode") {

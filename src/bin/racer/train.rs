@@ -7,15 +7,15 @@ use std::path::Path;
 
 use clap::ArgMatches;
 
-use crate::args::{count, read_bounded, required, text, value};
+use crate::args::{count, distinct, output, read_agent, text};
 use crate::clock::now_s;
 use crate::error::{usage, CliError};
 use crate::train_options;
-use ensemble_racer::agent::AgentFile;
 use ensemble_racer::config::stages::cap_warning;
 use ensemble_racer::config::TrainConfig;
 use ensemble_racer::env::track::Track;
-use ensemble_racer::files::{check_writable, write_atomic, PartialFile};
+use ensemble_racer::files::{write_atomic, PartialFile};
+use ensemble_racer::text::excerpt;
 use ensemble_racer::train::checkpoint::{
     train_to_end, BestKeeper, ValidationPoint, DEFAULT_VALIDATION_SEED,
 };
@@ -25,49 +25,37 @@ use ensemble_racer::train::{EpisodeLog, Trainer};
 
 /// `racer train`.
 pub fn run(m: &ArgMatches) -> Result<(), CliError> {
-    let out_path: String = required(m, "out")?;
-    let cfg = train_options::config(m)?;
     // Found now, not after the training: an --out or --log that cannot be written.
-    check_writable(Path::new(&out_path)).map_err(|e| usage(format!("--out {out_path}: {e}")))?;
-    let mut log_file = match text(m, "log") {
-        Some(path) => Some(
-            PartialFile::create(Path::new(&path))
-                .map_err(|e| usage(format!("--log {path}: {e}")))?,
-        ),
-        None => None,
-    };
+    let out_path = output(m, "out")?.ok_or_else(|| usage("--out is required"))?;
+    let log_path = output(m, "log")?;
+    if let Some(log) = &log_path {
+        distinct("out", &out_path, "log", log)?;
+    }
+    let cfg = train_options::config(m)?;
     warn_about_caps(&cfg);
     let total = cfg.episodes;
+    let mut keeper = keeper(m, total)?;
     let mut trainer = match text(m, "init") {
         Some(path) => {
-            let text = read_bounded(&path, "--init")?;
-            let (file, policy) = AgentFile::from_json(&text)?;
-            Trainer::from_agent(cfg, &file, policy)?
+            let (file, policy) = read_agent(&path, "--init")?;
+            // The agent and the run it is asked to go on with must agree: input, not a failure.
+            Trainer::from_agent(cfg, &file, policy)
+                .map_err(|e| usage(format!("--init {}: {e}", excerpt(&path))))?
         }
         None => Trainer::new(cfg)?,
-    };
-    let mut keeper = match m.get_one::<String>("keep-best") {
-        Some(_) => {
-            let every = count(m, "keep-best", 0, 1, total as u64)?;
-            let episodes = count(m, "validate-episodes", 20, 1, 10_000)?;
-            let seed = value(m, "validate-seed")?.unwrap_or(DEFAULT_VALIDATION_SEED);
-            Some(BestKeeper::new(every as u32, episodes as u32, seed)?)
-        }
-        None => {
-            if m.get_one::<String>("validate-episodes").is_some()
-                || m.get_one::<String>("validate-seed").is_some()
-            {
-                return Err(usage(
-                    "--validate-episodes and --validate-seed need --keep-best E",
-                ));
-            }
-            None
-        }
     };
     if let (Some(k), Some(_)) = (keeper.as_mut(), text(m, "init")) {
         let p = k.validate(&trainer)?;
         eprintln!("validation of the --init agent: {}", scores(p));
     }
+    // Created last, so that no input error leaves a temporary log behind.
+    let mut log_file = match &log_path {
+        Some(path) => Some(
+            PartialFile::create(Path::new(path))
+                .map_err(|e| usage(format!("--log '{}': {e}", excerpt(path))))?,
+        ),
+        None => None,
+    };
     let start = now_s();
     let trained = train_to_end(&mut trainer, keeper.as_mut(), |trainer, log, validation| {
         progress(log, trainer.history(), total, now_s() - start);
@@ -120,6 +108,30 @@ pub fn run(m: &ArgMatches) -> Result<(), CliError> {
         now_s() - start
     );
     Ok(())
+}
+
+/// The `--keep-best` validation the options ask for, `None` without it.
+fn keeper(m: &ArgMatches, total: u32) -> Result<Option<BestKeeper>, CliError> {
+    if m.get_one::<String>("keep-best").is_none() {
+        if m.get_one::<String>("validate-episodes").is_some()
+            || m.get_one::<String>("validate-seed").is_some()
+        {
+            return Err(usage(
+                "--validate-episodes and --validate-seed need --keep-best E",
+            ));
+        }
+        return Ok(None);
+    }
+    let every = count(m, "keep-best", 0, 1, total as u64)?;
+    let episodes = count(m, "validate-episodes", 20, 1, 10_000)?;
+    let seed = count(
+        m,
+        "validate-seed",
+        DEFAULT_VALIDATION_SEED,
+        0,
+        (1 << 63) - 1,
+    )?;
+    Ok(Some(BestKeeper::new(every as u32, episodes as u32, seed)?))
 }
 
 /// A note on stderr for each speed cap too slow to finish a lap of the first training track.

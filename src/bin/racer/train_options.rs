@@ -5,20 +5,21 @@
 use clap::ArgMatches;
 use serde_json::Value;
 
-use crate::args::{read_bounded, required, text, value};
+use crate::args::{read_json, required, text, value, whole};
 use crate::error::{usage, CliError};
 use ensemble_racer::config::features::FeatureSet;
 use ensemble_racer::config::json::{config_from_value, fill_dependent_defaults, json_object};
 use ensemble_racer::config::preset::{Backbone, EnsembleWeights};
-use ensemble_racer::config::schema::{self, FIELDS};
+use ensemble_racer::config::schema::{self, FieldSpec, FIELDS};
 use ensemble_racer::config::{Method, TrainConfig};
+use ensemble_racer::text::excerpt;
 
 /// The configuration `racer train`'s options ask for.
 pub fn config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
     let method: Method = required(m, "method")?;
     let file = text(m, "config");
     let mut partial = match &file {
-        Some(path) => json_object(&read_bounded(path, "--config")?)
+        Some(path) => json_object(&read_json(path, "--config")?)
             .map_err(|e| usage(format!("--config {path}: {e}")))?,
         None => Value::Object(Default::default()),
     };
@@ -31,9 +32,14 @@ pub fn config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
             }
         }
     }
-    // Every schema field given as an option, checked against its range by its option's name.
+    // Every schema field given as an option, checked against its range by its option's name;
+    // whole-number fields are read as integers and set as such, exactly.
     for f in FIELDS {
-        if let Some(x) = value::<f64>(m, f.flag)? {
+        if f.int {
+            if let Some(v) = int_field(m, f)? {
+                schema::set_at(&mut partial, f.path, v);
+            }
+        } else if let Some(x) = value::<f64>(m, f.flag)? {
             if !x.is_finite() {
                 return Err(usage(format!(
                     "--{} must be a finite number, got {x}",
@@ -48,7 +54,7 @@ pub fn config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
             schema::set(&mut partial, f, x);
         }
     }
-    if let Some(t) = value::<u64>(m, "track-seed")? {
+    if let Some(t) = whole(m, "track-seed", 0, u64::MAX)? {
         partial["track_seed"] = t.into();
     }
     if let Some(b) = value::<Backbone>(m, "backbone")? {
@@ -73,4 +79,35 @@ pub fn config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
         Some(path) => usage(format!("--config {path}: {e}")),
         None => CliError::from(e),
     })
+}
+
+/// The value of the whole-number field `f`'s option, read as an integer and checked against the
+/// field's range exactly: `--seed 9007199254740993` is refused, not rounded to a float that
+/// passes. An optional field's 0 is `null` (off).
+fn int_field(m: &ArgMatches, f: &FieldSpec) -> Result<Option<Value>, CliError> {
+    let Some(s) = m.get_one::<String>(f.flag) else {
+        return Ok(None);
+    };
+    // Every whole-number field's bounds are whole numbers below 2^53: exact as f64.
+    let (lo, hi) = (f.min as i128, f.max as i128);
+    match s.parse::<i128>() {
+        Ok(0) if f.optional => return Ok(Some(Value::Null)),
+        Ok(n) if (lo..=hi).contains(&n) => {
+            if let Ok(n) = i64::try_from(n) {
+                return Ok(Some(Value::from(n)));
+            }
+        }
+        _ => {}
+    }
+    let lo = if f.optional && lo == 0 {
+        "0 (exclusive)".to_string()
+    } else {
+        lo.to_string()
+    };
+    let off = if f.optional { " (or 0 for off)" } else { "" };
+    Err(usage(format!(
+        "--{} must be a whole number from {lo} to {hi}{off}, got {}",
+        f.flag,
+        excerpt(s)
+    )))
 }
