@@ -106,11 +106,11 @@ test("sizes past the budget in a configuration or an agent file are refused by n
     attempt(() => new wasm.WasmTrainer(JSON.stringify({ method: "sensor", policy: { net: { buffer_capacity: 100000000 } } })), "buffer"),
   ];
   assert.match(messages[0], /batch/);
-  assert.match(messages[1], /wider than 2048/);
+  assert.match(messages[1], /actor_hidden\[0\] must be a whole number from 1 to 2048/);
   assert.match(messages[2], /GiB one run may use/);
   const a = structuredClone(agent);
   a.config.policy.net.actor_hidden = [100000, 100000];
-  assert.match(attempt(() => wasm.agentInfo(JSON.stringify(a)), "agent"), /wider than 2048/);
+  assert.match(attempt(() => wasm.agentInfo(JSON.stringify(a)), "agent"), /actor_hidden\[0\] must be a whole number from 1 to 2048/);
   // Counts from JavaScript do not wrap: -1 episodes is refused, not 4,294,967,295.
   assert.match(attempt(() => wasm.WasmEvaluator.forAgent(agentText, -1, 0), "episodes"), /whole number from 1/);
 });
