@@ -5,7 +5,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{hstack, BinChart, Canvas, LineChart, Series, PALETTE};
+use super::{hstack, stats, BinChart, Canvas, LineChart, Series, PALETTE};
+use crate::agent::eval::EvalEpisode;
 use crate::agent::insight::{Binned, Insight};
 use crate::agent::{EvalConfig, EvalReport};
 use crate::experiment::{Run, Variant};
@@ -13,36 +14,31 @@ use crate::train::EpisodeLog;
 
 /// Mean and sample standard deviation (n − 1; 0 for a single value).
 fn mean_std(xs: &[f64]) -> (f64, f64) {
-    let n = xs.len().max(1) as f64;
-    let m = xs.iter().sum::<f64>() / n;
-    let v = xs.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0).max(1.0);
-    (m, v.sqrt())
+    (stats::mean(xs), stats::sample_sd(xs))
 }
 
-/// A 95 % percentile bootstrap interval of the mean of `xs`: 10,000 resamples of the seeds with
-/// replacement, from a fixed generator (the same runs always print the same interval).
-pub fn bootstrap_mean_interval(xs: &[f64]) -> (f64, f64) {
-    if xs.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let mut rng = crate::rng::Rng::new(0x626f_6f74);
-    let mut means: Vec<f64> = (0..10_000)
-        .map(|_| {
-            let sum: f64 = (0..xs.len())
-                .map(|_| xs[(rng.next_u64() % xs.len() as u64) as usize])
-                .sum();
-            sum / xs.len() as f64
-        })
-        .collect();
-    means.sort_by(f64::total_cmp);
-    (means[249], means[9_749])
-}
-
-/// "mean ± std [lo, hi]": sample std over seeds and the bootstrap interval of the mean.
+/// "mean ± std [lo, hi]": sample std over seeds and the Student-t 95 % interval of the mean
+/// ("—" for the interval of a single seed).
 fn cell(xs: &[f64], digits: usize) -> String {
     let (m, s) = mean_std(xs);
-    let (lo, hi) = bootstrap_mean_interval(xs);
+    let (lo, hi) = stats::t_interval(xs);
+    if lo.is_nan() {
+        return format!("{m:.digits$} (one seed)");
+    }
     format!("{m:.digits$} ± {s:.digits$} [{lo:.digits$}, {hi:.digits$}]")
+}
+
+/// `f` of every evaluation episode of every run: `[seed][track]`, the runs cut to the fewest
+/// episodes any of them has, so every seed scores the same tracks.
+fn score_matrix(runs: &[Run], f: &dyn Fn(&EvalEpisode) -> f64) -> Vec<Vec<f64>> {
+    let tracks = runs
+        .iter()
+        .map(|r| r.eval.per_episode.len())
+        .min()
+        .unwrap_or(0);
+    runs.iter()
+        .map(|r| r.eval.per_episode[..tracks].iter().map(f).collect())
+        .collect()
 }
 
 /// A mean curve and its ±std band.
@@ -128,6 +124,7 @@ pub fn write_results(
     let mut md = String::new();
     write_intro(&mut md, command, eval);
     write_table(&mut md, results);
+    write_seeds(&mut md, results);
     write_ordering(&mut md, results);
     write_curves(&mut md, results, &img)?;
     write_insights(&mut md, results, &img)?;
@@ -150,13 +147,15 @@ fn write_intro(md: &mut String, command: &str, eval: &EvalConfig) {
         writeln!(
         md,
         "Each method is trained once per training seed (episodes per run in the table), then evaluated \
-         without exploration noise on the same {} unseen tracks (seeds {}..{}; training tracks \
-         never overlap them), with the paper's grass termination{}. \"Reward\" is the sum of the \
+         without exploration noise on the same {} evaluation tracks (seeds {}..{}; no training \
+         track is among them), with the paper's grass termination{}. \"Reward\" is the sum of the \
          paper's f1 over an episode (the paper's metric; note that the literal f1 pays \
          5·speed every tick, so it mostly measures distance driven), \"length\" the ticks until \
          crash or the 1000-tick limit, \"gym score\" the unshaped CarRacing return. Cells are \
-         mean ± sample std (n − 1) over training seeds, then the 95 % bootstrap interval of the \
-         mean in brackets.\n",
+         mean ± sample std (n − 1) over training seeds, then the Student-t 95 % interval of the \
+         mean over those seeds in brackets (with 3 or 5 seeds it is wide: t₀.₉₇₅ is 4.30 and \
+         2.78). The per-seed values, the interquartile mean and the probability of improvement \
+         follow the table.\n",
         eval.episodes,
         eval.seed_start,
         eval.seed_start + eval.episodes as u64,
@@ -245,16 +244,20 @@ fn write_ordering(md: &mut String, results: &[(Variant, Vec<Run>)]) {
         if let Some((_, l, _)) = v.paper {
             let lengths: Vec<f64> = runs.iter().map(|r| r.eval.avg_length).collect();
             let ours = mean_std(&lengths).0;
-            let (lo, hi) = bootstrap_mean_interval(&lengths);
+            let (lo, hi) = stats::t_interval(&lengths);
+            let n = runs.len();
             let verdict = if lo > l {
-                "beats the paper's row: the whole interval of the mean is above it".to_string()
-            } else if ours > l {
-                format!(
-                    "above the paper's row in the mean, but the interval [{lo:.1}, {hi:.1}] \
-                     contains it: not a clear win"
-                )
+                "beats the paper's row: the whole Student-t 95 % interval of the mean is above it"
+                    .to_string()
+            } else if hi < l {
+                "**misses** the paper's row: the whole interval is below it".to_string()
+            } else if lo.is_nan() {
+                "one seed: no interval, so no verdict".to_string()
             } else {
-                "**misses** the paper's row".to_string()
+                format!(
+                    "not distinguishable from the paper's row with {n} seeds: the interval \
+                     [{lo:.1}, {hi:.1}] contains it"
+                )
             };
             let _ = writeln!(
                 md,
@@ -264,6 +267,66 @@ fn write_ordering(md: &mut String, results: &[(Variant, Vec<Run>)]) {
             );
         }
     }
+}
+
+/// The key of the row the others are compared with (the paper's sensor-net baseline).
+const BASELINE: &str = "sensor";
+
+/// Per-seed values, the IQM with its stratified bootstrap interval, and the probability that
+/// each row improves on the baseline, all on the gym score of every evaluation track.
+fn write_seeds(md: &mut String, results: &[(Variant, Vec<Run>)]) {
+    let _ = writeln!(
+        md,
+        "## Per seed, interquartile mean and probability of improvement
+"
+    );
+    let _ = writeln!(
+        md,
+        "As Agarwal et al. recommend for few seeds (\"Deep RL at the Edge of the Statistical \
+         Precipice\", NeurIPS 2021): each seed's evaluation mean; the interquartile mean (IQM) of \
+         every seed × track gym score with its 95 % stratified bootstrap interval (tracks are the \
+         strata, seeds are resampled within each, {} resamples); and the probability that a run of \
+         the row scores above a run of the sensor baseline on a track (0.5 = no difference), with \
+         its 95 % stratified bootstrap interval. The paper reports one number per row, so against \
+         the paper only the Student-t interval above applies.\n",
+        stats::BOOTSTRAP_RESAMPLES
+    );
+    let _ = writeln!(
+        md,
+        "| Method | Gym score per seed | IQM gym score [95 %] | Length per seed | P(above the sensor baseline) [95 %] |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|");
+    let baseline = results
+        .iter()
+        .find(|(v, _)| v.key == BASELINE)
+        .map(|(_, runs)| score_matrix(runs, &|e| e.gym_score));
+    let list = |xs: Vec<f64>, digits: usize| {
+        xs.iter()
+            .map(|x| format!("{x:.digits$}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    for (v, runs) in results {
+        let scores = score_matrix(runs, &|e| e.gym_score);
+        let (iqm, (lo, hi)) = stats::iqm_interval(&scores);
+        let improvement = match &baseline {
+            Some(b)
+                if v.key != BASELINE && b.first().map(Vec::len) == scores.first().map(Vec::len) =>
+            {
+                let (p, (plo, phi)) = stats::improvement_interval(&scores, b);
+                format!("{p:.2} [{plo:.2}, {phi:.2}]")
+            }
+            _ => "—".into(),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {iqm:.1} [{lo:.1}, {hi:.1}] | {} | {improvement} |",
+            v.label,
+            list(runs.iter().map(|r| r.eval.avg_gym_score).collect(), 1),
+            list(runs.iter().map(|r| r.eval.avg_length).collect(), 1),
+        );
+    }
+    let _ = writeln!(md);
 }
 
 /// The learning curves (Fig. 8–10), drawn into `img`.

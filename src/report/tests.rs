@@ -252,12 +252,3 @@ fn chart_png_decodes_to_the_same_size() {
         .expect("decode");
     assert_eq!((reader.info().width, reader.info().height), (640, 360));
 }
-
-#[test]
-fn the_bootstrap_interval_brackets_the_mean_and_shrinks_to_a_point_for_equal_runs() {
-    use super::table5::bootstrap_mean_interval;
-    let (lo, hi) = bootstrap_mean_interval(&[100.0, 300.0, 500.0]);
-    assert!(lo < 300.0 && 300.0 < hi, "[{lo}, {hi}]");
-    assert!(lo >= 100.0 && hi <= 500.0);
-    assert_eq!(bootstrap_mean_interval(&[7.0, 7.0]), (7.0, 7.0));
-}
