@@ -183,7 +183,7 @@ fn bad_training_input_is_refused() {
             &["--method", "bootstrap", "--speed-cap", "150"],
             "--speed-cap must be from 0 (exclusive) to 100 m/s (or 0 for off), got 150",
         ),
-        (&["--method", "sensor", "--keep-best", "0"], "--keep-best"),
+        (&["--method", "sensor", "--keep-best", "-1"], "--keep-best"),
         (
             &["--method", "sensor", "--validate-seed", "5"],
             "need --keep-best",
@@ -861,4 +861,57 @@ fn bench_kernels_reports_every_kernel_by_either_clock() {
         "",
         "possible values: wall, cpu",
     );
+}
+
+/// A preset owns its recipe: what `racer train` is not told comes from it, and it says so.
+#[test]
+fn what_train_is_not_told_comes_from_the_methods_recipe() {
+    let dir = scratch("recipe");
+    let out_path = dir.join("laps.json");
+    let out = racer(
+        &[
+            "train",
+            "--method",
+            "laps",
+            "--episodes",
+            "2",
+            "--out",
+            out_path.to_str().unwrap(),
+        ],
+        "",
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("--seed not given: 0, the laps preset's"),
+        "{err}"
+    );
+    assert!(
+        err.contains("--keep-best not given: every 25 episodes, the method's recipe"),
+        "{err}"
+    );
+    assert!(err.contains("validation after 2 episodes"), "{err}");
+    let agent: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
+    assert_eq!(agent["config"]["seed"], 0);
+    // --keep-best 0 turns the recipe's validation off; a paper method has none.
+    let out = racer(
+        &[
+            "train",
+            "--method",
+            "laps",
+            "--episodes",
+            "1",
+            "--seed",
+            "3",
+            "--keep-best",
+            "0",
+            "--out",
+            out_path.to_str().unwrap(),
+        ],
+        "",
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && !err.contains("validation"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

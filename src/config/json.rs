@@ -45,6 +45,20 @@ fn distance(a: &str, b: &str) -> usize {
     row[b.len()]
 }
 
+/// The key of `known` nearest to the unknown `key`: the fewest edits, a key that contains the
+/// one typed or is contained in it counting its edits half (`batch` → `batch_size`, while
+/// `stage_rewrd` → `stage_reward`, not `stage`).
+fn nearest<'a>(key: &str, known: impl Iterator<Item = &'a str>) -> Option<&'a str> {
+    known.min_by_key(|k| {
+        let d = distance(key, k);
+        if k.contains(key) || key.contains(k) {
+            d
+        } else {
+            2 * d
+        }
+    })
+}
+
 /// Every key of `given` must be a key of `known` (recursively where both hold objects).
 fn check_keys(
     given: &serde_json::Map<String, Value>,
@@ -59,22 +73,15 @@ fn check_keys(
         };
         match known.get(key) {
             None => {
-                // A key that contains the one typed (or is contained in it) first, then the
-                // fewest edits.
-                let nearest = known.keys().min_by_key(|k| {
-                    (
-                        !(k.contains(key.as_str()) || key.contains(k.as_str())),
-                        distance(key, k),
-                    )
-                });
-                let hint = nearest.map_or(String::new(), |k| {
-                    let full = if path.is_empty() {
-                        k.clone()
-                    } else {
-                        format!("{path}.{k}")
-                    };
-                    format!(" (did you mean '{full}'?)")
-                });
+                let hint =
+                    nearest(key, known.keys().map(String::as_str)).map_or(String::new(), |k| {
+                        let full = if path.is_empty() {
+                            k.to_string()
+                        } else {
+                            format!("{path}.{k}")
+                        };
+                        format!(" (did you mean '{full}'?)")
+                    });
                 return Err(TrainError::Config(format!("unknown key '{here}'{hint}")));
             }
             Some(Value::Object(inner)) => match value {
@@ -213,11 +220,8 @@ fn did_you_mean(message: &str, path: &str) -> Option<String> {
             format!("{parent}.{k}")
         }
     };
-    let nearest = known
-        .iter()
-        .min_by_key(|k| (!(k.contains(key) || key.contains(**k)), distance(key, k)));
     let here = crate::text::excerpt(&full(key));
-    Some(match nearest {
+    Some(match nearest(key, known.into_iter()) {
         Some(k) => format!("unknown key '{here}' (did you mean '{}'?)", full(k)),
         None => format!("unknown key '{here}'"),
     })

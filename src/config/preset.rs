@@ -42,6 +42,20 @@ every_variant!(
 );
 
 impl Method {
+    /// How often the method's documented recipe validates to keep the best agent (`racer train
+    /// --keep-best E`, Table V's row): the laps recipe every 25 episodes, the paper's methods
+    /// never (they keep the last agent).
+    pub fn recipe_keep_best(self) -> Option<u32> {
+        match self {
+            Method::Laps => Some(25),
+            Method::Cnn
+            | Method::Sensor
+            | Method::Bootstrap
+            | Method::Multistage
+            | Method::Ensemble => None,
+        }
+    }
+
     /// The name used on the command line and in files.
     pub fn name(self) -> &'static str {
         match self {

@@ -123,8 +123,8 @@ pub fn variants(episodes: u32) -> Vec<Variant> {
         ),
         Variant {
             track_seed_base: 1,
-            keep_best: Some(KeepBest {
-                every: 25,
+            keep_best: Method::Laps.recipe_keep_best().map(|every| KeepBest {
+                every,
                 episodes: 20,
                 seed_start: DEFAULT_VALIDATION_SEED,
             }),

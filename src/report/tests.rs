@@ -122,11 +122,36 @@ fn state_action_panels() -> Vec<BinChart> {
     vec![speed, angle, margin]
 }
 
+/// Mean row of the pixels of `color` in columns `x0..x1` (smaller = higher on the picture);
+/// `None` when there are none.
+fn mean_row(canvas: &Canvas, color: Rgb, x0: u32, x1: u32) -> Option<f64> {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for x in x0..x1 {
+        for y in 0..canvas.height() {
+            if is(canvas, x, y, color) {
+                sum += f64::from(y);
+                n += 1;
+            }
+        }
+    }
+    (n > 0).then(|| sum / n as f64)
+}
+
 #[test]
 fn learning_curve_sample_renders() {
     let canvas = learning_curves().render(900, 500);
     assert_eq!((canvas.width(), canvas.height()), (900, 500));
-    assert!(count(&canvas, PALETTE[2]) > 500);
+    // Every series is drawn, and each rises (its curves are logistic): its pixels in the right
+    // third sit higher than those in the left third.
+    for color in &PALETTE[..3] {
+        assert!(count(&canvas, *color) > 300, "{color:?}");
+        let left = mean_row(&canvas, *color, 80, 300).expect("drawn on the left");
+        let right = mean_row(&canvas, *color, 600, 880).expect("drawn on the right");
+        assert!(
+            right + 40.0 < left,
+            "{color:?}: left row {left}, right row {right}"
+        );
+    }
     save_sample("report_learning_curves.png", &canvas);
 }
 
@@ -138,6 +163,18 @@ fn bin_chart_sample_renders() {
         .collect();
     let canvas = hstack(&panels);
     assert_eq!((canvas.width(), canvas.height()), (1260, 380));
+    // The speed panel's gas is high below 60 km/h and low above; the angle panel's steer falls
+    // from +0.9 to −0.9 across it; the margin panel's steer rises.
+    let (speed, angle, margin) = (0, 420, 840);
+    let gas_left = mean_row(&canvas, PALETTE[2], speed + 60, speed + 200).expect("gas drawn");
+    let gas_right = mean_row(&canvas, PALETTE[2], speed + 320, speed + 410).expect("gas drawn");
+    assert!(
+        gas_left + 60.0 < gas_right,
+        "gas {gas_left} then {gas_right}"
+    );
+    let steer = |x0: u32, x1: u32| mean_row(&canvas, PALETTE[0], x0, x1).expect("steer drawn");
+    assert!(steer(angle + 60, angle + 160) + 60.0 < steer(angle + 300, angle + 410));
+    assert!(steer(margin + 300, margin + 410) + 20.0 < steer(margin + 60, margin + 160));
     save_sample("report_state_action.png", &canvas);
 }
 

@@ -3,6 +3,7 @@
 // keyboard drives the car in "Drive yourself"; the pinned reference training run gives native's
 // fingerprint, and the benchmarks `make bench-browser` runs work in a page.
 import assert from "node:assert/strict";
+import { readFileSync } from "node:fs";
 import { test } from "node:test";
 import { countColours, inFacadePage, screenshot, useServerAndBrowser } from "./harness.mjs";
 
@@ -97,12 +98,14 @@ test("arrow keys drive the car: gas moves it forward, left turns it", async () =
 
 test("Chromium trains bit for bit what native code trains (every pinned reference run)", async () => {
   const runs = JSON.parse(await inFacadePage(ctx.browser, ctx.server, (wasm) => wasm.referenceRuns()));
-  assert.deepEqual(runs.map((r) => r.name),
-    ["bootstrap", "sensor", "multistage", "ensemble", "ensemble-td3", "ensemble-learned", "lookahead", "cnn", "laps"]);
-  for (const run of runs) {
-    assert.match(run.expected, /^[0-9a-f]{16}$/);
-    assert.equal(run.fingerprint, run.expected, run.name);
-  }
+  // The pinned values as the Rust source declares them (`REFERENCE_RUNS`), read from the file:
+  // the module under test must carry exactly those, and Chromium must train to each of them.
+  const source = readFileSync(new URL("../../src/train/fingerprint.rs", import.meta.url), "utf8");
+  const pinned = [...source.matchAll(/\("([a-z0-9-]+)", 0x([0-9a-f_]{19})\)/g)]
+    .map(([, name, hex]) => ({ name, expected: hex.replaceAll("_", "") }));
+  assert.ok(pinned.length >= 9, `${pinned.length} pinned runs in the source`);
+  assert.deepEqual(runs.map(({ name, expected }) => ({ name, expected })), pinned);
+  for (const run of runs) assert.equal(run.fingerprint, run.expected, run.name);
   assert.deepEqual(ctx.browser.errors, []);
 });
 

@@ -232,9 +232,20 @@ test("at maximum speed, between drawn episodes, the latest finished episode is r
     return n > 30;
   }, null, { timeout: 15_000, polling: 100 });
   assert.match(await page.textContent("[data-out=telemetry]"), /^replay of episode \d+: \d+ ticks, gym -?\d+, \d+ % of the tiles, ended: /);
-  // The replay moves: the car is elsewhere a moment later, or a newer replay has begun.
-  const pose = () => page.$eval(".er-badge", (b) => b.dataset.replay);
-  assert.ok(await pose());
+  // The replay moves: a moment later the track view shows another picture (the car elsewhere,
+  // or a newer replay begun); a replay stuck on one frame fails here.
+  await page.evaluate(() => {
+    window.trackPicture = () => {
+      const c = document.querySelector(".er-track");
+      const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+      let h = 2166136261;
+      for (let i = 0; i < d.length; i += 7) h = Math.imul(h ^ d[i], 16777619) >>> 0;
+      return h;
+    };
+  });
+  const before = await page.evaluate(() => window.trackPicture());
+  await page.waitForFunction((h0) => window.trackPicture() !== h0, before, { timeout: 5_000, polling: 100 });
+  assert.ok(await page.$eval(".er-badge", (b) => b.dataset.replay), "still replaying");
   await screenshot(page, "replay");
   await page.click("[data-action=play]");
   await page.waitForSelector(".er-badge:not([data-replay])", { timeout: 5_000 });

@@ -65,7 +65,7 @@ fn train_command() -> Command {
             format!("How the ensemble combines its actors: {}", names(&EnsembleWeights::ALL, EnsembleWeights::name)),
         ))
         .arg(opt("track-seed", "T", "Seed of the first training track [default: --seed + 1]"))
-        .arg(opt("keep-best", "E", "Drive the validation tracks every E episodes (no grass termination) and write the best agent to --out"))
+        .arg(opt("keep-best", "E", "Drive the validation tracks every E episodes (no grass termination) and write the best agent to --out [default: the method's recipe: 25 for laps, off for the paper's methods; 0 = off]"))
         .arg(opt("validate-episodes", "N", "Validation tracks [default: 20]"))
         .arg(opt("validate-seed", "S", format!("Seed of the first validation track [default: {DEFAULT_VALIDATION_SEED}]")));
     for f in FIELDS {
@@ -74,11 +74,12 @@ fn train_command() -> Command {
             ("", false) => "X",
             (unit, _) => unit,
         };
-        let mut arg = opt(f.flag, value, f.help());
-        if f.flag == "episodes" || f.flag == "seed" {
-            arg = arg.required(true);
-        }
-        cmd = cmd.arg(arg);
+        let help = match f.flag {
+            "episodes" => format!("{} Default: the method's preset (its recipe)", f.help()),
+            "seed" => format!("{} Default: the method's preset (0)", f.help()),
+            _ => f.help(),
+        };
+        cmd = cmd.arg(opt(f.flag, value, help));
     }
     cmd
 }

@@ -32,9 +32,18 @@ pub fn run(m: &ArgMatches) -> Result<(), CliError> {
         distinct("out", &out_path, "log", log)?;
     }
     let cfg = train_options::config(m)?;
+    // What the options leave out comes from the method's recipe: say which values those are.
+    for (flag, value) in [("seed", cfg.seed), ("episodes", u64::from(cfg.episodes))] {
+        if m.get_one::<String>(flag).is_none() {
+            eprintln!(
+                "--{flag} not given: {value}, the {} preset's",
+                cfg.method.name()
+            );
+        }
+    }
     warn_about_caps(&cfg);
     let total = cfg.episodes;
-    let mut keeper = keeper(m, total)?;
+    let mut keeper = keeper(m, total, cfg.method.recipe_keep_best())?;
     let mut trainer = match text(m, "init") {
         Some(path) => {
             let (file, policy) = read_agent(&path, "--init")?;
@@ -110,9 +119,18 @@ pub fn run(m: &ArgMatches) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The `--keep-best` validation the options ask for, `None` without it.
-fn keeper(m: &ArgMatches, total: u32) -> Result<Option<BestKeeper>, CliError> {
-    if m.get_one::<String>("keep-best").is_none() {
+/// The `--keep-best` validation the options ask for, else the method's recipe's (`recipe`),
+/// `None` for neither or `--keep-best 0`.
+fn keeper(m: &ArgMatches, total: u32, recipe: Option<u32>) -> Result<Option<BestKeeper>, CliError> {
+    let every = match (m.get_one::<String>("keep-best"), recipe) {
+        (Some(_), _) => count(m, "keep-best", 0, 0, total as u64)?,
+        (None, Some(every)) => {
+            eprintln!("--keep-best not given: every {every} episodes, the method's recipe");
+            u64::from(every.min(total))
+        }
+        (None, None) => 0,
+    };
+    if every == 0 {
         if m.get_one::<String>("validate-episodes").is_some()
             || m.get_one::<String>("validate-seed").is_some()
         {
@@ -122,7 +140,6 @@ fn keeper(m: &ArgMatches, total: u32) -> Result<Option<BestKeeper>, CliError> {
         }
         return Ok(None);
     }
-    let every = count(m, "keep-best", 0, 1, total as u64)?;
     let episodes = count(m, "validate-episodes", 20, 1, 10_000)?;
     let seed = count(
         m,
