@@ -3,7 +3,7 @@
 #   make serve [PORT=8080]   install what is missing, build the wasm (release), serve www/
 #   make test                the same setup plus Chromium, then cargo test, wasm tests on node, e2e
 #   make package             the npm package in pkg/, fields shaped by pkg-config/
-#   make bench | bench-wasm | bench-browser | bench-laps | bench-python | bench-table | fmt | lint
+#   make bench | bench-wasm | bench-browser | bench-laps | bench-python | bench-table | test-set | fmt | lint
 #   make sb3-compare         optional, not in `make test`: Stable-Baselines3's TD3 against ours
 #
 # Every install step checks what is already there (exact versions where a version matters) and
@@ -34,7 +34,7 @@ NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
         setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e \
-        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache
+        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache test-set
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -145,6 +145,19 @@ bench-table: setup setup-npm setup-chromium wasm
 	wasm-pack build --target nodejs --release --out-dir target/pkg-node --no-pack
 	echo '{"type": "commonjs"}' > target/pkg-node/package.json
 	node tests/bench/table.mjs target/release/racer target/pkg-node 3 3
+
+# The published numbers on the test set (agent::TEST_SET, 100 tracks no development touched):
+# every cached Table V agent evaluated again (docs/table5-test-set.md), and the laps recipe's
+# five agents evaluated as gym does (docs/bench/test-set/). No training; about a minute.
+test-set:
+	cargo build --release --bin racer
+	target/release/racer table5 --seeds 5 --extension-seeds 5 --report-only --test-set --out docs \
+	  --methods cnn,sensor,bootstrap,multistage,ensemble,ensemble-td3,ensemble-learned,ensemble-td3-lookahead,laps
+	mkdir -p docs/bench/test-set
+	for s in 0 1 2 3 4; do \
+	  target/release/racer eval --agent docs/runs/laps-seed$$s.agent.json \
+	    --test-set --no-grass-termination --json > docs/bench/test-set/laps-seed$$s.json; \
+	done
 
 # The learner's numbers inside wasm in headless Chromium: the playground's own build (www/pkg)
 # on a page's main thread.

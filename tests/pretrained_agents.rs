@@ -1,7 +1,7 @@
 //! Every pretrained agent the playground lists (www/agents/index.json) scores what its entry
 //! says, evaluated as the entry says, and was never picked on the tracks it is evaluated on.
 
-use ensemble_racer::agent::{evaluate, AgentFile, Driver, EvalConfig, TEST_TRACKS};
+use ensemble_racer::agent::{evaluate, AgentFile, Driver, EvalConfig, DEVELOPMENT_TRACKS};
 use serde_json::Value;
 
 fn index() -> Value {
@@ -51,7 +51,10 @@ fn every_entry_says_where_its_numbers_come_from_and_reproduces_them() {
             let (lo, hi) = seeds(eval);
             assert_eq!(
                 (lo, hi - lo),
-                (TEST_TRACKS.seed_start, TEST_TRACKS.episodes.into()),
+                (
+                    DEVELOPMENT_TRACKS.seed_start,
+                    DEVELOPMENT_TRACKS.episodes.into()
+                ),
                 "{file}: evaluated on the test tracks"
             );
             if let Some(picked) = entry.get("picked_on") {

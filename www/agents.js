@@ -24,7 +24,7 @@ function evaluationUnder(entry, grassEnds) {
 }
 
 /**
- * A pretrained agent's menu label and its title: its numbers on the test tracks under the grass
+ * A pretrained agent's menu label and its title: its numbers on the development tracks under the grass
  * rule in force, from the manifest, which carries one evaluation per rule with its command.
  */
 function pretrainedLabel(name, entry, grassEnds) {

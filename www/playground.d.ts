@@ -37,7 +37,7 @@ export interface Catalogue {
   stageRewards: (CatalogueEntry<StageReward> & { weights: string; keys: string[] })[];
   /** The schema keys (`configSchema()`) whose settings take effect on a running trainer's next tick. */
   liveFields: string[];
-  /** The test tracks every headline number is measured on. */
+  /** The tracks the page evaluates on: the development tracks 0–99. */
   testTracks: { seed_start: number; episodes: number; label: string };
   constants: {
     /** Env ticks per simulated second (gym's FPS). */

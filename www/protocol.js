@@ -41,7 +41,7 @@ export const COMMAND = Object.freeze({
 
 /** Worker → page. */
 export const EVENT = Object.freeze({
-  /** { presets, schema, catalogue, shape, fields, paperRows }: the facade loaded: each method's preset, the config schema, the catalogue (`catalogue()`: every method and choice with its label and help, each method's unused settings, the live fields and reward keys, the test tracks and the shared constants), the car's shape, the car-view field offsets, the paper's Table V rows (`paperTable()`). */
+  /** { presets, schema, catalogue, shape, fields, paperRows }: the facade loaded: each method's preset, the config schema, the catalogue (`catalogue()`: every method and choice with its label and help, each method's unused settings, the live fields and reward keys, the evaluation tracks and the shared constants), the car's shape, the car-view field offsets, the paper's Table V rows (`paperTable()`). */
   READY: "ready",
   /** { key, tiles, kerbs, kerbRed, floatsPerQuad, playfieldM, tileCount, lengthM, attempts, movedOn }: the track that the next frames (or `key`) are on; `tiles` and `kerbs` hold `floatsPerQuad` numbers per quad; `movedOn` (races only): a watch went on to this next track by itself. */
   TRACK: "track",

@@ -116,11 +116,22 @@ impl TrackSet {
     }
 }
 
-/// The test tracks: every headline number (the page's Evaluate and agent labels, `racer eval`,
-/// Table V) is measured on them. Nothing is trained, tuned or selected on them: training tracks
-/// live above 2^63 and validation tracks from 1,000,000 up.
-pub const TEST_TRACKS: TrackSet = TrackSet {
+/// The development tracks: what `racer eval`, Table V and the page's Evaluate and agent labels
+/// measure by default. Nothing is trained or selected on them (training tracks live above 2^63,
+/// validation tracks from 1,000,000 up), but defaults were chosen on them (docs/methods.md), so
+/// the published headline numbers are measured again on [`TEST_SET`].
+pub const DEVELOPMENT_TRACKS: TrackSet = TrackSet {
     seed_start: 0,
+    episodes: 100,
+};
+
+/// The test set: 100 tracks no development touched, used only for the published numbers
+/// (`make test-set`: `racer table5 --test-set` and the laps recipe's `racer eval`). Disjoint
+/// from the development tracks, from the validation tracks (1,000,000 up to the most
+/// `--validate-episodes` allows) and from the training tracks (2^63 up); `tests/test_set.rs`
+/// checks that no tuning document or command names it.
+pub const TEST_SET: TrackSet = TrackSet {
+    seed_start: 9_000_000,
     episodes: 100,
 };
 
@@ -143,8 +154,8 @@ pub struct EvalConfig {
 impl Default for EvalConfig {
     fn default() -> Self {
         EvalConfig {
-            episodes: TEST_TRACKS.episodes,
-            seed_start: TEST_TRACKS.seed_start,
+            episodes: DEVELOPMENT_TRACKS.episodes,
+            seed_start: DEVELOPMENT_TRACKS.seed_start,
             grass_terminates: true,
             max_steps: crate::env::consts::MAX_EPISODE_STEPS,
         }

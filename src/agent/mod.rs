@@ -11,6 +11,6 @@ pub mod insight;
 pub mod policy;
 pub mod race;
 
-pub use eval::{evaluate, Driver, EvalConfig, EvalReport, Evaluator, TEST_TRACKS};
+pub use eval::{evaluate, Driver, EvalConfig, EvalReport, Evaluator, DEVELOPMENT_TRACKS, TEST_SET};
 pub use file::AgentFile;
 pub use policy::Policy;

@@ -13,7 +13,7 @@ use super::snapshot::SCENE_LEN;
 use super::to_json;
 use super::track::FLOATS_PER_QUAD;
 use crate::agent::race::MAX_RACE_CARS;
-use crate::agent::TEST_TRACKS;
+use crate::agent::DEVELOPMENT_TRACKS;
 use crate::config::features::{FeatureSet, LOOKAHEAD_DISTANCES_M, TRACK_LOOKAHEAD_DISTANCES_M};
 use crate::config::preset::EnsembleWeights;
 use crate::config::schema::{FIELDS, MAX_EXACT_SEED};
@@ -72,7 +72,7 @@ pub struct Constants {
     pub max_exact_seed: f64,
 }
 
-/// The test tracks every headline number is measured on (`agent::TEST_TRACKS`).
+/// The tracks the page evaluates on: the development tracks (`agent::DEVELOPMENT_TRACKS`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TestTracks {
     /// Seed of the first track.
@@ -277,9 +277,9 @@ pub fn catalogue_of_library() -> Catalogue {
         stage_rewards: StageReward::ALL.into_iter().map(stage_reward).collect(),
         live_fields: FIELDS.iter().filter(|f| f.live).map(|f| f.key).collect(),
         test_tracks: TestTracks {
-            seed_start: TEST_TRACKS.seed_start,
-            episodes: TEST_TRACKS.episodes,
-            label: TEST_TRACKS.describe(),
+            seed_start: DEVELOPMENT_TRACKS.seed_start,
+            episodes: DEVELOPMENT_TRACKS.episodes,
+            label: DEVELOPMENT_TRACKS.describe(),
         },
         constants: Constants {
             ticks_per_s: FPS,
@@ -423,6 +423,6 @@ mod tests {
         let json = serde_json::to_value(catalogue_of_library()).unwrap();
         assert_eq!(json["constants"]["sceneLen"], 84 * 96 * 3);
         assert_eq!(json["methods"][5]["unusedSettings"][0], "members");
-        assert_eq!(json["testTracks"]["episodes"], TEST_TRACKS.episodes);
+        assert_eq!(json["testTracks"]["episodes"], DEVELOPMENT_TRACKS.episodes);
     }
 }

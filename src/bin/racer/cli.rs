@@ -4,7 +4,7 @@
 
 use clap::{Arg, ArgAction, Command};
 
-use ensemble_racer::agent::TEST_TRACKS;
+use ensemble_racer::agent::{DEVELOPMENT_TRACKS, TEST_SET};
 use ensemble_racer::config::features::FeatureSet;
 use ensemble_racer::config::preset::{Backbone, EnsembleWeights};
 use ensemble_racer::config::schema::FIELDS;
@@ -22,10 +22,10 @@ fn opt(name: &'static str, value: &'static str, help: impl Into<String>) -> Arg 
 }
 
 /// An option that takes no value.
-fn flag(name: &'static str, help: &'static str) -> Arg {
+fn flag(name: &'static str, help: impl Into<String>) -> Arg {
     Arg::new(name)
         .long(name)
-        .help(help)
+        .help(help.into())
         .action(ArgAction::SetTrue)
 }
 
@@ -106,8 +106,9 @@ pub fn cli() -> Command {
             Command::new("eval")
                 .about("Evaluate an agent file on unseen tracks, without exploration noise")
                 .arg(opt("agent", "FILE", "The agent file").required(true))
-                .arg(opt("episodes", "N", format!("Tracks [default: {}, the test {}]", TEST_TRACKS.episodes, TEST_TRACKS.describe())))
-                .arg(opt("seed", "S", format!("Seed of the first track [default: {}]", TEST_TRACKS.seed_start)))
+                .arg(opt("episodes", "N", format!("Tracks [default: {}, the development {}]", DEVELOPMENT_TRACKS.episodes, DEVELOPMENT_TRACKS.describe())))
+                .arg(opt("seed", "S", format!("Seed of the first track [default: {}]", DEVELOPMENT_TRACKS.seed_start)).conflicts_with("test-set"))
+                .arg(flag("test-set", format!("Evaluate on the test set, {}, which no development touched (the published numbers)", TEST_SET.describe())))
                 .arg(flag("json", "The summary as one JSON object"))
                 .arg(flag("per-episode", "One JSON line per episode before the summary"))
                 .arg(flag("no-grass-termination", "Episodes go on when the car leaves the road (as gym scores them)")),
@@ -144,12 +145,13 @@ pub fn cli() -> Command {
                 .arg(opt("seeds", "N", "Training seeds of each paper row [default: 3]"))
                 .arg(opt("extension-seeds", "N", "Training seeds of each row that is not the paper's [default: 1]"))
                 .arg(opt("episodes", "N", "Training episodes of the paper rows (the CNN gets 5/8, laps 5/2) [default: 400]"))
-                .arg(opt("eval-episodes", "N", format!("Evaluation tracks from seed {} [default: {}]", TEST_TRACKS.seed_start, TEST_TRACKS.episodes)))
+                .arg(opt("eval-episodes", "N", format!("Evaluation tracks from seed {} [default: {}]", DEVELOPMENT_TRACKS.seed_start, DEVELOPMENT_TRACKS.episodes)))
                 .arg(opt("methods", "a,b,..", "Only these rows"))
                 .arg(opt("out", "DIR", "Where table5.md and runs/ are [default: docs]"))
                 .arg(opt("threads", "N", "Jobs run at once [default: 2]"))
                 .arg(flag("report-only", "Train nothing: build the report from the cached runs; with any job missing, name them, write no report and exit 1"))
                 .arg(flag("allow-missing", "With --report-only: write the report without the missing jobs, naming them on stderr, instead of failing").requires("report-only"))
+                .arg(flag("test-set", "With --report-only: evaluate every cached agent again on the test set (100 tracks no development touched) and write table5-test-set.md instead").requires("report-only"))
                 .arg(flag("list-jobs", "Print one line per job (name, cache file, state) and stop"))
                 .arg(opt("job", "NAME", "Run only this job (method:seed, as --list-jobs names it) and write its cache entry; no report")),
         )

@@ -5,20 +5,20 @@ use clap::ArgMatches;
 
 use crate::args::{count, read_agent, required};
 use crate::error::{out, CliError};
-use ensemble_racer::agent::{evaluate, Driver, EvalConfig, TEST_TRACKS};
+use ensemble_racer::agent::{evaluate, Driver, EvalConfig, DEVELOPMENT_TRACKS, TEST_SET};
 
 /// `racer eval`.
 pub fn run(m: &ArgMatches) -> Result<(), CliError> {
     let path: String = required(m, "agent")?;
+    // The development tracks by default; `--test-set` the published numbers' tracks.
+    let tracks = if m.get_flag("test-set") {
+        TEST_SET
+    } else {
+        DEVELOPMENT_TRACKS
+    };
     let cfg = EvalConfig {
-        episodes: count(
-            m,
-            "episodes",
-            TEST_TRACKS.episodes.into(),
-            1,
-            u32::MAX as u64,
-        )? as u32,
-        seed_start: count(m, "seed", TEST_TRACKS.seed_start, 0, (1 << 63) - 1)?,
+        episodes: count(m, "episodes", tracks.episodes.into(), 1, u32::MAX as u64)? as u32,
+        seed_start: count(m, "seed", tracks.seed_start, 0, (1 << 63) - 1)?,
         grass_terminates: !m.get_flag("no-grass-termination"),
         ..EvalConfig::default()
     };

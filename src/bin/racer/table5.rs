@@ -10,11 +10,13 @@ use clap::ArgMatches;
 use crate::args::{count, text};
 use crate::clock::now_s;
 use crate::error::{out, usage, CliError};
-use ensemble_racer::agent::{EvalConfig, TEST_TRACKS};
+use ensemble_racer::agent::{
+    evaluate, AgentFile, Driver, EvalConfig, DEVELOPMENT_TRACKS, TEST_SET,
+};
 use ensemble_racer::config::preset::MAX_EPISODES;
-use ensemble_racer::experiment::{Event, Outcome, Plan, Table};
+use ensemble_racer::experiment::{Event, Outcome, Plan, Run, Table, Variant};
 use ensemble_racer::files::check_writable;
-use ensemble_racer::report::table5::write_results;
+use ensemble_racer::report::table5::{write_results, write_test_set_results, TEST_SET_REPORT};
 
 /// What a `racer table5` invocation does.
 #[derive(Clone, Copy, PartialEq)]
@@ -35,7 +37,13 @@ pub fn run(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
     let extension_seeds = count(m, "extension-seeds", 1, 0, 1000)?;
     let episodes = count(m, "episodes", 400, 1, MAX_EPISODES as u64 / 3)? as u32;
     let eval = EvalConfig {
-        episodes: count(m, "eval-episodes", TEST_TRACKS.episodes.into(), 1, 100_000)? as u32,
+        episodes: count(
+            m,
+            "eval-episodes",
+            DEVELOPMENT_TRACKS.episodes.into(),
+            1,
+            100_000,
+        )? as u32,
         ..EvalConfig::default()
     };
     let threads = count(m, "threads", 2, 1, 256)? as usize;
@@ -107,6 +115,7 @@ pub fn run(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
             args,
             &eval,
             m.get_flag("allow-missing"),
+            m.get_flag("test-set"),
         )?;
     }
     if !table.failed.is_empty() {
@@ -178,6 +187,7 @@ fn report(
     args: &[String],
     eval: &EvalConfig,
     allow_missing: bool,
+    test_set: bool,
 ) -> Result<(), CliError> {
     let runs = out_dir.join("runs");
     if !table.missing.is_empty() {
@@ -200,7 +210,51 @@ fn report(
         );
     }
     let command = format!("racer table5 {}", args.join(" "));
-    write_results(out_dir, &table.rows, command.trim(), eval).map_err(CliError::Failed)?;
-    eprintln!("wrote {}", out_dir.join("table5.md").display());
+    if !test_set {
+        write_results(out_dir, &table.rows, command.trim(), eval).map_err(CliError::Failed)?;
+        eprintln!("wrote {}", out_dir.join("table5.md").display());
+        return Ok(());
+    }
+    let eval = EvalConfig {
+        seed_start: TEST_SET.seed_start,
+        episodes: TEST_SET.episodes,
+        ..eval.clone()
+    };
+    let rows = on_the_test_set(&table.rows, &eval)?;
+    write_test_set_results(out_dir, &rows, command.trim(), &eval).map_err(CliError::Failed)?;
+    eprintln!("wrote {}", out_dir.join(TEST_SET_REPORT).display());
     Ok(())
+}
+
+/// Every run of `rows` with its agent evaluated again under `eval` (the test set).
+fn on_the_test_set(
+    rows: &[(Variant, Vec<Run>)],
+    eval: &EvalConfig,
+) -> Result<Vec<(Variant, Vec<Run>)>, CliError> {
+    let start = now_s();
+    let mut out = Vec::with_capacity(rows.len());
+    for (variant, runs) in rows {
+        let mut again = Vec::with_capacity(runs.len());
+        for run in runs {
+            let (file, policy) = AgentFile::from_json(&run.agent_json)
+                .map_err(|e| CliError::Failed(format!("{} seed {}: {e}", variant.key, run.seed)))?;
+            let mut driver = Driver::from_file(&file, policy);
+            let report = evaluate(&mut driver, eval)?;
+            eprintln!(
+                "[{:>6.0}s] {}:{} on the test set: length {:.1}, gym {:.1}",
+                now_s() - start,
+                variant.key,
+                run.seed,
+                report.avg_length,
+                report.avg_gym_score
+            );
+            again.push(Run {
+                eval: report,
+                eval_config: eval.clone(),
+                ..run.clone()
+            });
+        }
+        out.push((variant.clone(), again));
+    }
+    Ok(out)
 }
