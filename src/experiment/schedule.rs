@@ -99,6 +99,44 @@ impl Plan {
         })
     }
 
+    /// The same plan with the rows named in `counts` (`(key, seeds)`) trained with their own
+    /// number of training seeds (`racer table5 --row-seeds cnn=5,laps=10`); every other row keeps
+    /// `seeds` (a paper row) or `extension_seeds`. A key that is not a row of the plan is refused.
+    pub fn with_row_seeds(
+        mut self,
+        counts: &[(String, u64)],
+        seeds: u64,
+        extension_seeds: u64,
+    ) -> Result<Plan, String> {
+        if let Some((bad, _)) = counts
+            .iter()
+            .find(|(k, _)| !self.variants.iter().any(|v| &v.key == k))
+        {
+            return Err(format!(
+                "--row-seeds: '{}' is not a row of this table",
+                crate::text::excerpt(bad)
+            ));
+        }
+        let count = |v: &Variant| {
+            counts
+                .iter()
+                .find(|(k, _)| *k == v.key)
+                .map(|(_, n)| *n)
+                .unwrap_or(if v.paper.is_some() {
+                    seeds
+                } else {
+                    extension_seeds
+                })
+        };
+        let most = self.variants.iter().map(count).max().unwrap_or(0);
+        let variants = &self.variants;
+        self.jobs = (0..most)
+            .flat_map(|seed| (0..variants.len()).map(move |variant| Job { variant, seed }))
+            .filter(|j| j.seed < count(&variants[j.variant]))
+            .collect();
+        Ok(self)
+    }
+
     /// A job's name, `key:seed` (`cnn:3`), as `--list-jobs` prints it and `--job` takes it.
     pub fn name(&self, job: Job) -> String {
         format!("{}:{}", self.variants[job.variant].key, job.seed)

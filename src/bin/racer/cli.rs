@@ -144,6 +144,7 @@ pub fn cli() -> Command {
                 .about("Train and evaluate every method over several seeds and write docs/table5.md; finished runs are cached in <out>/runs/ and reused")
                 .arg(opt("seeds", "N", "Training seeds of each paper row [default: 3]"))
                 .arg(opt("extension-seeds", "N", "Training seeds of each row that is not the paper's [default: 1]"))
+                .arg(opt("row-seeds", "KEY=N,…", "Rows trained with their own number of training seeds, e.g. cnn=5,laps=10 (the others keep --seeds or --extension-seeds)"))
                 .arg(opt("episodes", "N", "Training episodes of the paper rows (the CNN gets 5/8, laps 5/2) [default: 400]"))
                 .arg(opt("eval-episodes", "N", format!("Evaluation tracks from seed {} [default: {}]", DEVELOPMENT_TRACKS.seed_start, DEVELOPMENT_TRACKS.episodes)))
                 .arg(opt("methods", "a,b,..", "Only these rows"))

@@ -17,6 +17,7 @@ use ensemble_racer::config::preset::MAX_EPISODES;
 use ensemble_racer::experiment::{Event, Outcome, Plan, Run, Table, Variant};
 use ensemble_racer::files::check_writable;
 use ensemble_racer::report::table5::{write_results, write_test_set_results, TEST_SET_REPORT};
+use ensemble_racer::text::excerpt;
 
 /// What a `racer table5` invocation does.
 #[derive(Clone, Copy, PartialEq)]
@@ -75,6 +76,8 @@ pub fn run(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
         eval.clone(),
         &out_dir,
     )
+    .map_err(usage)?
+    .with_row_seeds(&row_seeds(m)?, seeds, extension_seeds)
     .map_err(usage)?;
     let jobs = match (mode, text(m, "job")) {
         (Mode::List, _) => return list_jobs(&plan),
@@ -126,6 +129,34 @@ pub fn run(m: &ArgMatches, args: &[String]) -> Result<(), CliError> {
         )));
     }
     Ok(())
+}
+
+/// `--row-seeds KEY=N,…`: rows trained with their own number of training seeds.
+fn row_seeds(m: &ArgMatches) -> Result<Vec<(String, u64)>, CliError> {
+    let Some(list) = text(m, "row-seeds") else {
+        return Ok(Vec::new());
+    };
+    list.split(',')
+        .map(|item| {
+            let (key, n) = item
+                .trim()
+                .split_once('=')
+                .ok_or_else(|| usage(format!("--row-seeds: '{}' is not KEY=N", excerpt(item))))?;
+            let n = n
+                .trim()
+                .parse::<u64>()
+                .ok()
+                .filter(|n| (1..=1000).contains(n))
+                .ok_or_else(|| {
+                    usage(format!(
+                        "--row-seeds: {}'s seeds must be a whole number from 1 to 1000, got '{}'",
+                        excerpt(key),
+                        excerpt(n)
+                    ))
+                })?;
+            Ok((key.trim().to_string(), n))
+        })
+        .collect()
 }
 
 /// `--list-jobs`: one line per job, its name, cache file and state.
