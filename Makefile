@@ -34,7 +34,7 @@ NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
         setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e \
-        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache test-set
+        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache test-set check-results
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -145,6 +145,12 @@ bench-table: setup setup-npm setup-chromium wasm
 	wasm-pack build --target nodejs --release --out-dir target/pkg-node --no-pack
 	echo '{"type": "commonjs"}' > target/pkg-node/package.json
 	node tests/bench/table.mjs target/release/racer target/pkg-node 3 3
+
+# The published numbers recomputed from the committed data (part of `make test` too, as a cargo
+# test): table5.md from docs/runs/, and what README.md and docs/results.md quote of it and of
+# docs/bench/test-set/. No training; a few seconds once built.
+check-results:
+	cargo test --test check_results
 
 # The published numbers on the test set (agent::TEST_SET, 100 tracks no development touched):
 # every cached Table V agent evaluated again (docs/table5-test-set.md), and the laps recipe's

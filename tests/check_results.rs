@@ -1,0 +1,168 @@
+//! `make check-results`: the published numbers recomputed from the committed data, no
+//! training. docs/table5.md is rebuilt from `docs/runs/` and must be the committed text; the
+//! Table V rows and verdicts docs/results.md quotes must be table5.md's; the laps headline of
+//! the README and docs/results.md must be what `docs/bench/test-set/` gives; the README's
+//! Table V lengths must be table5.md's; the training times the README quotes must be the
+//! records'.
+#![cfg(not(target_arch = "wasm32"))]
+
+use ensemble_racer::report::stats;
+use serde_json::Value;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn read(path: &str) -> String {
+    std::fs::read_to_string(format!("{ROOT}/{path}")).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+/// The command docs/table5.md names as its own, run again into a scratch folder whose `runs/`
+/// is the committed one.
+fn rebuilt_table5() -> String {
+    let committed = read("docs/table5.md");
+    let command = committed
+        .split('`')
+        .nth(1)
+        .expect("table5.md names its command")
+        .to_string();
+    let dir = std::env::temp_dir().join(format!("racer-check-results-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::os::unix::fs::symlink(format!("{ROOT}/docs/runs"), dir.join("runs")).unwrap();
+    let mut args: Vec<String> = command
+        .split_whitespace()
+        .skip(2)
+        .map(String::from)
+        .collect();
+    let out = args.iter().position(|a| a == "--out").expect("--out");
+    args[out + 1] = dir.to_string_lossy().into_owned();
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_racer"))
+        .arg("table5")
+        .args(&args)
+        .output()
+        .expect("racer runs");
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let text = std::fs::read_to_string(dir.join("table5.md")).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    // The command line quotes the scratch folder where the committed one says docs.
+    text.replace(&dir.to_string_lossy().into_owned(), "docs")
+}
+
+#[test]
+fn table5_and_the_documents_that_quote_it_agree_with_the_committed_runs() {
+    let committed = read("docs/table5.md");
+    let rebuilt = rebuilt_table5();
+    assert!(
+        rebuilt == committed,
+        "docs/table5.md differs from what docs/runs gives: rerun its command"
+    );
+    let results = read("docs/results.md");
+    let rows = |text: &str| -> Vec<String> {
+        text.lines()
+            .filter(|l| {
+                l.starts_with("| ") && l.trim_end().ends_with(" s |") && !l.starts_with("| Method")
+            })
+            .filter(|l| !l.starts_with("| training seed"))
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(
+        rows(&results),
+        rows(&committed),
+        "results.md's Table V rows"
+    );
+    for verdict in committed
+        .lines()
+        .filter(|l| l.starts_with("- ") && l.contains("vs the paper's"))
+    {
+        assert!(
+            results.contains(verdict.trim_start_matches("- ")),
+            "results.md lacks: {verdict}"
+        );
+    }
+    // The README's lengths: "CNN 287.8 [266.6, 308.9]" is table5.md's length cell.
+    let readme = read("README.md")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    for (label, short) in [
+        ("CNN baseline", "CNN"),
+        ("Sensor net baseline", "sensor"),
+        ("Bootstrapping", "bootstrap"),
+        ("Multistage training + bootstrapping", "multi-stage"),
+        ("Ensemble + bootstrapping", "ensemble"),
+    ] {
+        let row = rows(&committed)
+            .into_iter()
+            .find(|r| r.starts_with(&format!("| {label} |")))
+            .unwrap();
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        // "427.6 ± 309.9 [42.8, 812.4]" → "427.6 [42.8, 812.4]"
+        let length = cells[6];
+        let (mean, rest) = length.split_once(" ± ").unwrap();
+        let interval = &rest[rest.find('[').unwrap()..];
+        let quoted = format!("{short} {mean} {interval}");
+        assert!(readme.contains(&quoted), "README lacks '{quoted}'");
+    }
+}
+
+#[test]
+fn the_laps_headline_is_what_the_test_set_evaluations_give() {
+    let mut gym = Vec::new();
+    let mut laps = Vec::new();
+    for seed in 0..5 {
+        let v: Value =
+            serde_json::from_str(&read(&format!("docs/bench/test-set/laps-seed{seed}.json")))
+                .unwrap();
+        assert_eq!(v["episodes"], 100);
+        gym.push(v["avg_gym_score"].as_f64().unwrap());
+        laps.push(v["laps_completed"].as_f64().unwrap() * 100.0);
+    }
+    let (glo, ghi) = stats::t_interval(&gym);
+    let (llo, lhi) = stats::t_interval(&laps);
+    let readme = read("README.md")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    let head = format!(
+        "**{:.1}** gym points [{glo:.1}, {ghi:.1}] and completes **{:.0} %** of its laps [{llo:.0}, {lhi:.0}]",
+        stats::mean(&gym),
+        stats::mean(&laps)
+    );
+    assert!(readme.contains(&head), "README lacks '{head}'");
+    let results = read("docs/results.md")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    let per_seed = gym
+        .iter()
+        .zip(&laps)
+        .map(|(g, l)| format!("{g:.1} / {l:.0} %"))
+        .collect::<Vec<_>>();
+    let quoted = format!(
+        "gym score {:.1} (sample std {:.1}, Student-t 95 % interval {glo:.1}–{ghi:.1}), laps completed {:.1} % (std {:.1}, interval {llo:.1}–{lhi:.1})",
+        stats::mean(&gym),
+        stats::sample_sd(&gym),
+        stats::mean(&laps),
+        stats::sample_sd(&laps)
+    );
+    assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
+    for p in per_seed {
+        assert!(results.contains(&p), "results.md lacks the seed's '{p}'");
+    }
+    // The training times the README quotes are the records' own.
+    let times: Vec<f64> = (0..5)
+        .map(|s| {
+            let v: Value =
+                serde_json::from_str(&read(&format!("docs/runs/laps-seed{s}.json"))).unwrap();
+            v["train_s"].as_f64().unwrap()
+        })
+        .collect();
+    let lo = times.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = times.iter().copied().fold(0.0, f64::max);
+    let quoted = format!("{lo:.0}–{hi:.0} s per seed");
+    assert!(readme.contains(&quoted), "README lacks '{quoted}'");
+}
