@@ -102,7 +102,7 @@ fn bad_training_configs_are_errors_with_messages() {
     assert!(rejection(WasmTrainer::new(text(
         r#"{"method": "ensemble", "policy": {"ensemble_size": 12}}"#
     )))
-    .contains("ensemble size"));
+    .contains("ensemble_size"));
     // Not an object, no method, an unknown key, a size past the budget.
     assert!(rejection(WasmTrainer::new(text("5"))).contains("must be a JSON object"));
     assert!(rejection(WasmTrainer::new(text("{}"))).contains("needs a 'method'"));
@@ -136,10 +136,10 @@ fn the_trainer_runs_reports_and_takes_new_stages() {
         .expect("valid stages");
     assert_eq!(t.speed_cap(), 35.0);
     stages["speed_cap"] = (-1.0).into();
-    assert!(rejection(t.set_stages(JsValue::from_str(&stages.to_string()))).contains("speed cap"));
+    assert!(rejection(t.set_stages(JsValue::from_str(&stages.to_string()))).contains("speed_cap"));
     assert!(
         rejection(t.set_stages(JsValue::from_str(r#"{"speed_cap": "fast"}"#)))
-            .contains("bad stage configuration")
+            .contains("stage configuration: speed_cap: invalid type")
     );
     assert!(rejection(t.set_stages(js_sys::Object::new().into())).contains("must be a string"));
     assert!(rejection(t.run(num(-1.0))).contains("whole number from 0"));
@@ -235,7 +235,8 @@ fn a_saved_run_continues_from_its_agent_and_logs_and_refuses_damage() {
     assert!(resumed.finished() && resumed.episodes_done() == 5);
     // Damage of every kind is a message, never a trap.
     assert!(
-        rejection(WasmTrainer::from_agent(text("garbage"), text(&logs))).contains("not valid JSON")
+        rejection(WasmTrainer::from_agent(text("garbage"), text(&logs)))
+            .contains("not an ensemble-racer agent")
     );
     assert!(
         rejection(WasmTrainer::from_agent(text(&agent), text("garbage")))
@@ -251,11 +252,11 @@ fn a_saved_run_continues_from_its_agent_and_logs_and_refuses_damage() {
     // The logs are read strictly: a key twice, or one an EpisodeLog does not have.
     let twice = logs.replacen("\"episode\":0", "\"episode\":0,\"episode\":0", 1);
     let m = rejection(WasmTrainer::from_agent(text(&agent), text(&twice)));
-    assert!(m.contains("duplicate key 'episode'"), "{m}");
+    assert!(m.contains("duplicate field `episode`"), "{m}");
     let extra = logs.replacen("\"episode\":0", "\"episode\":0,\"gym_scor\":1", 1);
     let m = rejection(WasmTrainer::from_agent(text(&agent), text(&extra)));
     assert!(
-        m.contains("unknown key '[0].gym_scor' (did you mean 'gym_score'?)"),
+        m.contains("unknown key '[0].gym_scor' (did you mean '[0].gym_score'?)"),
         "{m}"
     );
     assert!(
