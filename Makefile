@@ -152,15 +152,19 @@ bench-table: setup setup-npm setup-chromium wasm
 check-results:
 	cargo test --test check_results
 
+# The plan of the published Table V: ten training seeds for the paper's sensor-net rows and the
+# laps recipe, five for the CNN baseline and the other rows of ours.
+TABLE5_PLAN := --seeds 10 --extension-seeds 5 --row-seeds cnn=5,laps=10 \
+  --methods cnn,sensor,bootstrap,multistage,ensemble,ensemble-td3,ensemble-learned,ensemble-td3-lookahead,laps
+
 # The published numbers on the test set (agent::TEST_SET, 100 tracks no development touched):
 # every cached Table V agent evaluated again (docs/table5-test-set.md), and the laps recipe's
-# five agents evaluated as gym does (docs/bench/test-set/). No training; about a minute.
+# ten agents evaluated as gym does (docs/bench/test-set/). No training; about a minute.
 test-set:
 	cargo build --release --bin racer
-	target/release/racer table5 --seeds 5 --extension-seeds 5 --report-only --test-set --out docs \
-	  --methods cnn,sensor,bootstrap,multistage,ensemble,ensemble-td3,ensemble-learned,ensemble-td3-lookahead,laps
+	target/release/racer table5 $(TABLE5_PLAN) --report-only --test-set --out docs
 	mkdir -p docs/bench/test-set
-	for s in 0 1 2 3 4; do \
+	for s in 0 1 2 3 4 5 6 7 8 9; do \
 	  target/release/racer eval --agent docs/runs/laps-seed$$s.agent.json \
 	    --test-set --no-grass-termination --json > docs/bench/test-set/laps-seed$$s.json; \
 	done

@@ -113,7 +113,16 @@ fn table5_and_the_documents_that_quote_it_agree_with_the_committed_runs() {
 fn the_laps_headline_is_what_the_test_set_evaluations_give() {
     let mut gym = Vec::new();
     let mut laps = Vec::new();
-    for seed in 0..5 {
+    let seeds = (0..)
+        .take_while(|s| {
+            std::path::Path::new(&format!("{ROOT}/docs/bench/test-set/laps-seed{s}.json")).exists()
+        })
+        .count();
+    assert!(
+        seeds >= 5,
+        "{seeds} test-set evaluations of the laps recipe"
+    );
+    for seed in 0..seeds {
         let v: Value =
             serde_json::from_str(&read(&format!("docs/bench/test-set/laps-seed{seed}.json")))
                 .unwrap();
@@ -154,7 +163,7 @@ fn the_laps_headline_is_what_the_test_set_evaluations_give() {
         assert!(results.contains(&p), "results.md lacks the seed's '{p}'");
     }
     // The training times the README quotes are the records' own.
-    let times: Vec<f64> = (0..5)
+    let times: Vec<f64> = (0..seeds)
         .map(|s| {
             let v: Value =
                 serde_json::from_str(&read(&format!("docs/runs/laps-seed{s}.json"))).unwrap();
