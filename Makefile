@@ -34,7 +34,7 @@ NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
         setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e \
-        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache test-set check-results
+        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache test-set check-results rliable-check
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -206,6 +206,20 @@ bench-python: setup-python
 	$(VENV)/bin/python python/bench.py
 
 # ---------------------------------------------------------------------------------------------
+# Optional, not part of `make test`: the statistics of docs/table5.md recomputed by the
+# `rliable` package on the committed runs (python/rliable_check.py, about 15 min on one core:
+# arch's stratified bootstrap is slow); writes docs/bench/rliable-check.json.
+RLIABLE_VENV := target/rliable/venv
+RLIABLE_STAMP := $(RLIABLE_VENV)/.installed-$(shell cksum python/requirements-rliable.txt | cut -d' ' -f1)
+
+rliable-check: $(RLIABLE_STAMP)
+	$(RLIABLE_VENV)/bin/python python/rliable_check.py
+
+$(RLIABLE_STAMP): python/requirements-rliable.txt
+	python3 -m venv $(RLIABLE_VENV) || { $(SUDO) apt-get install -y python3-venv && python3 -m venv $(RLIABLE_VENV); }
+	$(RLIABLE_VENV)/bin/pip install --quiet --disable-pip-version-check -r python/requirements-rliable.txt
+	@touch $@
+
 # Optional, not part of `make test`: Stable-Baselines3's TD3 against our TD3 on the same env
 # ticks and the same evaluation tracks (docs/results.md). SB3 gets its own virtual environment,
 # pinned by python/requirements-sb3.txt (torch from PyPI brings several GB of CUDA wheels).

@@ -81,7 +81,7 @@ export function layout() {
       <aside class="er-panel" aria-label="Settings" data-slot="panel"></aside>
     </div>
     <section class="er-results" aria-label="Evaluation">
-      <h2>Evaluation <small>(${term("Table V")} metrics on the test <span data-out="test-tracks">tracks</span>, which no agent was trained or picked on, and ${term("Fig. 4")})</small></h2>
+      <h2>Evaluation <small>(${term("Table V")} metrics on the development <span data-out="test-tracks">tracks</span>, which no agent was trained or picked on, and ${term("Fig. 4")})</small></h2>
       <div class="er-eval" data-slot="eval"></div>
       <canvas class="er-insight" aria-label="State to action plots (Fig. 4)" hidden></canvas>
       <details class="er-glossary"><summary>What the words on this page mean</summary><dl></dl></details>

@@ -33,7 +33,7 @@ function primaryActions(slot, { settings, run, actions, tracks }) {
       button("race", "Race", `Race the ticked cars (up to ${run.get().library.raceCars}) on one track.`, () => actions.race("race")).node,
       button("drive", "Drive yourself", "Drive with the arrow keys or WASD, or the on-screen pad; R restarts.", () => actions.race("drive")).node,
       button("stop", "Stop", "Stop watching, racing or driving.", actions.stop).node,
-      button("evaluate", "Evaluate", `Test the chosen agent on the test ${tracks} without exploration noise, under the grass rule beside the agent menu.`, actions.evaluate).node),
+      button("evaluate", "Evaluate", `Test the chosen agent on the development ${tracks} without exploration noise, under the grass rule beside the agent menu.`, actions.evaluate).node),
     el("div", { class: "er-actions-row" },
       el("div", { class: "field er-agent-field" }, el("label", { for: agentPick.id, text: "Agent" }), agentPick,
         el("div", { class: "field inline" }, grass, el("label", { for: grass.id, text: "a car on the grass ends its run (the paper's rule; off: gym's)" })))));
