@@ -6,7 +6,7 @@
 
 use ensemble_racer::agent::AgentFile;
 use ensemble_racer::config::json::config_from_json;
-use ensemble_racer::config::schema::{FieldSpec, FIELDS, LIMITS, MAX_SEED};
+use ensemble_racer::config::schema::{set_at, FieldSpec, FIELDS, LIMITS, MAX_SEED};
 use ensemble_racer::config::Method;
 use proptest::prelude::*;
 use serde_json::{json, Value};
@@ -179,17 +179,6 @@ fn number_for(f: &FieldSpec) -> impl Strategy<Value = Value> {
     ]
 }
 
-fn set(config: &mut Value, path: &[&str], value: Value) {
-    let mut at = config;
-    for key in &path[..path.len() - 1] {
-        if !at.get(*key).is_some_and(Value::is_object) {
-            at[*key] = json!({});
-        }
-        at = &mut at[*key];
-    }
-    at[path[path.len() - 1]] = value;
-}
-
 fn field_and_number() -> impl Strategy<Value = (&'static FieldSpec, Value)> {
     let all: Vec<&'static FieldSpec> = FIELDS.iter().chain(LIMITS).collect();
     prop::sample::select(all).prop_flat_map(|f| (Just(f), number_for(f)))
@@ -205,7 +194,7 @@ proptest! {
         let method = Method::ALL[m % Method::ALL.len()];
         let mut partial = json!({});
         let v = if f.each { json!([x.clone()]) } else { x.clone() };
-        set(&mut partial, f.path, v);
+        set_at(&mut partial, f.path, v);
         let n = x.as_f64().unwrap();
         let whole = x.as_u64().is_some() || (n.fract() == 0.0 && (0.0..1.8e19).contains(&n));
         let inside = if f.int {

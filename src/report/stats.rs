@@ -111,16 +111,17 @@ pub fn iqm(scores: &[f64]) -> f64 {
 }
 
 /// `matrix[seed][track]` resampled as `rliable`'s stratified bootstrap does: for each track
-/// (stratum), as many seeds as there are, drawn with replacement; flattened.
-// The loop runs over a column index: each track's seeds are drawn at random.
-#[allow(clippy::needless_range_loop)]
-fn stratified_resample(matrix: &[Vec<f64>], rng: &mut Rng, out: &mut Vec<f64>) {
-    out.clear();
+/// (stratum), as many seeds as there are, drawn with replacement.
+fn stratified_resample(matrix: &[Vec<f64>], rng: &mut Rng) -> Vec<Vec<f64>> {
     let seeds = matrix.len() as u64;
     let tracks = matrix.first().map_or(0, Vec::len);
+    let mut out = vec![vec![0.0; tracks]; matrix.len()];
     for track in 0..tracks {
-        out.extend((0..seeds).map(|_| matrix[(rng.next_u64() % seeds) as usize][track]));
+        for row in out.iter_mut() {
+            row[track] = matrix[(rng.next_u64() % seeds) as usize][track];
+        }
     }
+    out
 }
 
 /// The 2.5 and 97.5 percentiles of `values` (sorted in place).
@@ -138,12 +139,8 @@ pub fn iqm_interval(matrix: &[Vec<f64>]) -> (f64, (f64, f64)) {
         return (f64::NAN, (f64::NAN, f64::NAN));
     }
     let mut rng = Rng::new(0x0069_716d);
-    let mut sample = Vec::with_capacity(all.len());
     let mut iqms: Vec<f64> = (0..BOOTSTRAP_RESAMPLES)
-        .map(|_| {
-            stratified_resample(matrix, &mut rng, &mut sample);
-            iqm(&sample)
-        })
+        .map(|_| iqm(&stratified_resample(matrix, &mut rng).concat()))
         .collect();
     (iqm(&all), percentile_95(&mut iqms))
 }
@@ -173,19 +170,10 @@ pub fn probability_of_improvement(x: &[Vec<f64>], y: &[Vec<f64>]) -> f64 {
 /// seeds resampled within each track).
 pub fn improvement_interval(x: &[Vec<f64>], y: &[Vec<f64>]) -> (f64, (f64, f64)) {
     let mut rng = Rng::new(0x0070_6f69);
-    let tracks = x.first().map_or(0, Vec::len);
-    let resample = |m: &[Vec<f64>], rng: &mut Rng| -> Vec<Vec<f64>> {
-        let mut out = vec![vec![0.0; tracks]; m.len()];
-        for t in 0..tracks {
-            for row in out.iter_mut() {
-                row[t] = m[(rng.next_u64() % m.len() as u64) as usize][t];
-            }
-        }
-        out
-    };
     let mut values: Vec<f64> = (0..BOOTSTRAP_RESAMPLES)
         .map(|_| {
-            let (a, b) = (resample(x, &mut rng), resample(y, &mut rng));
+            let a = stratified_resample(x, &mut rng);
+            let b = stratified_resample(y, &mut rng);
             probability_of_improvement(&a, &b)
         })
         .collect();
