@@ -139,12 +139,13 @@ bench-wasm: setup
 	echo '{"type": "commonjs"}' > target/pkg-node/package.json
 	node tests/bench/wasm.mjs target/pkg-node 3
 
-# The README's performance table: native, node and Chromium in turn, medians of 3 rounds.
+# The README's performance table: native, node and Chromium in turn, medians of 3 rounds; the
+# rounds, the machine and the table go to docs/bench/bench-table.json (the README's source).
 bench-table: setup setup-npm setup-chromium wasm
 	cargo build --release --bin racer
 	wasm-pack build --target nodejs --release --out-dir target/pkg-node --no-pack
 	echo '{"type": "commonjs"}' > target/pkg-node/package.json
-	node tests/bench/table.mjs target/release/racer target/pkg-node 3 3
+	node tests/bench/table.mjs target/release/racer target/pkg-node 3 3 docs/bench/bench-table.json
 
 # The published numbers recomputed from the committed data (part of `make test` too, as a cargo
 # test): table5.md from docs/runs/, and what README.md and docs/results.md quote of it and of
@@ -177,7 +178,7 @@ bench-browser: wasm setup-npm setup-chromium
 # The playground's defaults as a person meets them: Train for 5 minutes in Chromium, then
 # Evaluate the agent trained here on 100 tracks; one JSON line (laps completed, gym score, rates).
 bench-laps: wasm setup-npm setup-chromium
-	node tests/bench/laps.mjs 5 0 "" docs/runs/page-laps-5min.json
+	node tests/bench/laps.mjs 5 0 "" docs/bench/page-laps-5min.json
 
 # ---------------------------------------------------------------------------------------------
 # Python: the Gymnasium binding (python/), built by maturin into a virtual environment.
@@ -199,11 +200,12 @@ test-python: setup-python
 	test -x target/debug/racer || cargo build --bin racer
 	$(VENV)/bin/python -m pytest -q python/tests
 
-# Steps per second from Python against gymnasium's own CarRacing-v3 (Box2D), one run.
+# Steps per second from Python against gymnasium's own CarRacing-v3 (Box2D), one run, written to
+# docs/bench/bench-python.json (the README's source).
 bench-python: setup-python
 	$(VENV)/bin/pip install --quiet --disable-pip-version-check 'gymnasium[box2d]>=1.0,<2'
 	cd python && VIRTUAL_ENV=$(CURDIR)/$(VENV) PATH=$(CURDIR)/$(VENV)/bin:$$PATH maturin develop --release --quiet
-	$(VENV)/bin/python python/bench.py
+	$(VENV)/bin/python python/bench.py 5 docs/bench/bench-python.json
 
 # ---------------------------------------------------------------------------------------------
 # Optional, not part of `make test`: the statistics of docs/table5.md recomputed by the

@@ -1,8 +1,14 @@
 """Steps per second from Python: ensemble-racer's environments against gymnasium's own
 CarRacing-v3 (Box2D, which renders its 96 × 96 × 3 state on every step), one thread, one run.
-Random actions (the same stream for every env), resets included. Prints one JSON object."""
+Random actions (the same stream for every env), resets included. Prints one JSON object, with
+the machine it ran on; with an output file, writes it there too (`make bench-python` keeps it in
+docs/bench/, where the README's Python speeds come from).
+
+    python python/bench.py [seconds] [output file]"""
 
 import json
+import os
+import platform
 import sys
 import time
 
@@ -31,7 +37,23 @@ def rate(env, seconds, vector=1):
             return steps / elapsed
 
 
-def main(seconds=5.0):
+def machine():
+    """The CPU's model, its logical cores and the vector extensions the kernels choose between
+    (from /proc/cpuinfo on Linux), and the versions measured."""
+    model, flags = platform.processor() or "?", None
+    try:
+        with open("/proc/cpuinfo") as f:
+            lines = f.read().splitlines()
+        model = next((l.split(":", 1)[1].strip() for l in lines if l.startswith("model name")), model)
+        have = set(next((l.split(":", 1)[1].split() for l in lines if l.startswith("flags")), []))
+        flags = {f: f in have for f in ("sse4_2", "avx2", "fma", "avx512f")}
+    except OSError:
+        pass
+    return {"cpu": model, "cores": os.cpu_count(), "flags": flags, "python": platform.python_version(),
+            "gymnasium": gymnasium.__version__, "numpy": np.__version__}
+
+
+def main(seconds=5.0, output=None):
     gym = gymnasium.make("CarRacing-v3").unwrapped
     result = {
         "gymnasium_car_racing_v3_steps_per_s": rate(gym, seconds),
@@ -42,8 +64,13 @@ def main(seconds=5.0):
     ref = result["gymnasium_car_racing_v3_steps_per_s"]
     for key in ("sensors", "pixels", "sensors_vector_64"):
         result[f"{key}_ratio"] = result[f"{key}_steps_per_s"] / ref
-    print(json.dumps(result))
+    result.update(seconds=seconds, machine=machine())
+    line = json.dumps(result)
+    print(line)
+    if output:
+        with open(output, "w") as f:
+            f.write(line + "\n")
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else 5.0)
+    main(float(sys.argv[1]) if len(sys.argv) > 1 else 5.0, sys.argv[2] if len(sys.argv) > 2 else None)

@@ -1,9 +1,9 @@
 //! `make check-results`: the published numbers recomputed from the committed data, no
 //! training. docs/table5.md is rebuilt from `docs/runs/` and must be the committed text; the
 //! Table V rows and verdicts docs/results.md quotes must be table5.md's; the laps headline of
-//! the README and docs/results.md must be what `docs/bench/test-set/` gives; the README's
-//! Table V lengths must be table5.md's; the training times the README quotes must be the
-//! records'.
+//! the README and docs/results.md must be what `docs/bench/test-set/` gives, and results.md's
+//! per-seed laps table the records' and evaluations' values; the README's Table V lengths must
+//! be table5.md's.
 #![cfg(not(target_arch = "wasm32"))]
 
 use ensemble_racer::report::stats;
@@ -146,11 +146,6 @@ fn the_laps_headline_is_what_the_test_set_evaluations_give() {
         .split_whitespace()
         .collect::<Vec<_>>()
         .join(" ");
-    let per_seed = gym
-        .iter()
-        .zip(&laps)
-        .map(|(g, l)| format!("{g:.1} / {l:.0} %"))
-        .collect::<Vec<_>>();
     let quoted = format!(
         "gym score {:.1} (sample std {:.1}, Student-t 95 % interval {glo:.1}–{ghi:.1}), laps completed {:.1} % (std {:.1}, interval {llo:.1}–{lhi:.1})",
         stats::mean(&gym),
@@ -159,19 +154,95 @@ fn the_laps_headline_is_what_the_test_set_evaluations_give() {
         stats::sample_sd(&laps)
     );
     assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
-    for p in per_seed {
-        assert!(results.contains(&p), "results.md lacks the seed's '{p}'");
+    // docs/results.md's per-seed table: the test-set evaluation, the record's wall time and
+    // the kept agent's summary, each row rebuilt here.
+    for seed in 0..seeds {
+        let eval: Value =
+            serde_json::from_str(&read(&format!("docs/bench/test-set/laps-seed{seed}.json")))
+                .unwrap();
+        let record: Value =
+            serde_json::from_str(&read(&format!("docs/runs/laps-seed{seed}.json"))).unwrap();
+        let agent: Value =
+            serde_json::from_str(&read(&format!("docs/runs/laps-seed{seed}.agent.json"))).unwrap();
+        let f = |v: &Value, key: &str| v[key].as_f64().unwrap();
+        let summary = &agent["summary"];
+        let row = format!(
+            "| {seed} | {:.1} | {:.0} % | {:.1} | {:.1} | {:.0} s | {} | {} | {} |",
+            f(&eval, "avg_gym_score"),
+            f(&eval, "laps_completed") * 100.0,
+            f(&eval, "avg_speed"),
+            f(&eval, "avg_length"),
+            f(&record, "train_s"),
+            summary["episodes"],
+            thousands(summary["steps"].as_u64().unwrap()),
+            thousands(summary["updates"].as_u64().unwrap()),
+        );
+        assert!(
+            results.contains(&row),
+            "results.md lacks the laps row '{row}'"
+        );
     }
-    // The training times the README quotes are the records' own.
-    let times: Vec<f64> = (0..seeds)
-        .map(|s| {
-            let v: Value =
-                serde_json::from_str(&read(&format!("docs/runs/laps-seed{s}.json"))).unwrap();
-            v["train_s"].as_f64().unwrap()
-        })
-        .collect();
-    let lo = times.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = times.iter().copied().fold(0.0, f64::max);
-    let quoted = format!("{lo:.0}–{hi:.0} s per seed");
-    assert!(readme.contains(&quoted), "README lacks '{quoted}'");
+}
+
+/// `1234567` → `"1,234,567"`, as the documents print counts.
+fn thousands(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// `1180.4` → `"1,180"`: a rate as the documents print it, whole and grouped.
+fn whole(x: f64) -> String {
+    thousands(x.round() as u64)
+}
+
+#[test]
+fn the_page_runs_are_what_bench_laps_wrote() {
+    let flat = |path: &str| read(path).split_whitespace().collect::<Vec<_>>().join(" ");
+    let (readme, results) = (flat("README.md"), flat("docs/results.md"));
+    let five: Value = serde_json::from_str(&read("docs/bench/page-laps-5min.json")).unwrap();
+    let two: Value =
+        serde_json::from_str(&read("docs/bench/page-laps-2min-draw-every-episode.json")).unwrap();
+    let f = |v: &Value, key: &str| v[key].as_f64().unwrap();
+    let laps = format!("**{:.0} %**", f(&five, "laps_completed") * 100.0);
+    let score = format!("gym score **{:.1}**", f(&five, "gym_score"));
+    for quoted in [&laps, &score] {
+        assert!(readme.contains(quoted.as_str()), "README lacks '{quoted}'");
+    }
+    for quoted in [
+        laps.clone(),
+        score.clone(),
+        format!(
+            "trained {} episodes of the recipe ({} env steps, {} updates)",
+            five["episodes"],
+            thousands(five["env_steps"].as_u64().unwrap()),
+            thousands(five["updates"].as_u64().unwrap())
+        ),
+        format!("(mean length {:.1} ticks)", f(&five, "avg_length")),
+        format!(
+            "trained at {} updates/s, {:.2} × the in-page `benchLearn` rate of the same learner ({} updates/s",
+            whole(f(&five, "worker_updates_per_s")),
+            f(&five, "worker_over_bench"),
+            whole(f(&five, "bench_laps_td3_updates_per_s"))
+        ),
+        format!(
+            "the worker trained at {} updates/s against `benchLearn`'s {} in that run: {:.2}",
+            whole(f(&two, "worker_updates_per_s")),
+            whole(f(&two, "bench_laps_td3_updates_per_s")),
+            f(&two, "worker_over_bench")
+        ),
+        format!(
+            "{} cores of an {}",
+            five["machine"]["cores"],
+            five["machine"]["cpu"].as_str().unwrap()
+        ),
+    ] {
+        assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
+    }
 }

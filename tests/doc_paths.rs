@@ -60,10 +60,7 @@ fn every_path_the_docs_name_exists() {
         let text = fs::read_to_string(&doc).unwrap();
         for path in named_paths(&text) {
             // Built or written by a command, not kept in the tree.
-            if ["www/pkg", "docs/runs/page-laps"]
-                .iter()
-                .any(|p| path.starts_with(p))
-            {
+            if ["www/pkg"].iter().any(|p| path.starts_with(p)) {
                 continue;
             }
             // A link from inside docs/ is relative to docs/.

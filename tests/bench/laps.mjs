@@ -4,11 +4,11 @@
 // 0–99, as gym evaluates) and prints one JSON line: laps completed, gym score, what was trained
 // (episodes, env steps, updates) and the worker's update rate against the in-page `benchLearn`
 // rate of the same learner (the laps TD3) measured in the same run, and the machine it ran on.
-// With an output file, the line is written there too (`make bench-laps` keeps it in docs/runs/).
+// With an output file, the line is written there too (`make bench-laps` keeps it in docs/bench/).
 // Usage: node tests/bench/laps.mjs [minutes] [training seed] [more hash settings, e.g. drawEvery=1] [output file]
 import { writeFileSync } from "node:fs";
-import { cpus } from "node:os";
 import { inFacadePage, startBrowser, startServer } from "../e2e/harness.mjs";
+import { machine } from "./machine.mjs";
 
 const minutes = Number(process.argv[2] ?? 5);
 const trainSeed = process.argv[3] ?? "0";
@@ -58,7 +58,7 @@ try {
     laps_completed: Number(report.laps), gym_score: Number(report.gymScore), avg_length: Number(report.avgLength),
     worker_updates_per_s: Math.round(workerRate), bench_laps_td3_updates_per_s: bench.laps_td3_updates_per_s,
     worker_over_bench: +(workerRate / bench.laps_td3_updates_per_s).toFixed(3),
-    machine: { cpu: cpus()[0]?.model ?? "?", cores: cpus().length, browser: `Chromium ${chromium}`, node: process.version },
+    machine: { ...machine(), browser: `Chromium ${chromium}` },
   });
   console.log(line);
   if (output) writeFileSync(output, `${line}\n`);
