@@ -246,3 +246,80 @@ fn the_page_runs_are_what_bench_laps_wrote() {
         assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
     }
 }
+
+#[test]
+fn the_speed_cap_section_is_the_test_set_and_its_tracks() {
+    use ensemble_racer::agent::TEST_SET;
+    use ensemble_racer::env::consts::FPS;
+    use ensemble_racer::env::track::Track;
+    let flat = |path: &str| read(path).split_whitespace().collect::<Vec<_>>().join(" ");
+    let (readme, results) = (flat("README.md"), flat("docs/results.md"));
+    let eval = |name: &str| -> Value {
+        serde_json::from_str(&read(&format!("docs/bench/test-set/{name}.json"))).unwrap()
+    };
+    // The row's five agents evaluated as gym does, and their mean and interval.
+    let scores: Vec<f64> = (0..5)
+        .map(|s| {
+            eval(&format!("ensemble-td3-lookahead-seed{s}"))["avg_gym_score"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    let (lo, hi) = stats::t_interval(&scores);
+    let listed = scores.iter().map(|x| format!("{x:.1}")).collect::<Vec<_>>();
+    let (last, first) = listed.split_last().unwrap();
+    let quoted = format!(
+        "score {} and {last} (mean {:.1}, Student-t 95 % interval {lo:.1}–{hi:.1})",
+        first.join(", "),
+        stats::mean(&scores)
+    );
+    assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
+    // The bound each cap sets over the test set's tracks.
+    let lengths: Vec<f64> = (0..TEST_SET.episodes)
+        .map(|i| Track::generate(TEST_SET.seed_start + i as u64).length_m())
+        .collect();
+    let (min, max) = lengths
+        .iter()
+        .fold((f64::INFINITY, 0.0_f64), |(a, b), &l| (a.min(l), b.max(l)));
+    let span = format!(
+        "test set's tracks ({min:.0}–{max:.0} m, mean {:.0} m;",
+        stats::mean(&lengths)
+    );
+    assert!(results.contains(&span), "results.md lacks '{span}'");
+    let caps = [40.0, 50.0, 55.0, 56.0, 60.0, 65.0, 70.0];
+    let bound = |v: f64| -> f64 {
+        let per_track = lengths.iter().map(|&l| {
+            let ticks = FPS * l / v;
+            if ticks <= 1000.0 {
+                1000.0 - 0.1 * ticks
+            } else {
+                1000.0 * (1000.0 / FPS) * v / l - 100.0
+            }
+        });
+        per_track.sum::<f64>() / lengths.len() as f64
+    };
+    let row = caps
+        .iter()
+        .map(|&v| format!("{:.1}", bound(v)))
+        .collect::<Vec<_>>()
+        .join(" | ");
+    let row = format!("| best possible mean gym score | {row} |");
+    assert!(results.contains(&row), "results.md lacks '{row}'");
+    // The gym-best agent, in results.md and in the README.
+    let best = eval("gym-best");
+    let score = best["avg_gym_score"].as_f64().unwrap();
+    let quoted = format!(
+        "scores **{score:.1}** on the test set with {:.0} % of its laps",
+        best["laps_completed"].as_f64().unwrap() * 100.0
+    );
+    assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
+    let share = format!("{:.0} % of the 55 m/s bound", 100.0 * score / bound(55.0));
+    assert!(results.contains(&share), "results.md lacks '{share}'");
+    let quoted = format!("scores {score:.1} on the test set");
+    assert!(readme.contains(&quoted), "README lacks '{quoted}'");
+    let needs = format!(
+        "at 55 m/s a score of 900 needs {:.1} % of the bound",
+        100.0 * 900.0 / bound(55.0)
+    );
+    assert!(results.contains(&needs), "results.md lacks '{needs}'");
+}
