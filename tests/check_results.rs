@@ -323,3 +323,31 @@ fn the_speed_cap_section_is_the_test_set_and_its_tracks() {
     );
     assert!(results.contains(&needs), "results.md lacks '{needs}'");
 }
+
+/// The lowest and highest of one field of a row's records' evaluations.
+fn record_span(method: &str, seeds: u64, field: &str) -> (f64, f64) {
+    (0..seeds)
+        .map(|s| {
+            let v: Value =
+                serde_json::from_str(&read(&format!("docs/runs/{method}-seed{s}.json"))).unwrap();
+            v["eval"][field].as_f64().unwrap()
+        })
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        })
+}
+
+#[test]
+fn the_per_seed_spans_results_md_quotes_are_the_records() {
+    let results = read("docs/results.md")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    let (lo, hi) = record_span("sensor", 10, "avg_length");
+    let quoted = format!("the sensor baseline's seeds drive {lo:.1} to {hi:.1} ticks");
+    assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
+    let (slo, shi) = record_span("cnn", 5, "avg_speed");
+    let (llo, lhi) = record_span("cnn", 5, "avg_length");
+    let quoted = format!("drive at {slo:.1}–{shi:.1} m/s for {llo:.1}–{lhi:.1} ticks (5 seeds)");
+    assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
+}
