@@ -351,3 +351,30 @@ fn the_per_seed_spans_results_md_quotes_are_the_records() {
     let quoted = format!("drive at {slo:.1}–{shi:.1} m/s for {llo:.1}–{lhi:.1} ticks (5 seeds)");
     assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
 }
+
+#[test]
+fn the_job_costs_cluster_md_quotes_are_table5s_train_times() {
+    let table5 = read("docs/table5.md");
+    let train_time = |label: &str| -> String {
+        let row = table5
+            .lines()
+            .find(|l| l.starts_with(&format!("| {label} |")))
+            .unwrap_or_else(|| panic!("table5.md has no row {label}"));
+        row.trim_end_matches(" |")
+            .rsplit(" | ")
+            .next()
+            .unwrap()
+            .to_string()
+    };
+    let quoted = format!(
+        "from {} (bootstrap) to {} (CNN), {} for the laps row",
+        train_time("Bootstrapping"),
+        train_time("CNN baseline"),
+        train_time("Laps recipe: TD3 + track features + progress reward (ours, not in the paper)")
+    );
+    let cluster = read("docs/cluster.md")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    assert!(cluster.contains(&quoted), "cluster.md lacks '{quoted}'");
+}
