@@ -3,7 +3,7 @@
 #   make serve [PORT=8080]   install what is missing, build the wasm (release), serve www/
 #   make test                the same setup plus Chromium, then cargo test, wasm tests on node, e2e
 #   make package             the npm package in pkg/, fields shaped by pkg-config/
-#   make bench | bench-wasm | bench-browser | bench-laps | bench-python | bench-table | test-set | fmt | lint
+#   make bench | bench-wasm | bench-browser | bench-laps | bench-python | bench-table | test-set | tuning | fmt | lint
 #   make sb3-compare         optional, not in `make test`: Stable-Baselines3's TD3 against ours
 #
 # Every install step checks what is already there (exact versions where a version matters) and
@@ -34,7 +34,7 @@ NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
         setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e \
-        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache test-set check-results rliable-check
+        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache test-set check-results rliable-check tuning
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -168,6 +168,28 @@ test-set:
 	for s in 0 1 2 3 4 5 6 7 8 9; do \
 	  target/release/racer eval --agent docs/runs/laps-seed$$s.agent.json \
 	    --test-set --no-grass-termination --json > docs/bench/test-set/laps-seed$$s.json; \
+	done
+
+# The evidence of docs/tuning.md, rerun: one training run per configuration ("name|method|
+# episodes|training seed|evaluation tracks|config"), evaluated on the first development tracks;
+# the evaluations go to docs/bench/tuning/ (checked by `make check-results`). About 15 minutes on
+# one core.
+TUNING_RUNS := 'lillicrap-tau|sensor|400|1|50|{"policy":{"net":{"tau":0.001}}}' \
+  'default|sensor|400|1|50|{}' \
+  'two-updates|sensor|400|1|50|{"updates_per_step":2}' \
+  'f1-angle-difference|sensor|400|1|50|{"stages":{"f1":{"angle_term":"AngleDifference"}}}' \
+  'cnn-no-penalty|cnn|60|0|100|{"pixels":{"pre_tanh_l2":0}}'
+
+tuning:
+	cargo build --release --bin racer
+	mkdir -p target/tuning docs/bench/tuning
+	for run in $(TUNING_RUNS); do \
+	  IFS='|' read -r name method episodes seed tracks config <<< "$$run"; \
+	  echo "$$config" > target/tuning/$$name.config.json; \
+	  target/release/racer train --method $$method --episodes $$episodes --seed $$seed \
+	    --config target/tuning/$$name.config.json --out target/tuning/$$name.agent.json && \
+	  target/release/racer eval --agent target/tuning/$$name.agent.json --episodes $$tracks --seed 0 \
+	    --json > docs/bench/tuning/$$name.json || exit 1; \
 	done
 
 # The learner's numbers inside wasm in headless Chromium: the playground's own build (www/pkg)

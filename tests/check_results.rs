@@ -212,7 +212,12 @@ fn the_page_runs_are_what_bench_laps_wrote() {
     let f = |v: &Value, key: &str| v[key].as_f64().unwrap();
     let laps = format!("**{:.0} %**", f(&five, "laps_completed") * 100.0);
     let score = format!("gym score **{:.1}**", f(&five, "gym_score"));
-    for quoted in [&laps, &score] {
+    let machine = format!(
+        "{} cores of an {}",
+        five["machine"]["cores"],
+        five["machine"]["cpu"].as_str().unwrap()
+    );
+    for quoted in [&laps, &score, &machine] {
         assert!(readme.contains(quoted.as_str()), "README lacks '{quoted}'");
     }
     for quoted in [
@@ -377,4 +382,59 @@ fn the_job_costs_cluster_md_quotes_are_table5s_train_times() {
         .collect::<Vec<_>>()
         .join(" ");
     assert!(cluster.contains(&quoted), "cluster.md lacks '{quoted}'");
+}
+
+/// A tuning.md row: length, f1 reward, speed and gym score of one evaluation.
+fn tuning_row(label: &str, eval: &Value) -> String {
+    let f = |key: &str| eval[key].as_f64().unwrap();
+    format!(
+        "| {label} | {:.1} | {} | {:.1} | {:.1} |",
+        f("avg_length"),
+        thousands(f("avg_reward").round() as u64),
+        f("avg_speed"),
+        f("avg_gym_score")
+    )
+}
+
+#[test]
+fn tuning_md_is_make_tunings_runs_and_the_cnn_records() {
+    let tuning = read("docs/tuning.md");
+    let bench = |name: &str| -> Value {
+        serde_json::from_str(&read(&format!("docs/bench/tuning/{name}.json"))).unwrap()
+    };
+    let mut rows: Vec<(String, Value)> = [
+        ("Lillicrap defaults (τ 0.001)", "lillicrap-tau"),
+        ("τ 0.005 (the default)", "default"),
+        ("τ 0.005, 2 updates per step", "two-updates"),
+        ("τ 0.005, f1 with angle_difference", "f1-angle-difference"),
+        ("0 (plain DDPG, 60 episodes)", "cnn-no-penalty"),
+    ]
+    .into_iter()
+    .map(|(label, name)| (label.to_string(), bench(name)))
+    .collect();
+    for seed in 0..5 {
+        let record: Value =
+            serde_json::from_str(&read(&format!("docs/runs/cnn-seed{seed}.json"))).unwrap();
+        assert_eq!(record["config"]["pixels"]["pre_tanh_l2"], 1.0);
+        rows.push((format!("1.0, seed {seed}"), record["eval"].clone()));
+    }
+    for (label, eval) in &rows {
+        let row = tuning_row(label, eval);
+        assert!(tuning.lines().any(|l| l == row), "tuning.md lacks '{row}'");
+    }
+    // The Makefile's runs are the ones the text names.
+    let makefile = read("Makefile");
+    for (name, episodes, tracks) in [("default", 400, 50), ("cnn-no-penalty", 60, 100)] {
+        let eval = bench(name);
+        assert_eq!(eval["episodes"], tracks, "{name}'s evaluation tracks");
+        let method = if name.starts_with("cnn") {
+            "cnn"
+        } else {
+            "sensor"
+        };
+        assert!(
+            makefile.contains(&format!("'{name}|{method}|{episodes}|")),
+            "the Makefile's tuning run {name}"
+        );
+    }
 }
