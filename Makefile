@@ -3,7 +3,7 @@
 #   make serve [PORT=8080]   install what is missing, build the wasm (release), serve www/
 #   make test                the same setup plus Chromium, then cargo test, wasm tests on node, e2e
 #   make package             the npm package in pkg/, fields shaped by pkg-config/
-#   make bench | bench-wasm | bench-browser | bench-laps | bench-python | bench-table | test-set | tuning | fmt | lint
+#   make bench | bench-wasm | bench-browser | bench-laps | bench-python | bench-table | bench-reference | test-set | tuning | fmt | lint
 #   make sb3-compare         optional, not in `make test`: Stable-Baselines3's TD3 against ours
 #
 # Every install step checks what is already there (exact versions where a version matters) and
@@ -34,7 +34,7 @@ NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
         setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e \
-        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache test-set check-results rliable-check tuning
+        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache test-set check-results rliable-check tuning bench-reference
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -228,6 +228,14 @@ bench-python: setup-python
 	$(VENV)/bin/pip install --quiet --disable-pip-version-check 'gymnasium[box2d]>=1.0,<2'
 	cd python && VIRTUAL_ENV=$(CURDIR)/$(VENV) PATH=$(CURDIR)/$(VENV)/bin:$$PATH maturin develop --release --quiet
 	$(VENV)/bin/python python/bench.py 5 docs/bench/bench-python.json
+
+# The learner against PyTorch on the same nets and the env against gymnasium's CarRacing-v3, one
+# thread, in one run (python/bench_reference.py), written to docs/bench/reference.json. Uses the
+# Stable-Baselines3 environment for torch (several GB the first time: `make setup-sb3`).
+bench-reference: setup-sb3
+	$(SB3_VENV)/bin/pip install --quiet --disable-pip-version-check 'gymnasium[box2d]>=1.0,<2'
+	cargo build --release --bin racer
+	$(SB3_VENV)/bin/python python/bench_reference.py 3 3 docs/bench/reference.json
 
 # ---------------------------------------------------------------------------------------------
 # Optional, not part of `make test`: the statistics of docs/table5.md recomputed by the

@@ -7,8 +7,6 @@ docs/bench/, where the README's Python speeds come from).
     python python/bench.py [seconds] [output file]"""
 
 import json
-import os
-import platform
 import sys
 import time
 
@@ -16,6 +14,7 @@ import gymnasium
 import numpy as np
 
 import ensemble_racer
+from machine import machine
 
 
 def rate(env, seconds, vector=1):
@@ -37,22 +36,6 @@ def rate(env, seconds, vector=1):
             return steps / elapsed
 
 
-def machine():
-    """The CPU's model, its logical cores and the vector extensions the kernels choose between
-    (from /proc/cpuinfo on Linux), and the versions measured."""
-    model, flags = platform.processor() or "?", None
-    try:
-        with open("/proc/cpuinfo") as f:
-            lines = f.read().splitlines()
-        model = next((l.split(":", 1)[1].strip() for l in lines if l.startswith("model name")), model)
-        have = set(next((l.split(":", 1)[1].split() for l in lines if l.startswith("flags")), []))
-        flags = {f: f in have for f in ("sse4_2", "avx2", "fma", "avx512f")}
-    except OSError:
-        pass
-    return {"cpu": model, "cores": os.cpu_count(), "flags": flags, "python": platform.python_version(),
-            "gymnasium": gymnasium.__version__, "numpy": np.__version__}
-
-
 def main(seconds=5.0, output=None):
     gym = gymnasium.make("CarRacing-v3").unwrapped
     result = {
@@ -64,7 +47,7 @@ def main(seconds=5.0, output=None):
     ref = result["gymnasium_car_racing_v3_steps_per_s"]
     for key in ("sensors", "pixels", "sensors_vector_64"):
         result[f"{key}_ratio"] = result[f"{key}_steps_per_s"] / ref
-    result.update(seconds=seconds, machine=machine())
+    result.update(seconds=seconds, machine={**machine(), "gymnasium": gymnasium.__version__, "numpy": np.__version__})
     line = json.dumps(result)
     print(line)
     if output:
