@@ -154,6 +154,43 @@ fn the_laps_headline_is_what_the_test_set_evaluations_give() {
         stats::sample_sd(&laps)
     );
     assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
+    // The bullets under the table: the seeds below 900 or 90 %, the speeds, the endings.
+    let below: Vec<usize> = (0..seeds)
+        .filter(|&s| gym[s] <= 900.0 || laps[s] < 90.0)
+        .collect();
+    assert_eq!(
+        below,
+        [6],
+        "the seeds below 900 or 90 % are not the one results.md names"
+    );
+    let quoted = format!("seed 6 scores {:.1} with {:.0} % of laps", gym[6], laps[6]);
+    assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
+    let mut speeds = Vec::new();
+    for seed in 0..seeds {
+        let v: Value =
+            serde_json::from_str(&read(&format!("docs/bench/test-set/laps-seed{seed}.json")))
+                .unwrap();
+        speeds.push(v["avg_speed"].as_f64().unwrap());
+        for ending in v["terminations"].as_object().unwrap().keys() {
+            assert!(
+                ["AllTilesVisited", "TimeLimit"].contains(&ending.as_str()),
+                "seed {seed} has {ending} endings: results.md says the misses run to the limit"
+            );
+        }
+    }
+    let (slo, shi) = speeds
+        .iter()
+        .fold((f64::INFINITY, 0.0_f64), |(a, b), &x| (a.min(x), b.max(x)));
+    let quoted = format!("driven at {:.0}–{:.0} m/s on average", slo, shi);
+    assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
+    // The logs of seeds 0–2 took longer than their records, as results.md says.
+    for seed in 0..3 {
+        let log = read(&format!("docs/runs/laps-seed{seed}.log.jsonl"));
+        let last: Value = serde_json::from_str(log.lines().last().unwrap()).unwrap();
+        let record: Value =
+            serde_json::from_str(&read(&format!("docs/runs/laps-seed{seed}.json"))).unwrap();
+        assert!(last["wall_s"].as_f64().unwrap() > record["train_s"].as_f64().unwrap());
+    }
     // docs/results.md's per-seed table: the test-set evaluation, the record's wall time and
     // the kept agent's summary, each row rebuilt here.
     for seed in 0..seeds {
