@@ -1,7 +1,9 @@
 // `make bench-browser`: the `racer bench` numbers inside wasm in headless Chromium (the
-// playground's own build in www/pkg, on a page's main thread), one JSON line per run.
+// playground's own build in www/pkg, on a page's main thread), one JSON line per run, each
+// naming the machine.
 // Usage: node tests/bench/browser.mjs [seconds] [runs] [all|env|learn]
 import { inFacadePage, startBrowser, startServer } from "../e2e/harness.mjs";
+import { machine } from "./machine.mjs";
 
 const seconds = Number(process.argv[2] ?? 4);
 const runs = Number(process.argv[3] ?? 1);
@@ -21,7 +23,7 @@ try {
       chrome: navigator.userAgent.match(/Chrome\/[\d.]+/)?.[0],
     }), { seconds, what });
     const { chrome, ...rates } = result;
-    console.log(JSON.stringify({ ...rates, browser: chrome }));
+    console.log(JSON.stringify({ ...rates, machine: { ...machine(), browser: chrome } }));
   }
   if (browser.errors.length) throw new Error(browser.errors.join("\n"));
 } finally {
