@@ -89,7 +89,8 @@ function context(canvas) {
 }
 
 /**
- * One panel: axes, title, and series [{ xs, ys, colour, width, dots }] in a box of the canvas.
+ * One panel: axes, title, and series [{ xs, ys, colour, width, dots, dash, tag }] in a box of the
+ * canvas (`dash`: a line-dash pattern; `tag`: a label written at the line's last point).
  * `xRange`/`yRange` fix the axes (else fitted to the data, with a margin). The labels name the
  * data's own extremes where the axis is fitted (the first and last episode, the lowest and
  * highest value), at their positions, and the ends of a fixed axis; `yLabels` [lo, hi] names
@@ -160,6 +161,7 @@ function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, emp
       });
       continue;
     }
+    ctx.setLineDash(s.dash ?? []);
     ctx.beginPath();
     let pen = false;
     s.xs.forEach((xv, i) => {
@@ -173,6 +175,8 @@ function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, emp
       pen = true;
     });
     ctx.stroke();
+    ctx.setLineDash([]);
+    if (s.tag) tagLine(ctx, s, px, py, right);
   }
   // Where the stage switched or a setting changed: a dashed line and its label.
   // Marks closer than MARK_GAP_PX share one label (a dragged slider once piled them up).
@@ -194,6 +198,16 @@ function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, emp
   });
   ctx.setLineDash([]);
   ctx.restore();
+}
+
+/** Writes `s.tag` at the last finite point of series `s`, inside the panel's right edge. */
+function tagLine(ctx, s, px, py, right) {
+  const i = s.ys.findLastIndex(Number.isFinite);
+  if (i < 0) return;
+  ctx.font = "600 11px system-ui, sans-serif";
+  const w = ctx.measureText(s.tag).width;
+  ctx.fillStyle = s.colour;
+  ctx.fillText(s.tag, Math.min(px(s.xs[i]) + 3, right - w - 1), py(s.ys[i]) - 3);
 }
 
 function grid(canvas, count) {
@@ -253,6 +267,37 @@ export function drawCurves(canvas, logs, { marks = [], ghosts = [] } = {}) {
     panel(ctx, boxes[i], curve.title, nothing ? [{ xs: [0, 1], ys: [NaN, NaN], colour: RAW }] : series,
       { zeroLine: true, xWhole: true, xRange: nothing ? [0, 1] : undefined, marks,
         empty: nothing ? "press Train" : "" });
+  });
+}
+
+/**
+ * How compared run `k` is drawn: a colour (from the Okabe–Ito palette, told apart with colour
+ * blindness too), a dash pattern and its number, so that no run is told from another by colour
+ * alone. At most four runs are compared.
+ */
+export const COMPARE_STYLES = [
+  { colour: "#0072b2", dash: [] },
+  { colour: "#d55e00", dash: [7, 4] },
+  { colour: "#009e73", dash: [2, 3] },
+  { colour: "#cc79a7", dash: [9, 3, 2, 3] },
+];
+
+/**
+ * The compared runs' learning curves: one panel per metric, each run's 20-episode mean overlaid
+ * in its style (`COMPARE_STYLES[run.style]`) and tagged with its number. `runs`: [{ tag, style,
+ * summary }] (`summarise` of its logs). Returns what each panel drew: [{ key, series: [{ tag,
+ * points, last }] }] (`last`: the mean at the run's latest episode).
+ */
+export function drawCompare(canvas, runs) {
+  const { ctx, boxes } = grid(canvas, CURVES.length);
+  const shown = runs.filter((r) => r.summary.xs.length);
+  return CURVES.map((curve, i) => {
+    const series = shown.map((r) => ({ xs: r.summary.xs, ys: r.summary[curve.key], colour: COMPARE_STYLES[r.style].colour,
+      dash: COMPARE_STYLES[r.style].dash, width: 2, tag: r.tag }));
+    const nothing = !series.length;
+    panel(ctx, boxes[i], curve.title, nothing ? [{ xs: [0, 1], ys: [NaN, NaN], colour: RAW }] : series,
+      { zeroLine: true, xWhole: true, xRange: nothing ? [0, 1] : undefined, empty: nothing ? "no episode yet" : "" });
+    return { key: curve.key, series: series.map((s) => ({ tag: s.tag, points: s.xs.length, last: s.ys[s.ys.length - 1] })) };
   });
 }
 

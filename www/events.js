@@ -20,9 +20,9 @@ const FAILED = {
  * ({ run, settings (the settings store, once made), keeper, agents, curves, showError,
  * clearError, setRunning }); `hooks`: what an event asks of the playground beyond the stores:
  * { init (the first ready event), followWatch(seed), requestCapWarning, download(json),
- * restartWorker }.
+ * restartWorker, compare (compare.js: the budget check's answer and refusal) }.
  */
-export function workerEvents(pg, { init, followWatch, requestCapWarning, download, restartWorker }) {
+export function workerEvents(pg, { init, followWatch, requestCapWarning, download, restartWorker, compare }) {
   const { run, keeper, agents, curves, showError, clearError, setRunning } = pg;
   return {
     [EVENT.READY](msg) {
@@ -125,8 +125,12 @@ export function workerEvents(pg, { init, followWatch, requestCapWarning, downloa
       agents.add(name, { label: `${msg.name} (uploaded)`, json: msg.json, source: "uploaded", info: msg.info });
       run.set({ agent: name, agentInfo: describeAgent(msg.info, "uploaded") });
     },
+    [EVENT.COMPARE_BUDGET](msg) {
+      compare.onBudget(msg);
+    },
     [EVENT.ERROR](msg) {
       if (msg.context === COMMAND.RESTORE) keeper.refused(msg.message);
+      else if (msg.context === COMMAND.COMPARE_BUDGET) compare.onRefused(msg.message);
       else showError(`${own(FAILED, msg.context) ?? "Error"}: ${msg.message}`);
       if (msg.context === COMMAND.TRAIN || msg.context === COMMAND.STEP_EPISODE) setRunning("idle");
       if (msg.context === COMMAND.EVALUATE) run.set({ evaluating: null });

@@ -80,6 +80,14 @@ export function layout() {
       </section>
       <aside class="er-panel" aria-label="Settings" data-slot="panel"></aside>
     </div>
+    <section class="er-compare" aria-label="Compare runs" data-slot="compare">
+      <details><summary>Compare runs<small></small></summary>
+        <p class="muted">Train two to four runs at once, one worker each: methods, or training seeds of one method.
+          A run of the method in the settings takes the settings, another method its preset; all train the settings'
+          episode count. Each run's agent joins the agent menu when it stops or finishes.</p>
+        <div class="er-compare-body"></div>
+      </details>
+    </section>
     <section class="er-results" aria-label="Evaluation">
       <h2>Evaluation <small>(${term("Table V")} metrics on the development <span data-out="test-tracks">tracks</span>, which no agent was trained or picked on, and ${term("Fig. 4")})</small></h2>
       <div class="er-eval" data-slot="eval"></div>

@@ -50,6 +50,10 @@ export interface Catalogue {
     maxRaceCars: number;
     /** Largest seed a JavaScript number holds exactly (2^53 − 1). */
     maxExactSeed: number;
+    /** Fewest runs a comparison trains. */
+    minComparedRuns: number;
+    /** Most runs a comparison trains at once, one worker each. */
+    maxComparedRuns: number;
   };
 }
 

@@ -22,6 +22,8 @@
 // Returns { store, frames(), destroy() }.
 import { download, playgroundActions, requestCapWarning } from "./actions.js";
 import { agentList } from "./agents.js";
+import { comparison } from "./compare.js";
+import { compareView } from "./compare-view.js";
 import { driverInput, keyboardDriver } from "./controls.js";
 import { curvesView } from "./curves.js";
 import { workerEvents } from "./events.js";
@@ -54,6 +56,7 @@ export function mountPlayground(element, options = {}) {
   let settings = null; // the settings store, once the worker has sent the presets
   let worker = null;
   let view = null; // the track view, once there are settings
+  let compared = null; // the compare section, once there are settings
   let destroyed = false;
   let frames = 0;
   // Every listener the playground puts outside its own elements ends with this.
@@ -84,17 +87,19 @@ export function mountPlayground(element, options = {}) {
   const driving = driverInput((action) => send({ type: COMMAND.KEYS, action }));
   const actions = playgroundActions(pg);
   const follow = settingsFollower(pg, actions.race);
+  // The literal `new URL("./worker.js", import.meta.url)` is what bundlers (Vite, webpack,
+  // Rollup) recognise and emit the worker for; a computed URL only when `base` is given.
+  const newWorker = () => (options.base === undefined
+    ? new Worker(new URL("./worker.js", import.meta.url), { type: "module" })
+    : new Worker(new URL("worker.js", base), { type: "module" }));
+  const compare = comparison(pg, newWorker);
   const onEvent = workerEvents(pg, {
     init, followWatch: follow.followWatch, requestCapWarning: () => requestCapWarning(pg),
-    download: (json) => download(pg, json), restartWorker,
+    download: (json) => download(pg, json), restartWorker, compare,
   });
 
   function startWorker() {
-    // The literal `new URL("./worker.js", import.meta.url)` is what bundlers (Vite, webpack,
-    // Rollup) recognise and emit the worker for; a computed URL only when `base` is given.
-    worker = options.base === undefined
-      ? new Worker(new URL("./worker.js", import.meta.url), { type: "module" })
-      : new Worker(new URL("worker.js", base), { type: "module" });
+    worker = newWorker();
     worker.onmessage = (event) => !destroyed && Object.hasOwn(onEvent, event.data?.type) && onEvent[event.data.type](event.data);
     worker.onerror = (event) => pg.showError(`simulation worker failed: ${event.message ?? "unknown error"}`);
   }
@@ -113,6 +118,8 @@ export function mountPlayground(element, options = {}) {
     buildPanel(root, { settings, run, presets: pg.presets(), actions, driving, signal });
     evaluationView(root, run);
     view = trackView(root, run, settings);
+    compared = compareView(root, { settings, compare });
+    settings.subscribe(compared.onSettings);
     root.classList.toggle("er-embed", settings.get().embed);
     const controls = options.controls ?? (settings.get().controls ? "full" : "watch");
     root.dataset.controls = controls;
@@ -134,6 +141,7 @@ export function mountPlayground(element, options = {}) {
     frames++;
     view?.draw(performance.now());
     curves.draw();
+    compared?.draw();
     requestAnimationFrame(draw);
   }
 
@@ -152,6 +160,7 @@ export function mountPlayground(element, options = {}) {
       keeper.release();
       worker?.terminate();
       worker = null;
+      compare.destroy();
       element.replaceChildren();
     },
   };

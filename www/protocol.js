@@ -19,7 +19,7 @@ export const COMMAND = Object.freeze({
   RESET: "reset",
   /** { stages }: new StageConfig (rewards, caps, switch) for the running trainer, from the next tick. */
   STAGES: "stages",
-  /** { sim, drawEvery, wantScene }: simulation speed, which episodes are drawn, whether to send the CNN's picture. */
+  /** { sim, drawEvery, wantScene, frames }: simulation speed, which episodes are drawn, whether to send the CNN's picture; `frames: false`: send no frames or replays at all (a compared run's worker). */
   SETTINGS: "settings",
   /** { kind: "watch"|"race"|"drive", cars: [{ kind: "agent", json, name } | { kind: "trainer" } | { kind: "human" }], seed, grassEnds, scene }: start a run on track `seed`. */
   RACE: "race",
@@ -37,6 +37,8 @@ export const COMMAND = Object.freeze({
   CAP_WARNING: "capWarning",
   /** { seed }: the geometry of track `seed` (EVENT.TRACK). */
   GEOMETRY: "geometry",
+  /** { configs }: whether the TrainConfigs of a comparison fit the memory budget together (EVENT.COMPARE_BUDGET). */
+  COMPARE_BUDGET: "compareBudget",
 });
 
 /** Worker → page. */
@@ -61,7 +63,7 @@ export const EVENT = Object.freeze({
   TRAINER: "trainer",
   /** { episodes, finished }: the run COMMAND.RESTORE sent is the trainer now, after that many episodes. */
   RESTORED: "restored",
-  /** { finished }: training paused (asked, one episode stepped, or every episode trained). */
+  /** { finished, fingerprint }: training paused (asked, one episode stepped, or every episode trained); `fingerprint`: the run's history so far as 16 hex digits (`WasmTrainer.fingerprint()`). */
   PAUSED: "paused",
   /** { name, speedCap }: a watch started: the car's name and the speed cap it was trained with (m/s; null: none; the final stage's for two stages). */
   WATCHING: "watching",
@@ -75,6 +77,8 @@ export const EVENT = Object.freeze({
   AGENT: "agent",
   /** { name, purpose, json, info }: an agent file INSPECT accepted, with its summary. */
   INSPECTED: "inspected",
+  /** { configs, fit }: COMMAND.COMPARE_BUDGET's answer, the facade's `compareBudget` ({ runs, fits, needBytes, budgetBytes, message }). */
+  COMPARE_BUDGET: "compare-budget",
   /** { context, message, fatal }: `context` is the command or mode that failed, or STARTUP; `fatal`: the instance trapped. */
   ERROR: "error",
 });

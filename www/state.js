@@ -186,10 +186,38 @@ export function checkField(key, raw, state) {
  */
 const AGENT_KEY = "agent";
 
+/**
+ * The link's `compare` key: the runs of a comparison, "method:trainSeed" joined by commas
+ * ("laps:0,sensor:0"; "" when none is planned). `compareRuns` reads it, `compareText` writes it.
+ */
+export const COMPARE_KEY = "compare";
+
+/**
+ * The runs `text` (the `compare` key) lists, [{ method, seed }], and why entries were dropped
+ * (a method the library does not have, a seed outside the training seed's range).
+ */
+export function compareRuns(text) {
+  const runs = [];
+  const problems = [];
+  for (const entry of String(text).split(",").map((e) => e.trim()).filter(Boolean)) {
+    const [method, raw, ...rest] = entry.split(":");
+    const seed = raw === undefined ? null : checkField("trainSeed", raw, null);
+    if (!own(METHODS, method) || !seed || rest.length) problems.push(`compare: not a method:seed ${JSON.stringify(entry.slice(0, 40))}`);
+    else if (!seed.ok) problems.push(`compare: ${seed.hint}`);
+    else runs.push({ method, seed: seed.value });
+  }
+  return { runs, problems };
+}
+
+/** The `compare` key for runs [{ method, seed }]. */
+export function compareText(runs) {
+  return runs.map((r) => `${r.method}:${r.seed}`).join(",");
+}
+
 /** The state for `method` with every preset-driven field at its preset. */
 export function defaultState(presets, method = CHOICES.method.def) {
   const preset = presets[method];
-  const state = { method, ...FLAGS, [AGENT_KEY]: "" };
+  const state = { method, ...FLAGS, [AGENT_KEY]: "", [COMPARE_KEY]: "" };
   for (const [key, spec] of Object.entries(FIELDS)) {
     state[key] = spec.path ? presetValue(preset, spec) : spec.def;
   }
@@ -234,7 +262,7 @@ export function createStore(presets, initial) {
     const fresh = defaultState(presets, patch.method);
     const keep = Object.fromEntries(Object.keys(FIELDS).filter((k) => !FIELDS[k].path)
       .map((k) => [k, next[k]]).concat(Object.keys(FLAGS).map((k) => [k, next[k]]),
-        [["sim", next.sim], ["camera", next.camera]]));
+        [["sim", next.sim], ["camera", next.camera], [COMPARE_KEY, next[COMPARE_KEY]]]));
     return { ...fresh, ...keep };
   });
 }
@@ -322,6 +350,27 @@ export function createRunStore() {
   });
 }
 
+/**
+ * The comparison's store (see `observable`): the runs compare.js trains side by side, one worker
+ * each, and what the compare section says about them.
+ */
+export function createCompareStore(cores) {
+  return observable({
+    /**
+     * The compared runs, in the order they were started: { id, method, seed, label, tag, style,
+     * config, status (starting | training | paused | finished | failed), message (why it
+     * failed), logs, stats (the latest STATS event), fingerprint (at its latest pause) }.
+     */
+    runs: [],
+    /** The runs whose memory the worker is checking before any of them starts, or null. */
+    checking: null,
+    /** Why the last comparison was not started ("" when it was). */
+    refusal: "",
+    /** The machine's logical cores (navigator.hardwareConcurrency). */
+    cores,
+  });
+}
+
 /** Reads a state from a hash like "#method=bootstrap&speedCap=45"; bad entries are ignored. */
 export function stateFromHash(hash, presets) {
   const params = new URLSearchParams(hash.replace(/^#/, ""));
@@ -338,6 +387,8 @@ export function stateFromHash(hash, presets) {
       state[key] = raw === "1" || raw === "true";
     } else if (key === AGENT_KEY) {
       state[key] = raw.slice(0, 100);
+    } else if (key === COMPARE_KEY) {
+      state[key] = compareText(compareRuns(raw).runs);
     }
   }
   return state;
@@ -354,6 +405,7 @@ export function hashProblems(hash) {
     if (own(FIELDS, key)) return checkField(key, raw, null).hint;
     if (own(CHOICES, key)) return CHOICES[key].options.includes(raw) ? undefined : `${key}: no option ${quote(raw)}`;
     if (Object.hasOwn(FLAGS, key) || key === AGENT_KEY) return undefined;
+    if (key === COMPARE_KEY) return compareRuns(raw).problems.join("; ") || undefined;
     return `unknown key ${quote(key)}`;
   }).filter(Boolean);
 }
@@ -364,7 +416,7 @@ export function hashFromState(state, presets) {
   const params = [];
   if (state.seed !== undefined) params.push(["seed", String(state.seed)]);
   if (state.method !== CHOICES.method.def) params.push(["method", state.method]);
-  for (const key of [...Object.keys(FIELDS), ...Object.keys(CHOICES), ...Object.keys(FLAGS), AGENT_KEY]) {
+  for (const key of [...Object.keys(FIELDS), ...Object.keys(CHOICES), ...Object.keys(FLAGS), AGENT_KEY, COMPARE_KEY]) {
     if (key === "seed" || key === "method") continue;
     if (state[key] !== defaults[key]) {
       const v = state[key];
@@ -386,6 +438,15 @@ export function trainConfig(state, presets) {
     if (spec.path) setPath(cfg, spec.path, state[key]);
   }
   return cfg;
+}
+
+/**
+ * The TrainConfig of compared run { method, seed }: the settings when `method` is theirs, else
+ * that method's preset; every run trains the settings' episode count, with its own training seed.
+ */
+export function compareConfig(state, presets, { method, seed }) {
+  const base = method === state.method ? state : { ...defaultState(presets, method), episodes: state.episodes };
+  return trainConfig({ ...base, trainSeed: seed }, presets);
 }
 
 /** The StageConfig part of `trainConfig`: what can change while training runs. */

@@ -6,7 +6,8 @@
 // track changes, episode logs, stats, evaluation progress and reports, and errors.
 import { COMMAND, EVENT, STARTUP } from "./protocol.js";
 import init, {
-  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, catalogue, configSchema, lastPanic, paperTable, presetConfig, trackGeometry,
+  WasmEvaluator, WasmRace, WasmTrainer, agentInfo, capWarning, carShape, carViewFields, catalogue, compareBudget, configSchema, lastPanic, paperTable,
+  presetConfig, trackGeometry,
 } from "./pkg/ensemble_racer.js";
 
 const FRAME_MS = 16; // snapshot rate while drawing, ≈ 60 per second
@@ -30,6 +31,7 @@ let stopAfterEpisode = false;
 let sim = "max";
 let drawEvery = 10;
 let wantScene = false; // draw the agent's-eye picture while training (the CNN method)
+let frames = true; // send frames and replays (a compared run's worker sends none)
 let raceScene = false; // … and of car 0 in a race (a CNN agent drives it)
 let keys = [0, 0, 0];
 let armed = true; // driving yourself: the clock starts with the first key, as in gym's play loop
@@ -149,12 +151,12 @@ function trainSlice(now) {
     logs = JSON.parse(sim === "max" ? trainer.runFor(SLICE_S) : trainer.run(ticksDue(now, SPEED[sim])));
   }
   if (logs.length) pendingLogs.push(...logs);
-  if (sim === "max") postReplay(now);
+  if (sim === "max" && frames) postReplay(now);
   if (trainer.finished || (stopAfterEpisode && trainer.episodesDone > before)) {
     training = false;
     stopAfterEpisode = false;
     flushLogs(now, true); // the page counts every episode before it hears of the pause
-    post({ type: EVENT.PAUSED, finished: trainer.finished });
+    post({ type: EVENT.PAUSED, finished: trainer.finished, fingerprint: trainer.fingerprint() });
   }
 }
 
@@ -233,7 +235,7 @@ function loop() {
     if (evaluator) evalSlice(now);
     else if (mode === "train" && training) trainSlice(now);
     else if (race && (mode === "watch" || mode === "race" || mode === "drive")) raceSlice(now);
-    if (now - lastFrame >= FRAME_MS && mode !== "idle" && drawingThisEpisode()) postFrame(now);
+    if (frames && now - lastFrame >= FRAME_MS && mode !== "idle" && drawingThisEpisode()) postFrame(now);
     flushLogs(now, !training);
     postStats(now);
   } catch (err) {
@@ -296,7 +298,7 @@ const handlers = {
     if (!training) return;
     training = false;
     flushLogs(performance.now(), true); // the page counts every episode before it hears of the pause
-    post({ type: EVENT.PAUSED, finished: trainer.finished });
+    post({ type: EVENT.PAUSED, finished: trainer.finished, fingerprint: trainer.fingerprint() });
   },
   [COMMAND.MORE]({ episodes }) {
     if (!trainer) throw new Error("train first: there is no run to extend");
@@ -324,6 +326,7 @@ const handlers = {
     if (msg.sim) sim = msg.sim;
     if (msg.drawEvery) drawEvery = msg.drawEvery;
     if (msg.wantScene !== undefined) wantScene = msg.wantScene;
+    if (msg.frames !== undefined) frames = Boolean(msg.frames);
   },
   [COMMAND.RACE]({ cars, seed, grassEnds, kind, scene }) {
     if (cars.some((c) => c.kind === "trainer") && !trainer) {
@@ -371,6 +374,9 @@ const handlers = {
   },
   [COMMAND.GEOMETRY]({ seed }) {
     post(geometryMessage(trackGeometry(seed), `seed-${seed}`));
+  },
+  [COMMAND.COMPARE_BUDGET]({ configs }) {
+    post({ type: EVENT.COMPARE_BUDGET, configs, fit: JSON.parse(compareBudget(JSON.stringify(configs))) });
   },
 };
 

@@ -9,6 +9,7 @@
 use serde::Serialize;
 use wasm_bindgen::prelude::*;
 
+use super::compare::{MAX_COMPARED_RUNS, MIN_COMPARED_RUNS};
 use super::snapshot::SCENE_LEN;
 use super::to_json;
 use super::track::FLOATS_PER_QUAD;
@@ -70,6 +71,10 @@ pub struct Constants {
     pub max_race_cars: usize,
     /// Largest seed a JavaScript number holds exactly (2^53 − 1).
     pub max_exact_seed: f64,
+    /// Fewest runs a comparison trains.
+    pub min_compared_runs: usize,
+    /// Most runs a comparison trains at once, one worker each (`compareBudget` checks memory).
+    pub max_compared_runs: usize,
 }
 
 /// The tracks the page evaluates on: the development tracks (`agent::DEVELOPMENT_TRACKS`).
@@ -287,6 +292,8 @@ pub fn catalogue_of_library() -> Catalogue {
             scene_len: SCENE_LEN,
             max_race_cars: MAX_RACE_CARS,
             max_exact_seed: MAX_EXACT_SEED,
+            min_compared_runs: MIN_COMPARED_RUNS,
+            max_compared_runs: MAX_COMPARED_RUNS,
         },
     }
 }
@@ -294,7 +301,7 @@ pub fn catalogue_of_library() -> Catalogue {
 /// The catalogue as JSON: `{ methods: [{ name, label, help, unusedSettings }], featureSets,
 /// backbones, ensembleWeights: [{ name, label, help }], stageRewards: [{ name, label, help,
 /// weights, keys }], liveFields, testTracks: { seed_start, episodes, label }, constants:
-/// { ticksPerS, floatsPerQuad, sceneLen, maxRaceCars, maxExactSeed } }`. The page's menus,
+/// { ticksPerS, floatsPerQuad, sceneLen, maxRaceCars, maxExactSeed, minComparedRuns, maxComparedRuns } }`. The page's menus,
 /// labels, live settings and constants come from it; `playground.d.ts` is tested against it.
 #[wasm_bindgen]
 pub fn catalogue() -> Result<String, JsError> {

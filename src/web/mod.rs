@@ -16,6 +16,7 @@ mod args;
 mod bench;
 mod car;
 mod catalogue;
+mod compare;
 mod eval;
 mod race;
 mod snapshot;
@@ -26,12 +27,13 @@ mod train;
 pub use bench::{bench_env, bench_learn};
 pub use car::car_shape;
 pub use catalogue::{catalogue, catalogue_of_library, Catalogue};
+pub use compare::{compare_budget, compare_fit, CompareFit, MAX_COMPARED_RUNS, MIN_COMPARED_RUNS};
 pub use eval::{agent_info, WasmEvaluator};
 pub use race::WasmRace;
 pub use snapshot::{car_view_fields, CarView, CAR_VIEW_FIELDS, CAR_VIEW_LEN, SCENE_LEN};
 pub use table::{paper_rows, paper_table, PaperRow};
 pub use track::{track_geometry, TrackGeometry, FLOATS_PER_QUAD};
-pub use train::{preset_config, WasmTrainer};
+pub use train::{preset_config, reference_config, WasmTrainer};
 
 pub(crate) use args::text_arg;
 

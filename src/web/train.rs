@@ -62,6 +62,21 @@ pub fn reference_runs() -> Result<String, JsError> {
     Ok(serde_json::Value::from(runs).to_string())
 }
 
+/// The configuration of the pinned reference run `name` (`train::fingerprint::reference_config`)
+/// as TrainConfig JSON: trained by a `WasmTrainer` anywhere (one worker of a comparison, say), its
+/// `fingerprint()` must be the pinned value `referenceRuns()` names.
+#[wasm_bindgen(js_name = referenceConfig)]
+pub fn reference_config(name: JsValue) -> Result<String, JsError> {
+    let name = super::text_arg(&name, "the reference run's name").map_err(js_error)?;
+    let cfg = crate::train::fingerprint::reference_config(&name).ok_or_else(|| {
+        JsError::new(&format!(
+            "no reference run \"{}\"",
+            crate::text::excerpt(&name)
+        ))
+    })?;
+    to_json(&cfg)
+}
+
 /// A training run the worker advances slice by slice.
 #[wasm_bindgen]
 pub struct WasmTrainer {
@@ -362,6 +377,13 @@ impl WasmTrainer {
             .write_scene(self.trainer.env(), 0)
             .map_err(js_error)?;
         Ok(self.view.scene.as_ptr())
+    }
+
+    /// The fingerprint of every episode trained so far (`train::fingerprint::history_fingerprint`),
+    /// as 16 hex digits: two runs with the same fingerprint trained the same bits.
+    pub fn fingerprint(&self) -> String {
+        let h = crate::train::fingerprint::history_fingerprint(self.trainer.history());
+        format!("{h:016x}")
     }
 
     /// The agent as it is now, as agent-file JSON (for download and localStorage).
