@@ -151,6 +151,7 @@ function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, emp
   ctx.beginPath();
   ctx.rect(left, top, right - left, bottom - top);
   ctx.clip();
+  const tags = []; // where the lines' tags went, so that two do not overlap
   for (const s of series) {
     ctx.strokeStyle = s.colour;
     ctx.fillStyle = s.colour;
@@ -176,7 +177,7 @@ function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, emp
     });
     ctx.stroke();
     ctx.setLineDash([]);
-    if (s.tag) tagLine(ctx, s, px, py, right);
+    if (s.tag) tagLine(ctx, s, px, py, right, tags);
   }
   // Where the stage switched or a setting changed: a dashed line and its label.
   // Marks closer than MARK_GAP_PX share one label (a dragged slider once piled them up).
@@ -200,14 +201,21 @@ function panel(ctx, box, title, series, { xRange, yRange, yLabels, zeroLine, emp
   ctx.restore();
 }
 
-/** Writes `s.tag` at the last finite point of series `s`, inside the panel's right edge. */
-function tagLine(ctx, s, px, py, right) {
+/**
+ * Writes `s.tag` at the last finite point of series `s`, inside the panel's right edge, moved
+ * up past the tags already written (`tags`, [{ x, y }]) it would cover.
+ */
+function tagLine(ctx, s, px, py, right, tags) {
   const i = s.ys.findLastIndex(Number.isFinite);
   if (i < 0) return;
   ctx.font = "600 11px system-ui, sans-serif";
   const w = ctx.measureText(s.tag).width;
+  const x = Math.min(px(s.xs[i]) + 3, right - w - 1);
+  let y = py(s.ys[i]) - 3;
+  while (tags.some((t) => Math.abs(t.x - x) < 10 && Math.abs(t.y - y) < 11)) y -= 11;
+  tags.push({ x, y });
   ctx.fillStyle = s.colour;
-  ctx.fillText(s.tag, Math.min(px(s.xs[i]) + 3, right - w - 1), py(s.ys[i]) - 3);
+  ctx.fillText(s.tag, x, y);
 }
 
 function grid(canvas, count) {

@@ -138,6 +138,7 @@ export function compareView(root, { settings, compare }) {
   let dirty = true;
   let shape = ""; // the runs and states the list shows
   details.addEventListener("toggle", () => (dirty = true));
+  new ResizeObserver(() => (dirty = true)).observe(canvas);
 
   function showRuns({ runs, refusal: why, checking, cores: n }) {
     refusal.textContent = why;
