@@ -23,6 +23,47 @@ export function workerLimit(constants, cores) {
 export const comparedAgent = (id) => `compared-${id}`;
 
 /**
+ * Why `n` more runs cannot start beside `live` others ("" when they can): fewer than `least`, or
+ * more than this machine's `limit` for its `cores`.
+ */
+function countRefusal(n, live, least, limit, cores) {
+  if (n < least) return `Pick at least ${least} runs to compare.`;
+  if (n <= limit - live) return "";
+  return `This machine trains at most ${limit} compared runs at once (${cores} cores, one kept for the page)` +
+    (live ? `; ${live} run${live === 1 ? " is" : "s are"} still there: remove ${live === 1 ? "it" : "some"} first.` : ".");
+}
+
+/**
+ * What each event of a compared run's worker does, keyed by EVENT: called with the run's id and
+ * the message. `agents`: the agent menu (agents.js); `update(id, patch)`, `runOf(id)`,
+ * `post(id, msg)`, `fail(id, message)`: the comparison's.
+ */
+function runEvents(agents, { update, runOf, post, fail }) {
+  return {
+    [EVENT.READY](id) {
+      post(id, { type: COMMAND.SETTINGS, sim: "max", frames: false });
+      post(id, { type: COMMAND.TRAIN, config: runOf(id).config, resume: false });
+      update(id, { status: "training" });
+    },
+    [EVENT.LOGS](id, msg) {
+      update(id, (r) => ({ logs: r.logs.concat(msg.logs) }));
+    },
+    [EVENT.PAUSED](id, msg) {
+      update(id, { status: msg.finished ? "finished" : "paused", fingerprint: msg.fingerprint });
+      post(id, { type: COMMAND.SAVE, purpose: PURPOSE.STORE });
+    },
+    [EVENT.AGENT](id, msg) {
+      const r = runOf(id);
+      const name = `compared ${r.tag}: ${r.label}, ${r.logs.length} episodes`;
+      agents.add(comparedAgent(id), { label: `${name} (compared here)`, name, json: msg.json, source: "compared", method: r.method });
+    },
+    [EVENT.ERROR](id, msg) {
+      fail(id, msg.message);
+    },
+  };
+}
+
+/**
  * The comparison of playground `pg` (its run store, settings, agents, send to its own worker);
  * `newWorker()` starts a worker as the page's own is started. Returns { store, limit(), start(runs),
  * onBudget(msg), onRefused(message), stop(id), resume(id), remove(id), destroy() }.
@@ -47,31 +88,7 @@ export function comparison(pg, newWorker) {
     update(id, { status: "failed", message });
   }
 
-  const onRunEvent = {
-    [EVENT.READY](id) {
-      post(id, { type: COMMAND.SETTINGS, sim: "max", frames: false });
-      post(id, { type: COMMAND.TRAIN, config: runOf(id).config, resume: false });
-      update(id, { status: "training" });
-    },
-    [EVENT.LOGS](id, msg) {
-      update(id, (r) => ({ logs: r.logs.concat(msg.logs) }));
-    },
-    [EVENT.STATS](id, msg) {
-      update(id, { stats: msg });
-    },
-    [EVENT.PAUSED](id, msg) {
-      update(id, { status: msg.finished ? "finished" : "paused", fingerprint: msg.fingerprint });
-      post(id, { type: COMMAND.SAVE, purpose: PURPOSE.STORE });
-    },
-    [EVENT.AGENT](id, msg) {
-      const r = runOf(id);
-      const name = `compared ${r.tag}: ${r.label}, ${r.logs.length} episodes`;
-      pg.agents.add(comparedAgent(id), { label: `${name} (compared here)`, name, json: msg.json, source: "compared", method: r.method });
-    },
-    [EVENT.ERROR](id, msg) {
-      fail(id, msg.message);
-    },
-  };
+  const onRunEvent = runEvents(pg.agents, { update, runOf, post, fail });
 
   function spawn(runs, configs) {
     const used = new Set(store.get().runs.filter((r) => LIVE.has(r.status)).map((r) => r.style));
@@ -79,7 +96,7 @@ export function comparison(pg, newWorker) {
     const fresh = runs.map((r, i) => ({
       id: ++serial, method: r.method, seed: r.seed, label: `${METHODS[r.method]?.label ?? r.method} · seed ${r.seed}`,
       tag: String(styles[i] + 1), style: styles[i], config: configs[i], status: "starting", message: "", logs: [],
-      stats: null, fingerprint: "",
+      fingerprint: "",
     }));
     store.set({ runs: store.get().runs.concat(fresh), checking: null, refusal: "" });
     for (const r of fresh) {
@@ -102,15 +119,8 @@ export function comparison(pg, newWorker) {
      * machine's limit, or while another comparison runs.
      */
     start(runs) {
-      const { minComparedRuns } = constants();
       const live = store.get().runs.filter((r) => LIVE.has(r.status)).length;
-      const most = limit() - live;
-      let refusal = "";
-      if (runs.length < minComparedRuns) refusal = `Pick at least ${minComparedRuns} runs to compare.`;
-      else if (runs.length > most) {
-        refusal = `This machine trains at most ${limit()} compared runs at once (${store.get().cores} cores, one kept for the page)` +
-          (live ? `; ${live} run${live === 1 ? " is" : "s are"} still there: remove ${live === 1 ? "it" : "some"} first.` : ".");
-      }
+      const refusal = countRefusal(runs.length, live, constants().minComparedRuns, limit(), store.get().cores);
       if (refusal) {
         store.set({ refusal });
         return;

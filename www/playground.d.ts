@@ -75,6 +75,8 @@ export interface PlaygroundState {
   sim: "realtime" | "4x" | "max";
   drawEvery: number;
   camera: "overview" | "chase";
+  /** The runs of a comparison, `method:trainSeed` joined by commas (`"laps:0,sensor:0"`); "" when none is planned. */
+  compare: string;
   /** Every other field of the configuration's schema (`configSchema()`), by its key. */
   [key: string]: unknown;
 }

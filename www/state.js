@@ -359,7 +359,7 @@ export function createCompareStore(cores) {
     /**
      * The compared runs, in the order they were started: { id, method, seed, label, tag, style,
      * config, status (starting | training | paused | finished | failed), message (why it
-     * failed), logs, stats (the latest STATS event), fingerprint (at its latest pause) }.
+     * failed), logs, fingerprint (at its latest pause) }.
      */
     runs: [],
     /** The runs whose memory the worker is checking before any of them starts, or null. */

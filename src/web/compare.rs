@@ -83,7 +83,9 @@ pub fn compare_budget_of(configs_json: &str) -> Result<CompareFit, String> {
     let configs = values
         .iter()
         .enumerate()
-        .map(|(i, v)| config_from_json(&v.to_string(), None).map_err(|e| format!("run {}: {e}", i + 1)))
+        .map(|(i, v)| {
+            config_from_json(&v.to_string(), None).map_err(|e| format!("run {}: {e}", i + 1))
+        })
         .collect::<Result<Vec<_>, _>>()?;
     Ok(compare_fit(&configs))
 }
@@ -108,23 +110,38 @@ mod tests {
         let one = big.memory_estimate().total();
         // As large a replay as leaves one run just under half the budget.
         let per = big.memory_estimate().replay / big.policy.net.buffer_capacity as u64;
-        big.policy.net.buffer_capacity = ((MEMORY_BUDGET_BYTES / 2 - (one - per * big.policy.net.buffer_capacity as u64)) / per - 1) as usize;
+        big.policy.net.buffer_capacity =
+            ((MEMORY_BUDGET_BYTES / 2 - (one - per * big.policy.net.buffer_capacity as u64)) / per
+                - 1) as usize;
         assert!(big.validate().is_ok());
         let two = compare_fit(&[big.clone(), big.clone()]);
         assert_eq!((two.fits, two.message.as_str()), (2, ""));
         let three = compare_fit(&[big.clone(), big.clone(), big.clone()]);
         assert_eq!(three.fits, 2);
-        assert!(three.message.contains("these 3 runs need about") && three.message.ends_with("2 of them fit"), "{}", three.message);
+        assert!(
+            three.message.contains("these 3 runs need about")
+                && three.message.ends_with("2 of them fit"),
+            "{}",
+            three.message
+        );
     }
 
     #[test]
     fn presets_fit_four_together_and_counts_outside_two_to_four_are_refused() {
-        let presets: Vec<_> = [Method::Laps, Method::Sensor, Method::Bootstrap, Method::Ensemble]
-            .map(TrainConfig::preset)
-            .to_vec();
+        let presets: Vec<_> = [
+            Method::Laps,
+            Method::Sensor,
+            Method::Bootstrap,
+            Method::Ensemble,
+        ]
+        .map(TrainConfig::preset)
+        .to_vec();
         assert_eq!(compare_fit(&presets).message, "");
-        assert!(compare_fit(&presets[..1]).message.contains("2 to 4 runs, got 1"));
-        let json = serde_json::to_string(&vec![serde_json::json!({"method": "sensor"}); 5]).unwrap();
+        assert!(compare_fit(&presets[..1])
+            .message
+            .contains("2 to 4 runs, got 1"));
+        let json =
+            serde_json::to_string(&vec![serde_json::json!({"method": "sensor"}); 5]).unwrap();
         assert!(compare_budget_of(&json).unwrap_err().contains("got 5"));
         let err = compare_budget_of(r#"[{"method": "sensor"}, {"episodes": 0}]"#).unwrap_err();
         assert!(err.starts_with("run 2: "), "{err}");

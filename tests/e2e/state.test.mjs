@@ -8,7 +8,8 @@ import assert from "node:assert/strict";
 import { test } from "node:test";
 import { loadFacade, openPlayground, rng, useServerAndBrowser } from "./harness.mjs";
 import {
-  CHOICES, FIELDS, applyCatalogue, applySchema, checkField, defaultState, hashFromState, hashProblems, stateFromHash,
+  CHOICES, FIELDS, applyCatalogue, applySchema, checkField, compareRuns, defaultState, hashFromState, hashProblems,
+  stateFromHash,
 } from "../../www/state.js";
 
 const ctx = useServerAndBrowser();
@@ -24,10 +25,11 @@ const presets = Object.fromEntries(catalogue.methods.map((m) => [m.name, JSON.pa
 
 test("generated links never throw, keep only in-range values and round-trip", () => {
   const pick = rng(7);
-  const keys = [...Object.keys(FIELDS), ...Object.keys(CHOICES), "embed", "controls", "grassEnds", "bogus", "",
+  const keys = [...Object.keys(FIELDS), ...Object.keys(CHOICES), "embed", "controls", "grassEnds", "compare", "bogus", "",
     ...PROTOTYPE_NAMES];
   const values = ["", "0", "1", "-1", "abc", "NaN", "Infinity", "1e308", "2.5", "99999999999999999999", "0x10",
-    "%E2%88%9E", "true", "false", "laps", "sensor", "td3", "max", "chase", " 7 ", "1,2", ...PROTOTYPE_NAMES];
+    "%E2%88%9E", "true", "false", "laps", "sensor", "td3", "max", "chase", " 7 ", "1,2", "laps:1,sensor:2", "laps:-1,cnn:3",
+    "sensor:1:2", "constructor:1", ...PROTOTYPE_NAMES];
   for (let i = 0; i < 3000; i++) {
     const n = Math.floor(pick() * 6);
     const parts = [];
@@ -47,9 +49,21 @@ test("generated links never throw, keep only in-range values and round-trip", ()
     for (const [key, spec] of Object.entries(CHOICES)) {
       assert.ok(spec.options.includes(state[key]), `${hash}: ${key} = ${state[key]}`);
     }
+    // The comparison keeps only runs of a known method and an in-range training seed.
+    for (const { method, seed } of compareRuns(state.compare).runs) {
+      assert.ok(Object.hasOwn(presets, method) && checkField("trainSeed", seed, state).ok, `${hash}: compare ${state.compare}`);
+    }
     const again = stateFromHash(hashFromState(state, presets), presets);
     assert.deepEqual(again, state, hash);
   }
+});
+
+test("a link's comparison keeps its valid runs in order and names each one it drops", () => {
+  const hash = "#compare=sensor:3,nope:1,laps:-1,laps,laps:2";
+  assert.equal(stateFromHash(hash, presets).compare, "sensor:3,laps:2");
+  assert.deepEqual(hashProblems(hash), [['compare: not a method:seed "nope:1"',
+    `compare: ${checkField("trainSeed", -1, null).hint}`, 'compare: not a method:seed "laps"'].join("; ")]);
+  assert.equal(hashFromState({ ...defaultState(presets), compare: "sensor:3,laps:2" }, presets), "#seed=0&compare=sensor%3A3%2Claps%3A2");
 });
 
 test("the page's fields take their ranges from the library's schema, which the library enforces", () => {
