@@ -279,15 +279,16 @@ export function drawCurves(canvas, logs, { marks = [], ghosts = [] } = {}) {
 }
 
 /**
- * How compared run `k` is drawn: a colour (from the Okabe–Ito palette, told apart with colour
- * blindness too), a dash pattern and its number, so that no run is told from another by colour
- * alone. At most four runs are compared.
+ * How compared run `k` is drawn: a colour (the Okabe–Ito palette's blue, vermilion, green and
+ * purple, told apart with colour blindness too, darkened to 4.5:1 on white for the run's number
+ * written beside its line), a dash pattern and its number, so that no run is told from another
+ * by colour alone. At most four runs are compared.
  */
 export const COMPARE_STYLES = [
   { colour: "#0072b2", dash: [] },
-  { colour: "#d55e00", dash: [7, 4] },
-  { colour: "#009e73", dash: [2, 3] },
-  { colour: "#cc79a7", dash: [9, 3, 2, 3] },
+  { colour: "#b34700", dash: [7, 4] },
+  { colour: "#007a5a", dash: [2, 3] },
+  { colour: "#a6477f", dash: [9, 3, 2, 3] },
 ];
 
 /**

@@ -7,7 +7,7 @@
 import assert from "node:assert/strict";
 import { test } from "node:test";
 import { AxeBuilder } from "@axe-core/playwright";
-import { MARK_GAP_PX, TEXT_COLOURS, markLabels } from "../../www/charts.js";
+import { COMPARE_STYLES, MARK_GAP_PX, TEXT_COLOURS, markLabels } from "../../www/charts.js";
 import { forgetSavedRuns, openPlayground, screenshot, useServerAndBrowser } from "./harness.mjs";
 
 const ctx = useServerAndBrowser();
@@ -231,13 +231,14 @@ test("chart marks closer than 12 px share one label, named after the latest", ()
   for (let i = 1; i < many.length; i++) assert.ok(many[i].px - many[i - 1].px >= 12, JSON.stringify(many));
 });
 
-test("the charts' text colours are at least 4.5:1 on their white", () => {
+test("the charts' text colours, and the compared runs' (their numbers are written in them), are at least 4.5:1 on their white", () => {
   const luminance = (hex) => {
     const [r, g, b] = [1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16) / 255)
       .map((c) => (c <= 0.03928 ? c / 12.92 : ((c + 0.055) / 1.055) ** 2.4));
     return 0.2126 * r + 0.7152 * g + 0.0722 * b;
   };
-  for (const [name, colour] of Object.entries(TEXT_COLOURS)) {
+  const compared = Object.fromEntries(COMPARE_STYLES.map((s, k) => [`compared run ${k + 1}`, s.colour]));
+  for (const [name, colour] of Object.entries({ ...TEXT_COLOURS, ...compared })) {
     const ratio = (1.05) / (luminance(colour) + 0.05);
     assert.ok(ratio >= 4.5, `${name} ${colour}: ${ratio.toFixed(2)}:1`);
   }

@@ -7,11 +7,21 @@
 import assert from "node:assert/strict";
 import { readFileSync } from "node:fs";
 import { test } from "node:test";
-import { countColours, forgetSavedRuns, inFacadePage, loadFacade, screenshot, useServerAndBrowser } from "./harness.mjs";
+import { AxeBuilder } from "@axe-core/playwright";
+import { COMPARE_STYLES } from "../../www/charts.js";
+import { SCREENSHOTS, countColours, forgetSavedRuns, inFacadePage, loadFacade, screenshot, useServerAndBrowser } from "./harness.mjs";
 
 const ctx = useServerAndBrowser();
 const wasm = await loadFacade();
 const TRAIN_TIMEOUT = 240_000;
+const rgb = (hex) => [1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16));
+
+/** axe-core's serious or critical violations on `page`, as readable lines. */
+async function seriousViolations(page) {
+  const { violations } = await new AxeBuilder({ page }).analyze();
+  return violations.filter((v) => ["serious", "critical"].includes(v.impact))
+    .map((v) => `${v.impact} ${v.id}: ${v.help} (${v.nodes.slice(0, 3).map((n) => n.target.join(" ")).join(", ")})`);
+}
 
 /**
  * Opens the playground at `hash` with test hooks: `cores` replaces navigator.hardwareConcurrency;
@@ -71,6 +81,7 @@ test("the runs start together, their curves overlay, their agents join the menu,
   await waitFor(page, () => [...document.querySelectorAll(".er-compare-run")].every((l) => Number(l.dataset.episodes) >= 1));
   assert.ok((await runs(page)).every((r) => r.status === "training"), JSON.stringify(await runs(page)));
   await screenshot(page, "compare-training");
+  assert.deepEqual(await seriousViolations(page), [], "axe, while the compared runs train");
   await waitFor(page, () => document.querySelectorAll(".er-compare-run[data-status=finished]").length === 2);
   const lines = await runs(page);
   assert.deepEqual(lines.map((r) => [r.tag, r.episodes]), [["1", "12"], ["2", "12"]]);
@@ -85,7 +96,7 @@ test("the runs start together, their curves overlay, their agents join the menu,
   const score = drawn[0].series.map((s) => s.last);
   assert.ok(score.every(Number.isFinite) && score[0] !== score[1], `two seeds, two curves: ${score}`);
   // Each run's colour is on the canvas, and the legend tells them apart by dash pattern too.
-  const { counts } = await countColours(page, ".er-compare-curves", { one: [0, 114, 178], two: [213, 94, 0] }, 12);
+  const { counts } = await countColours(page, ".er-compare-curves", { one: rgb(COMPARE_STYLES[0].colour), two: rgb(COMPARE_STYLES[1].colour) }, 12);
   assert.ok(counts.one > 40 && counts.two > 40, JSON.stringify(counts));
   const dashes = await page.$$eval(".er-compare-run line", (ls) => ls.map((l) => l.getAttribute("stroke-dasharray")));
   assert.equal(new Set(dashes).size, 2, `dash patterns: ${dashes}`);
@@ -122,8 +133,8 @@ test("the runs start together, their curves overlay, their agents join the menu,
   await screenshot(page, "compare-finished");
   await page.setViewportSize({ width: 390, height: 844 });
   await page.waitForTimeout(300);
-  await page.$eval(".er-compare-curves", (c) => c.scrollIntoView());
-  await screenshot(page, "compare-phone");
+  assert.deepEqual(await seriousViolations(page), [], "axe at phone width");
+  await page.locator(".er-compare").screenshot({ path: `${SCREENSHOTS}/compare-phone.png` });
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
