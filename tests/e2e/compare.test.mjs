@@ -223,3 +223,23 @@ test("more runs than the memory budget holds together, or than this machine's co
   assert.deepEqual(ctx.browser.errors, []);
   await small.close();
 });
+
+test("the facade's compareBudget and referenceConfig answer bad input with a one-line Error, never a trap", () => {
+  const refusal = (fn) => {
+    try {
+      fn();
+      return "ok";
+    } catch (err) {
+      assert.ok(err instanceof Error && !(err instanceof WebAssembly.RuntimeError), String(err));
+      assert.ok(!err.message.includes("\n"), err.message);
+      return err.message;
+    }
+  };
+  assert.match(refusal(() => wasm.compareBudget(7)), /the compared runs must be a string/);
+  assert.match(refusal(() => wasm.compareBudget("{}")), /must be a JSON array of configurations/);
+  assert.match(refusal(() => wasm.compareBudget(JSON.stringify(Array(5).fill({ method: "sensor" })))), /2 to 4 runs, got 5/);
+  assert.match(refusal(() => wasm.compareBudget(JSON.stringify([{ method: "sensor" }, { method: "laps", episodes: 0 }]))), /^run 2: .*episodes/);
+  assert.match(JSON.parse(wasm.compareBudget(JSON.stringify([{ method: "sensor" }]))).message, /2 to 4 runs, got 1/);
+  assert.match(refusal(() => wasm.referenceConfig("nope")), /no reference run "nope"/);
+  assert.match(refusal(() => wasm.referenceConfig(null)), /reference run's name must be a string/);
+});
