@@ -137,9 +137,9 @@ export function comparison(pg, newWorker) {
       if (msg.fit.message) store.set({ checking: null, refusal: `Not started: ${msg.fit.message}.` });
       else spawn(checking.runs, checking.configs);
     },
-    /** The page's worker refused one of the configurations. */
+    /** The page's worker refused one of the configurations, or restarted before it answered. */
     onRefused(message) {
-      store.set({ checking: null, refusal: `Not started: ${message}` });
+      if (store.get().checking) store.set({ checking: null, refusal: `Not started: ${message}` });
     },
     stop(id) {
       post(id, { type: COMMAND.PAUSE });

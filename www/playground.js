@@ -106,6 +106,7 @@ export function mountPlayground(element, options = {}) {
   function restartWorker() {
     worker.terminate();
     pg.setRunning("idle");
+    compare.onRefused("the simulation restarted before it checked the runs; press Train these runs again");
     startWorker();
   }
 
