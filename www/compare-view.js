@@ -3,10 +3,10 @@
 // charts' legend too: each run's colour, dash pattern and number), and one chart per metric with
 // every run's curve overlaid (charts.js `drawCompare`). The comparison itself is compare.js's.
 import { COMPARE_STYLES, drawCompare, summarise } from "./charts.js";
-import { LIVE } from "./compare.js";
 import { button, el } from "./controls.js";
 import { COMPARE_KEY, METHODS, compareRuns, compareText } from "./state.js";
 
+const TRAINING = new Set(["starting", "training"]);
 const STATUS = {
   starting: "starting", training: "training", paused: "stopped", finished: "finished", failed: "failed",
 };
@@ -120,10 +120,11 @@ function listRuns(list, runs, compare, shape) {
 }
 
 /**
- * The compare section of `root`, drawn from `compare.store` and the settings' `compare` key.
+ * The compare section of `root`, drawn from `compare.store`, the settings' `compare` key and
+ * whether the page's own run trains (the run store `run`, for the cores the runs share).
  * Returns { draw() (redraws the charts if a run's logs changed), onSettings(state, changed) }.
  */
-export function compareView(root, { settings, compare }) {
+export function compareView(root, { settings, compare, run }) {
   const section = root.querySelector("[data-slot=compare]");
   const details = section.querySelector("details");
   const body = section.querySelector(".er-compare-body");
@@ -143,7 +144,8 @@ export function compareView(root, { settings, compare }) {
   function showRuns({ runs, refusal: why, checking, cores: n }) {
     refusal.textContent = why;
     refusal.hidden = !why;
-    const live = runs.filter((r) => LIVE.has(r.status) && r.status !== "finished").length;
+    // The runs that take a core: the compared ones starting or training, and the page's own run while it trains.
+    const live = runs.filter((r) => TRAINING.has(r.status)).length + (run.get().running === "train" ? 1 : 0);
     const free = Math.max(1, n - 1);
     cores.textContent = checking ? "Checking that the runs fit in memory together…"
       : live > free ? `${live} runs share ${free} core${free === 1 ? "" : "s"} (one is kept for the page): each trains slower than alone, with the same results.` : "";
@@ -157,6 +159,7 @@ export function compareView(root, { settings, compare }) {
     if (changed.includes("runs")) dirty = true;
     showRuns(state);
   });
+  run.subscribe((_, changed) => changed.includes("running") && showRuns(compare.store.get()));
   showRuns(compare.store.get());
   editor.show();
   if (settings.get()[COMPARE_KEY]) details.open = true;

@@ -115,8 +115,8 @@ export function comparison(pg, newWorker) {
     limit,
     /**
      * Asks the page's worker whether `runs` ([{ method, seed }]) fit the memory budget together;
-     * `onBudget` starts them. Refused at once: a count outside the library's range or past this
-     * machine's limit, or while another comparison runs.
+     * `onBudget` starts them. Refused at once: fewer runs than the library's fewest, or more than
+     * this machine's limit leaves beside the compared runs still there.
      */
     start(runs) {
       const live = store.get().runs.filter((r) => LIVE.has(r.status)).length;

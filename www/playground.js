@@ -119,7 +119,7 @@ export function mountPlayground(element, options = {}) {
     buildPanel(root, { settings, run, presets: pg.presets(), actions, driving, signal });
     evaluationView(root, run);
     view = trackView(root, run, settings);
-    compared = compareView(root, { settings, compare });
+    compared = compareView(root, { settings, compare, run });
     settings.subscribe(compared.onSettings);
     root.classList.toggle("er-embed", settings.get().embed);
     const controls = options.controls ?? (settings.get().controls ? "full" : "watch");
