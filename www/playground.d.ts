@@ -50,6 +50,10 @@ export interface Catalogue {
     maxRaceCars: number;
     /** Largest seed a JavaScript number holds exactly (2^53 − 1). */
     maxExactSeed: number;
+    /** Fewest runs a comparison trains. */
+    minComparedRuns: number;
+    /** Most runs a comparison trains at once, one worker each. */
+    maxComparedRuns: number;
   };
 }
 
@@ -71,6 +75,8 @@ export interface PlaygroundState {
   sim: "realtime" | "4x" | "max";
   drawEvery: number;
   camera: "overview" | "chase";
+  /** The runs of a comparison, `method:trainSeed` joined by commas (`"laps:0,sensor:0"`); "" when none is planned. */
+  compare: string;
   /** Every other field of the configuration's schema (`configSchema()`), by its key. */
   [key: string]: unknown;
 }
