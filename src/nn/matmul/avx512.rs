@@ -1,7 +1,7 @@
 //! AVX-512: a row's columns in up to four zmm (64 columns) per walk over its nonzero terms;
 //! the last zmm of a row is masked. Narrow products put 16 rows in the lanes.
 
-use super::{a_index, for_nonzero_rows, NARROW};
+use super::{a_index, for_nonzero_rows, row_bits, NARROW};
 use std::arch::x86_64::{
     __m512, __mmask16, _mm512_add_ps, _mm512_cmp_ps_mask, _mm512_loadu_ps, _mm512_mask_add_ps,
     _mm512_mask_i32gather_ps, _mm512_mask_storeu_ps, _mm512_maskz_loadu_ps, _mm512_mul_ps,
@@ -41,7 +41,7 @@ pub(super) unsafe fn gemm<const TA: bool>(
             }
             return;
         }
-        for_nonzero_rows::<TA>(a, m, k, |i, bits, p0| {
+        for_nonzero_rows::<TA>(a, m, k, row_bits, |i, bits, p0| {
             let mut j0 = 0;
             while j0 < n {
                 let w = (n - j0).min(64);

@@ -44,6 +44,9 @@ macro_rules! multiversion {
 }
 pub(crate) use multiversion;
 
+mod path;
+pub use path::{KernelPath, KERNELS_VAR};
+
 /// Products with at most this many output columns use the rows-in-lanes kernel.
 const NARROW: usize = 4;
 
@@ -85,22 +88,26 @@ fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], 
     if m == 0 || n == 0 || k == 0 {
         return;
     }
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F and the slices hold the stated sizes.
-            unsafe { avx512::gemm::<TA>(m, k, n, a, b, c) };
-            return;
+    match KernelPath::active() {
+        #[cfg(target_arch = "x86_64")]
+        KernelPath::Avx512 => {
+            // SAFETY: the path is AVX-512 only on a CPU found to support AVX-512F
+            // (`KernelPath::supported`), and the slices hold the stated sizes.
+            unsafe { avx512::gemm::<TA>(m, k, n, a, b, c) }
         }
+        #[cfg(target_arch = "x86_64")]
+        KernelPath::Avx2 => {
+            // SAFETY: the path is AVX2 only on a CPU found to support AVX2
+            // (`KernelPath::supported`), and the slices hold the stated sizes.
+            unsafe { avx2::gemm::<TA>(m, k, n, a, b, c) }
+        }
+        #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+        KernelPath::Simd128 => {
+            // SAFETY: the slices hold the stated sizes.
+            unsafe { simd128::gemm::<TA>(m, k, n, a, b, c) }
+        }
+        _ => reference::<TA>(m, k, n, a, b, c),
     }
-    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
-    {
-        // SAFETY: the slices hold the stated sizes.
-        unsafe { simd128::gemm::<TA>(m, k, n, a, b, c) };
-        return;
-    }
-    #[allow(unreachable_code)]
-    reference::<TA>(m, k, n, a, b, c)
 }
 
 /// `c[m×n] += a[m×k] · b[k×n]` for a `c` that holds no −0 on entry: the convolutions'
@@ -108,24 +115,22 @@ fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], 
 /// gradient) is long and narrow.
 ///
 /// It gives [`gemm_acc`]'s bits, with whichever loop is faster for these shapes: AVX-512 and
-/// wasm simd128 take [`gemm_acc`]'s kernels; other CPUs take [`tiled`], which adds every term
-/// (zero or not) with a block of `c` in registers instead of reloading an output row per
-/// term. Adding a zero term changes `x + 0·b = x` only when `x` is −0 (`b` finite), and an
-/// accumulator that starts at +0 never becomes −0, since a sum is −0 only when both of its
-/// terms are.
+/// wasm simd128 take [`gemm_acc`]'s kernels; the AVX2 and reference paths take [`tiled`], which
+/// adds every term (zero or not) with a block of `c` in registers instead of reloading an
+/// output row per term. Adding a zero term changes `x + 0·b = x` only when `x` is −0 (`b`
+/// finite), and an accumulator that starts at +0 never becomes −0, since a sum is −0 only when
+/// both of its terms are.
 ///
 /// # Panics
 /// If a slice is shorter than its stated size (the callers check shapes first).
 pub fn gemm_acc_dense(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if !std::is_x86_feature_detected!("avx512f") {
+    match KernelPath::active() {
+        KernelPath::Avx512 | KernelPath::Simd128 => gemm_acc(m, k, n, a, b, c),
+        KernelPath::Avx2 | KernelPath::Reference => {
             check_operands(m, k, n, a, b, c);
             tiled(m, k, n, a, b, c);
-            return;
         }
     }
-    gemm_acc(m, k, n, a, b, c)
 }
 
 /// `A(i, p)`: `a[i][p]`, or `a[p][i]` when `a` is stored transposed.
@@ -224,7 +229,8 @@ fn row_tail(i: usize, j0: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &m
 
 /// Bit `p − p0` of `masks[r]` is set where `A(i0 + r, p) ≠ 0`, for `p0 ≤ p < p1` (at most
 /// [`CHUNK`] indices) and `r < rows`. Written as plain loops over contiguous memory so each
-/// kernel's target features vectorise them, except wasm's non-transposed rows ([`row_bits`]).
+/// kernel's target features vectorise them, except non-transposed rows, whose bits come from
+/// `bits_of` (a kernel's own [`row_bits`]).
 ///
 /// # Safety
 /// `a` holds the `A` operand of a product with `m` rows and shared dimension `k`;
@@ -239,6 +245,7 @@ unsafe fn nonzero_masks<const TA: bool>(
     p1: usize,
     m: usize,
     k: usize,
+    bits_of: &impl Fn(&[f32]) -> u64,
     masks: &mut [u64],
 ) {
     let masks = &mut masks[..rows];
@@ -256,7 +263,7 @@ unsafe fn nonzero_masks<const TA: bool>(
         } else {
             for (r, mask) in masks.iter_mut().enumerate() {
                 let row = std::slice::from_raw_parts(a.add((i0 + r) * k + p0), p1 - p0);
-                *mask = row_bits(row);
+                *mask = bits_of(row);
             }
         }
     }
@@ -314,7 +321,8 @@ const MASK_ROWS: usize = 64;
 
 /// The kernels' common walk: for each chunk of [`CHUNK`] shared indices (ascending) and each row
 /// of `A`, calls `row(i, bits, p0)` where bit `p − p0` of `bits` marks a nonzero `A(i, p)`; rows
-/// with no nonzero term in the chunk are not called.
+/// with no nonzero term in the chunk are not called. `bits_of` gives the bits of a row of
+/// non-transposed `A` ([`row_bits`], or a kernel's own).
 ///
 /// # Safety
 /// `a` holds the `A` operand of a product with `m` rows and shared dimension `k`.
@@ -324,6 +332,7 @@ unsafe fn for_nonzero_rows<const TA: bool>(
     a: *const f32,
     m: usize,
     k: usize,
+    bits_of: impl Fn(&[f32]) -> u64,
     mut row: impl FnMut(usize, u64, usize),
 ) {
     let mut masks = [0u64; MASK_ROWS];
@@ -334,7 +343,7 @@ unsafe fn for_nonzero_rows<const TA: bool>(
         while i0 < m {
             let rows = (m - i0).min(MASK_ROWS);
             // SAFETY: rows i0..i0+rows and indices p0..p1 are inside `a`.
-            unsafe { nonzero_masks::<TA>(a, i0, rows, p0, p1, m, k, &mut masks) };
+            unsafe { nonzero_masks::<TA>(a, i0, rows, p0, p1, m, k, &bits_of, &mut masks) };
             for (r, &bits) in masks[..rows].iter().enumerate() {
                 if bits != 0 {
                     row(i0 + r, bits, p0);
@@ -349,6 +358,10 @@ unsafe fn for_nonzero_rows<const TA: bool>(
 /// The AVX-512 kernels (x86_64, picked at run time).
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+
+/// The AVX2 kernels (x86_64, picked at run time).
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 
 /// The wasm simd128 kernels.
 #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
@@ -393,8 +406,8 @@ multiversion! {
 
 /// `dst[cols×rows] = srcᵀ` for `src` stored `[rows×cols]`: the backward pass transposes weights
 /// so `δ·Wᵀ` runs through the row kernels. With AVX-512 each destination row is gathered 16
-/// values at a time (a 64×64 transpose: ~3 → under 1 µs); in wasm 4×4 blocks of v128 shuffles;
-/// elsewhere 8×8 blocks.
+/// values at a time (a 64×64 transpose: ~3 → under 1 µs); with AVX2 8×8 blocks of ymm
+/// shuffles; in wasm 4×4 blocks of v128 shuffles; elsewhere 8×8 blocks of plain loops.
 ///
 /// # Panics
 /// If a slice is shorter than `rows·cols`.
@@ -405,25 +418,29 @@ pub fn transpose(rows: usize, cols: usize, src: &[f32], dst: &mut [f32]) {
         src.len(),
         dst.len()
     );
-    #[cfg(target_arch = "x86_64")]
-    {
+    match KernelPath::active() {
         // Gather offsets are i32: only matrices below 2^31 values go this way (all of ours).
-        if std::is_x86_feature_detected!("avx512f") && rows * cols < (1 << 31) {
-            // SAFETY: AVX-512F is supported and both slices hold rows·cols values.
-            unsafe { avx512::transpose(rows, cols, src, dst) };
-            return;
+        #[cfg(target_arch = "x86_64")]
+        KernelPath::Avx512 if rows * cols < (1 << 31) => {
+            // SAFETY: the path is AVX-512 only on a CPU found to support AVX-512F, and both
+            // slices hold rows·cols values.
+            unsafe { avx512::transpose(rows, cols, src, dst) }
         }
+        #[cfg(target_arch = "x86_64")]
+        KernelPath::Avx2 => {
+            // SAFETY: the path is AVX2 only on a CPU found to support AVX2, and both slices
+            // hold rows·cols values.
+            unsafe { avx2::transpose(rows, cols, src, dst) }
+        }
+        #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+        KernelPath::Simd128 => {
+            // SAFETY: both slices hold rows·cols values.
+            unsafe {
+                simd128::transpose_strided(src.as_ptr(), cols, rows, cols, dst.as_mut_ptr(), rows)
+            }
+        }
+        _ => transpose_blocks(rows, cols, src, dst),
     }
-    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
-    {
-        // SAFETY: both slices hold rows·cols values.
-        unsafe {
-            simd128::transpose_strided(src.as_ptr(), cols, rows, cols, dst.as_mut_ptr(), rows)
-        };
-        return;
-    }
-    #[allow(unreachable_code)]
-    transpose_blocks(rows, cols, src, dst)
 }
 
 #[cfg(test)]

@@ -40,7 +40,7 @@ pub(super) unsafe fn gemm<const TA: bool>(
         } else if TA {
             gemm_ta_rows(m, k, n, a, b, c);
         } else {
-            for_nonzero_rows::<false>(a, m, k, |i, bits, p0| {
+            for_nonzero_rows::<false>(a, m, k, row_bits, |i, bits, p0| {
                 row_all(bits, a.add(i * k + p0), n, b.add(p0 * n), c.add(i * n));
             });
         }

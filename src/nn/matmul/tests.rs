@@ -62,6 +62,13 @@ fn all_kernels<const TA: bool>(
         unsafe { avx512::gemm::<TA>(m, k, n, a, b, &mut c) };
         out.push(("avx512", c));
     }
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        let mut c = c0.to_vec();
+        // SAFETY: AVX2 is supported and the slices hold the stated sizes.
+        unsafe { avx2::gemm::<TA>(m, k, n, a, b, &mut c) };
+        out.push(("avx2", c));
+    }
     out
 }
 
