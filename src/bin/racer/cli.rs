@@ -115,7 +115,7 @@ pub fn cli() -> Command {
         )
         .subcommand(
             Command::new("bench")
-                .about("The environment's, the learners' or their kernels' speed on this machine")
+                .about("The environment's, the learners' or their kernels' speed on this machine, with the CPU's vector features and the kernel path taken (RACER_KERNELS=reference|avx2|avx512 forces one)")
                 .arg(
                     Arg::new("what")
                         .required(true)

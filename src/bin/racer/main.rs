@@ -80,6 +80,12 @@ fn main() -> ExitCode {
         eprintln!("racer: no command given (racer --help for usage)");
         return ExitCode::from(2);
     };
+    // A kernel path forced through RACER_KERNELS that this machine cannot run (or that does
+    // not exist) is refused before any work.
+    if let Err(e) = ensemble_racer::nn::matmul::KernelPath::requested() {
+        eprintln!("racer: {e}");
+        return ExitCode::from(2);
+    }
     // The commands whose output is standard output fail at once when it is closed.
     let prints = matches!(command, "track" | "rollout" | "eval" | "bench");
     let result = if prints { stdout_open() } else { Ok(()) }.and_then(|()| match command {

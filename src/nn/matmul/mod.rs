@@ -219,6 +219,11 @@ multiversion! {
 #[inline(always)]
 #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
 fn row_tail(i: usize, j0: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    // No columns left (n a multiple of the tile): without this the walk over `p` below
+    // still ran, an empty inner loop per term (over half of the CNN's product instructions).
+    if j0 >= n {
+        return;
+    }
     let row = &mut c[i * n + j0..(i + 1) * n];
     for (p, &av) in a[i * k..(i + 1) * k].iter().enumerate() {
         for (cq, &bq) in row.iter_mut().zip(&b[p * n + j0..(p + 1) * n]) {
