@@ -849,7 +849,11 @@ fn bench_kernels_reports_every_kernel_by_either_clock() {
             fields.contains_key("adam_ns_per_param")
                 && fields.contains_key("gemm_tn_64x64x64_gmac_per_s")
         );
-        for (name, v) in fields {
+        // What the rates were measured on (checked by the test below).
+        for (name, v) in fields
+            .iter()
+            .filter(|(k, _)| !["cpu", "kernels"].contains(&k.as_str()))
+        {
             assert!(
                 v.as_f64().is_some_and(|v| v.is_finite() && v > 0.0),
                 "{clock}: {name} = {v}"
@@ -861,6 +865,86 @@ fn bench_kernels_reports_every_kernel_by_either_clock() {
         "",
         "possible values: wall, cpu",
     );
+}
+
+/// `racer` with `RACER_KERNELS` set to `path`.
+fn racer_on(path: &str, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_racer"))
+        .args(args)
+        .env("RACER_KERNELS", path)
+        .stdin(Stdio::null())
+        .output()
+        .expect("racer runs")
+}
+
+#[test]
+fn every_bench_names_the_cpu_and_the_kernel_path_and_racer_kernels_forces_one() {
+    #[cfg(target_arch = "x86_64")]
+    let cpu = [
+        ("avx2", std::is_x86_feature_detected!("avx2")),
+        ("fma", std::is_x86_feature_detected!("fma")),
+        ("avx512f", std::is_x86_feature_detected!("avx512f")),
+    ];
+    #[cfg(not(target_arch = "x86_64"))]
+    let cpu = [("avx2", false), ("fma", false), ("avx512f", false)];
+    let has = |feature: &str| cpu.iter().any(|&(f, on)| f == feature && on);
+    let best = if has("avx512f") {
+        "avx512"
+    } else if has("avx2") {
+        "avx2"
+    } else {
+        "reference"
+    };
+    for (path, runs) in [
+        ("", true),
+        ("reference", true),
+        ("avx2", has("avx2")),
+        ("avx512", has("avx512f")),
+        ("simd128", false),
+    ] {
+        for what in ["env", "learn", "kernels"] {
+            let out = racer_on(path, &["bench", what, "--json", "--seconds", "0.01"]);
+            let err = String::from_utf8_lossy(&out.stderr);
+            if !runs {
+                assert_eq!(out.status.code(), Some(2), "{path} {what}: {err}");
+                assert!(
+                    err.contains(&format!("RACER_KERNELS={path}: this machine cannot run"))
+                        && err.trim_end().lines().count() == 1,
+                    "{path} {what}: {err}"
+                );
+                continue;
+            }
+            assert!(out.status.success(), "{path} {what}: {err}");
+            let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            let want = if path.is_empty() { best } else { path };
+            assert_eq!(report["kernels"], want, "{path} {what}");
+            for (feature, on) in cpu {
+                assert_eq!(report["cpu"][feature], on, "{path} {what}: {feature}");
+            }
+            assert!(report["cpu"]["logical_cores"]
+                .as_u64()
+                .is_some_and(|n| n >= 1));
+            assert!(report["cpu"].get("model").is_some());
+        }
+    }
+    let table = racer_on("reference", &["bench", "kernels", "--seconds", "0.01"]);
+    let text = String::from_utf8_lossy(&table.stdout);
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("kernels") && l.trim_end().ends_with(" reference")),
+        "{text}"
+    );
+    assert!(text.contains("logical cores"), "{text}");
+    for bad in ["AVX2", "sse4"] {
+        let out = racer_on(bad, &["bench", "kernels", "--seconds", "0.01"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
+        assert!(
+            err.contains("not a kernel path") && err.trim_end().lines().count() == 1,
+            "{bad}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
 }
 
 /// A preset owns its recipe: what `racer train` is not told comes from it, and it says so.

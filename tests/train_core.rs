@@ -4,6 +4,8 @@
 use ensemble_racer::agent::{evaluate, AgentFile, Driver, EvalConfig};
 use ensemble_racer::config::Method;
 use ensemble_racer::config::{TrainConfig, TrainError};
+use ensemble_racer::nn::kernel_path;
+use ensemble_racer::nn::matmul::{KernelPath, KERNELS_VAR};
 use ensemble_racer::train::Trainer;
 
 fn small(method: Method) -> TrainConfig {
@@ -184,6 +186,11 @@ fn evaluation_reports_the_table_v_metrics() {
 #[test]
 fn every_reference_run_is_pinned() {
     use ensemble_racer::train::fingerprint::{reference_fingerprint, REFERENCE_RUNS};
+    // Run with RACER_KERNELS (as the test below does), the products take that path.
+    let forced = std::env::var(KERNELS_VAR).unwrap_or_default();
+    if !forced.trim().is_empty() {
+        assert_eq!(kernel_path(), forced.trim());
+    }
     let got: Vec<(&str, u64)> = REFERENCE_RUNS
         .iter()
         .map(|(name, _)| (*name, reference_fingerprint(name).unwrap()))
@@ -198,6 +205,34 @@ fn every_reference_run_is_pinned() {
         "this build's fingerprints: {}",
         shown.join(", ")
     );
+}
+
+/// The pinned runs once more on every kernel path this machine has: this test binary runs
+/// `every_reference_run_is_pinned` again with `RACER_KERNELS` naming each path (the path is
+/// chosen once per process).
+#[test]
+fn every_reference_run_is_pinned_on_every_kernel_path() {
+    let paths = KernelPath::supported_paths();
+    assert!(paths.contains(&KernelPath::Reference));
+    for path in paths {
+        let out = std::process::Command::new(std::env::current_exe().unwrap())
+            .args([
+                "--exact",
+                "every_reference_run_is_pinned",
+                "--test-threads",
+                "1",
+            ])
+            .env(KERNELS_VAR, path.name())
+            .output()
+            .expect("the test binary runs");
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success() && text.contains("1 passed"),
+            "{}: {text}{}",
+            path.name(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
 }
 
 /// Trains `t` until it has finished `episodes` episodes.

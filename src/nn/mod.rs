@@ -21,6 +21,12 @@ pub use adam::Adam;
 pub use dense::{mse_loss, Activation, Dense};
 pub use mlp::{Mlp, MlpParams, MlpSpec};
 
+/// The name of the kernel path the matrix products take in this process (`reference`,
+/// `avx2`, `avx512` or `simd128`; see [`matmul::KernelPath`]).
+pub fn kernel_path() -> &'static str {
+    matmul::KernelPath::active().name()
+}
+
 /// The error type of the nets and of the RL code built on them: a message saying what was
 /// wrong and, where possible, what was expected.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -53,12 +53,7 @@ pub fn run(m: &ArgMatches) -> Result<(), CliError> {
 /// What the numbers were measured on: `cpu` (model, logical cores, and the vector features the
 /// kernels look for, as detected) and `kernels` (the path the products took).
 fn machine() -> serde_json::Map<String, Value> {
-    let model = std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|info| {
-        info.lines()
-            .find(|l| l.starts_with("model name"))
-            .and_then(|l| l.split_once(':'))
-            .map(|(_, name)| name.trim().to_string())
-    });
+    let model = cpu_model();
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
     let mut cpu = serde_json::Map::new();
     cpu.insert("model".into(), json!(model));
@@ -70,6 +65,22 @@ fn machine() -> serde_json::Map<String, Value> {
     out.insert("cpu".into(), Value::Object(cpu));
     out.insert("kernels".into(), json!(KernelPath::active().name()));
     out
+}
+
+/// The CPU's name as Linux's `/proc/cpuinfo` gives it (its first megabyte read at most), or
+/// `None` where that says nothing.
+fn cpu_model() -> Option<String> {
+    use std::io::Read;
+    let mut info = String::new();
+    std::fs::File::open("/proc/cpuinfo")
+        .ok()?
+        .take(1 << 20)
+        .read_to_string(&mut info)
+        .ok()?;
+    info.lines()
+        .find(|l| l.starts_with("model name"))
+        .and_then(|l| l.split_once(':'))
+        .map(|(_, name)| name.trim().to_string())
 }
 
 /// The vector features the kernels are chosen by, and FMA (which they never use), as detected.
@@ -89,8 +100,14 @@ fn describe(v: &Value) -> String {
     match v {
         Value::String(s) => s.clone(),
         Value::Object(cpu) => {
-            let model = cpu.get("model").and_then(Value::as_str).unwrap_or("unknown CPU");
-            let cores = cpu.get("logical_cores").and_then(Value::as_u64).unwrap_or(0);
+            let model = cpu
+                .get("model")
+                .and_then(Value::as_str)
+                .unwrap_or("unknown CPU");
+            let cores = cpu
+                .get("logical_cores")
+                .and_then(Value::as_u64)
+                .unwrap_or(0);
             let features: Vec<&str> = cpu
                 .iter()
                 .filter(|(_, has)| has.as_bool() == Some(true))

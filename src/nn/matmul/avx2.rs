@@ -5,11 +5,11 @@
 
 use super::{a_index, for_nonzero_rows, NARROW};
 use std::arch::x86_64::{
-    __m256, __m256i, _mm256_add_ps, _mm256_blendv_ps, _mm256_cmp_ps,
-    _mm256_loadu_ps, _mm256_loadu_si256, _mm256_maskload_ps, _mm256_maskstore_ps,
-    _mm256_movemask_ps, _mm256_mul_ps, _mm256_permute2f128_ps, _mm256_set1_ps, _mm256_setr_ps,
-    _mm256_setzero_ps, _mm256_shuffle_ps, _mm256_storeu_ps, _mm256_unpackhi_ps,
-    _mm256_unpacklo_ps, _mm_cmp_ps, _mm_loadu_ps, _mm_movemask_ps, _mm_setzero_ps, _CMP_NEQ_UQ,
+    __m256, __m256i, _mm256_add_ps, _mm256_blendv_ps, _mm256_cmp_ps, _mm256_loadu_ps,
+    _mm256_loadu_si256, _mm256_maskload_ps, _mm256_maskstore_ps, _mm256_movemask_ps, _mm256_mul_ps,
+    _mm256_permute2f128_ps, _mm256_set1_ps, _mm256_setr_ps, _mm256_setzero_ps, _mm256_shuffle_ps,
+    _mm256_storeu_ps, _mm256_unpackhi_ps, _mm256_unpacklo_ps, _mm_cmp_ps, _mm_loadu_ps,
+    _mm_movemask_ps, _mm_setzero_ps, _CMP_NEQ_UQ,
 };
 
 /// Eight lanes on, then eight off: a window of 8 from offset `8 − w` turns the first `w` on.
@@ -419,7 +419,9 @@ pub(super) unsafe fn transpose(rows: usize, cols: usize, src: &[f32], dst: &mut 
             let si = s.add(i * cols);
             let mut j = 0;
             while j < c8 {
-                let block = transpose8(std::array::from_fn(|q| _mm256_loadu_ps(si.add(q * cols + j))));
+                let block = transpose8(std::array::from_fn(|q| {
+                    _mm256_loadu_ps(si.add(q * cols + j))
+                }));
                 for (q, v) in block.into_iter().enumerate() {
                     _mm256_storeu_ps(d.add((j + q) * rows + i), v);
                 }

@@ -7,13 +7,17 @@
 //! checked finite after every update) except that an accumulator holding exactly −0 keeps its
 //! sign. It is what makes these products fast: the inputs of most layers are ReLU outputs, and the
 //! gradients flowing back through a ReLU are zero wherever it was off, so about half of all terms
-//! vanish. Results are therefore bit-identical between the reference loop, AVX-512 and wasm
-//! simd128, natively and in the browser (the tests compare them).
+//! vanish. Results are therefore bit-identical between the reference loop, AVX2, AVX-512 and
+//! wasm simd128, natively and in the browser (the tests compare them on every path the CPU has).
 //!
 //! The vector kernels take one output row at a time: the row's nonzero shared indices become a
 //! bit mask, and the row's columns (up to 64 at once) stay in vector registers while the set bits
-//! are walked. Products with at most `NARROW` (4) columns (the 1- and 2-wide output layers) put 16
-//! rows in the vector lanes instead, with a lane mask doing the skipping.
+//! are walked. Products with at most `NARROW` (4) columns (the 1- and 2-wide output layers) put
+//! rows in the vector lanes instead (16 per zmm, 8 per ymm, 4 per v128), with a lane mask doing
+//! the skipping.
+//!
+//! Which kernels run is chosen once per process ([`KernelPath::active`]): AVX-512 if the CPU
+//! has it, else AVX2, else the reference loop; simd128 in wasm. `RACER_KERNELS` forces a path.
 
 /// Defines `fn $name(args)` whose body is compiled twice, plain and with AVX2 (x86_64 only),
 /// the AVX2 copy being picked at run time. AVX2 without FMA only widens vectors; each lane
