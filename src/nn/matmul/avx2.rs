@@ -100,7 +100,7 @@ pub(super) unsafe fn gemm<const TA: bool>(
                     n,
                 };
                 let (bj, cj) = (b.add(j0), c.add(i * n + j0));
-                match (w.div_ceil(8), w % 8 == 0) {
+                match (w.div_ceil(8), w.is_multiple_of(8)) {
                     (8, true) => row::<TA, 8, false>(at, a, bj, cj),
                     (8, false) => row::<TA, 8, true>(at, a, bj, cj),
                     (7, true) => row::<TA, 7, false>(at, a, bj, cj),
