@@ -1,5 +1,7 @@
 //! `racer bench env|learn|kernels`: the library's benchmarks, printed as a table or one JSON
-//! object, timed by the wall clock or (`--clock cpu`) by this thread's CPU time.
+//! object, timed by the wall clock or (`--clock cpu`) by this thread's CPU time, with what they
+//! ran on: the CPU's vector features and the kernel path the products took (`RACER_KERNELS`
+//! forces one).
 
 use clap::ArgMatches;
 use ensemble_racer::nn::matmul::KernelPath;
