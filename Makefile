@@ -220,17 +220,19 @@ $(RLIABLE_STAMP): python/requirements-rliable.txt
 	$(RLIABLE_VENV)/bin/pip install --quiet --disable-pip-version-check -r python/requirements-rliable.txt
 	@touch $@
 
-# Optional, not part of `make test`: Stable-Baselines3's TD3 against our TD3 on the same env
-# ticks and the same evaluation tracks (docs/results.md). SB3 gets its own virtual environment,
-# pinned by python/requirements-sb3.txt (torch from PyPI brings several GB of CUDA wheels).
-# Our run first (SB3_EPISODES episodes, about 6 min), then SB3's for the env steps ours took
-# (about 20 min); one after the other, each on one core at nice 19.
+# Optional, not part of `make test`: Stable-Baselines3's TD3 (RL-Baselines3-Zoo's published
+# LunarLanderContinuous hyper-parameters, our nets' sizes) against our TD3 on the same env ticks,
+# both evaluated on the test set (docs/results.md). SB3 gets its own virtual environment, pinned
+# by python/requirements-sb3.txt (torch from PyPI brings several GB of CUDA wheels). For each
+# seed in SB3_SEEDS: our run (SB3_EPISODES episodes), its evaluation, then SB3's run for the env
+# ticks ours took and its evaluation; one process at a time, each on one core at nice 19. The
+# committed outputs go to docs/bench/sb3/seedS/ (SB3's model zip to target/sb3/, not committed).
 
 SB3_VENV := target/sb3/venv
 SB3_STAMP := $(SB3_VENV)/.installed-$(shell cksum python/requirements-sb3.txt | cut -d' ' -f1)
-SB3_SEED ?= 0
+SB3_SEEDS ?= 0 1 2 3 4
 SB3_EPISODES ?= 400
-SB3_OUT = target/sb3/seed$(SB3_SEED)
+SB3_DOCS := docs/bench/sb3
 
 setup-sb3: $(SB3_STAMP)
 $(SB3_STAMP): python/requirements-sb3.txt
@@ -239,16 +241,21 @@ $(SB3_STAMP): python/requirements-sb3.txt
 	$(SB3_VENV)/bin/pip install --quiet --disable-pip-version-check -r python/requirements-sb3.txt
 	@touch $@
 
+# /usr/bin/time (Debian's `time`) records each of our runs' wall and CPU time in ours.time.json.
 sb3-compare: setup-sb3
+	@command -v /usr/bin/time >/dev/null || $(SUDO) apt-get install -y time
 	cd python && VIRTUAL_ENV=$(CURDIR)/$(SB3_VENV) PATH=$(CURDIR)/$(SB3_VENV)/bin:$$PATH maturin develop --release --quiet
 	cargo build --release --bin racer
-	mkdir -p $(SB3_OUT)
-	nice -n 19 target/release/racer train --method laps --progress-lap 0 --episodes $(SB3_EPISODES) \
-	  --seed $(SB3_SEED) --out $(SB3_OUT)/ours.agent.json --log $(SB3_OUT)/ours.log.jsonl
-	target/release/racer eval --agent $(SB3_OUT)/ours.agent.json --episodes 100 --seed 0 \
-	  --no-grass-termination --json > $(SB3_OUT)/ours.eval.json
-	nice -n 19 $(SB3_VENV)/bin/python python/sb3_td3.py --same-budget-as $(SB3_OUT)/ours.agent.json \
-	  --seed $(SB3_SEED) --out $(SB3_OUT) --json
+	for s in $(SB3_SEEDS); do \
+	  d=$(SB3_DOCS)/seed$$s; mkdir -p $$d target/sb3/seed$$s; \
+	  /usr/bin/time -o $$d/ours.time.json -f '{"wall_time_s": %e, "user_s": %U, "sys_s": %S}' \
+	    nice -n 19 target/release/racer train --method laps --progress-lap 0 --episodes $(SB3_EPISODES) \
+	    --seed $$s --out $$d/ours.agent.json --log $$d/ours.log.jsonl; \
+	  nice -n 19 target/release/racer eval --agent $$d/ours.agent.json --test-set \
+	    --no-grass-termination --json > $$d/ours.eval.json; \
+	  nice -n 19 $(SB3_VENV)/bin/python python/sb3_td3.py --same-budget-as $$d/ours.agent.json \
+	    --seed $$s --out $$d --save-model target/sb3/seed$$s/td3.zip --json > /dev/null; \
+	done
 
 fmt:
 	cargo fmt --all -- --check

@@ -1,13 +1,15 @@
 """Stable-Baselines3's TD3 on EnsembleRacer-v0, against ensemble-racer's own TD3.
 
-Trains SB3's TD3 the way `racer train --method laps --progress-lap 0` trains ours (the laps recipe
-on gym's own reward; docs/results.md, "Stable-Baselines3's TD3 on the same budget") for a budget
-of env ticks, then evaluates it as `racer eval --no-grass-termination` does: no noise, no
-grass termination, the 1000-tick limit, tracks 0–99, the same metrics. `--agent FILE` runs that
-evaluation on an agent file of `racer train` instead, which checks this evaluation against
-`racer eval`'s numbers.
+Trains SB3's TD3 with RL-Baselines3-Zoo's published TD3 hyper-parameters for
+LunarLanderContinuous-v3 (ZOO below; our nets' sizes instead of the zoo's [400, 300]) on the task
+`racer train --method laps --progress-lap 0` trains ours on (the laps recipe's wrapper around the
+env, gym's own reward; docs/results.md, "Stable-Baselines3's TD3 against ours") for a budget of
+env ticks, then evaluates it as `racer eval --test-set --no-grass-termination` does: no noise, no
+grass termination, the 1000-tick limit, the test set's tracks, the same metrics. `--agent FILE`
+runs that evaluation on an agent file of `racer train` instead, which checks this evaluation
+against `racer eval`'s numbers.
 
-    python python/sb3_td3.py --same-budget-as ours.agent.json --seed 0 --out target/sb3/seed0 --json
+    python python/sb3_td3.py --same-budget-as ours.agent.json --seed 0 --out docs/bench/sb3/seed0 --json
     python python/sb3_td3.py --agent ours.agent.json --json
 
 Needs the pinned extra (python/requirements-sb3.txt; `make sb3-compare` installs it). What the
@@ -15,38 +17,75 @@ two setups still differ in is listed in docs/results.md.
 """
 
 import argparse
+import inspect
 import json
+import os
 import pathlib
+import platform
 import sys
 import time
 
 import gymnasium
 import numpy as np
+import stable_baselines3
 import torch
 from gymnasium import spaces
 from stable_baselines3 import TD3
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise
-from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.vec_env import DummyVecEnv
 
 import ensemble_racer
 from ensemble_racer import env_action
 
-# The laps preset's numbers (TrainConfig::preset(Method::Laps), src/config/preset.rs;
-# docs/methods.md).
-ACTION_REPEAT = 2  # ticks each decision is held for
-STALL_TICKS = 100  # a training episode without a new tile for this long ends as a crash
-CRASH_PENALTY = 100.0  # what a stall pays, as gym's crash does
-REWARD_SCALE = 0.1  # the reward the critic sees is this × the env's
-WARMUP_TICKS = 5000  # env ticks before the first update
-# The paper's Table III / IV nets: actor 64; critic 64, 64 on the state, then 64, 32 with the
-# action (SB3 concatenates the action at the input, so its critic is 64, 64, 64, 32 on both).
-NET_ARCH = {"pi": [64], "qf": [64, 64, 64, 32]}
+# What the laps recipe does around the env and its nets, read from the Rust preset
+# (`TrainConfig::preset(Method::Laps)`, src/config/preset.rs): action repeat, stall limit and
+# penalty, reward scale, the lap end as a truncation, the observation and the layer widths.
+LAPS = ensemble_racer.preset("laps")
+# The test set (`racer eval --test-set`): first track seed, tracks.
+TEST_SEED, TEST_TRACKS = ensemble_racer.TEST_SET
+
+# RL-Baselines3-Zoo, hyperparams/td3.yml, "LunarLanderContinuous-v3" (commit 22e3ff2450fd of
+# github.com/DLR-RM/rl-baselines3-zoo), every entry but `n_timesteps` (the budget is ours) and
+# `policy_kwargs: dict(net_arch=[400, 300])` (NET_ARCH instead). `learning_starts` counts
+# decisions (SB3's env steps): random actions, no updates. What the zoo does not set is SB3's
+# own default (read from TD3's signature into the run's config).
+ZOO = {
+    "policy": "MlpPolicy",
+    "gamma": 0.98,
+    "buffer_size": 200_000,
+    "learning_starts": 10_000,
+    "noise_type": "normal",
+    "noise_std": 0.1,
+    "gradient_steps": 1,
+    "train_freq": 1,
+    "learning_rate": 1e-3,
+}
+ZOO_NET_ARCH = [400, 300]
+# Our nets (Tables III and IV): the actor's hidden layers; the critic's state layers, then its
+# layers with the action. SB3 concatenates the action at the critic's input, so its critic has
+# all of them after the concatenation.
+NET_ARCH = {"pi": list(LAPS["actor_hidden"]),
+            "qf": list(LAPS["critic_state_hidden"]) + list(LAPS["critic_joint_hidden"])}
+
+
+class FixedScaling(gymnasium.ObservationWrapper):
+    """Our learners' fixed per-feature scaling (`features::Normalisation::for_features`, from the
+    binding): the net sees (obs − offset) · scale, the same numbers ours sees."""
+
+    def __init__(self, env, observation):
+        super().__init__(env)
+        offset, scale = ensemble_racer.observation_normalisation(observation)
+        self.offset, self.scale = np.array(offset, np.float32), np.array(scale, np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=self.offset.shape, dtype=np.float32)
+
+    def observation(self, observation):
+        return ((observation - self.offset) * self.scale).astype(np.float32)
 
 
 class LapsTraining(gymnasium.Wrapper):
     """What our trainer does around the env in the laps recipe (src/train/trainer.rs): two actor
-    outputs, each decision held for ACTION_REPEAT ticks with the ticks' rewards summed, a stall
+    outputs, each decision held for `action_repeat` ticks with the ticks' rewards summed, a stall
     ended as a crash, a finished lap that is not a terminal state for the critic (the episode
     still ends, as a truncation), and the reward scaled. A tick visited a new tile exactly when
     gym's reward is positive (1000/N − 0.1 > 0), which is how the stall limit is counted."""
@@ -63,7 +102,7 @@ class LapsTraining(gymnasium.Wrapper):
 
     def step(self, outputs):
         action, reward = env_action(outputs), 0.0
-        for _ in range(ACTION_REPEAT):
+        for _ in range(LAPS["action_repeat"]):
             obs, r, terminated, truncated, info = self.env.step(action)
             self._ticks += 1
             self.total_ticks += 1
@@ -71,17 +110,18 @@ class LapsTraining(gymnasium.Wrapper):
             ending = info["termination"]
             if r > 0:
                 self._last_new_tile = self._ticks
-            elif not (terminated or truncated) and self._ticks - self._last_new_tile >= STALL_TICKS:
-                r, terminated, ending = -CRASH_PENALTY, True, "Stalled"
+            elif (not (terminated or truncated) and LAPS["stall_ticks"] is not None
+                  and self._ticks - self._last_new_tile >= LAPS["stall_ticks"]):
+                r, terminated, ending = -LAPS["stall_penalty"], True, "Stalled"
             reward += r
             if terminated or truncated:
                 break
-        if ending == "AllTilesVisited":
+        if ending == "AllTilesVisited" and not LAPS["lap_is_terminal"]:
             terminated, truncated = False, True
         info = {"ticks": self.total_ticks}
         if terminated or truncated:
             info["racer_episode"] = {"gym_score": self._gym_score, "length": self._ticks, "termination": ending}
-        return obs, reward * REWARD_SCALE, terminated, truncated, info
+        return obs, reward * LAPS["reward_scale"], terminated, truncated, info
 
 
 class TickBudget(BaseCallback):
@@ -104,40 +144,67 @@ class TickBudget(BaseCallback):
         return info["ticks"] < self.ticks
 
 
-def train(ticks, seed, out):
-    """SB3's TD3 with the laps preset's hyper-parameters where SB3 has them; returns the model,
-    the observation normaliser and a summary of the run."""
-    venv = DummyVecEnv([lambda: LapsTraining(gymnasium.make(
-        "EnsembleRacer-v0", observation="track", reward="gym", grass_terminates=True))])
-    # Ours scales each feature by fixed factors (features::Normalisation); SB3's tool is running
-    # statistics. Rewards are left alone: LapsTraining scales them as ours does.
-    venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
-    model = TD3(
-        "MlpPolicy", venv, seed=seed, device="cpu",
-        learning_rate=3e-4, batch_size=128, tau=0.005, gamma=0.99, buffer_size=1_000_000,
-        learning_starts=WARMUP_TICKS // ACTION_REPEAT, train_freq=1, gradient_steps=1,
-        policy_delay=2, target_policy_noise=0.2, target_noise_clip=0.5,
-        action_noise=OrnsteinUhlenbeckActionNoise(np.zeros(2), 0.1 * np.ones(2), theta=0.15, dt=1.0),
-        policy_kwargs={"net_arch": NET_ARCH},
-    )
+def sb3_settings():
+    """Every TD3 argument the run uses: the zoo's, our nets, and SB3's defaults for the rest."""
+    defaults = {name: p.default for name, p in inspect.signature(TD3.__init__).parameters.items()
+                if name in ("batch_size", "tau", "policy_delay", "target_policy_noise", "target_noise_clip")}
+    zoo = {k: v for k, v in ZOO.items() if k not in ("policy", "noise_type", "noise_std")}
+    return {**defaults, **zoo}
+
+
+def machine():
+    """The CPU the run was timed on: model, logical cores, whether it has AVX-512 (its flags)."""
+    model, flags = platform.processor(), []
+    try:
+        with open("/proc/cpuinfo") as f:
+            info = dict(line.split(":", 1) for line in f.read().split("\n\n")[0].splitlines() if ":" in line)
+        info = {k.strip(): v.strip() for k, v in info.items()}
+        model, flags = info.get("model name", model), info.get("flags", "").split()
+    except OSError:
+        pass
+    avx512 = sorted(f for f in flags if f.startswith("avx512"))
+    return {"cpu": model, "logical_cores": os.cpu_count(), "avx2": "avx2" in flags, "avx512": bool(avx512),
+            "avx512_flags": avx512, "torch_threads": torch.get_num_threads()}
+
+
+def train(ticks, seed, out, model_path):
+    """SB3's TD3 with the zoo's hyper-parameters and our nets; returns the model and a summary of
+    the run, with every setting it used."""
+    venv = DummyVecEnv([lambda: LapsTraining(FixedScaling(gymnasium.make(
+        "EnsembleRacer-v0", observation=LAPS["features"], reward="gym",
+        grass_terminates=LAPS["grass_terminates"], max_steps=LAPS["max_steps"]), LAPS["features"]))])
+    settings = sb3_settings()
+    noise = NormalActionNoise(np.zeros(2), ZOO["noise_std"] * np.ones(2))
+    model = TD3(ZOO["policy"], venv, seed=seed, device="cpu", action_noise=noise,
+                policy_kwargs={"net_arch": NET_ARCH}, **settings)
     start, cpu_start = time.perf_counter(), time.process_time()
     with open(out / "train.log.jsonl", "w") as log:
         budget = TickBudget(ticks, log)
         model.learn(total_timesteps=ticks, callback=budget)
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
-    model.save(out / "td3.zip")
-    venv.save(out / "vecnormalize.pkl")
-    venv.training = False
+    if model_path:
+        model.save(model_path)
+    config = {
+        "source": "rl-baselines3-zoo hyperparams/td3.yml, LunarLanderContinuous-v3 (commit 22e3ff2450fd)",
+        "zoo": {**ZOO, "policy_kwargs": {"net_arch": ZOO_NET_ARCH}},
+        "td3": {**settings, "action_noise": f"normal, std {ZOO['noise_std']}", "policy_kwargs": {"net_arch": NET_ARCH}},
+        "wrapper": {k: LAPS[k] for k in ("action_repeat", "stall_ticks", "stall_penalty", "reward_scale",
+                                          "lap_is_terminal", "grass_terminates", "max_steps", "features")},
+        "observation_scaling": "features::Normalisation::for_features (fixed offset and scale)",
+        "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
+                     "gymnasium": gymnasium.__version__, "numpy": np.__version__, "python": platform.python_version()},
+    }
     ticks_done = venv.get_attr("total_ticks")[0]
-    summary = {"env_steps": ticks_done, "decisions": model.num_timesteps, "updates": model._n_updates,
-               "training_episodes": budget.episodes, "wall_time_s": wall, "cpu_time_s": cpu}
-    return model, venv, summary
+    summary = {"budget_ticks": ticks, "env_steps": ticks_done, "decisions": model.num_timesteps,
+               "updates": model._n_updates, "training_episodes": budget.episodes, "wall_time_s": wall,
+               "cpu_time_s": cpu, "machine": machine(), "config": config}
+    return model, summary
 
 
 def evaluate(act, episodes, first_seed):
     """`racer eval --no-grass-termination`'s episodes and metrics (src/agent/eval.rs): `act(obs,
-    env, tick)` gives the env action of every tick."""
-    env = gymnasium.make("EnsembleRacer-v0", observation="track", grass_terminates=False)
+    env, tick)` gives the env action of every tick from the raw observation."""
+    env = gymnasium.make("EnsembleRacer-v0", observation=LAPS["features"], grass_terminates=False)
     per_episode = []
     for seed in range(first_seed, first_seed + episodes):
         obs, _ = env.reset(seed=seed)
@@ -155,7 +222,8 @@ def evaluate(act, episodes, first_seed):
     for e in per_episode:
         terminations[e["termination"]] = terminations.get(e["termination"], 0) + 1
     return {"avg_length": mean("length"), "avg_speed": mean("mean_speed"), "avg_gym_score": mean("gym_score"),
-            "laps_completed": mean("lap_completed"), "episodes": episodes, "terminations": terminations}
+            "laps_completed": mean("lap_completed"), "episodes": episodes, "seed_start": first_seed,
+            "terminations": terminations}
 
 
 def main():
@@ -165,13 +233,15 @@ def main():
                    help="train for the env steps this agent file of racer train was trained for")
     p.add_argument("--seed", type=int, default=0, help="seeds SB3 (nets, noise, sampling) and the training tracks")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("target/sb3/seed0"),
-                   help="where td3.zip, vecnormalize.pkl, train.log.jsonl and eval.json go")
+                   help="where train.log.jsonl and eval.json (with the run's settings) go")
+    p.add_argument("--save-model", type=pathlib.Path, metavar="ZIP", help="also save SB3's model here")
     p.add_argument("--agent", help="evaluate this agent file of racer train instead of training")
-    p.add_argument("--episodes", type=int, default=100, help="evaluation tracks")
-    p.add_argument("--eval-seed", type=int, default=0, help="seed of the first evaluation track")
+    p.add_argument("--episodes", type=int, default=TEST_TRACKS, help="evaluation tracks (the test set's)")
+    p.add_argument("--eval-seed", type=int, default=TEST_SEED,
+                   help="seed of the first evaluation track (the test set's)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     args = p.parse_args()
-    # One core per run: the machine's other core belongs to the other side of the comparison.
+    # One core per run: the machine's other core belongs to other work.
     torch.set_num_threads(1)
 
     if args.agent:
@@ -185,17 +255,21 @@ def main():
         if not args.ticks:
             p.error("give the budget: --ticks N or --same-budget-as AGENT")
         args.out.mkdir(parents=True, exist_ok=True)
-        model, venv, summary = train(args.ticks, args.seed, args.out)
-        decide = lambda obs: model.predict(venv.normalize_obs(obs), deterministic=True)[0]
+        model, summary = train(args.ticks, args.seed, args.out, args.save_model)
+        offset, scale = ensemble_racer.observation_normalisation(LAPS["features"])
+        offset, scale = np.array(offset, np.float32), np.array(scale, np.float32)
         held = {}
 
         def act(obs, _env, tick):
-            # SB3's decision, held for ACTION_REPEAT ticks as in its training.
-            if tick % ACTION_REPEAT == 0:
-                held["action"] = env_action(decide(obs))
+            # SB3's decision on the scaled observation, held for action_repeat ticks as in training.
+            if tick % LAPS["action_repeat"] == 0:
+                scaled = ((obs - offset) * scale).astype(np.float32)
+                held["action"] = env_action(model.predict(scaled, deterministic=True)[0])
             return held["action"]
 
-        result = {"seed": args.seed, **summary, **evaluate(act, args.episodes, args.eval_seed)}
+        start = time.perf_counter()
+        evaluation = evaluate(act, args.episodes, args.eval_seed)
+        result = {"seed": args.seed, **summary, **evaluation, "eval_wall_time_s": time.perf_counter() - start}
         (args.out / "eval.json").write_text(json.dumps(result, indent=1) + "\n")
 
     if args.json:

@@ -15,10 +15,11 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from ._ensemble_racer import FRAME_SHAPE, MAX_SEED, Driver, Envs
+from ._ensemble_racer import FRAME_SHAPE, MAX_SEED, TEST_SET, Driver, Envs, observation_normalisation, preset
 from ._ensemble_racer import env_action as _env_action
 
-__all__ = ["Envs", "RacerEnv", "RacerVecEnv", "Agent", "load_agent", "env_action", "MAX_SEED"]
+__all__ = ["Envs", "RacerEnv", "RacerVecEnv", "Agent", "load_agent", "env_action", "observation_normalisation",
+           "preset", "MAX_SEED", "TEST_SET"]
 
 _ACTIONS = spaces.Box(
     low=np.array([-1.0, 0.0, 0.0]), high=np.array([1.0, 1.0, 1.0]), dtype=np.float64

@@ -7,12 +7,14 @@ use ensemble_racer::env::reward::{f1, f2, F1Weights, F2Weights};
 use ensemble_racer::env::consts::{STATE_H, STATE_W};
 use ensemble_racer::env::{Action, Env, EnvConfig, Termination};
 use ensemble_racer::config::features::{observe, speed_capped, to_env_action};
-use ensemble_racer::config::features::FeatureSet;
+use ensemble_racer::config::features::{FeatureSet, Normalisation};
+use ensemble_racer::config::{Method, TrainConfig};
 use ensemble_racer::config::json::MAX_JSON_BYTES;
 use ensemble_racer::config::schema::{FIELDS, LIMITS, MAX_SEED};
 use ensemble_racer::config::stages::StageReward;
 use ensemble_racer::text::excerpt;
-use ensemble_racer::agent::AgentFile;
+use ensemble_racer::agent::{AgentFile, TEST_SET};
+use pyo3::types::PyDict;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -388,11 +390,50 @@ fn env_action(outputs: [f32; 2]) -> [f64; 3] {
     [a.steer, a.gas, a.brake]
 }
 
+/// The fixed per-feature scaling our learners apply to observation `observation` ("paper",
+/// "lookahead" or "track") before their nets see it (`features::Normalisation::for_features`):
+/// `(offset, scale)`, each one value per feature; the net sees `(obs − offset) · scale`.
+#[pyfunction]
+fn observation_normalisation(observation: &str) -> PyResult<(Vec<f32>, Vec<f32>)> {
+    let set = observation.parse::<FeatureSet>().map_err(value_error)?;
+    let n = Normalisation::for_features(set);
+    Ok((n.offset, n.scale))
+}
+
+/// The settings of `racer train --method METHOD` (`TrainConfig::preset`) that shape what a
+/// learner sees around the env, and its nets: a dict of action_repeat, stall_ticks (None when
+/// off), stall_penalty (what a stall pays), reward_scale, warmup_steps (env ticks before the
+/// first update), lap_is_terminal, grass_terminates, max_steps, features, actor_hidden,
+/// critic_state_hidden and critic_joint_hidden.
+#[pyfunction]
+fn preset<'py>(py: Python<'py>, method: &str) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = TrainConfig::preset(method.parse::<Method>().map_err(value_error)?);
+    let d = PyDict::new(py);
+    d.set_item("action_repeat", cfg.action_repeat)?;
+    d.set_item("stall_ticks", cfg.stall_ticks)?;
+    d.set_item("stall_penalty", cfg.stages.progress.crash)?;
+    d.set_item("reward_scale", cfg.reward_scale)?;
+    d.set_item("warmup_steps", cfg.warmup_steps)?;
+    d.set_item("lap_is_terminal", cfg.lap_is_terminal)?;
+    d.set_item("grass_terminates", cfg.grass_terminates)?;
+    d.set_item("max_steps", cfg.max_steps)?;
+    d.set_item("features", cfg.features.name())?;
+    d.set_item("actor_hidden", cfg.policy.net.actor_hidden.clone())?;
+    d.set_item("critic_state_hidden", cfg.policy.net.critic_state_hidden.clone())?;
+    d.set_item("critic_joint_hidden", cfg.policy.net.critic_joint_hidden.clone())?;
+    Ok(d)
+}
+
 #[pymodule]
 fn _ensemble_racer(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Envs>()?;
     m.add_class::<Driver>()?;
     m.add_function(wrap_pyfunction!(env_action, m)?)?;
+    m.add_function(wrap_pyfunction!(observation_normalisation, m)?)?;
+    m.add_function(wrap_pyfunction!(preset, m)?)?;
+    // The test set (`racer eval --test-set`), `(first track seed, tracks)`: the tracks the
+    // published numbers are measured on.
+    m.add("TEST_SET", (TEST_SET.seed_start, TEST_SET.episodes))?;
     // The largest seed (2^53 − 1), the library's: `reset` refuses larger ones.
     m.add("MAX_SEED", MAX_SEED)?;
     // The shape of a pixel observation, rows × columns × RGB.
