@@ -226,7 +226,8 @@ $(RLIABLE_STAMP): python/requirements-rliable.txt
 # by python/requirements-sb3.txt (torch from PyPI brings several GB of CUDA wheels). For each
 # seed in SB3_SEEDS: our run (SB3_EPISODES episodes), its evaluation, then SB3's run for the env
 # ticks ours took and its evaluation; one process at a time, each on one core at nice 19. The
-# committed outputs go to docs/bench/sb3/seedS/ (SB3's model zip to target/sb3/, not committed).
+# committed outputs go to docs/bench/sb3/seedS/; the agent files (ours about 650 kB, SB3's zip) to
+# target/sb3/seedS/, not committed.
 
 SB3_VENV := target/sb3/venv
 SB3_STAMP := $(SB3_VENV)/.installed-$(shell cksum python/requirements-sb3.txt | cut -d' ' -f1)
@@ -247,14 +248,14 @@ sb3-compare: setup-sb3
 	cd python && VIRTUAL_ENV=$(CURDIR)/$(SB3_VENV) PATH=$(CURDIR)/$(SB3_VENV)/bin:$$PATH maturin develop --release --quiet
 	cargo build --release --bin racer
 	for s in $(SB3_SEEDS); do \
-	  d=$(SB3_DOCS)/seed$$s; mkdir -p $$d target/sb3/seed$$s; \
+	  d=$(SB3_DOCS)/seed$$s; w=target/sb3/seed$$s; mkdir -p $$d $$w; \
 	  /usr/bin/time -o $$d/ours.time.json -f '{"wall_time_s": %e, "user_s": %U, "sys_s": %S}' \
 	    nice -n 19 target/release/racer train --method laps --progress-lap 0 --episodes $(SB3_EPISODES) \
-	    --seed $$s --out $$d/ours.agent.json --log $$d/ours.log.jsonl; \
-	  nice -n 19 target/release/racer eval --agent $$d/ours.agent.json --test-set \
+	    --seed $$s --out $$w/ours.agent.json --log $$d/ours.log.jsonl; \
+	  nice -n 19 target/release/racer eval --agent $$w/ours.agent.json --test-set \
 	    --no-grass-termination --json > $$d/ours.eval.json; \
-	  nice -n 19 $(SB3_VENV)/bin/python python/sb3_td3.py --same-budget-as $$d/ours.agent.json \
-	    --seed $$s --out $$d --save-model target/sb3/seed$$s/td3.zip --json > /dev/null; \
+	  nice -n 19 $(SB3_VENV)/bin/python python/sb3_td3.py --same-budget-as $$w/ours.agent.json \
+	    --seed $$s --out $$d --save-model $$w/td3.zip --json > /dev/null; \
 	done
 
 fmt:

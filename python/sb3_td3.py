@@ -17,6 +17,7 @@ two setups still differ in is listed in docs/results.md.
 """
 
 import argparse
+import copy
 import inspect
 import json
 import os
@@ -125,15 +126,32 @@ class LapsTraining(gymnasium.Wrapper):
 
 
 class TickBudget(BaseCallback):
-    """Stops training after `ticks` env ticks (our runs count env steps in ticks) and writes one
-    JSON line per episode to `log`, with a progress line on stderr every 50 episodes."""
+    """Stops training after `ticks` env ticks (our runs count env steps in ticks), writes one JSON
+    line per episode to `log` (and one per validation), with a progress line on stderr every 50
+    episodes, and keeps the best agent as `racer train --keep-best` does for the laps recipe
+    (src/train/checkpoint.rs): every `keep_best_every` episodes and when training ends, the actor
+    as it is drives the validation tracks without noise and the highest mean gym score so far is
+    kept (ties keep the earlier)."""
 
     def __init__(self, ticks, log):
         super().__init__()
         self.ticks, self.log, self.episodes, self.start = ticks, log, 0, time.perf_counter()
+        self.best, self.best_actor, self.validations = None, None, []
+
+    def validate(self):
+        if self.validations and self.validations[-1]["episodes"] == self.episodes:
+            return
+        v = evaluate(policy_act(self.model), LAPS["validation_tracks"], LAPS["validation_seed"])
+        point = {"episodes": self.episodes, "ticks": self.ticks_done, "gym_score": v["avg_gym_score"],
+                 "laps_completed": v["laps_completed"]}
+        self.validations.append(point)
+        self.log.write(json.dumps({"validation": point}) + "\n")
+        if self.best is None or point["gym_score"] > self.best["gym_score"]:
+            self.best, self.best_actor = point, copy.deepcopy(self.model.policy.actor.state_dict())
 
     def _on_step(self):
         info = self.locals["infos"][0]
+        self.ticks_done = info["ticks"]
         if "racer_episode" in info:
             self.episodes += 1
             self.log.write(json.dumps({"episode": self.episodes, "ticks": info["ticks"], **info["racer_episode"]}) + "\n")
@@ -141,7 +159,28 @@ class TickBudget(BaseCallback):
                 rate = info["ticks"] / (time.perf_counter() - self.start)
                 print(f"episode {self.episodes}: {info['ticks']} ticks, gym score "
                       f"{info['racer_episode']['gym_score']:.1f}, {rate:.0f} ticks/s", file=sys.stderr)
-        return info["ticks"] < self.ticks
+            if LAPS["keep_best_every"] and self.episodes % LAPS["keep_best_every"] == 0:
+                self.validate()
+        if info["ticks"] >= self.ticks:
+            if LAPS["keep_best_every"]:
+                self.validate()
+            return False
+        return True
+
+
+def policy_act(model):
+    """`act` for `evaluate`: SB3's deterministic decision on the scaled observation, held for
+    action_repeat ticks as in training."""
+    offset, scale = (np.array(v, np.float32) for v in ensemble_racer.observation_normalisation(LAPS["features"]))
+    held = {}
+
+    def act(obs, _env, tick):
+        if tick % LAPS["action_repeat"] == 0:
+            scaled = ((obs - offset) * scale).astype(np.float32)
+            held["action"] = env_action(model.predict(scaled, deterministic=True)[0])
+        return held["action"]
+
+    return act
 
 
 def sb3_settings():
@@ -182,6 +221,8 @@ def train(ticks, seed, out, model_path):
         budget = TickBudget(ticks, log)
         model.learn(total_timesteps=ticks, callback=budget)
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+    if budget.best_actor is not None:
+        model.policy.actor.load_state_dict(budget.best_actor)
     if model_path:
         model.save(model_path)
     config = {
@@ -190,6 +231,7 @@ def train(ticks, seed, out, model_path):
         "td3": {**settings, "action_noise": f"normal, std {ZOO['noise_std']}", "policy_kwargs": {"net_arch": NET_ARCH}},
         "wrapper": {k: LAPS[k] for k in ("action_repeat", "stall_ticks", "stall_penalty", "reward_scale",
                                           "lap_is_terminal", "grass_terminates", "max_steps", "features")},
+        "keep_best": {k: LAPS[k] for k in ("keep_best_every", "validation_tracks", "validation_seed")},
         "observation_scaling": "features::Normalisation::for_features (fixed offset and scale)",
         "versions": {"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
                      "gymnasium": gymnasium.__version__, "numpy": np.__version__, "python": platform.python_version()},
@@ -197,7 +239,8 @@ def train(ticks, seed, out, model_path):
     ticks_done = venv.get_attr("total_ticks")[0]
     summary = {"budget_ticks": ticks, "env_steps": ticks_done, "decisions": model.num_timesteps,
                "updates": model._n_updates, "training_episodes": budget.episodes, "wall_time_s": wall,
-               "cpu_time_s": cpu, "machine": machine(), "config": config}
+               "cpu_time_s": cpu, "kept": budget.best, "validations": len(budget.validations),
+               "machine": machine(), "config": config}
     return model, summary
 
 
@@ -256,19 +299,8 @@ def main():
             p.error("give the budget: --ticks N or --same-budget-as AGENT")
         args.out.mkdir(parents=True, exist_ok=True)
         model, summary = train(args.ticks, args.seed, args.out, args.save_model)
-        offset, scale = ensemble_racer.observation_normalisation(LAPS["features"])
-        offset, scale = np.array(offset, np.float32), np.array(scale, np.float32)
-        held = {}
-
-        def act(obs, _env, tick):
-            # SB3's decision on the scaled observation, held for action_repeat ticks as in training.
-            if tick % LAPS["action_repeat"] == 0:
-                scaled = ((obs - offset) * scale).astype(np.float32)
-                held["action"] = env_action(model.predict(scaled, deterministic=True)[0])
-            return held["action"]
-
         start = time.perf_counter()
-        evaluation = evaluate(act, args.episodes, args.eval_seed)
+        evaluation = evaluate(policy_act(model), args.episodes, args.eval_seed)
         result = {"seed": args.seed, **summary, **evaluation, "eval_wall_time_s": time.perf_counter() - start}
         (args.out / "eval.json").write_text(json.dumps(result, indent=1) + "\n")
 

@@ -14,6 +14,7 @@ use ensemble_racer::config::schema::{FIELDS, LIMITS, MAX_SEED};
 use ensemble_racer::config::stages::StageReward;
 use ensemble_racer::text::excerpt;
 use ensemble_racer::agent::{AgentFile, TEST_SET};
+use ensemble_racer::train::checkpoint::DEFAULT_VALIDATION_SEED;
 use pyo3::types::PyDict;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3};
 use pyo3::exceptions::PyValueError;
@@ -404,7 +405,9 @@ fn observation_normalisation(observation: &str) -> PyResult<(Vec<f32>, Vec<f32>)
 /// learner sees around the env, and its nets: a dict of action_repeat, stall_ticks (None when
 /// off), stall_penalty (what a stall pays), reward_scale, warmup_steps (env ticks before the
 /// first update), lap_is_terminal, grass_terminates, max_steps, features, actor_hidden,
-/// critic_state_hidden and critic_joint_hidden.
+/// critic_state_hidden and critic_joint_hidden; and how `racer train` keeps the best agent of
+/// the method's recipe: keep_best_every (episodes between validations, None when the recipe keeps
+/// the last agent), validation_tracks and validation_seed (its first track).
 #[pyfunction]
 fn preset<'py>(py: Python<'py>, method: &str) -> PyResult<Bound<'py, PyDict>> {
     let cfg = TrainConfig::preset(method.parse::<Method>().map_err(value_error)?);
@@ -421,6 +424,11 @@ fn preset<'py>(py: Python<'py>, method: &str) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("actor_hidden", cfg.policy.net.actor_hidden.clone())?;
     d.set_item("critic_state_hidden", cfg.policy.net.critic_state_hidden.clone())?;
     d.set_item("critic_joint_hidden", cfg.policy.net.critic_joint_hidden.clone())?;
+    d.set_item("keep_best_every", cfg.method.recipe_keep_best())?;
+    // `racer train --validate-episodes`'s default, a constant of the CLI binary the binding cannot
+    // import; python/tests checks it against `racer train --help`.
+    d.set_item("validation_tracks", 20)?;
+    d.set_item("validation_seed", DEFAULT_VALIDATION_SEED)?;
     Ok(d)
 }
 

@@ -247,3 +247,33 @@ def test_an_agent_drives_as_racer_eval_does():
         for episode in episodes:
             ticks, _, termination = _drive(env, lambda _obs: driver.act(env), episode["seed"])
             assert (ticks, termination) == (episode["length"], episode["termination"]), name
+
+
+def test_the_exports_the_sb3_comparison_reads_are_the_librarys():
+    # The fixed observation scaling is the one a laps agent file was trained with, the preset's
+    # settings are that file's, and the test set and validation defaults are what the CLI says.
+    agent = json.loads((ROOT / "www" / "agents" / "laps.json").read_text())
+    offset, scale = ensemble_racer.observation_normalisation("track")
+    np.testing.assert_allclose(offset, agent["normalisation"]["offset"], rtol=1e-6)
+    np.testing.assert_allclose(scale, agent["normalisation"]["scale"], rtol=1e-6)
+    assert len(ensemble_racer.observation_normalisation("paper")[0]) == 7
+    with pytest.raises(ValueError):
+        ensemble_racer.observation_normalisation("pixels")
+    laps, cfg = ensemble_racer.preset("laps"), agent["config"]
+    for key in ["action_repeat", "stall_ticks", "warmup_steps", "lap_is_terminal", "grass_terminates",
+                "max_steps", "features"]:
+        assert laps[key] == cfg[key], key
+    assert laps["reward_scale"] == pytest.approx(cfg["reward_scale"])
+    for key in ["actor_hidden", "critic_state_hidden", "critic_joint_hidden"]:
+        assert laps[key] == cfg["policy"]["net"][key], key
+    assert laps["stall_penalty"] == cfg["stages"]["progress"]["crash"]
+    with pytest.raises(ValueError):
+        ensemble_racer.preset("nope")
+    train_help = " ".join(racer("train", "--help").split())
+    assert "--keep-best <E> Drive the validation tracks every E episodes" in train_help
+    assert f"{laps['keep_best_every']} for laps" in train_help
+    assert f"--validate-episodes <N> Validation tracks [default: {laps['validation_tracks']}]" in train_help
+    assert f"--validate-seed <S> Seed of the first validation track [default: {laps['validation_seed']}]" in train_help
+    first, tracks = ensemble_racer.TEST_SET
+    eval_help = " ".join(racer("eval", "--help").split())
+    assert f"tracks {first}–{first + tracks - 1}" in eval_help
