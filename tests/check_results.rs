@@ -175,3 +175,151 @@ fn the_laps_headline_is_what_the_test_set_evaluations_give() {
     let quoted = format!("{lo:.0}–{hi:.0} s per seed");
     assert!(readme.contains(&quoted), "README lacks '{quoted}'");
 }
+
+#[test]
+fn the_sb3_comparison_is_what_docs_bench_sb3_gives() {
+    // One row per side and seed of docs/results.md's SB3 table, recomputed from the committed
+    // outputs of `make sb3-compare` (docs/bench/sb3/seedS/), and the means with their Student-t
+    // 95 % intervals that results.md and the README quote.
+    fn thousands(n: u64) -> String {
+        let digits = n.to_string();
+        let mut out = String::new();
+        for (i, c) in digits.chars().enumerate() {
+            if i > 0 && (digits.len() - i).is_multiple_of(3) {
+                out.push(',');
+            }
+            out.push(c);
+        }
+        out
+    }
+    fn json(path: &str) -> Value {
+        serde_json::from_str(&read(path)).unwrap_or_else(|e| panic!("{path}: {e}"))
+    }
+    fn spaced(text: &str) -> String {
+        text.split_whitespace().collect::<Vec<_>>().join(" ")
+    }
+    struct Side {
+        gym: Vec<f64>,
+        laps: Vec<f64>,
+    }
+    let seeds = (0..)
+        .take_while(|s| {
+            std::path::Path::new(&format!("{ROOT}/docs/bench/sb3/seed{s}/eval.json")).exists()
+        })
+        .count();
+    assert_eq!(seeds, 5, "SB3 comparison seeds in docs/bench/sb3");
+    let mut rows = Vec::new();
+    let (mut ours, mut sb3) = (
+        Side {
+            gym: vec![],
+            laps: vec![],
+        },
+        Side {
+            gym: vec![],
+            laps: vec![],
+        },
+    );
+    let tail = |e: &Value| {
+        format!(
+            "{:.1} | {:.1} | {:.1} | {:.0} % |",
+            e["avg_length"].as_f64().unwrap(),
+            e["avg_speed"].as_f64().unwrap(),
+            e["avg_gym_score"].as_f64().unwrap(),
+            e["laps_completed"].as_f64().unwrap() * 100.0
+        )
+    };
+    for seed in 0..seeds {
+        let dir = format!("docs/bench/sb3/seed{seed}");
+        // Ours: the training log's episodes and validations, the run's times, racer eval's JSON.
+        let log = read(&format!("{dir}/ours.log.jsonl"));
+        let lines: Vec<Value> = log
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        let episodes: Vec<&Value> = lines
+            .iter()
+            .filter(|l| l.get("episode").is_some())
+            .collect();
+        let last = episodes.last().unwrap();
+        let mut kept: Option<(f64, u64)> = None;
+        for v in lines.iter().filter_map(|l| l.get("validation")) {
+            let g = v["gym_score"].as_f64().unwrap();
+            if kept.is_none_or(|(best, _)| g > best) {
+                kept = Some((g, v["episodes"].as_u64().unwrap()));
+            }
+        }
+        let time = json(&format!("{dir}/ours.time.json"));
+        let cpu = time["user_s"].as_f64().unwrap() + time["sys_s"].as_f64().unwrap();
+        let eval = json(&format!("{dir}/ours.eval.json"));
+        assert_eq!(eval["episodes"], ensemble_racer::agent::TEST_SET.episodes);
+        let steps = last["total_steps"].as_u64().unwrap();
+        rows.push(format!(
+            "| our TD3 | {seed} | {} | {} | {} | {} | {:.0} s / {cpu:.0} s | {}",
+            thousands(steps),
+            thousands(last["updates"].as_u64().unwrap()),
+            episodes.len(),
+            kept.unwrap().1,
+            time["wall_time_s"].as_f64().unwrap(),
+            tail(&eval)
+        ));
+        ours.gym.push(eval["avg_gym_score"].as_f64().unwrap());
+        ours.laps
+            .push(eval["laps_completed"].as_f64().unwrap() * 100.0);
+        // SB3: the script's eval.json, trained for our run's env steps and tested on the test set.
+        let e = json(&format!("{dir}/eval.json"));
+        assert_eq!(
+            e["budget_ticks"].as_u64(),
+            Some(steps),
+            "seed {seed}: SB3's budget"
+        );
+        let test_set = ensemble_racer::agent::TEST_SET;
+        assert_eq!(e["episodes"], test_set.episodes);
+        assert_eq!(
+            e["seed_start"], test_set.seed_start,
+            "SB3 evaluated on the test set"
+        );
+        rows.push(format!(
+            "| SB3 TD3 | {seed} | {} | {} | {} | {} | {:.0} s / {:.0} s | {}",
+            thousands(e["env_steps"].as_u64().unwrap()),
+            thousands(e["updates"].as_u64().unwrap()),
+            e["training_episodes"],
+            e["kept"]["episodes"],
+            e["wall_time_s"].as_f64().unwrap(),
+            e["cpu_time_s"].as_f64().unwrap(),
+            tail(&e)
+        ));
+        sb3.gym.push(e["avg_gym_score"].as_f64().unwrap());
+        sb3.laps.push(e["laps_completed"].as_f64().unwrap() * 100.0);
+    }
+    let results = read("docs/results.md");
+    let printed: Vec<&str> = results
+        .lines()
+        .filter(|l| l.starts_with("| our TD3 |") || l.starts_with("| SB3 TD3 |"))
+        .collect();
+    assert_eq!(printed, rows, "results.md's SB3 table");
+    let mean = |xs: &[f64], digits: usize| {
+        let (lo, hi) = stats::t_interval(xs);
+        format!(
+            "{:.digits$} [{lo:.digits$}, {hi:.digits$}]",
+            stats::mean(xs)
+        )
+    };
+    let results = spaced(&results);
+    for (name, side) in [("our TD3", &ours), ("SB3's TD3", &sb3)] {
+        let quoted = format!(
+            "{name}: gym score {}, laps completed {} %",
+            mean(&side.gym, 1),
+            mean(&side.laps, 0)
+        );
+        assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
+    }
+    let quoted = format!(
+        "gym score {} against our {}, laps {} % against {} %",
+        mean(&sb3.gym, 1),
+        mean(&ours.gym, 1),
+        mean(&sb3.laps, 0),
+        mean(&ours.laps, 0)
+    );
+    let readme = spaced(&read("README.md"));
+    assert!(readme.contains(&quoted), "README lacks '{quoted}'");
+}
