@@ -254,9 +254,12 @@ sb3-compare: setup-sb3
 	    --seed $$s --out $$w/ours.agent.json --log $$d/ours.log.jsonl; \
 	  nice -n 19 target/release/racer eval --agent $$w/ours.agent.json --test-set \
 	    --no-grass-termination --json > $$d/ours.eval.json; \
-	  nice -n 19 $(SB3_VENV)/bin/python python/sb3_td3.py --same-budget-as $$w/ours.agent.json \
+	  nice -n 19 $(SB3_VENV)/bin/python python/sb3_td3.py --same-budget-as $$d/ours.log.jsonl \
 	    --seed $$s --out $$d --save-model $$w/td3.zip --json > /dev/null; \
 	done
+	# The script's evaluation against racer eval's, on our first seed's agent.
+	nice -n 19 $(SB3_VENV)/bin/python python/sb3_td3.py --agent target/sb3/seed$(firstword $(SB3_SEEDS))/ours.agent.json \
+	  --json > $(SB3_DOCS)/script-eval-seed$(firstword $(SB3_SEEDS)).json
 
 fmt:
 	cargo fmt --all -- --check

@@ -9,7 +9,7 @@ grass termination, the 1000-tick limit, the test set's tracks, the same metrics.
 runs that evaluation on an agent file of `racer train` instead, which checks this evaluation
 against `racer eval`'s numbers.
 
-    python python/sb3_td3.py --same-budget-as ours.agent.json --seed 0 --out docs/bench/sb3/seed0 --json
+    python python/sb3_td3.py --same-budget-as ours.log.jsonl --seed 0 --out docs/bench/sb3/seed0 --json
     python python/sb3_td3.py --agent ours.agent.json --json
 
 Needs the pinned extra (python/requirements-sb3.txt; `make sb3-compare` installs it). What the
@@ -272,8 +272,9 @@ def evaluate(act, episodes, first_seed):
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--ticks", type=int, help="training budget, env ticks (racer's env steps)")
-    p.add_argument("--same-budget-as", metavar="AGENT",
-                   help="train for the env steps this agent file of racer train was trained for")
+    p.add_argument("--same-budget-as", metavar="LOG",
+                   help="train for the env steps of the run that wrote this `racer train --log` file (its last "
+                        "episode's total_steps; an agent file kept by --keep-best may come from earlier)")
     p.add_argument("--seed", type=int, default=0, help="seeds SB3 (nets, noise, sampling) and the training tracks")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("target/sb3/seed0"),
                    help="where train.log.jsonl and eval.json (with the run's settings) go")
@@ -294,9 +295,10 @@ def main():
     else:
         if args.same_budget_as:
             with open(args.same_budget_as) as f:
-                args.ticks = json.load(f)["summary"]["steps"]
+                episodes = [line for line in map(json.loads, f) if "episode" in line]
+            args.ticks = episodes[-1]["total_steps"]
         if not args.ticks:
-            p.error("give the budget: --ticks N or --same-budget-as AGENT")
+            p.error("give the budget: --ticks N or --same-budget-as LOG")
         args.out.mkdir(parents=True, exist_ok=True)
         model, summary = train(args.ticks, args.seed, args.out, args.save_model)
         start = time.perf_counter()
