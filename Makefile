@@ -227,7 +227,8 @@ $(RLIABLE_STAMP): python/requirements-rliable.txt
 # seed in SB3_SEEDS: our run (SB3_EPISODES episodes), its evaluation, then SB3's run for the env
 # ticks ours took and its evaluation; one process at a time, each on one core at nice 19. The
 # committed outputs go to docs/bench/sb3/seedS/; the agent files (ours about 650 kB, SB3's zip) to
-# target/sb3/seedS/, not committed.
+# target/sb3/seedS/, not committed. Last, the script's evaluation of our first seed's agent, to set
+# beside racer eval's.
 
 SB3_VENV := target/sb3/venv
 SB3_STAMP := $(SB3_VENV)/.installed-$(shell cksum python/requirements-sb3.txt | cut -d' ' -f1)
@@ -257,7 +258,6 @@ sb3-compare: setup-sb3
 	  nice -n 19 $(SB3_VENV)/bin/python python/sb3_td3.py --same-budget-as $$d/ours.log.jsonl \
 	    --seed $$s --out $$d --save-model $$w/td3.zip --json > /dev/null; \
 	done
-	# The script's evaluation against racer eval's, on our first seed's agent.
 	nice -n 19 $(SB3_VENV)/bin/python python/sb3_td3.py --agent target/sb3/seed$(firstword $(SB3_SEEDS))/ours.agent.json \
 	  --json > $(SB3_DOCS)/script-eval-seed$(firstword $(SB3_SEEDS)).json
 

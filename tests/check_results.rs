@@ -297,29 +297,70 @@ fn the_sb3_comparison_is_what_docs_bench_sb3_gives() {
         .filter(|l| l.starts_with("| our TD3 |") || l.starts_with("| SB3 TD3 |"))
         .collect();
     assert_eq!(printed, rows, "results.md's SB3 table");
-    let mean = |xs: &[f64], digits: usize| {
+    // "849.3 [700.1, 998.4]", "67 % [50, 84]": the mean, then its interval.
+    let mean = |xs: &[f64], digits: usize, unit: &str| {
         let (lo, hi) = stats::t_interval(xs);
         format!(
-            "{:.digits$} [{lo:.digits$}, {hi:.digits$}]",
+            "{:.digits$}{unit} [{lo:.digits$}, {hi:.digits$}]",
             stats::mean(xs)
         )
     };
     let results = spaced(&results);
+    // The machine the runs were timed on, as the script recorded it.
+    let m = &json("docs/bench/sb3/seed0/eval.json")["machine"];
+    let machine = format!(
+        "{}, {} logical cores, {} AVX-512",
+        m["cpu"].as_str().unwrap(),
+        m["logical_cores"],
+        if m["avx512"] == true {
+            "with"
+        } else {
+            "without"
+        }
+    );
+    assert!(results.contains(&machine), "results.md lacks '{machine}'");
     for (name, side) in [("our TD3", &ours), ("SB3's TD3", &sb3)] {
         let quoted = format!(
-            "{name}: gym score {}, laps completed {} %",
-            mean(&side.gym, 1),
-            mean(&side.laps, 0)
+            "{name}: gym score {}, laps completed {}",
+            mean(&side.gym, 1, ""),
+            mean(&side.laps, 0, " %")
         );
         assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
     }
     let quoted = format!(
-        "gym score {} against our {}, laps {} % against {} %",
-        mean(&sb3.gym, 1),
-        mean(&ours.gym, 1),
-        mean(&sb3.laps, 0),
-        mean(&ours.laps, 0)
+        "gym score {} against our {}, laps {} against {}",
+        mean(&sb3.gym, 1, ""),
+        mean(&ours.gym, 1, ""),
+        mean(&sb3.laps, 0, " %"),
+        mean(&ours.laps, 0, " %")
     );
     let readme = spaced(&read("README.md"));
     assert!(readme.contains(&quoted), "README lacks '{quoted}'");
+    // The script's evaluation of one of our agents beside racer eval's of the same file.
+    let seed = (0..seeds)
+        .find(|s| {
+            std::path::Path::new(&format!("{ROOT}/docs/bench/sb3/script-eval-seed{s}.json"))
+                .exists()
+        })
+        .expect("docs/bench/sb3/script-eval-seedS.json");
+    let script = json(&format!("docs/bench/sb3/script-eval-seed{seed}.json"));
+    let racer = json(&format!("docs/bench/sb3/seed{seed}/ours.eval.json"));
+    assert_eq!(
+        script["seed_start"],
+        ensemble_racer::agent::TEST_SET.seed_start
+    );
+    let three = |e: &Value| {
+        format!(
+            "{:.1}, {:.0} %, {:.1}",
+            e["avg_gym_score"].as_f64().unwrap(),
+            e["laps_completed"].as_f64().unwrap() * 100.0,
+            e["avg_length"].as_f64().unwrap()
+        )
+    };
+    let quoted = format!(
+        "our seed-{seed} agent: {} (gym score, laps, length in ticks) where `racer eval` gives {}",
+        three(&script),
+        three(&racer)
+    );
+    assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
 }
