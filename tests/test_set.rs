@@ -1,6 +1,6 @@
 //! The test set is held out: its tracks are disjoint from every other set of tracks, and no
 //! tuning document or command names it — only the published numbers (`make test-set`,
-//! `make sb3-compare` and its python/sb3_td3.py, docs/results.md, docs/table5-test-set.md) use it.
+//! docs/results.md, docs/table5-test-set.md) use it.
 #![cfg(not(target_arch = "wasm32"))]
 
 use ensemble_racer::agent::{DEVELOPMENT_TRACKS, TEST_SET};
@@ -44,13 +44,18 @@ fn no_tuning_document_or_command_names_the_test_set() {
         "--test-set".to_string(),
         "TEST_SET".to_string(),
     ];
-    for doc in ["docs/tuning.md", "docs/methods.md", "docs/cluster.md"] {
+    for doc in [
+        "docs/tuning.md",
+        "docs/methods.md",
+        "docs/cluster.md",
+        "python/sb3_td3.py",
+    ] {
         let text = std::fs::read_to_string(format!("{root}/{doc}")).unwrap();
         for s in &spellings {
             assert!(!text.contains(s.as_str()), "{doc} names the test set ({s})");
         }
     }
-    // In the Makefile only the targets of published numbers use it.
+    // In the Makefile only the `test-set` target uses it.
     let makefile = std::fs::read_to_string(format!("{root}/Makefile")).unwrap();
     let mut target = "";
     for line in makefile.lines() {
@@ -60,8 +65,8 @@ fn no_tuning_document_or_command_names_the_test_set() {
             }
         }
         if !line.starts_with('#') && spellings.iter().any(|s| line.contains(s.as_str())) {
-            assert!(
-                ["test-set", "sb3-compare"].contains(&target),
+            assert_eq!(
+                target, "test-set",
                 "Makefile target {target} names the test set: {line}"
             );
         }
