@@ -45,11 +45,7 @@ fn no_tuning_document_or_command_names_the_test_set() {
         "--test-set".to_string(),
         "TEST_SET".to_string(),
     ];
-    for doc in [
-        "docs/tuning.md",
-        "docs/methods.md",
-        "docs/cluster.md",
-    ] {
+    for doc in ["docs/tuning.md", "docs/methods.md", "docs/cluster.md"] {
         let text = std::fs::read_to_string(format!("{root}/{doc}")).unwrap();
         for s in &spellings {
             assert!(!text.contains(s.as_str()), "{doc} names the test set ({s})");
