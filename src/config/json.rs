@@ -9,6 +9,8 @@
 use serde_json::Value;
 
 use super::error::TrainError;
+
+pub mod path;
 use super::preset::{Method, TrainConfig};
 use super::stages::StageConfig;
 
@@ -175,32 +177,21 @@ pub fn strict_value(text: &str) -> Result<Value, String> {
         .map_err(|e| e.to_string())
 }
 
-/// Reads `text` as a `T` directly (no intermediate value, so a large file costs what `T` holds)
-/// and strictly: every struct it reaches refuses unknown fields (`deny_unknown_fields`), which
-/// this names with the nearest known one, and a field given twice. The error names the field's
-/// path.
+/// Reads `text` as a `T`, strictly: a key given twice at any depth is refused ([`strict_value`]),
+/// and every struct it reaches refuses unknown fields (`deny_unknown_fields`), which this names
+/// with the nearest known one. The error names the field's path.
 pub fn read_strict<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
-    if text.len() > MAX_JSON_BYTES {
-        return Err(format!(
-            "{} bytes is longer than the {MAX_JSON_BYTES} this reads",
-            text.len()
-        ));
-    }
-    let mut de = serde_json::Deserializer::from_str(text);
-    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        if let Some(hint) = did_you_mean(&inner.to_string(), &path) {
+    let value = strict_value(text)?;
+    path::from_value(&value).map_err(|e| {
+        if let Some(hint) = did_you_mean(&e.message, &e.path) {
             return hint;
         }
-        if path == "." || inner.is_syntax() || inner.is_eof() {
-            inner.to_string()
+        if e.path == "." {
+            e.message
         } else {
-            format!("{path}: {inner}")
+            format!("{}: {}", e.path, e.message)
         }
-    })?;
-    de.end().map_err(|e| e.to_string())?;
-    Ok(value)
+    })
 }
 
 /// serde's "unknown field `x`, expected one of `a`, `b`" for the field at `path` as "unknown
@@ -283,7 +274,7 @@ pub fn config_from_value(
     };
     let named = match given.get("method") {
         None => None,
-        Some(m) => Some(serde_json::from_value::<Method>(m.clone()).map_err(|_| {
+        Some(m) => Some(path::from_value::<Method>(m).map_err(|_| {
             TrainError::Config(format!(
                 "'method' must be one of {}, got {m}",
                 Method::ALL.map(Method::name).join(", ")
@@ -314,8 +305,8 @@ pub fn config_from_value(
     value["method"] =
         serde_json::to_value(method).map_err(|e| TrainError::Config(e.to_string()))?;
     // The path names the field a wrong type or an out-of-range integer is in.
-    let cfg: TrainConfig = serde_path_to_error::deserialize(value)
-        .map_err(|e| TrainError::Config(format!("{}: {}", e.path(), e.inner())))?;
+    let cfg: TrainConfig = path::from_value(&value)
+        .map_err(|e| TrainError::Config(format!("{}: {}", e.path, e.message)))?;
     cfg.validate()?;
     Ok(cfg)
 }
@@ -335,7 +326,7 @@ pub fn stages_from_json(current: &StageConfig, text: &str) -> Result<StageConfig
         other => other,
     })?;
     merge(&mut given, &known);
-    serde_path_to_error::deserialize(given).map_err(|e| bad(format!("{}: {}", e.path(), e.inner())))
+    path::from_value(&given).map_err(|e| bad(format!("{}: {}", e.path, e.message)))
 }
 
 /// Fills in the settings of a partial configuration whose defaults follow other settings: the
