@@ -93,7 +93,9 @@ impl Chain<'_> {
     }
 }
 
-/// The path of the first failure, set by the innermost value that failed.
+/// The path of the first failure, set by the innermost value that failed: each key's or index's
+/// value is read with its own link in the chain, and a failure on the way out sets the path only
+/// if nothing deeper has (a failure of the whole value, at the root, leaves it unset: `.`).
 struct Track(RefCell<Option<String>>);
 
 impl Track {
@@ -138,37 +140,45 @@ impl<'v, 'c> De<'v, 'c> {
                 _ => visitor.visit_f64(n.as_f64().unwrap_or(f64::NAN)),
             },
             Value::String(s) => visitor.visit_borrowed_str(s),
-            Value::Array(items) => {
-                let mut seq = Seq {
-                    items: items.iter(),
-                    index: 0,
-                    chain: self.chain,
-                    track: self.track,
-                };
-                let out = visitor.visit_seq(&mut seq)?;
-                if seq.items.len() == 0 {
-                    Ok(out)
-                } else {
-                    Err(de::Error::invalid_length(
-                        items.len(),
-                        &"fewer elements in array",
-                    ))
-                }
-            }
-            Value::Object(map) => {
-                let mut access = Map {
-                    entries: map.iter(),
-                    pending: None,
-                    chain: self.chain,
-                    track: self.track,
-                };
-                let out = visitor.visit_map(&mut access)?;
-                if access.entries.len() == 0 {
-                    Ok(out)
-                } else {
-                    Err(de::Error::invalid_length(map.len(), &"fewer elements in map"))
-                }
-            }
+            Value::Array(items) => self.seq(items, visitor),
+            Value::Object(map) => self.map(map, visitor),
+        }
+    }
+
+    fn seq<V: Visitor<'v>>(self, items: &'v [Value], visitor: V) -> Result<V::Value, Message> {
+        let mut seq = Seq {
+            items: items.iter(),
+            index: 0,
+            chain: self.chain,
+            track: self.track,
+        };
+        let out = visitor.visit_seq(&mut seq)?;
+        if seq.items.len() == 0 {
+            Ok(out)
+        } else {
+            Err(de::Error::invalid_length(
+                items.len(),
+                &"fewer elements in array",
+            ))
+        }
+    }
+
+    fn map<V: Visitor<'v>>(
+        self,
+        map: &'v serde_json::Map<String, Value>,
+        visitor: V,
+    ) -> Result<V::Value, Message> {
+        let mut access = Map {
+            entries: map.iter(),
+            pending: None,
+            chain: self.chain,
+            track: self.track,
+        };
+        let out = visitor.visit_map(&mut access)?;
+        if access.entries.len() == 0 {
+            Ok(out)
+        } else {
+            Err(de::Error::invalid_length(map.len(), &"fewer elements in map"))
         }
     }
 
@@ -196,21 +206,33 @@ impl<'v, 'c> De<'v, 'c> {
     }
 }
 
+impl De<'_, '_> {
+    /// serde's "invalid type: …, expected …" for a value of another kind.
+    fn refuse(&self, got: &Value, want: &dyn de::Expected) -> Message {
+        de::Error::invalid_type(unexpected(got), want)
+    }
+}
+
+macro_rules! same_as {
+    ($to:ident: $($name:ident)*) => {
+        $(fn $name<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Message> {
+            self.$to(visitor)
+        })*
+    };
+}
+
 impl<'de> de::Deserializer<'de> for De<'de, '_> {
     type Error = Message;
 
     fn deserialize_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Message> {
-        let (chain, track) = (self.chain, self.track);
-        self.any(visitor).map_err(|e| track.trigger(chain, e))
+        self.any(visitor)
     }
 
     fn deserialize_option<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Message> {
-        let (chain, track) = (self.chain, self.track);
         match self.value {
             Value::Null => visitor.visit_none(),
             _ => visitor.visit_some(self),
         }
-        .map_err(|e| track.trigger(chain, e))
     }
 
     fn deserialize_enum<V: Visitor<'de>>(
@@ -219,9 +241,7 @@ impl<'de> de::Deserializer<'de> for De<'de, '_> {
         _variants: &'static [&'static str],
         visitor: V,
     ) -> Result<V::Value, Message> {
-        let (chain, track) = (self.chain, self.track);
         self.enumeration(visitor)
-            .map_err(|e| track.trigger(chain, e))
     }
 
     fn deserialize_newtype_struct<V: Visitor<'de>>(
@@ -229,22 +249,102 @@ impl<'de> de::Deserializer<'de> for De<'de, '_> {
         _name: &'static str,
         visitor: V,
     ) -> Result<V::Value, Message> {
-        let (chain, track) = (self.chain, self.track);
         visitor
             .visit_newtype_struct(self)
-            .map_err(|e| track.trigger(chain, e))
     }
 
     fn deserialize_ignored_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Message> {
         visitor.visit_unit()
     }
 
-    // Every other shape is what the value holds: a visitor that wanted another refuses it with
-    // serde's "invalid type: …, expected …".
-    serde::forward_to_deserialize_any! {
-        bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
-        unit unit_struct seq tuple tuple_struct map struct identifier
+    fn deserialize_bool<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Message> {
+        match self.value {
+            Value::Bool(b) => visitor.visit_bool(*b),
+            other => Err(self.refuse(other, &visitor)),
+        }
     }
+
+    fn deserialize_f64<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Message> {
+        match self.value {
+            Value::Number(n) => match (n.as_u64(), n.as_i64()) {
+                (Some(u), _) => visitor.visit_u64(u),
+                (None, Some(i)) => visitor.visit_i64(i),
+                _ => visitor.visit_f64(n.as_f64().unwrap_or(f64::NAN)),
+            },
+            other => Err(self.refuse(other, &visitor)),
+        }
+    }
+
+    fn deserialize_str<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Message> {
+        match self.value {
+            Value::String(s) => visitor
+                .visit_borrowed_str(s),
+            other => Err(self.refuse(other, &visitor)),
+        }
+    }
+
+    fn deserialize_unit<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Message> {
+        match self.value {
+            Value::Null => visitor.visit_unit(),
+            other => Err(self.refuse(other, &visitor)),
+        }
+    }
+
+    fn deserialize_seq<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Message> {
+        match self.value {
+            Value::Array(items) => self.seq(items, visitor),
+            other => Err(self.refuse(other, &visitor)),
+        }
+    }
+
+    fn deserialize_map<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Message> {
+        match self.value {
+            Value::Object(map) => self.map(map, visitor),
+            other => Err(self.refuse(other, &visitor)),
+        }
+    }
+
+    fn deserialize_struct<V: Visitor<'de>>(
+        self,
+        _name: &'static str,
+        _fields: &'static [&'static str],
+        visitor: V,
+    ) -> Result<V::Value, Message> {
+        match self.value {
+            Value::Array(items) => self.seq(items, visitor),
+            Value::Object(map) => self.map(map, visitor),
+            other => Err(self.refuse(other, &visitor)),
+        }
+    }
+
+    fn deserialize_unit_struct<V: Visitor<'de>>(
+        self,
+        _name: &'static str,
+        visitor: V,
+    ) -> Result<V::Value, Message> {
+        self.deserialize_unit(visitor)
+    }
+
+    fn deserialize_tuple<V: Visitor<'de>>(self, _len: usize, visitor: V) -> Result<V::Value, Message> {
+        self.deserialize_seq(visitor)
+    }
+
+    fn deserialize_tuple_struct<V: Visitor<'de>>(
+        self,
+        _name: &'static str,
+        _len: usize,
+        visitor: V,
+    ) -> Result<V::Value, Message> {
+        self.deserialize_seq(visitor)
+    }
+
+    // The other numbers and strings read as those above do (a visitor that wanted another kind
+    // refuses it with serde's "invalid type: …, expected …").
+    same_as! { deserialize_f64: deserialize_i8 deserialize_i16 deserialize_i32 deserialize_i64
+    deserialize_i128 deserialize_u8 deserialize_u16 deserialize_u32 deserialize_u64
+    deserialize_u128 deserialize_f32 }
+    same_as! { deserialize_str: deserialize_char deserialize_string deserialize_identifier }
+    same_as! { deserialize_any: deserialize_bytes deserialize_byte_buf }
 }
 
 struct Seq<'v, 'c> {
@@ -376,7 +476,7 @@ impl<'v> de::VariantAccess<'v> for Enum<'v, '_> {
 
     fn tuple_variant<V: Visitor<'v>>(self, _len: usize, visitor: V) -> Result<V::Value, Message> {
         self.content("tuple variant", |d| match d.value {
-            Value::Array(_) => d.any(visitor),
+            Value::Array(items) => d.seq(items, visitor),
             other => Err(de::Error::invalid_type(unexpected(other), &"tuple variant")),
         })
     }
@@ -387,7 +487,7 @@ impl<'v> de::VariantAccess<'v> for Enum<'v, '_> {
         visitor: V,
     ) -> Result<V::Value, Message> {
         self.content("struct variant", |d| match d.value {
-            Value::Object(_) => d.any(visitor),
+            Value::Object(map) => d.map(map, visitor),
             other => Err(de::Error::invalid_type(unexpected(other), &"struct variant")),
         })
     }
