@@ -347,6 +347,14 @@ impl<'de> de::Deserializer<'de> for De<'de, '_> {
     same_as! { deserialize_any: deserialize_bytes deserialize_byte_buf }
 }
 
+/// One field's or element's value. Kept out of line so that each type's reading is compiled once,
+/// here, rather than again inside every struct that holds one (a quarter of the wasm module's
+/// serde code otherwise).
+#[inline(never)]
+fn read<'v, T: DeserializeSeed<'v>>(seed: T, de: De<'v, '_>) -> Result<T::Value, Message> {
+    seed.deserialize(de)
+}
+
 struct Seq<'v, 'c> {
     items: std::slice::Iter<'v, Value>,
     index: usize,
@@ -366,11 +374,14 @@ impl<'v> de::SeqAccess<'v> for Seq<'v, '_> {
         };
         let here = Chain::Index(self.chain, self.index);
         self.index += 1;
-        seed.deserialize(De {
-            value,
-            chain: &here,
-            track: self.track,
-        })
+        read(
+            seed,
+            De {
+                value,
+                chain: &here,
+                track: self.track,
+            },
+        )
         .map(Some)
         .map_err(|e| self.track.trigger(&here, e))
     }
@@ -410,11 +421,14 @@ impl<'v> de::MapAccess<'v> for Map<'v, '_> {
             .take()
             .ok_or_else(|| <Message as de::Error>::custom("a value asked for before its key"))?;
         let here = Chain::Key(self.chain, key);
-        seed.deserialize(De {
-            value,
-            chain: &here,
-            track: self.track,
-        })
+        read(
+            seed,
+            De {
+                value,
+                chain: &here,
+                track: self.track,
+            },
+        )
         .map_err(|e| self.track.trigger(&here, e))
     }
 
