@@ -311,7 +311,8 @@ impl<'de> de::Deserializer<'de> for De<'de, '_> {
         visitor: V,
     ) -> Result<V::Value, Message> {
         match self.value {
-            Value::Array(items) => self.seq(items, visitor),
+            // Not an array, as serde_json would allow: a struct is an object in every file here,
+            // and reading structs from arrays would compile a second reader for each of them.
             Value::Object(map) => self.map(map, visitor),
             other => Err(self.refuse(other, &visitor)),
         }
@@ -557,6 +558,7 @@ mod tests {
             (list(json!({"n": 1, "y": 1})), "list[1].y", "unknown field `y`, expected `n` or `x`"),
             (list(json!({"x": 1})), "list[1]", "missing field `n`"),
             (list(json!(7)), "list[1]", "invalid type: integer `7`, expected struct Inner"),
+            (list(json!([1, null])), "list[1]", "invalid type: sequence, expected struct Inner"),
             (json!({"list": [], "kind": "loud"}), "kind", "unknown variant `loud`, expected `plain` or `boxed`"),
             (json!({"list": [], "kind": {"boxed": {"n": true, "x": 1}}}), "kind.boxed.n", "invalid type: boolean `true`, expected u32"),
             (json!({"list": [], "kind": {"a": 1, "b": 2}}), "kind", "invalid value: map, expected map with a single key"),
