@@ -41,7 +41,9 @@ for (const name of ["ensemble_racer.js", "ensemble_racer_bg.wasm", "ensemble_rac
 const index = JSON.parse(readFileSync(join(www, "agents", "index.json"), "utf8"));
 index.agents = index.agents.filter((a) => SHIPPED_AGENTS.includes(a.key));
 if (index.agents.length !== SHIPPED_AGENTS.length) throw new Error(`www/agents/index.json lacks one of ${SHIPPED_AGENTS}`);
-for (const a of index.agents) copy(join(www, "agents", a.file), `agents/${a.file}`);
+for (const a of index.agents) {
+  for (const file of [a.file, a.watch].filter(Boolean)) copy(join(www, "agents", file), `agents/${file}`);
+}
 writeFileSync(join(out, "agents", "index.json"), JSON.stringify(index, null, 2) + "\n");
 files.push("agents/index.json");
 copy(join(here, "README.md"), "README.md");

@@ -1,6 +1,8 @@
 // The agents the page can watch, race and evaluate, kept in the run store's `agents`: the one
 // training here, the pretrained ones of the manifest (agents/index.json), the last one trained here
-// and uploaded files. A pretrained agent's file is fetched the first time it drives, then kept.
+// and uploaded files. A pretrained agent's file is fetched the first time it drives, then kept:
+// its entry's `watch` file (the actor only, in the compact layout: all that watching, racing and
+// evaluating read) when the manifest names one, else its full `file`.
 import { grassRule } from "./layout.js";
 import { CURRENT_AGENT, METHODS, own } from "./state.js";
 
@@ -71,7 +73,7 @@ export function agentList(run, agentsBase, grassEnds) {
         const name = `pretrained ${entry.label ?? own(METHODS, entry.method)?.label ?? entry.method}`;
         // `key` tells apart two agents of one method (default: the method).
         agents.set(`${PRETRAINED}${entry.key ?? entry.method}`, {
-          ...pretrainedLabel(name, entry, grassEnds()), name, entry, file: entry.file, source: "pretrained", method: entry.method,
+          ...pretrainedLabel(name, entry, grassEnds()), name, entry, file: entry.watch ?? entry.file, source: "pretrained", method: entry.method,
         });
       }
       const pretrained = [...agents.keys()].filter((k) => k.startsWith(PRETRAINED)).slice(0, PRETICKED);

@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::compact::{Parts, COMPACT_FORMAT};
 use super::eval::{Driver, EvalReport};
 use super::policy::{Policy, PolicyWeights};
 use crate::config::error::TrainError;
@@ -78,8 +79,29 @@ impl AgentFile {
     }
 
     /// Parses and checks a file: format, version, configuration, normalisation and every
-    /// weight shape. Any mismatch is an error naming what is wrong.
+    /// weight shape. Any mismatch is an error naming what is wrong. A compact file
+    /// ([`super::compact`]) reads as the plain one it was made from; one that holds the actor
+    /// only is refused here (it drives but cannot be trained on: [`AgentFile::for_driving`]).
     pub fn from_json(json: &str) -> Result<(AgentFile, Policy), TrainError> {
+        let (file, policy, parts) = AgentFile::read(json)?;
+        if parts == Parts::Actor {
+            return Err(TrainError::AgentFile(
+                "this agent file holds the actor only (for watching, racing and evaluating): \
+                 training on from it needs the full file"
+                    .into(),
+            ));
+        }
+        Ok((file, policy))
+    }
+
+    /// [`AgentFile::from_json`] for driving only (watching, racing, evaluating): an actor-only
+    /// compact file is read too, its critics and target copies those of a fresh learner, which
+    /// driving never uses.
+    pub fn for_driving(json: &str) -> Result<(AgentFile, Policy), TrainError> {
+        AgentFile::read(json).map(|(file, policy, _)| (file, policy))
+    }
+
+    fn read(json: &str) -> Result<(AgentFile, Policy, Parts), TrainError> {
         let max = crate::config::json::MAX_JSON_BYTES;
         if json.len() > max {
             return Err(TrainError::AgentFile(format!(
@@ -102,35 +124,31 @@ impl AgentFile {
         let header: Header = serde_json::from_str(json)
             .map_err(|e| TrainError::AgentFile(format!("not valid JSON: {e}")))?;
         let format = header.format.as_ref().and_then(|f| f.as_str());
-        if format != Some(AGENT_FORMAT) {
+        let compact = format == Some(COMPACT_FORMAT);
+        if format != Some(AGENT_FORMAT) && !compact {
             return Err(TrainError::AgentFile(format!(
                 "not an ensemble-racer agent (format is {:?}, expected \"{AGENT_FORMAT}\")",
                 crate::text::excerpt(format.unwrap_or("missing"))
             )));
         }
-        match header.version {
-            Some(v) if v.as_u64() == Some(AGENT_VERSION as u64) => {}
-            Some(v) if v.as_u64().is_some() => {
-                return Err(TrainError::AgentFile(format!(
-                    "agent file version {v} is not supported (this build reads version {AGENT_VERSION})"
-                )))
-            }
-            Some(v) => {
-                return Err(TrainError::AgentFile(format!(
-                    "agent file version must be a whole number, got {}",
-                    crate::text::excerpt(&v.to_string())
-                )))
-            }
-            None => {
-                return Err(TrainError::AgentFile(format!(
-                    "agent file version is missing (this build reads version {AGENT_VERSION})"
-                )))
-            }
+        if !compact {
+            check_version(header.version)?;
         }
         // Then the whole file, strictly: unknown keys (at the top, in the configuration, in a
         // layer) and keys given twice are refused.
-        let file: AgentFile = crate::config::json::read_strict(json)
-            .map_err(|e| TrainError::AgentFile(format!("malformed agent file: {e}")))?;
+        let malformed = |e: String| TrainError::AgentFile(format!("malformed agent file: {e}"));
+        let mut value = crate::config::json::strict_value(json).map_err(malformed)?;
+        let parts = if compact {
+            super::compact::expand(&mut value, AGENT_FORMAT, AGENT_VERSION.into())
+                .map_err(malformed)?
+        } else {
+            Parts::All
+        };
+        if parts == Parts::Actor {
+            fill_from_fresh_learner(&mut value)?;
+        }
+        let file: AgentFile = crate::config::json::read_value(&value).map_err(malformed)?;
+        drop(value);
         file.config.validate()?;
         file.normalisation
             .validate(file.config.features)
@@ -152,7 +170,14 @@ impl AgentFile {
             )));
         }
         let policy = Policy::from_weights(&file.weights)?;
-        Ok((file, policy))
+        Ok((file, policy, parts))
+    }
+
+    /// The file in the compact layout ([`super::compact`]), holding `parts`.
+    pub fn to_compact_json(&self, parts: Parts) -> Result<String, TrainError> {
+        let bad = |e: String| TrainError::AgentFile(e);
+        let value = serde_json::to_value(self).map_err(|e| bad(e.to_string()))?;
+        Ok(super::compact::compact(value, parts).map_err(bad)?.to_string())
     }
 
     /// Checks that training may continue from this agent under `cfg`: the same method, backbone
@@ -219,6 +244,38 @@ impl AgentFile {
         }
         Ok(())
     }
+}
+
+/// Refuses a plain agent file's version other than [`AGENT_VERSION`], or none.
+fn check_version(version: Option<serde_json::Value>) -> Result<(), TrainError> {
+    match version {
+        Some(v) if v.as_u64() == Some(AGENT_VERSION as u64) => Ok(()),
+        Some(v) if v.as_u64().is_some() => Err(TrainError::AgentFile(format!(
+            "agent file version {v} is not supported (this build reads version {AGENT_VERSION})"
+        ))),
+        Some(v) => Err(TrainError::AgentFile(format!(
+            "agent file version must be a whole number, got {}",
+            crate::text::excerpt(&v.to_string())
+        ))),
+        None => Err(TrainError::AgentFile(format!(
+            "agent file version is missing (this build reads version {AGENT_VERSION})"
+        ))),
+    }
+}
+
+/// An actor-only file's left-out nets from a fresh learner of the shape its configuration
+/// gives. A configuration that does not read or validate is left for the full read to report.
+fn fill_from_fresh_learner(value: &mut serde_json::Value) -> Result<(), TrainError> {
+    let Ok(cfg) = crate::config::json::read_value::<TrainConfig>(&value["config"]) else {
+        return Ok(());
+    };
+    cfg.validate()?;
+    let fresh = Policy::new(&cfg.policy, cfg.method, cfg.features.dim(), 0)?.weights()?;
+    let fresh = serde_json::to_value(fresh).map_err(|e| TrainError::AgentFile(e.to_string()))?;
+    if let Some(weights) = value.get_mut("weights") {
+        super::compact::fill_left_out(weights, &fresh);
+    }
+    Ok(())
 }
 
 impl Driver {

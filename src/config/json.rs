@@ -181,8 +181,12 @@ pub fn strict_value(text: &str) -> Result<Value, String> {
 /// and every struct it reaches refuses unknown fields (`deny_unknown_fields`), which this names
 /// with the nearest known one. The error names the field's path.
 pub fn read_strict<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
-    let value = strict_value(text)?;
-    path::from_value(&value).map_err(|e| {
+    read_value(&strict_value(text)?)
+}
+
+/// [`read_strict`] for a value already parsed.
+pub fn read_value<T: serde::de::DeserializeOwned>(value: &Value) -> Result<T, String> {
+    path::from_value(value).map_err(|e| {
         if let Some(hint) = did_you_mean(&e.message, &e.path) {
             return hint;
         }

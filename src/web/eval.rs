@@ -38,7 +38,7 @@ fn info(file: &AgentFile, policy: &Policy) -> AgentInfo {
 #[wasm_bindgen(js_name = agentInfo)]
 pub fn agent_info(agent_json: JsValue) -> Result<String, JsError> {
     let text = super::text_arg(&agent_json, "the agent file").map_err(js_error)?;
-    let (file, policy) = AgentFile::from_json(&text).map_err(js_error)?;
+    let (file, policy) = AgentFile::for_driving(&text).map_err(js_error)?;
     to_json(&info(&file, &policy))
 }
 
@@ -82,7 +82,7 @@ impl WasmEvaluator {
     ) -> Result<WasmEvaluator, JsError> {
         let config = eval_config(&episodes, &seed_start, &grass_ends)?;
         let text = super::text_arg(&agent_json, "the agent file").map_err(js_error)?;
-        let (file, policy) = AgentFile::from_json(&text).map_err(js_error)?;
+        let (file, policy) = AgentFile::for_driving(&text).map_err(js_error)?;
         Ok(WasmEvaluator {
             evaluator: Evaluator::new(config).map_err(js_error)?,
             driver: Driver::from_file(&file, policy),

@@ -58,7 +58,7 @@ impl WasmRace {
     #[wasm_bindgen(js_name = addAgent)]
     pub fn add_agent(&mut self, agent_json: JsValue) -> Result<usize, JsError> {
         let text = super::text_arg(&agent_json, "the agent file").map_err(js_error)?;
-        let (file, policy) = AgentFile::from_json(&text).map_err(js_error)?;
+        let (file, policy) = AgentFile::for_driving(&text).map_err(js_error)?;
         let driver = Driver::from_file(&file, policy);
         self.race
             .add(Seat::Agent(Box::new(driver)))
