@@ -3,7 +3,7 @@
 #   make serve [PORT=8080]   install what is missing, build the wasm (release), serve www/
 #   make test                the same setup plus Chromium, then cargo test, wasm tests on node, e2e
 #   make package             the npm package in pkg/, fields shaped by pkg-config/
-#   make bench | bench-wasm | bench-browser | bench-laps | bench-python | bench-table | test-set | fmt | lint
+#   make bench | bench-wasm | bench-browser | bench-laps | bench-load | bench-python | bench-table | test-set | fmt | lint
 #   make sb3-compare         optional, not in `make test`: Stable-Baselines3's TD3 against ours
 #
 # Every install step checks what is already there (exact versions where a version matters) and
@@ -33,7 +33,7 @@ RUST_SOURCES := $(shell find src -name '*.rs') Cargo.toml Cargo.lock
 NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
-        setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps test-native test-wasm-node test-e2e \
+        setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps bench-load test-native test-wasm-node test-e2e \
         test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache test-set check-results rliable-check
 
 help:
@@ -169,6 +169,11 @@ test-set:
 	  target/release/racer eval --agent docs/runs/laps-seed$$s.agent.json \
 	    --test-set --no-grass-termination --json > docs/bench/test-set/laps-seed$$s.json; \
 	done
+
+# What the page's first load transfers, request by request, as served and gzipped (until it
+# watches its pretrained agent); the totals and the machine go to docs/bench/load.json.
+bench-load: wasm setup-npm setup-chromium
+	node tests/bench/load.mjs docs/bench/load.json
 
 # The learner's numbers inside wasm in headless Chromium: the playground's own build (www/pkg)
 # on a page's main thread.

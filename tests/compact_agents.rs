@@ -24,7 +24,10 @@ fn a_compact_file_reads_back_bit_for_bit() {
         let name = entry["file"].as_str().unwrap();
         let (file, _) = AgentFile::from_json(&read(name)).expect(name);
         let compact = file.to_compact_json(Parts::All).unwrap();
-        assert!(compact.len() < read(name).len() * 3 / 4, "{name}: compact is smaller");
+        assert!(
+            compact.len() < read(name).len() * 3 / 4,
+            "{name}: compact is smaller"
+        );
         let (back, _) = AgentFile::from_json(&compact).expect(name);
         // Shortest round-trip text of every f32: equal text is equal bits, −0 included.
         assert_eq!(back.to_json().unwrap(), file.to_json().unwrap(), "{name}");
@@ -56,7 +59,11 @@ fn every_watch_file_is_its_agents_actor_and_drives_as_the_full_file_does() {
         if bless {
             std::fs::write(format!("{AGENTS}/{watch}"), &text).unwrap();
         }
-        assert_eq!(read(watch), text, "{watch} is {full}'s actor (BLESS_AGENTS=1 rewrites it)");
+        assert_eq!(
+            read(watch),
+            text,
+            "{watch} is {full}'s actor (BLESS_AGENTS=1 rewrites it)"
+        );
         let e = AgentFile::from_json(&text).unwrap_err().to_string();
         assert!(e.contains("holds the actor only"), "{e}");
         let (light, mut driver) = AgentFile::for_driving(&text).expect(watch);
@@ -88,14 +95,35 @@ fn a_malformed_compact_file_is_refused_in_one_line_naming_the_field() {
     let mut no_actor = good.clone();
     no_actor["weights"].as_object_mut().unwrap().remove("actor");
     for (text, want) in [
-        (with(bias, json!("not base64!")), "weights.actor.net.layers[0].bias: not base64 text"),
-        (with(bias, json!("AAAA")), "layers[0].bias: 3 bytes is not a whole number of f32 values"),
-        (with(bias, json!(nan)), "layers[0].bias: holds NaN or infinite values"),
-        (with(bias, json!([0.5])), "holds f32 values as base64 text, not an array"),
+        (
+            with(bias, json!("not base64!")),
+            "weights.actor.net.layers[0].bias: not base64 text",
+        ),
+        (
+            with(bias, json!("AAAA")),
+            "layers[0].bias: 3 bytes is not a whole number of f32 values",
+        ),
+        (
+            with(bias, json!(nan)),
+            "layers[0].bias: holds NaN or infinite values",
+        ),
+        (
+            with(bias, json!([0.5])),
+            "holds f32 values as base64 text, not an array",
+        ),
         (with(bias, json!("AAAAAA==")), "bias"),
-        (with("/parts", json!("critic")), "parts must be \"all\" or \"actor\", got \"critic\""),
-        (with("/version", json!(2)), "compact agent file version 2 is not supported"),
-        (with("/version", json!("1")), "compact agent file version \"1\" is not supported"),
+        (
+            with("/parts", json!("critic")),
+            "parts must be \"all\" or \"actor\", got \"critic\"",
+        ),
+        (
+            with("/version", json!(2)),
+            "compact agent file version 2 is not supported",
+        ),
+        (
+            with("/version", json!("1")),
+            "compact agent file version \"1\" is not supported",
+        ),
         (no_actor.to_string(), "missing field `actor`"),
     ] {
         let e = AgentFile::for_driving(&text).unwrap_err().to_string();
@@ -104,9 +132,14 @@ fn a_malformed_compact_file_is_refused_in_one_line_naming_the_field() {
     }
     let mut extra = good.clone();
     extra["comment"] = json!("hi");
-    let e = AgentFile::for_driving(&extra.to_string()).unwrap_err().to_string();
+    let e = AgentFile::for_driving(&extra.to_string())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("unknown key 'comment'"), "{e}");
-    let huge = format!("{{\"format\": \"ensemble-racer-agent-compact\", \"x\": \"{}\"}}", "A".repeat(64 << 20));
+    let huge = format!(
+        "{{\"format\": \"ensemble-racer-agent-compact\", \"x\": \"{}\"}}",
+        "A".repeat(64 << 20)
+    );
     let e = AgentFile::for_driving(&huge).unwrap_err().to_string();
     assert!(e.contains("longer than"), "{e}");
 }

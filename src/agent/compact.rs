@@ -17,7 +17,13 @@ pub const COMPACT_VERSION: u64 = 1;
 /// `bias`, a convolution's `kernel` and `bias`, an ensemble's `logits`.
 const F32_KEYS: [&str; 4] = ["weights", "bias", "kernel", "logits"];
 /// The nets an actor-only file leaves out: every critic, and every target copy.
-const LEFT_OUT: [&str; 5] = ["target", "critic", "critics", "actor_target", "critic_target"];
+const LEFT_OUT: [&str; 5] = [
+    "target",
+    "critic",
+    "critics",
+    "actor_target",
+    "critic_target",
+];
 
 /// What a compact file holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -46,7 +52,9 @@ pub fn compact(mut agent: Value, parts: Parts) -> Result<Value, String> {
     top.insert("format".into(), COMPACT_FORMAT.into());
     top.insert("version".into(), COMPACT_VERSION.into());
     top.insert("parts".into(), parts.name().into());
-    let weights = top.get_mut("weights").ok_or("the agent file has no weights")?;
+    let weights = top
+        .get_mut("weights")
+        .ok_or("the agent file has no weights")?;
     if parts == Parts::Actor {
         leave_out(weights);
     }
@@ -105,7 +113,10 @@ pub fn expand(value: &mut Value, plain_format: &str, plain_version: u64) -> Resu
             return Err(format!(
                 "compact agent file version {} is not supported (this build reads version \
                  {COMPACT_VERSION})",
-                crate::text::excerpt(&top.get("version").map_or("missing".into(), Value::to_string))
+                crate::text::excerpt(
+                    &top.get("version")
+                        .map_or("missing".into(), Value::to_string)
+                )
             ))
         }
     }
@@ -210,7 +221,11 @@ const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwx
 fn base64(bytes: &[u8]) -> String {
     let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for chunk in bytes.chunks(3) {
-        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
         let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
         for i in 0..4 {
             if i <= chunk.len() {
@@ -261,7 +276,11 @@ mod tests {
     fn base64_round_trips_every_length_and_refuses_what_is_not_base64() {
         for len in 0..20 {
             let bytes: Vec<u8> = (0..len).map(|i| (i * 37 + 11) as u8).collect();
-            assert_eq!(unbase64(&base64(&bytes)).as_deref(), Some(&bytes[..]), "{len}");
+            assert_eq!(
+                unbase64(&base64(&bytes)).as_deref(),
+                Some(&bytes[..]),
+                "{len}"
+            );
         }
         assert_eq!(base64(b"Man"), "TWFu");
         assert_eq!(base64(b"Ma"), "TWE=");

@@ -177,7 +177,9 @@ impl AgentFile {
     pub fn to_compact_json(&self, parts: Parts) -> Result<String, TrainError> {
         let bad = |e: String| TrainError::AgentFile(e);
         let value = serde_json::to_value(self).map_err(|e| bad(e.to_string()))?;
-        Ok(super::compact::compact(value, parts).map_err(bad)?.to_string())
+        Ok(super::compact::compact(value, parts)
+            .map_err(bad)?
+            .to_string())
     }
 
     /// Checks that training may continue from this agent under `cfg`: the same method, backbone

@@ -178,7 +178,10 @@ impl<'v, 'c> De<'v, 'c> {
         if access.entries.len() == 0 {
             Ok(out)
         } else {
-            Err(de::Error::invalid_length(map.len(), &"fewer elements in map"))
+            Err(de::Error::invalid_length(
+                map.len(),
+                &"fewer elements in map",
+            ))
         }
     }
 
@@ -249,8 +252,7 @@ impl<'de> de::Deserializer<'de> for De<'de, '_> {
         _name: &'static str,
         visitor: V,
     ) -> Result<V::Value, Message> {
-        visitor
-            .visit_newtype_struct(self)
+        visitor.visit_newtype_struct(self)
     }
 
     fn deserialize_ignored_any<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Message> {
@@ -277,8 +279,7 @@ impl<'de> de::Deserializer<'de> for De<'de, '_> {
 
     fn deserialize_str<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, Message> {
         match self.value {
-            Value::String(s) => visitor
-                .visit_borrowed_str(s),
+            Value::String(s) => visitor.visit_borrowed_str(s),
             other => Err(self.refuse(other, &visitor)),
         }
     }
@@ -326,7 +327,11 @@ impl<'de> de::Deserializer<'de> for De<'de, '_> {
         self.deserialize_unit(visitor)
     }
 
-    fn deserialize_tuple<V: Visitor<'de>>(self, _len: usize, visitor: V) -> Result<V::Value, Message> {
+    fn deserialize_tuple<V: Visitor<'de>>(
+        self,
+        _len: usize,
+        visitor: V,
+    ) -> Result<V::Value, Message> {
         self.deserialize_seq(visitor)
     }
 
@@ -503,7 +508,10 @@ impl<'v> de::VariantAccess<'v> for Enum<'v, '_> {
     ) -> Result<V::Value, Message> {
         self.content("struct variant", |d| match d.value {
             Value::Object(map) => d.map(map, visitor),
-            other => Err(de::Error::invalid_type(unexpected(other), &"struct variant")),
+            other => Err(de::Error::invalid_type(
+                unexpected(other),
+                &"struct variant",
+            )),
         })
     }
 }
@@ -551,21 +559,66 @@ mod tests {
 
     #[test]
     fn a_failure_names_the_innermost_field_with_serdes_message() {
-        let list = |inner: serde_json::Value| json!({"list": [{"n": 1, "x": 2}, inner], "kind": "plain"});
+        let list =
+            |inner: serde_json::Value| json!({"list": [{"n": 1, "x": 2}, inner], "kind": "plain"});
         for (v, path, message) in [
-            (list(json!({"n": "5", "x": 1})), "list[1].n", "invalid type: string \"5\", expected u32"),
-            (list(json!({"n": -1, "x": 1})), "list[1].n", "invalid value: integer `-1`, expected u32"),
-            (list(json!({"n": 1, "y": 1})), "list[1].y", "unknown field `y`, expected `n` or `x`"),
+            (
+                list(json!({"n": "5", "x": 1})),
+                "list[1].n",
+                "invalid type: string \"5\", expected u32",
+            ),
+            (
+                list(json!({"n": -1, "x": 1})),
+                "list[1].n",
+                "invalid value: integer `-1`, expected u32",
+            ),
+            (
+                list(json!({"n": 1, "y": 1})),
+                "list[1].y",
+                "unknown field `y`, expected `n` or `x`",
+            ),
             (list(json!({"x": 1})), "list[1]", "missing field `n`"),
-            (list(json!(7)), "list[1]", "invalid type: integer `7`, expected struct Inner"),
-            (list(json!([1, null])), "list[1]", "invalid type: sequence, expected struct Inner"),
-            (json!({"list": [], "kind": "loud"}), "kind", "unknown variant `loud`, expected `plain` or `boxed`"),
-            (json!({"list": [], "kind": {"boxed": {"n": true, "x": 1}}}), "kind.boxed.n", "invalid type: boolean `true`, expected u32"),
-            (json!({"list": [], "kind": {"a": 1, "b": 2}}), "kind", "invalid value: map, expected map with a single key"),
-            (json!({"list": [], "kind": 5}), "kind", "invalid type: integer `5`, expected string or map"),
-            (json!("x"), ".", "invalid type: string \"x\", expected struct Outer"),
+            (
+                list(json!(7)),
+                "list[1]",
+                "invalid type: integer `7`, expected struct Inner",
+            ),
+            (
+                list(json!([1, null])),
+                "list[1]",
+                "invalid type: sequence, expected struct Inner",
+            ),
+            (
+                json!({"list": [], "kind": "loud"}),
+                "kind",
+                "unknown variant `loud`, expected `plain` or `boxed`",
+            ),
+            (
+                json!({"list": [], "kind": {"boxed": {"n": true, "x": 1}}}),
+                "kind.boxed.n",
+                "invalid type: boolean `true`, expected u32",
+            ),
+            (
+                json!({"list": [], "kind": {"a": 1, "b": 2}}),
+                "kind",
+                "invalid value: map, expected map with a single key",
+            ),
+            (
+                json!({"list": [], "kind": 5}),
+                "kind",
+                "invalid type: integer `5`, expected string or map",
+            ),
+            (
+                json!("x"),
+                ".",
+                "invalid type: string \"x\", expected struct Outer",
+            ),
         ] {
-            assert_eq!(fails(v.clone()), (path.to_string(), message.to_string()), "{v}");
+            assert_eq!(
+                fails(v.clone()),
+                (path.to_string(), message.to_string()),
+                "{v}"
+            );
         }
     }
 
@@ -596,7 +649,13 @@ mod tests {
             let mut paths = Vec::new();
             leaves(&good, &mut Vec::new(), &mut paths);
             for path in paths {
-                for wrong in [json!("x"), json!(-1), json!(0.5), json!([1]), json!({"a": 1})] {
+                for wrong in [
+                    json!("x"),
+                    json!(-1),
+                    json!(0.5),
+                    json!([1]),
+                    json!({"a": 1}),
+                ] {
                     let mut v = good.clone();
                     let mut at = &mut v;
                     for key in &path {
