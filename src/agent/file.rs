@@ -137,7 +137,7 @@ impl AgentFile {
         // Then the whole file, strictly: unknown keys (at the top, in the configuration, in a
         // layer) and keys given twice are refused.
         let malformed = |e: String| TrainError::AgentFile(format!("malformed agent file: {e}"));
-        let mut value = crate::config::json::strict_value(json).map_err(malformed)?;
+        let mut value = crate::config::json::strict_fields(json).map_err(malformed)?;
         let parts = if compact {
             super::compact::expand(&mut value, AGENT_FORMAT, AGENT_VERSION.into())
                 .map_err(malformed)?

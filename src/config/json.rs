@@ -101,17 +101,28 @@ fn check_keys(
     Ok(())
 }
 
+/// How a key given twice in one object is refused: in this module's words ("key 'x' is given
+/// twice", configurations and stage settings) or in serde's, as a typed read words a struct field
+/// given twice ("duplicate field `x`", agent files and episode logs).
+#[derive(Clone, Copy)]
+enum Twice {
+    Key,
+    Field,
+}
+
 /// A JSON value that refuses a key given twice in one object, at any depth (`serde_json::Value`
 /// keeps the last one silently).
-struct Strict(Value);
+struct Strict(Twice);
 
-impl<'de> serde::Deserialize<'de> for Strict {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_any(StrictVisitor).map(Strict)
+impl<'de> serde::de::DeserializeSeed<'de> for Strict {
+    type Value = Value;
+
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<Value, D::Error> {
+        d.deserialize_any(StrictVisitor(self.0))
     }
 }
 
-struct StrictVisitor;
+struct StrictVisitor(Twice);
 
 impl<'de> serde::de::Visitor<'de> for StrictVisitor {
     type Value = Value;
@@ -142,7 +153,7 @@ impl<'de> serde::de::Visitor<'de> for StrictVisitor {
     }
     fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Value, A::Error> {
         let mut items = Vec::new();
-        while let Some(Strict(v)) = seq.next_element()? {
+        while let Some(v) = seq.next_element_seed(Strict(self.0))? {
             items.push(v);
         }
         Ok(Value::Array(items))
@@ -150,12 +161,13 @@ impl<'de> serde::de::Visitor<'de> for StrictVisitor {
     fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Value, A::Error> {
         let mut out = serde_json::Map::new();
         while let Some(key) = map.next_key::<String>()? {
-            let Strict(v) = map.next_value()?;
+            let v = map.next_value_seed(Strict(self.0))?;
             if out.contains_key(&key) {
-                return Err(serde::de::Error::custom(format!(
-                    "key '{}' is given twice",
-                    crate::text::excerpt(&key)
-                )));
+                let key = crate::text::excerpt(&key);
+                return Err(serde::de::Error::custom(match self.0 {
+                    Twice::Key => format!("key '{key}' is given twice"),
+                    Twice::Field => format!("duplicate field `{key}`"),
+                }));
             }
             out.insert(key, v);
         }
@@ -163,25 +175,37 @@ impl<'de> serde::de::Visitor<'de> for StrictVisitor {
     }
 }
 
-/// JSON text as a value, strictly: a key given twice in one object is refused (the error says
-/// which and where), as are text past [`MAX_JSON_BYTES`] and anything after the value.
-pub fn strict_value(text: &str) -> Result<Value, String> {
+fn parse(text: &str, twice: Twice) -> Result<Value, String> {
     if text.len() > MAX_JSON_BYTES {
         return Err(format!(
             "{} bytes is longer than the {MAX_JSON_BYTES} this reads",
             text.len()
         ));
     }
-    serde_json::from_str::<Strict>(text)
-        .map(|s| s.0)
-        .map_err(|e| e.to_string())
+    let mut de = serde_json::Deserializer::from_str(text);
+    let value = serde::de::DeserializeSeed::deserialize(Strict(twice), &mut de)
+        .map_err(|e| e.to_string())?;
+    de.end().map_err(|e| e.to_string())?;
+    Ok(value)
+}
+
+/// JSON text as a value, strictly: a key given twice in one object is refused (the error says
+/// which and where), as are text past [`MAX_JSON_BYTES`] and anything after the value.
+pub fn strict_value(text: &str) -> Result<Value, String> {
+    parse(text, Twice::Key)
+}
+
+/// [`strict_value`] for text a typed read follows ([`read_strict`], agent files): a key given
+/// twice is worded as serde words a struct field given twice, "duplicate field `x`".
+pub fn strict_fields(text: &str) -> Result<Value, String> {
+    parse(text, Twice::Field)
 }
 
 /// Reads `text` as a `T`, strictly: a key given twice at any depth is refused ([`strict_value`]),
 /// and every struct it reaches refuses unknown fields (`deny_unknown_fields`), which this names
 /// with the nearest known one. The error names the field's path.
 pub fn read_strict<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
-    read_value(&strict_value(text)?)
+    read_value(&strict_fields(text)?)
 }
 
 /// [`read_strict`] for a value already parsed.

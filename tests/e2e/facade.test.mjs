@@ -115,6 +115,28 @@ test("sizes past the budget in a configuration or an agent file are refused by n
   assert.match(attempt(() => wasm.WasmEvaluator.forAgent(agentText, -1, 0), "episodes"), /whole number from 1/);
 });
 
+test("a compact, actor-only agent file drives; training from it and malformed ones are refused in one line", () => {
+  const light = readFileSync(join(ROOT, "www", "agents", "sensor.actor.json"), "utf8");
+  assert.deepEqual(JSON.parse(wasm.agentInfo(light)), JSON.parse(wasm.agentInfo(agentText)));
+  assert.match(attempt(() => wasm.WasmTrainer.fromAgent(light, "[]"), "train on"), /holds the actor only/);
+  const bias = (v) => {
+    const a = JSON.parse(light);
+    a.weights.actor.net.layers[0].bias = v;
+    return JSON.stringify(a);
+  };
+  for (const [text, want] of [
+    [bias("!!!!"), /layers\[0\]\.bias: not base64 text/],
+    [bias("AAAA"), /3 bytes is not a whole number of f32 values/],
+    [bias("AADAfw=="), /NaN or infinite/],
+    [bias([0.5]), /base64 text, not an array/],
+    [light.replace('"parts":"actor"', '"parts":"critic"'), /parts must be "all" or "actor"/],
+  ]) {
+    const message = attempt(() => wasm.agentInfo(text), String(want));
+    assert.match(message, want);
+    assert.ok(!message.includes("\n"), message);
+  }
+});
+
 test("the catalogue's maxRaceCars is the number of cars a race takes, one more is refused", () => {
   const max = JSON.parse(wasm.catalogue()).constants.maxRaceCars;
   assert.ok(Number.isInteger(max) && max >= 2, `maxRaceCars = ${max}`);
