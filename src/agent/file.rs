@@ -273,7 +273,11 @@ fn fill_from_fresh_learner(value: &mut serde_json::Value) -> Result<(), TrainErr
     };
     cfg.validate()?;
     let fresh = Policy::new(&cfg.policy, cfg.method, cfg.features.dim(), 0)?.weights()?;
-    let fresh = serde_json::to_value(fresh).map_err(|e| TrainError::AgentFile(e.to_string()))?;
+    // Through text, as agent files are written and read: no second serializer in the module.
+    let fresh = serde_json::to_string(&fresh)
+        .map_err(|e| e.to_string())
+        .and_then(|text| crate::config::json::strict_value(&text))
+        .map_err(TrainError::AgentFile)?;
     if let Some(weights) = value.get_mut("weights") {
         super::compact::fill_left_out(weights, &fresh);
     }
