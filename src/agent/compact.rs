@@ -170,7 +170,7 @@ fn decode(v: &mut Value, path: &str) -> Result<(), String> {
 
 fn f32_values(text: &str, path: &str) -> Result<Vec<Value>, String> {
     let bytes = unbase64(text).ok_or_else(|| format!("{path}: not base64 text"))?;
-    if bytes.len() % 4 != 0 {
+    if !bytes.len().is_multiple_of(4) {
         return Err(format!(
             "{path}: {} bytes is not a whole number of f32 values",
             bytes.len()
@@ -242,7 +242,7 @@ fn base64(bytes: &[u8]) -> String {
 /// character outside the alphabet, padding before the end, bits set past the last byte).
 fn unbase64(text: &str) -> Option<Vec<u8>> {
     let text = text.as_bytes();
-    if text.len() % 4 != 0 {
+    if !text.len().is_multiple_of(4) {
         return None;
     }
     let value = |c: u8| ALPHABET.iter().position(|&a| a == c).map(|p| p as u32);
