@@ -9,6 +9,8 @@
 use serde_json::Value;
 
 use super::error::TrainError;
+
+pub mod path;
 use super::preset::{Method, TrainConfig};
 use super::stages::StageConfig;
 
@@ -99,17 +101,28 @@ fn check_keys(
     Ok(())
 }
 
+/// How a key given twice in one object is refused: in this module's words ("key 'x' is given
+/// twice", configurations and stage settings) or in serde's, as a typed read words a struct field
+/// given twice ("duplicate field `x`", agent files and episode logs).
+#[derive(Clone, Copy)]
+enum Twice {
+    Key,
+    Field,
+}
+
 /// A JSON value that refuses a key given twice in one object, at any depth (`serde_json::Value`
 /// keeps the last one silently).
-struct Strict(Value);
+struct Strict(Twice);
 
-impl<'de> serde::Deserialize<'de> for Strict {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_any(StrictVisitor).map(Strict)
+impl<'de> serde::de::DeserializeSeed<'de> for Strict {
+    type Value = Value;
+
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<Value, D::Error> {
+        d.deserialize_any(StrictVisitor(self.0))
     }
 }
 
-struct StrictVisitor;
+struct StrictVisitor(Twice);
 
 impl<'de> serde::de::Visitor<'de> for StrictVisitor {
     type Value = Value;
@@ -140,7 +153,7 @@ impl<'de> serde::de::Visitor<'de> for StrictVisitor {
     }
     fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Value, A::Error> {
         let mut items = Vec::new();
-        while let Some(Strict(v)) = seq.next_element()? {
+        while let Some(v) = seq.next_element_seed(Strict(self.0))? {
             items.push(v);
         }
         Ok(Value::Array(items))
@@ -148,12 +161,13 @@ impl<'de> serde::de::Visitor<'de> for StrictVisitor {
     fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Value, A::Error> {
         let mut out = serde_json::Map::new();
         while let Some(key) = map.next_key::<String>()? {
-            let Strict(v) = map.next_value()?;
+            let v = map.next_value_seed(Strict(self.0))?;
             if out.contains_key(&key) {
-                return Err(serde::de::Error::custom(format!(
-                    "key '{}' is given twice",
-                    crate::text::excerpt(&key)
-                )));
+                let key = crate::text::excerpt(&key);
+                return Err(serde::de::Error::custom(match self.0 {
+                    Twice::Key => format!("key '{key}' is given twice"),
+                    Twice::Field => format!("duplicate field `{key}`"),
+                }));
             }
             out.insert(key, v);
         }
@@ -161,25 +175,7 @@ impl<'de> serde::de::Visitor<'de> for StrictVisitor {
     }
 }
 
-/// JSON text as a value, strictly: a key given twice in one object is refused (the error says
-/// which and where), as are text past [`MAX_JSON_BYTES`] and anything after the value.
-pub fn strict_value(text: &str) -> Result<Value, String> {
-    if text.len() > MAX_JSON_BYTES {
-        return Err(format!(
-            "{} bytes is longer than the {MAX_JSON_BYTES} this reads",
-            text.len()
-        ));
-    }
-    serde_json::from_str::<Strict>(text)
-        .map(|s| s.0)
-        .map_err(|e| e.to_string())
-}
-
-/// Reads `text` as a `T` directly (no intermediate value, so a large file costs what `T` holds)
-/// and strictly: every struct it reaches refuses unknown fields (`deny_unknown_fields`), which
-/// this names with the nearest known one, and a field given twice. The error names the field's
-/// path.
-pub fn read_strict<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+fn parse(text: &str, twice: Twice) -> Result<Value, String> {
     if text.len() > MAX_JSON_BYTES {
         return Err(format!(
             "{} bytes is longer than the {MAX_JSON_BYTES} this reads",
@@ -187,20 +183,43 @@ pub fn read_strict<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, Stri
         ));
     }
     let mut de = serde_json::Deserializer::from_str(text);
-    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        if let Some(hint) = did_you_mean(&inner.to_string(), &path) {
-            return hint;
-        }
-        if path == "." || inner.is_syntax() || inner.is_eof() {
-            inner.to_string()
-        } else {
-            format!("{path}: {inner}")
-        }
-    })?;
+    let value = serde::de::DeserializeSeed::deserialize(Strict(twice), &mut de)
+        .map_err(|e| e.to_string())?;
     de.end().map_err(|e| e.to_string())?;
     Ok(value)
+}
+
+/// JSON text as a value, strictly: a key given twice in one object is refused (the error says
+/// which and where), as are text past [`MAX_JSON_BYTES`] and anything after the value.
+pub fn strict_value(text: &str) -> Result<Value, String> {
+    parse(text, Twice::Key)
+}
+
+/// [`strict_value`] for text a typed read follows ([`read_strict`], agent files): a key given
+/// twice is worded as serde words a struct field given twice, "duplicate field `x`".
+pub fn strict_fields(text: &str) -> Result<Value, String> {
+    parse(text, Twice::Field)
+}
+
+/// Reads `text` as a `T`, strictly: a key given twice at any depth is refused ([`strict_value`]),
+/// and every struct it reaches refuses unknown fields (`deny_unknown_fields`), which this names
+/// with the nearest known one. The error names the field's path.
+pub fn read_strict<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+    read_value(&strict_fields(text)?)
+}
+
+/// [`read_strict`] for a value already parsed.
+pub fn read_value<T: serde::de::DeserializeOwned>(value: &Value) -> Result<T, String> {
+    path::from_value(value).map_err(|e| {
+        if let Some(hint) = did_you_mean(&e.message, &e.path) {
+            return hint;
+        }
+        if e.path == "." {
+            e.message
+        } else {
+            format!("{}: {}", e.path, e.message)
+        }
+    })
 }
 
 /// serde's "unknown field `x`, expected one of `a`, `b`" for the field at `path` as "unknown
@@ -283,7 +302,7 @@ pub fn config_from_value(
     };
     let named = match given.get("method") {
         None => None,
-        Some(m) => Some(serde_json::from_value::<Method>(m.clone()).map_err(|_| {
+        Some(m) => Some(path::from_value::<Method>(m).map_err(|_| {
             TrainError::Config(format!(
                 "'method' must be one of {}, got {m}",
                 Method::ALL.map(Method::name).join(", ")
@@ -314,8 +333,8 @@ pub fn config_from_value(
     value["method"] =
         serde_json::to_value(method).map_err(|e| TrainError::Config(e.to_string()))?;
     // The path names the field a wrong type or an out-of-range integer is in.
-    let cfg: TrainConfig = serde_path_to_error::deserialize(value)
-        .map_err(|e| TrainError::Config(format!("{}: {}", e.path(), e.inner())))?;
+    let cfg: TrainConfig = path::from_value(&value)
+        .map_err(|e| TrainError::Config(format!("{}: {}", e.path, e.message)))?;
     cfg.validate()?;
     Ok(cfg)
 }
@@ -335,7 +354,7 @@ pub fn stages_from_json(current: &StageConfig, text: &str) -> Result<StageConfig
         other => other,
     })?;
     merge(&mut given, &known);
-    serde_path_to_error::deserialize(given).map_err(|e| bad(format!("{}: {}", e.path(), e.inner())))
+    path::from_value(&given).map_err(|e| bad(format!("{}: {}", e.path, e.message)))
 }
 
 /// Fills in the settings of a partial configuration whose defaults follow other settings: the
