@@ -664,3 +664,136 @@ fn the_sb3_comparison_is_what_docs_bench_sb3_gives() {
     );
     assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
 }
+/// `x` with `digits` decimals and its whole part grouped by thousands, as the benchmark scripts
+/// print it (`toLocaleString("en-US")`).
+fn grouped(x: f64, digits: usize) -> String {
+    let text = format!("{x:.digits$}");
+    let (whole, frac) = text
+        .split_once('.')
+        .map_or((text.as_str(), None), |(w, f)| (w, Some(f)));
+    let whole = thousands(whole.parse().unwrap());
+    frac.map_or(whole.clone(), |f| format!("{whole}.{f}"))
+}
+
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    let n = xs.len();
+    if !n.is_multiple_of(2) {
+        xs[n / 2]
+    } else {
+        (xs[n / 2 - 1] + xs[n / 2]) / 2.0
+    }
+}
+
+/// "a 2-core AMD EPYC with AVX-512": the machine a committed benchmark output names.
+fn machine_phrase(machine: &Value) -> String {
+    let avx512 = machine["flags"]["avx512f"].as_bool().unwrap();
+    format!(
+        "{}-core {} {} AVX-512",
+        machine["cores"],
+        machine["cpu"].as_str().unwrap(),
+        if avx512 { "with" } else { "without" }
+    )
+}
+
+#[test]
+fn the_performance_numbers_are_the_committed_benchmark_runs() {
+    let readme = read("README.md");
+    let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
+    let bench: Value = serde_json::from_str(&read("docs/bench/bench-table.json")).unwrap();
+    for row in bench["rows"].as_array().unwrap() {
+        let key = row["key"].as_str().unwrap();
+        let digits = row["digits"].as_u64().unwrap() as usize;
+        let [native, node, chromium] = ["native", "node", "chromium"].map(|place| {
+            let runs = bench["runs"][place].as_array().unwrap();
+            assert_eq!(runs.len() as u64, bench["rounds"].as_u64().unwrap());
+            median(runs.iter().map(|r| r[key].as_f64().unwrap()).collect())
+        });
+        let line = format!(
+            "| {} | {} | {} | {} | {:.2} | {:.2} |",
+            row["label"].as_str().unwrap(),
+            grouped(native, digits),
+            grouped(node, digits),
+            grouped(chromium, digits),
+            node / native,
+            chromium / native
+        );
+        assert!(
+            readme.lines().any(|l| l == line),
+            "README's table lacks '{line}'"
+        );
+    }
+    let machine = machine_phrase(&bench["machine"]);
+    assert!(flat.contains(&machine), "README lacks '{machine}'");
+
+    let python: Value = serde_json::from_str(&read("docs/bench/bench-python.json")).unwrap();
+    let rate = |key: &str| grouped(python[key].as_f64().unwrap(), 0);
+    let ratio = |key: &str| format!("{:.0}×", python[key].as_f64().unwrap());
+    let quoted = format!(
+        "runs {} steps/s; `EnsembleRacer-v0` runs {} steps/s ({}), `EnsembleRacerPixels-v0` {} ({}), and `RacerVecEnv(64)` {} env steps/s ({})",
+        rate("gymnasium_car_racing_v3_steps_per_s"),
+        rate("sensors_steps_per_s"),
+        ratio("sensors_ratio"),
+        rate("pixels_steps_per_s"),
+        ratio("pixels_ratio"),
+        rate("sensors_vector_64_steps_per_s"),
+        ratio("sensors_vector_64_ratio"),
+    );
+    assert!(flat.contains(&quoted), "README lacks '{quoted}'");
+    let machine = machine_phrase(&python["machine"]);
+    assert!(flat.contains(&machine), "README lacks '{machine}'");
+}
+
+#[test]
+fn the_reference_ratios_are_bench_references_run() {
+    let flat = read("README.md")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    let bench: Value = serde_json::from_str(&read("docs/bench/reference.json")).unwrap();
+    let median = |key: &str| {
+        median(
+            bench["runs"][key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect(),
+        )
+    };
+    let ratio = |ours: &str, theirs: &str| median(ours) / median(theirs);
+    let quoted = format!(
+        "DDPG {:.1}× PyTorch {} on the same nets, the 5-member ensemble {:.1}×, the sensor env {:.0}× gymnasium's CarRacing-v3 with its rendering switched off and the pixel env {:.0}× CarRacing-v3 as it ships",
+        ratio("ours_ddpg", "torch_ddpg"),
+        bench["machine"]["torch"].as_str().unwrap().split('+').next().unwrap(),
+        ratio("ours_ensemble5", "torch_ensemble5"),
+        ratio("ours_env_sensor", "gym_physics_only"),
+        ratio("ours_env_pixels", "gym_rendering"),
+    );
+    assert!(flat.contains(&quoted), "README lacks '{quoted}'");
+    let machine = machine_phrase(&bench["machine"]);
+    assert!(flat.contains(&machine), "README lacks '{machine}'");
+}
+
+#[test]
+fn the_first_load_is_bench_loads_run() {
+    let flat = read("README.md")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    let load: Value = serde_json::from_str(&read("docs/bench/load.json")).unwrap();
+    let kb = |n: &Value| format!("{:.0} kB", n.as_f64().unwrap() / 1000.0);
+    let wasm = load["requests"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["path"].as_str().unwrap().ends_with(".wasm"))
+        .expect("the first load fetches the wasm module");
+    let quoted = format!(
+        "is {} requests, {} gzipped, of which the wasm module {}",
+        load["total"]["requests"],
+        kb(&load["total"]["gzip"]),
+        kb(&wasm["gzip"])
+    );
+    assert!(flat.contains(&quoted), "README lacks '{quoted}'");
+}
