@@ -797,3 +797,27 @@ fn the_first_load_is_bench_loads_run() {
     );
     assert!(flat.contains(&quoted), "README lacks '{quoted}'");
 }
+
+#[test]
+fn results_md_quotes_table5s_ordering_and_laps_row() {
+    let table5 = read("docs/table5.md");
+    let results = read("docs/results.md")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    for line in table5
+        .lines()
+        .filter(|l| l.contains(", by episode length: "))
+    {
+        let quoted = line.trim_start_matches("- ");
+        assert!(results.contains(quoted), "results.md lacks '{quoted}'");
+    }
+    let row = table5
+        .lines()
+        .find(|l| l.starts_with("| Laps recipe"))
+        .expect("table5.md's laps row");
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    // Gym score and laps completed are the 8th and 9th columns.
+    let quoted = format!("({} gym score, {} laps)", cells[8], cells[9]);
+    assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
+}
