@@ -15,6 +15,11 @@ fn read(path: &str) -> String {
     std::fs::read_to_string(format!("{ROOT}/{path}")).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
+/// A document with every run of whitespace made one space, so a quote may span its line breaks.
+fn flat(path: &str) -> String {
+    read(path).split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
 /// The command docs/table5.md names as its own, run again into a scratch folder whose `runs/`
 /// is the committed one.
 fn rebuilt_table5() -> String {
@@ -84,10 +89,7 @@ fn table5_and_the_documents_that_quote_it_agree_with_the_committed_runs() {
         );
     }
     // The README's lengths: "CNN 287.8 [266.6, 308.9]" is table5.md's length cell.
-    let readme = read("README.md")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let readme = flat("README.md");
     for (label, short) in [
         ("CNN baseline", "CNN"),
         ("Sensor net baseline", "sensor"),
@@ -132,20 +134,14 @@ fn the_laps_headline_is_what_the_test_set_evaluations_give() {
     }
     let (glo, ghi) = stats::t_interval(&gym);
     let (llo, lhi) = stats::t_interval(&laps);
-    let readme = read("README.md")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let readme = flat("README.md");
     let head = format!(
         "**{:.1}** gym points [{glo:.1}, {ghi:.1}] and completes **{:.0} %** of its laps [{llo:.0}, {lhi:.0}]",
         stats::mean(&gym),
         stats::mean(&laps)
     );
     assert!(readme.contains(&head), "README lacks '{head}'");
-    let results = read("docs/results.md")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let results = flat("docs/results.md");
     let quoted = format!(
         "gym score {:.1} (sample std {:.1}, Student-t 95 % interval {glo:.1}–{ghi:.1}), laps completed {:.1} % (std {:.1}, interval {llo:.1}–{lhi:.1})",
         stats::mean(&gym),
@@ -241,7 +237,6 @@ fn whole(x: f64) -> String {
 
 #[test]
 fn the_page_runs_are_what_bench_laps_wrote() {
-    let flat = |path: &str| read(path).split_whitespace().collect::<Vec<_>>().join(" ");
     let (readme, results) = (flat("README.md"), flat("docs/results.md"));
     let five: Value = serde_json::from_str(&read("docs/bench/page-laps-5min.json")).unwrap();
     let two: Value =
@@ -294,7 +289,6 @@ fn the_speed_cap_section_is_the_test_set_and_its_tracks() {
     use ensemble_racer::agent::TEST_SET;
     use ensemble_racer::env::consts::FPS;
     use ensemble_racer::env::track::Track;
-    let flat = |path: &str| read(path).split_whitespace().collect::<Vec<_>>().join(" ");
     let (readme, results) = (flat("README.md"), flat("docs/results.md"));
     let eval = |name: &str| -> Value {
         serde_json::from_str(&read(&format!("docs/bench/test-set/{name}.json"))).unwrap()
@@ -381,10 +375,7 @@ fn record_span(method: &str, seeds: u64, field: &str) -> (f64, f64) {
 
 #[test]
 fn the_per_seed_spans_results_md_quotes_are_the_records() {
-    let results = read("docs/results.md")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let results = flat("docs/results.md");
     let (lo, hi) = record_span("sensor", 10, "avg_length");
     let quoted = format!("the sensor baseline's seeds drive {lo:.1} to {hi:.1} ticks");
     assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
@@ -414,10 +405,7 @@ fn the_job_costs_cluster_md_quotes_are_table5s_train_times() {
         train_time("CNN baseline"),
         train_time("Laps recipe: TD3 + track features + progress reward (ours, not in the paper)")
     );
-    let cluster = read("docs/cluster.md")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let cluster = flat("docs/cluster.md");
     assert!(cluster.contains(&quoted), "cluster.md lacks '{quoted}'");
 }
 
@@ -481,22 +469,8 @@ fn the_sb3_comparison_is_what_docs_bench_sb3_gives() {
     // One row per side and seed of docs/results.md's SB3 table, recomputed from the committed
     // outputs of `make sb3-compare` (docs/bench/sb3/seedS/), and the means with their Student-t
     // 95 % intervals that results.md and the README quote.
-    fn thousands(n: u64) -> String {
-        let digits = n.to_string();
-        let mut out = String::new();
-        for (i, c) in digits.chars().enumerate() {
-            if i > 0 && (digits.len() - i).is_multiple_of(3) {
-                out.push(',');
-            }
-            out.push(c);
-        }
-        out
-    }
     fn json(path: &str) -> Value {
         serde_json::from_str(&read(path)).unwrap_or_else(|e| panic!("{path}: {e}"))
-    }
-    fn spaced(text: &str) -> String {
-        text.split_whitespace().collect::<Vec<_>>().join(" ")
     }
     struct Side {
         gym: Vec<f64>,
@@ -605,7 +579,7 @@ fn the_sb3_comparison_is_what_docs_bench_sb3_gives() {
             stats::mean(xs)
         )
     };
-    let results = spaced(&results);
+    let results = flat("docs/results.md");
     // The machine the runs were timed on, as the script recorded it.
     let m = &json("docs/bench/sb3/seed0/eval.json")["machine"];
     let machine = format!(
@@ -634,7 +608,7 @@ fn the_sb3_comparison_is_what_docs_bench_sb3_gives() {
         mean(&sb3.laps, 0, " %"),
         mean(&ours.laps, 0, " %")
     );
-    let readme = spaced(&read("README.md"));
+    let readme = flat("README.md");
     assert!(readme.contains(&quoted), "README lacks '{quoted}'");
     // The script's evaluation of one of our agents beside racer eval's of the same file.
     let seed = (0..seeds)
@@ -699,7 +673,7 @@ fn machine_phrase(machine: &Value) -> String {
 #[test]
 fn the_performance_numbers_are_the_committed_benchmark_runs() {
     let readme = read("README.md");
-    let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
+    let flat = flat("README.md");
     let bench: Value = serde_json::from_str(&read("docs/bench/bench-table.json")).unwrap();
     for row in bench["rows"].as_array().unwrap() {
         let key = row["key"].as_str().unwrap();
@@ -746,10 +720,7 @@ fn the_performance_numbers_are_the_committed_benchmark_runs() {
 
 #[test]
 fn the_reference_ratios_are_bench_references_run() {
-    let flat = read("README.md")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let flat = flat("README.md");
     let bench: Value = serde_json::from_str(&read("docs/bench/reference.json")).unwrap();
     let median = |key: &str| {
         median(
@@ -777,10 +748,7 @@ fn the_reference_ratios_are_bench_references_run() {
 
 #[test]
 fn the_first_load_is_bench_loads_run() {
-    let flat = read("README.md")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let flat = flat("README.md");
     let load: Value = serde_json::from_str(&read("docs/bench/load.json")).unwrap();
     let kb = |n: &Value| format!("{:.0} kB", n.as_f64().unwrap() / 1000.0);
     let wasm = load["requests"]
@@ -801,10 +769,7 @@ fn the_first_load_is_bench_loads_run() {
 #[test]
 fn results_md_quotes_table5s_ordering_and_laps_row() {
     let table5 = read("docs/table5.md");
-    let results = read("docs/results.md")
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ");
+    let results = flat("docs/results.md");
     for line in table5
         .lines()
         .filter(|l| l.contains(", by episode length: "))

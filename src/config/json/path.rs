@@ -188,15 +188,17 @@ impl<'v, 'c> De<'v, 'c> {
     fn enumeration<V: Visitor<'v>>(self, visitor: V) -> Result<V::Value, Message> {
         let (variant, value) = match self.value {
             Value::String(s) => (s.as_str(), None),
-            Value::Object(map) if map.len() == 1 => {
-                let (k, v) = map.iter().next().expect("one entry");
-                (k.as_str(), Some(v))
-            }
-            Value::Object(_) => {
-                return Err(de::Error::invalid_value(
-                    Unexpected::Map,
-                    &"map with a single key",
-                ))
+            Value::Object(map) => {
+                let mut entries = map.iter();
+                match (entries.next(), entries.next()) {
+                    (Some((k, v)), None) => (k.as_str(), Some(v)),
+                    _ => {
+                        return Err(de::Error::invalid_value(
+                            Unexpected::Map,
+                            &"map with a single key",
+                        ))
+                    }
+                }
             }
             other => return Err(de::Error::invalid_type(unexpected(other), &"string or map")),
         };
