@@ -39,6 +39,25 @@ const SHAPES: [(usize, usize, usize); 16] = [
     (7, 130, 150),
 ];
 
+/// Asserts that every kernel of [`all_kernels`] gives `want`'s bits from `c0`.
+#[allow(clippy::too_many_arguments)]
+fn assert_every_kernel_gives<const TA: bool>(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f32],
+    b: &[f32],
+    c0: &[f32],
+    want: &[f32],
+    case: &str,
+) {
+    let want_bits: Vec<u32> = want.iter().map(|v| v.to_bits()).collect();
+    for (name, got) in all_kernels::<TA>(m, k, n, a, b, c0) {
+        let got_bits: Vec<u32> = got.iter().map(|v| v.to_bits()).collect();
+        assert_eq!(got_bits, want_bits, "{name} ta={TA} {m}×{k}×{n} {case}");
+    }
+}
+
 /// Runs every kernel this build has on `a` (as `A`, or stored transposed when `TA`) and
 /// returns their results with names.
 fn all_kernels<const TA: bool>(
@@ -95,14 +114,7 @@ fn check<const TA: bool>(zeros: f32, seed: u64) {
         let c0: Vec<f32> = (0..m * n).map(|_| rng.uniform_f32(-1.0, 1.0)).collect();
         let mut want = c0.clone();
         naive::<TA>(m, k, n, &a, &b, &mut want);
-        let want_bits: Vec<u32> = want.iter().map(|v| v.to_bits()).collect();
-        for (name, got) in all_kernels::<TA>(m, k, n, &a, &b, &c0) {
-            let got_bits: Vec<u32> = got.iter().map(|v| v.to_bits()).collect();
-            assert_eq!(
-                got_bits, want_bits,
-                "{name} ta={TA} {m}×{k}×{n} zeros={zeros}"
-            );
-        }
+        assert_every_kernel_gives::<TA>(m, k, n, &a, &b, &c0, &want, &format!("zeros={zeros}"));
     }
 }
 
@@ -277,14 +289,16 @@ fn check_shape<const TA: bool>(m: usize, k: usize, n: usize, zeros: f32, rng: &m
             );
         }
     }
-    let want_bits: Vec<u32> = reference_c.iter().map(|v| v.to_bits()).collect();
-    for (name, got) in all_kernels::<TA>(m, k, n, &a, &b, &c0) {
-        let got_bits: Vec<u32> = got.iter().map(|v| v.to_bits()).collect();
-        assert_eq!(
-            got_bits, want_bits,
-            "{name} ta={TA} {m}×{k}×{n} zeros={zeros}"
-        );
-    }
+    assert_every_kernel_gives::<TA>(
+        m,
+        k,
+        n,
+        &a,
+        &b,
+        &c0,
+        &reference_c,
+        &format!("zeros={zeros}"),
+    );
 }
 
 #[test]
