@@ -47,9 +47,14 @@ impl Activation {
 }
 
 multiversion! {
-    /// `y ← max(0, y)` in place.
+    /// `y ← max(0, y)` in place. Every value is stored, kept or cleared by a mask: written as a
+    /// select, LLVM stores only the zeros, with AVX2's masked stores (`vmaskmovps`), which AMD's
+    /// cores run about twenty times slower than plain stores (18 % of a native DDPG update).
     pub(super) fn relu(y: &mut [f32]) {
-        y.iter_mut().for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 });
+        y.iter_mut().for_each(|v| {
+            let keep = if *v > 0.0 { u32::MAX } else { 0 };
+            *v = f32::from_bits(v.to_bits() & keep);
+        });
     }
 }
 
