@@ -1,12 +1,13 @@
 //! AVX-512: a row's columns in up to four zmm (64 columns) per walk over its nonzero terms;
-//! the last zmm of a row is masked. Narrow products put 16 rows in the lanes.
+//! the last zmm of a row is masked. Narrow products put 16 rows in the lanes, and transposes go
+//! 16×16 blocks at a time through registers.
 
 use super::{a_index, for_nonzero_rows, row_bits, NARROW};
 use std::arch::x86_64::{
-    __m512, __mmask16, _mm512_add_ps, _mm512_cmp_ps_mask, _mm512_loadu_ps, _mm512_mask_add_ps,
-    _mm512_mask_i32gather_ps, _mm512_mask_storeu_ps, _mm512_maskz_loadu_ps, _mm512_mul_ps,
-    _mm512_mullo_epi32, _mm512_set1_epi32, _mm512_set1_ps, _mm512_setr_epi32, _mm512_setzero_ps,
-    _CMP_NEQ_UQ,
+    __m512, __mmask16, _mm512_add_ps, _mm512_castpd_ps, _mm512_castps_pd, _mm512_cmp_ps_mask,
+    _mm512_loadu_ps, _mm512_mask_add_ps, _mm512_mask_storeu_ps, _mm512_maskz_loadu_ps,
+    _mm512_mul_ps, _mm512_set1_ps, _mm512_setzero_ps, _mm512_shuffle_f32x4, _mm512_unpackhi_pd,
+    _mm512_unpackhi_ps, _mm512_unpacklo_pd, _mm512_unpacklo_ps, _CMP_NEQ_UQ,
 };
 
 /// The lanes of a zmm that hold columns `< width` (of 16).
@@ -57,31 +58,91 @@ pub(super) unsafe fn gemm<const TA: bool>(
     }
 }
 
-/// `dst[cols×rows] = srcᵀ`: destination row j is source column j, gathered 16 rows at a time.
+/// `dst[cols×rows] = srcᵀ`, in blocks of 16×16 transposed in registers ([`transpose16`]).
 ///
 /// # Safety
-/// The CPU supports AVX-512F; both slices hold `rows·cols < 2^31` values.
+/// The CPU supports AVX-512F; both slices hold `rows·cols` values.
 #[target_feature(enable = "avx512f")]
 pub(super) unsafe fn transpose(rows: usize, cols: usize, src: &[f32], dst: &mut [f32]) {
     let (s, d) = (src.as_ptr(), dst.as_mut_ptr());
-    // SAFETY (whole body): gathered and stored lanes are masked to rows < `rows`.
+    // SAFETY (whole body): every load and store is masked to rows < `rows`, columns < `cols`.
     unsafe {
-        let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-        let stride = _mm512_mullo_epi32(lane, _mm512_set1_epi32(cols as i32));
         let mut i0 = 0;
         while i0 < rows {
-            let live = lanes(rows - i0);
-            for j in 0..cols {
-                let v = _mm512_mask_i32gather_ps::<4>(
-                    _mm512_setzero_ps(),
-                    live,
-                    stride,
-                    s.add(i0 * cols + j),
-                );
-                _mm512_mask_storeu_ps(d.add(j * rows + i0), live, v);
+            let live_rows = (rows - i0).min(16);
+            let mut j0 = 0;
+            while j0 < cols {
+                let live_cols = (cols - j0).min(16);
+                let block = transpose16(s.add(i0 * cols + j0), cols, live_rows, live_cols);
+                for (j, v) in block.iter().enumerate().take(live_cols) {
+                    _mm512_mask_storeu_ps(d.add((j0 + j) * rows + i0), lanes(live_rows), *v);
+                }
+                j0 += 16;
             }
             i0 += 16;
         }
+    }
+}
+
+/// The transpose of the `rows × cols` block (each at most 16) at `src`, whose rows are
+/// `stride` values apart: vector `j` holds column `j`, rows in the lanes (zero past `rows`, and
+/// every vector past `cols` zero). Three rounds of in-register shuffles: pairs of rows, pairs
+/// of pairs, then 128-bit lanes (48 shuffles instead of 16 gathers).
+///
+/// # Safety
+/// The CPU supports AVX-512F; the block's values lie inside the operand.
+#[inline]
+#[target_feature(enable = "avx512f")]
+unsafe fn transpose16(src: *const f32, stride: usize, rows: usize, cols: usize) -> [__m512; 16] {
+    // SAFETY (whole body): loads are masked to the block's columns, and rows past `rows` are
+    // not read.
+    unsafe {
+        let live = lanes(cols);
+        let r: [__m512; 16] = std::array::from_fn(|i| {
+            if i < rows {
+                _mm512_maskz_loadu_ps(live, src.add(i * stride))
+            } else {
+                _mm512_setzero_ps()
+            }
+        });
+        // Within each 128-bit lane: [a0 b0 a1 b1] and [a2 b2 a3 b3] for rows a, b.
+        let t: [__m512; 16] = std::array::from_fn(|q| {
+            let (a, b) = (r[q & !1], r[q | 1]);
+            if q % 2 == 0 {
+                _mm512_unpacklo_ps(a, b)
+            } else {
+                _mm512_unpackhi_ps(a, b)
+            }
+        });
+        // [a0 b0 c0 d0] … : u[4g + c] holds column c of each lane's 4 columns, rows 4g..4g+4.
+        let u: [__m512; 16] = std::array::from_fn(|q| {
+            let (g, c) = (q / 4, q % 4);
+            let (lo, hi) = (t[4 * g + c / 2], t[4 * g + 2 + c / 2]);
+            let (lo, hi) = (_mm512_castps_pd(lo), _mm512_castps_pd(hi));
+            _mm512_castpd_ps(if c % 2 == 0 {
+                _mm512_unpacklo_pd(lo, hi)
+            } else {
+                _mm512_unpackhi_pd(lo, hi)
+            })
+        });
+        // Lanes 0 and 2 (or 1 and 3) of row groups 0 and 1 (or 2 and 3).
+        let v: [__m512; 16] = std::array::from_fn(|q| {
+            let (half, c) = (q / 8, q % 8);
+            let (a, b) = (u[8 * half + c % 4], u[8 * half + 4 + c % 4]);
+            if c < 4 {
+                _mm512_shuffle_f32x4::<0x88>(a, b)
+            } else {
+                _mm512_shuffle_f32x4::<0xdd>(a, b)
+            }
+        });
+        std::array::from_fn(|j| {
+            let (a, b) = (v[j % 8], v[8 + j % 8]);
+            if j < 8 {
+                _mm512_shuffle_f32x4::<0x88>(a, b)
+            } else {
+                _mm512_shuffle_f32x4::<0xdd>(a, b)
+            }
+        })
     }
 }
 
@@ -142,13 +203,9 @@ unsafe fn narrow<const TA: bool, const N: usize>(
     b: *const f32,
     c: *mut f32,
 ) {
-    // SAFETY (whole body): lanes past `m` are masked off in every load, gather and store.
+    // SAFETY (whole body): lanes past `m` are masked off in every load and store, and the
+    // blocks transposed lie inside `a`.
     unsafe {
-        let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-        // Offsets of rows i0..i0+16 within a column of non-transposed `a` (row stride k).
-        // k·15 fits i32: the dispatcher only runs products whose operands exist in memory,
-        // and a row stride of 2^27 floats would be half a gigabyte per row.
-        let stride = _mm512_mullo_epi32(lane, _mm512_set1_epi32(k as i32));
         let mut i0 = 0;
         while i0 < m {
             let live = super::avx512::lanes(m - i0);
@@ -160,22 +217,30 @@ unsafe fn narrow<const TA: bool, const N: usize>(
                 }
                 *acc = _mm512_loadu_ps(col.as_ptr());
             }
-            for p in 0..k {
-                let av = if TA {
-                    _mm512_maskz_loadu_ps(live, a.add(p * m + i0))
+            // Sixteen terms at a time: a non-transposed `a` gives them as the transpose of its
+            // 16×16 block, so that each term's column of 16 rows is one vector.
+            let mut p0 = 0;
+            while p0 < k {
+                let terms = (k - p0).min(16);
+                let block = if TA {
+                    [_mm512_setzero_ps(); 16]
                 } else {
-                    _mm512_mask_i32gather_ps::<4>(
-                        _mm512_setzero_ps(),
-                        live,
-                        stride,
-                        a.add(i0 * k + p),
-                    )
+                    transpose16(a.add(i0 * k + p0), k, (m - i0).min(16), terms)
                 };
-                let nz = _mm512_cmp_ps_mask::<_CMP_NEQ_UQ>(av, _mm512_setzero_ps());
-                for (q, acc) in acc.iter_mut().enumerate() {
-                    let prod = _mm512_mul_ps(av, _mm512_set1_ps(*b.add(p * N + q)));
-                    *acc = _mm512_mask_add_ps(*acc, nz, *acc, prod);
+                for (j, &column) in block.iter().enumerate().take(terms) {
+                    let p = p0 + j;
+                    let av = if TA {
+                        _mm512_maskz_loadu_ps(live, a.add(p * m + i0))
+                    } else {
+                        column
+                    };
+                    let nz = _mm512_cmp_ps_mask::<_CMP_NEQ_UQ>(av, _mm512_setzero_ps());
+                    for (q, acc) in acc.iter_mut().enumerate() {
+                        let prod = _mm512_mul_ps(av, _mm512_set1_ps(*b.add(p * N + q)));
+                        *acc = _mm512_mask_add_ps(*acc, nz, *acc, prod);
+                    }
                 }
+                p0 += 16;
             }
             for (q, acc) in acc.iter().enumerate() {
                 let mut col = [0f32; 16];

@@ -414,9 +414,9 @@ multiversion! {
 }
 
 /// `dst[cols×rows] = srcᵀ` for `src` stored `[rows×cols]`: the backward pass transposes weights
-/// so `δ·Wᵀ` runs through the row kernels. With AVX-512 each destination row is gathered 16
-/// values at a time (a 64×64 transpose: ~3 → under 1 µs); with AVX2 8×8 blocks of ymm
-/// shuffles; in wasm 4×4 blocks of v128 shuffles; elsewhere 8×8 blocks of plain loops.
+/// so `δ·Wᵀ` runs through the row kernels. With AVX-512 16×16 blocks are transposed in registers
+/// (three rounds of shuffles); with AVX2 8×8 blocks of ymm shuffles; in wasm 4×4 blocks of
+/// v128 shuffles; elsewhere 8×8 blocks of plain loops.
 ///
 /// # Panics
 /// If a slice is shorter than `rows·cols`.
