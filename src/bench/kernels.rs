@@ -6,7 +6,7 @@ use serde_json::{json, Map, Value};
 
 use super::{per_second, warm_up};
 use crate::nn::adam::Adam;
-use crate::nn::matmul::{gemm_acc, gemm_tn_acc};
+use crate::nn::matmul::{gemm_acc, gemm_tn_acc, mul_add_peak};
 use crate::nn::NnError;
 
 /// Parameters of the Adam benchmark: the paper's sensor actor and critic together.
@@ -75,10 +75,32 @@ pub fn gemm_gmac_per_s(
     products_per_s * (m * k * n) as f64 * 1e-9
 }
 
+/// Rounds of [`mul_add_peak`] between two readings of the clock.
+const PEAK_ROUNDS: u64 = 200_000;
+
+/// This core's most multiply-adds per second (in billions) with the products' instructions on
+/// the kernel path taken: separate multiplies and adds on twelve independent vectors in
+/// registers ([`mul_add_peak`]).
+pub fn peak_gmac_per_s(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
+    let mut sink = 0f32;
+    let Ok(rounds_per_s) = per_second(seconds, now, || -> Result<u64, std::convert::Infallible> {
+        let (_, v) = mul_add_peak(std::hint::black_box(PEAK_ROUNDS));
+        sink += v;
+        Ok(PEAK_ROUNDS)
+    });
+    std::hint::black_box(sink);
+    let (macs_per_round, _) = mul_add_peak(1);
+    rounds_per_s * macs_per_round as f64 * 1e-9
+}
+
 /// `racer bench kernels`: Adam's ns per parameter and every shape's GMAC/s.
 pub fn bench_kernels(seconds: f64, now: &dyn Fn() -> f64) -> Result<Value, NnError> {
-    let slice = seconds / (2 + SHAPES.len()) as f64;
+    let slice = seconds / (3 + SHAPES.len()) as f64;
     let mut out = Map::new();
+    out.insert(
+        "peak_gmac_per_s".into(),
+        json!(round3(peak_gmac_per_s(slice, now))),
+    );
     out.insert(
         "adam_ns_per_param".into(),
         json!(round3(adam_ns_per_param(slice, now, false)?)),
@@ -113,7 +135,7 @@ mod tests {
         };
         let report = bench_kernels(0.05, &now).unwrap();
         let fields = report.as_object().unwrap();
-        assert_eq!(fields.len(), 2 + SHAPES.len());
+        assert_eq!(fields.len(), 3 + SHAPES.len());
         for (name, v) in fields {
             let v = v.as_f64().unwrap();
             assert!(v.is_finite() && v > 0.0, "{name} = {v}");

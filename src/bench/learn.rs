@@ -4,6 +4,7 @@
 use super::{per_second, warm_up};
 use crate::config::{Method, TrainConfig};
 use crate::nn::cnn::{FRAME_LEN, FRAME_W};
+use crate::nn::matmul::requested_macs;
 use crate::nn::NnError;
 use crate::rl::ddpg::{Ddpg, DdpgConfig};
 use crate::rl::ensemble::{Ensemble, EnsembleConfig};
@@ -47,6 +48,35 @@ fn random_replay(
     Ok(buf)
 }
 
+/// A learner's speed: updates per second, and the multiply-adds one update asks of the matrix
+/// products (dense: the zero terms the kernels skip included).
+#[derive(Clone, Copy, Debug)]
+pub struct LearnerRate {
+    pub updates_per_s: f64,
+    pub macs_per_update: f64,
+}
+
+/// Times `round` (which returns the updates it ran) for `seconds` and counts the products'
+/// multiply-adds meanwhile.
+fn rate<E>(
+    seconds: f64,
+    now: &dyn Fn() -> f64,
+    round: impl FnMut() -> Result<u64, E>,
+) -> Result<LearnerRate, E> {
+    let before = requested_macs();
+    let mut updates = 0;
+    let mut round = round;
+    let updates_per_s = per_second(seconds, now, || {
+        let n = round()?;
+        updates += n;
+        Ok(n)
+    })?;
+    Ok(LearnerRate {
+        updates_per_s,
+        macs_per_update: (requested_macs() - before) as f64 / updates.max(1) as f64,
+    })
+}
+
 /// Updates per second of a state-vector learner: `update` runs on fresh samples (into `batch`,
 /// whose shape is the learner's) of a random replay, timed for `seconds` after the warm-up (at
 /// least [`WARMUP_UPDATES`] updates).
@@ -56,7 +86,7 @@ fn updates_per_s(
     mut batch: Batch,
     seed: u64,
     mut update: impl FnMut(&Batch) -> Result<UpdateStats, NnError>,
-) -> Result<f64, NnError> {
+) -> Result<LearnerRate, NnError> {
     let mut rng = Rng::new(seed);
     let buf = random_replay(batch.state_dim, batch.action_dim, &mut rng)?;
     let mut step = || -> Result<(), NnError> {
@@ -64,7 +94,7 @@ fn updates_per_s(
         update(&batch).map(drop)
     };
     warm_up(now, WARMUP_UPDATES, &mut step)?;
-    per_second(seconds, now, || {
+    rate(seconds, now, || {
         (0..UPDATES_PER_ROUND).try_for_each(|_| step())?;
         Ok(UPDATES_PER_ROUND)
     })
@@ -72,7 +102,7 @@ fn updates_per_s(
 
 /// DDPG updates (sample, critic step, actor step, soft updates) per second with the paper's
 /// nets at batch 64.
-pub fn ddpg_updates_per_s(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnError> {
+pub fn ddpg_updates_per_s(seconds: f64, now: &dyn Fn() -> f64) -> Result<LearnerRate, NnError> {
     let cfg = DdpgConfig::default();
     let batch = Batch::new(cfg.batch_size, STATE_DIM, 2);
     let mut ddpg = Ddpg::new(cfg, STATE_DIM, 2, 1)?;
@@ -80,7 +110,10 @@ pub fn ddpg_updates_per_s(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, Nn
 }
 
 /// Updates of the paper's 5-member ensemble (every member) per second, batch 64.
-pub fn ensemble5_updates_per_s(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnError> {
+pub fn ensemble5_updates_per_s(
+    seconds: f64,
+    now: &dyn Fn() -> f64,
+) -> Result<LearnerRate, NnError> {
     let cfg = EnsembleConfig::default();
     let batch_size = cfg.ddpg.batch_size;
     let mut ensemble = Ensemble::new(cfg, STATE_DIM, 2)?;
@@ -90,7 +123,7 @@ pub fn ensemble5_updates_per_s(seconds: f64, now: &dyn Fn() -> f64) -> Result<f6
 
 /// Updates per second of the laps recipe's TD3 learner (its preset's nets and features):
 /// critic steps, with the actor and the targets every `policy_delay`-th.
-pub fn laps_td3_updates_per_s(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnError> {
+pub fn laps_td3_updates_per_s(seconds: f64, now: &dyn Fn() -> f64) -> Result<LearnerRate, NnError> {
     let laps = TrainConfig::preset(Method::Laps);
     let cfg = Td3Config {
         ddpg: laps.policy.net,
@@ -105,7 +138,7 @@ pub fn laps_td3_updates_per_s(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64
 /// Full pixel DDPG updates per second at batch 64: sampling 3·64 frames from a pixel replay
 /// pre-filled with random frames, then [`CnnDdpg::update`](crate::rl::cnn_ddpg::CnnDdpg),
 /// what training pays; timed for `seconds` after the warm-up (at least one update).
-pub fn cnn_updates_per_s(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnError> {
+pub fn cnn_updates_per_s(seconds: f64, now: &dyn Fn() -> f64) -> Result<LearnerRate, NnError> {
     let mut rng = Rng::new(1);
     let mut learner = crate::rl::cnn_ddpg::CnnDdpg::new(DdpgConfig::default(), 1)?;
     let mut replay = PixelReplay::new(PIXEL_REPLAY)?;
@@ -144,5 +177,5 @@ pub fn cnn_updates_per_s(seconds: f64, now: &dyn Fn() -> f64) -> Result<f64, NnE
         learner.update(&batch).map(drop)
     };
     warm_up(now, 1, &mut step)?;
-    per_second(seconds, now, || step().map(|()| 1))
+    rate(seconds, now, || step().map(|()| 1))
 }

@@ -68,19 +68,59 @@ pub fn bench_env(seconds: f64, now: &dyn Fn() -> f64) -> Value {
 }
 
 /// `racer bench learn`: updates per second of the paper's nets at batch 64 (DDPG and the
-/// 5-member ensemble), of the laps recipe's TD3 learner, and of the CNN, one thread.
+/// 5-member ensemble), of the laps recipe's TD3 learner, and of the CNN, one thread; with the
+/// multiply-adds each update asks of the products, this core's multiply-add ceiling on the
+/// kernel path taken (measured in the same call) and the share of it each learner reaches,
+/// counting the zero terms the kernels skip as done.
 pub fn bench_learn(seconds: f64, now: &dyn Fn() -> f64) -> Result<Value, NnError> {
-    let ddpg = learn::ddpg_updates_per_s(seconds * 0.3, now)?;
-    let ensemble5 = learn::ensemble5_updates_per_s(seconds * 0.3, now)?;
-    let laps_td3 = learn::laps_td3_updates_per_s(seconds * 0.2, now)?;
-    let cnn = learn::cnn_updates_per_s(seconds * 0.2, now)?;
-    Ok(json!({
-        "ddpg_updates_per_s": ddpg.round(),
-        "ensemble5_updates_per_s": ensemble5.round(),
-        "laps_td3_updates_per_s": laps_td3.round(),
-        "cnn_updates_per_s": (cnn * 100.0).round() / 100.0,
-    }))
+    // The ceiling is read before each learner and after the last, and the highest reading
+    // kept: a busy machine only lowers a reading, so each learner's share errs low.
+    let peak_slice = seconds * 0.01;
+    let mut peak = kernels::peak_gmac_per_s(peak_slice, now);
+    let mut rows = Vec::new();
+    for (name, share, learner) in LEARNERS {
+        rows.push((name, learner(seconds * share, now)?));
+        peak = peak.max(kernels::peak_gmac_per_s(peak_slice, now));
+    }
+    let mut out = serde_json::Map::new();
+    for (name, r) in rows {
+        let per_s = if name == "cnn" {
+            (r.updates_per_s * 100.0).round() / 100.0
+        } else {
+            r.updates_per_s.round()
+        };
+        out.insert(format!("{name}_updates_per_s"), json!(per_s));
+        out.insert(
+            format!("{name}_macs_per_update"),
+            json!(r.macs_per_update.round() as u64),
+        );
+        let share = r.updates_per_s * r.macs_per_update * 1e-9 / peak;
+        out.insert(
+            format!("{name}_of_peak"),
+            json!((share * 1000.0).round() / 1000.0),
+        );
+    }
+    out.insert(
+        "peak_gmac_per_s".into(),
+        json!((peak * 100.0).round() / 100.0),
+    );
+    Ok(Value::Object(out))
 }
+
+/// A learner's benchmark: its name in [`bench_learn`]'s keys, its share of the time, and it.
+type Learner = (
+    &'static str,
+    f64,
+    fn(f64, &dyn Fn() -> f64) -> Result<learn::LearnerRate, NnError>,
+);
+
+/// The learners [`bench_learn`] times, in order.
+const LEARNERS: [Learner; 4] = [
+    ("ddpg", 0.3, learn::ddpg_updates_per_s),
+    ("ensemble5", 0.3, learn::ensemble5_updates_per_s),
+    ("laps_td3", 0.15, learn::laps_td3_updates_per_s),
+    ("cnn", 0.2, learn::cnn_updates_per_s),
+];
 
 /// A clock for tests that advances by `step` seconds at every reading.
 #[cfg(test)]
@@ -140,10 +180,19 @@ mod tests {
             (
                 bench_learn(0.1, &now).unwrap(),
                 &[
+                    "cnn_macs_per_update",
+                    "cnn_of_peak",
                     "cnn_updates_per_s",
+                    "ddpg_macs_per_update",
+                    "ddpg_of_peak",
                     "ddpg_updates_per_s",
+                    "ensemble5_macs_per_update",
+                    "ensemble5_of_peak",
                     "ensemble5_updates_per_s",
+                    "laps_td3_macs_per_update",
+                    "laps_td3_of_peak",
                     "laps_td3_updates_per_s",
+                    "peak_gmac_per_s",
                 ],
             ),
         ] {
@@ -156,5 +205,26 @@ mod tests {
                 assert!(x.is_finite() && x > 0.0, "{k}: {v}");
             }
         }
+    }
+
+    #[test]
+    fn a_ddpg_update_counts_the_multiply_adds_of_the_paper_nets() {
+        // Table III's actor 7 → 64 → 2 and Table IV's critic 7 → 64 → 64, (64 + 2) → 64 → 32 → 1,
+        // per sample of the batch of 64, every term counted (zero or not).
+        let actor_forward = 7 * 64 + 64 * 2;
+        let critic_forward = 7 * 64 + 64 * 64 + 66 * 64 + 64 * 32 + 32;
+        // Gradients of the critic's weights, and of its inputs from the top down to the state
+        // columns of the action layer and the second layer (the first layer's are not needed).
+        let critic_backward = critic_forward + 32 + 64 * 32 + 64 * 64 + 64 * 64;
+        // ∂Q/∂a: down to the action columns only.
+        let action_gradient = 32 + 64 * 32 + 2 * 64;
+        let actor_backward = actor_forward + 64 * 2;
+        // Target actor and critic, the critic's step, then the actor's.
+        let per_sample = actor_forward
+            + critic_forward
+            + (critic_forward + critic_backward)
+            + (actor_forward + critic_forward + action_gradient + actor_backward);
+        let rate = learn::ddpg_updates_per_s(0.1, &ticking(0.3)).unwrap();
+        assert_eq!(rate.macs_per_update, (64 * per_sample) as f64);
     }
 }

@@ -441,3 +441,27 @@ pub(super) unsafe fn transpose(rows: usize, cols: usize, src: &[f32], dst: &mut 
         }
     }
 }
+
+/// [`super::mul_add_peak`] with ymm: twelve chains of `v ← v·y + x`.
+///
+/// # Safety
+/// The CPU supports AVX2.
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn mul_add_peak(rounds: u64) -> f32 {
+    let (y, x) = (_mm256_set1_ps(0.999), _mm256_set1_ps(1e-3));
+    let mut acc = [_mm256_setzero_ps(); 12];
+    for _ in 0..rounds {
+        for v in acc.iter_mut() {
+            *v = _mm256_add_ps(_mm256_mul_ps(*v, y), x);
+        }
+    }
+    let mut lanes = [0f32; 8];
+    // SAFETY: `lanes` holds 8 values.
+    unsafe {
+        _mm256_storeu_ps(
+            lanes.as_mut_ptr(),
+            acc.iter().fold(x, |s, &v| _mm256_add_ps(s, v)),
+        )
+    };
+    lanes.iter().sum()
+}

@@ -253,3 +253,28 @@ unsafe fn narrow<const TA: bool, const N: usize>(
         }
     }
 }
+
+/// [`super::mul_add_peak`] with zmm: twelve chains of `v ← v·y + x`.
+///
+/// # Safety
+/// The CPU supports AVX-512F.
+#[target_feature(enable = "avx512f")]
+pub(super) unsafe fn mul_add_peak(rounds: u64) -> f32 {
+    let (y, x) = (_mm512_set1_ps(0.999), _mm512_set1_ps(1e-3));
+    let mut acc = [_mm512_setzero_ps(); 12];
+    for _ in 0..rounds {
+        for v in acc.iter_mut() {
+            *v = _mm512_add_ps(_mm512_mul_ps(*v, y), x);
+        }
+    }
+    let mut lanes = [0f32; 16];
+    // SAFETY: `lanes` holds 16 values.
+    unsafe {
+        _mm512_mask_storeu_ps(
+            lanes.as_mut_ptr(),
+            0xffff,
+            acc.iter().fold(x, |s, &v| _mm512_add_ps(s, v)),
+        )
+    };
+    lanes.iter().sum()
+}

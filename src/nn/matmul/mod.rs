@@ -51,6 +51,51 @@ pub(crate) use multiversion;
 mod path;
 pub use path::{KernelPath, KERNELS_VAR};
 
+use std::cell::Cell;
+
+thread_local! {
+    /// Multiply-adds this thread's products were asked for so far (see [`requested_macs`]).
+    static REQUESTED_MACS: Cell<u64> = const { Cell::new(0) };
+}
+
+/// The multiply-adds every product of this thread so far was asked for, `m·k·n` each: dense,
+/// the zero terms the kernels skip included. A benchmark divides it by the updates run to get
+/// the work one update stands for against the machine's ceiling ([`mul_add_peak`]).
+pub fn requested_macs() -> u64 {
+    REQUESTED_MACS.with(Cell::get)
+}
+
+/// Counts a product `m×k·k×n` in [`requested_macs`].
+fn count(m: usize, k: usize, n: usize) {
+    REQUESTED_MACS.with(|c| c.set(c.get().wrapping_add((m * k * n) as u64)));
+}
+
+/// `rounds` of multiply-then-add (one rounded multiply, one rounded add: no fused multiply-add,
+/// as the products) on twelve independent vectors of the kernel path's width, in registers:
+/// the most multiply-adds a second this core can do with the products' instructions. Returns
+/// the multiply-adds done and a value that depends on every one (so none is optimised away).
+pub fn mul_add_peak(rounds: u64) -> (u64, f32) {
+    match KernelPath::active() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the path is AVX-512 only on a CPU found to support AVX-512F.
+        KernelPath::Avx512 => (rounds * 12 * 16, unsafe { avx512::mul_add_peak(rounds) }),
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the path is AVX2 only on a CPU found to support AVX2.
+        KernelPath::Avx2 => (rounds * 12 * 8, unsafe { avx2::mul_add_peak(rounds) }),
+        #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+        KernelPath::Simd128 => (rounds * 12 * 4, simd128::mul_add_peak(rounds)),
+        _ => {
+            let mut acc = [0f32; 12];
+            for _ in 0..rounds {
+                for (q, v) in acc.iter_mut().enumerate() {
+                    *v = *v * 0.999 + 1e-3 * q as f32;
+                }
+            }
+            (rounds * 12, acc.iter().sum())
+        }
+    }
+}
+
 /// Products with at most this many output columns use the rows-in-lanes kernel.
 const NARROW: usize = 4;
 
@@ -89,6 +134,7 @@ fn check_operands(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &[f32])
 
 fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
     check_operands(m, k, n, a, b, c);
+    count(m, k, n);
     if m == 0 || n == 0 || k == 0 {
         return;
     }
@@ -132,6 +178,7 @@ pub fn gemm_acc_dense(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mu
         KernelPath::Avx512 | KernelPath::Simd128 => gemm_acc(m, k, n, a, b, c),
         KernelPath::Avx2 | KernelPath::Reference => {
             check_operands(m, k, n, a, b, c);
+            count(m, k, n);
             tiled(m, k, n, a, b, c);
         }
     }

@@ -432,3 +432,23 @@ pub(super) unsafe fn transpose_strided(
         }
     }
 }
+
+/// [`super::mul_add_peak`] with v128: twelve chains of `v ← v·y + x`.
+pub(super) fn mul_add_peak(rounds: u64) -> f32 {
+    let (y, x) = (f32x4_splat(0.999), f32x4_splat(1e-3));
+    let mut acc = [f32x4_splat(0.0); 12];
+    for _ in 0..rounds {
+        for v in acc.iter_mut() {
+            *v = f32x4_add(f32x4_mul(*v, y), x);
+        }
+    }
+    let mut lanes = [0f32; 4];
+    // SAFETY: `lanes` holds 4 values; v128 stores need no alignment.
+    unsafe {
+        v128_store(
+            lanes.as_mut_ptr() as *mut v128,
+            acc.iter().fold(x, |s, &v| f32x4_add(s, v)),
+        )
+    };
+    lanes.iter().sum()
+}
