@@ -3,7 +3,7 @@
 #   make serve [PORT=8080]   install what is missing, build the wasm (release), serve www/
 #   make test                the same setup plus Chromium, then cargo test, wasm tests on node, e2e
 #   make package             the npm package in pkg/, fields shaped by pkg-config/
-#   make bench | bench-wasm | bench-browser | bench-laps | bench-load | bench-python | bench-table | bench-reference | test-set | tuning | fmt | lint
+#   make bench | bench-wasm | bench-browser | bench-laps | bench-load | bench-python | bench-table | bench-reference | profile | test-set | tuning | fmt | lint
 #   make sb3-compare         optional, not in `make test`: Stable-Baselines3's TD3 against ours
 #
 # Every install step checks what is already there (exact versions where a version matters) and
@@ -34,7 +34,7 @@ NPM_STAMP := node_modules/.installed-from-lock
 
 .PHONY: help serve test package bench fmt lint setup setup-rust setup-wasm-pack setup-wasm-bindgen \
         setup-npm setup-chromium wasm bench-wasm bench-browser bench-laps bench-load test-native test-wasm-node test-e2e \
-        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache test-set check-results rliable-check tuning bench-reference
+        test-package setup-python test-python bench-python bench-table setup-sb3 sb3-compare race-cache test-set check-results rliable-check tuning bench-reference profile
 
 help:
 	@sed -n '3,7p' Makefile | sed 's/^# \{0,1\}//'
@@ -201,6 +201,7 @@ bench-load: wasm setup-npm setup-chromium
 # on a page's main thread.
 bench-browser: wasm setup-npm setup-chromium
 	node tests/bench/browser.mjs 4
+	node tests/bench/workers.mjs 20 sensor docs/bench/workers.json
 
 # The playground's defaults as a person meets them: Train for 5 minutes in Chromium, then
 # Evaluate the agent trained here on 100 tracks; one JSON line (laps completed, gym score, rates).
@@ -237,6 +238,12 @@ bench-python: setup-python
 # The learner against PyTorch on the same nets and the env against gymnasium's CarRacing-v3, one
 # thread, in one run (python/bench_reference.py), written to docs/bench/reference.json. Uses the
 # Stable-Baselines3 environment for torch (several GB the first time: `make setup-sb3`).
+# Where each learner's update goes (spans timed by the CPU's time-stamp counter; a separate build
+# with the profile feature, in its own target directory).
+profile:
+	cargo build --release --features profile --target-dir target/profile --bin racer
+	target/profile/release/racer bench profile --seconds 20 --json > docs/bench/profile.json
+
 bench-reference: setup-sb3
 	$(SB3_VENV)/bin/pip install --quiet --disable-pip-version-check 'gymnasium[box2d]>=1.0,<2'
 	cargo build --release --bin racer

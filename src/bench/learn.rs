@@ -5,6 +5,7 @@ use super::{per_second, warm_up};
 use crate::config::{Method, TrainConfig};
 use crate::nn::cnn::{FRAME_LEN, FRAME_W};
 use crate::nn::matmul::requested_macs;
+use crate::nn::profile::span;
 use crate::nn::NnError;
 use crate::rl::ddpg::{Ddpg, DdpgConfig};
 use crate::rl::ensemble::{Ensemble, EnsembleConfig};
@@ -91,7 +92,7 @@ fn updates_per_s(
     let buf = random_replay(batch.state_dim, batch.action_dim, &mut rng)?;
     let mut step = || -> Result<(), NnError> {
         buf.sample(&mut batch, &mut rng)?;
-        update(&batch).map(drop)
+        span("update", || update(&batch)).map(drop)
     };
     warm_up(now, WARMUP_UPDATES, &mut step)?;
     rate(seconds, now, || {

@@ -8,8 +8,10 @@
 pub mod env;
 pub mod kernels;
 pub mod learn;
+pub mod profile;
 
 pub use kernels::bench_kernels;
+pub use profile::bench_profile;
 
 use serde_json::{json, Value};
 

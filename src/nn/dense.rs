@@ -6,6 +6,7 @@
 //! hands each layer its slice laid out as `W` (`[in×out]`, row-major) followed by `b` (`[out]`).
 
 use super::matmul::{gemm_acc, gemm_tn_acc, multiversion, transpose};
+use super::profile::span;
 use super::{check_len, NnError};
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -244,7 +245,7 @@ impl Dense {
         if e > 0 {
             gemm_acc(batch, e, self.out_dim, extra, w_extra, y);
         }
-        self.activation.apply(y);
+        span("activations", || self.activation.apply(y));
         Ok(&self.y[..n_out])
     }
 
@@ -282,7 +283,9 @@ impl Dense {
         }
         let (in_dim, out_dim) = (self.in_dim, self.out_dim);
         let delta = &mut self.delta[..n_out];
-        self.activation.backprop(&self.y[..n_out], grad_out, delta);
+        span("activation derivatives", || {
+            self.activation.backprop(&self.y[..n_out], grad_out, delta)
+        });
         if let Some(g) = grads {
             check_len("dense param gradients", g, in_dim * out_dim + out_dim)?;
             let (dw, db) = g.split_at_mut(in_dim * out_dim);
@@ -294,7 +297,7 @@ impl Dense {
             #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
             simd128::add_row_sums(delta, db);
             #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
-            add_row_sums(delta, db);
+            span("bias gradients", || add_row_sums(delta, db));
         }
         if let Some(cols) = grad_in_cols {
             if cols.start > cols.end || cols.end > in_dim {

@@ -15,6 +15,7 @@ pub(crate) mod gradcheck;
 pub mod init;
 pub mod matmul;
 pub mod mlp;
+pub mod profile;
 pub mod tanh;
 
 pub use adam::Adam;

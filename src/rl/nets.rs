@@ -3,6 +3,7 @@
 
 use crate::nn::init::lillicrap;
 use crate::nn::mlp::ExtraInput;
+use crate::nn::profile::span;
 use crate::nn::{Activation, Adam, Mlp, MlpParams, MlpSpec, NnError};
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -79,12 +80,14 @@ impl Tracked {
     /// One Adam step on the gradients accumulated in `net`.
     pub fn step(&mut self) -> Result<(), NnError> {
         let (p, g) = self.net.params_and_grads();
-        self.opt.step(p, g)
+        span("Adam", || self.opt.step(p, g))
     }
 
     /// θ' ← τθ + (1 − τ)θ'.
     pub fn soft_update(&mut self, tau: f32) -> Result<(), NnError> {
-        self.target.soft_update_from(&self.net, tau)
+        span("target updates", || {
+            self.target.soft_update_from(&self.net, tau)
+        })
     }
 
     /// True if no weight of θ or θ' is NaN or infinite.
@@ -94,7 +97,7 @@ impl Tracked {
 
     /// An error naming `name` if θ or θ' holds a NaN or infinity (training diverged).
     pub fn check_finite(&self, name: &str) -> Result<(), NnError> {
-        if self.is_finite() {
+        if span("finiteness checks", || self.is_finite()) {
             Ok(())
         } else {
             Err(NnError(format!(

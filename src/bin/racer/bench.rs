@@ -1,4 +1,4 @@
-//! `racer bench env|learn|kernels`: the library's benchmarks, printed as a table or one JSON
+//! `racer bench env|learn|kernels|profile`: the library's benchmarks, printed as a table or one JSON
 //! object, timed by the wall clock or (`--clock cpu`) by this thread's CPU time, with what they
 //! ran on: the CPU's vector features and the kernel path the products took (`RACER_KERNELS`
 //! forces one).
@@ -32,6 +32,12 @@ pub fn run(m: &ArgMatches) -> Result<(), CliError> {
     let result = match m.get_one::<String>("what").map(String::as_str) {
         Some("learn") => ensemble_racer::bench::bench_learn(seconds, now)?,
         Some("kernels") => ensemble_racer::bench::bench_kernels(seconds, now)?,
+        Some("profile") if !ensemble_racer::nn::profile::ENABLED => {
+            return Err(usage(
+                "racer bench profile needs a build with the profile feature on x86_64 (make profile, or cargo build --release --features profile)",
+            ));
+        }
+        Some("profile") => ensemble_racer::bench::bench_profile(seconds, now)?,
         _ => ensemble_racer::bench::bench_env(seconds, now),
     };
     let machine = machine();

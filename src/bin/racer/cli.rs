@@ -119,8 +119,8 @@ pub fn cli() -> Command {
                 .arg(
                     Arg::new("what")
                         .required(true)
-                        .value_parser(["env", "learn", "kernels"])
-                        .help("env, learn or kernels (Adam and the matrix products)"),
+                        .value_parser(["env", "learn", "kernels", "profile"])
+                        .help("env, learn, kernels (Adam and the matrix products) or profile (where each learner's update goes; a build with --features profile: make profile)"),
                 )
                 .arg(flag("json", "One JSON object"))
                 .arg(opt("seconds", "T", "How long each measurement runs [default: 3]"))

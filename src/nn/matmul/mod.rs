@@ -51,6 +51,7 @@ pub(crate) use multiversion;
 mod path;
 pub use path::{KernelPath, KERNELS_VAR};
 
+use super::profile::span;
 use std::cell::Cell;
 
 thread_local! {
@@ -133,6 +134,10 @@ fn check_operands(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &[f32])
 }
 
 fn dispatch<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    span("products", || product::<TA>(m, k, n, a, b, c));
+}
+
+fn product<const TA: bool>(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
     check_operands(m, k, n, a, b, c);
     count(m, k, n);
     if m == 0 || n == 0 || k == 0 {
@@ -179,7 +184,7 @@ pub fn gemm_acc_dense(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mu
         KernelPath::Avx2 | KernelPath::Reference => {
             check_operands(m, k, n, a, b, c);
             count(m, k, n);
-            tiled(m, k, n, a, b, c);
+            span("products", || tiled(m, k, n, a, b, c));
         }
     }
 }
@@ -474,10 +479,9 @@ pub fn transpose(rows: usize, cols: usize, src: &[f32], dst: &mut [f32]) {
         src.len(),
         dst.len()
     );
-    match KernelPath::active() {
-        // Gather offsets are i32: only matrices below 2^31 values go this way (all of ours).
+    span("transposes", || match KernelPath::active() {
         #[cfg(target_arch = "x86_64")]
-        KernelPath::Avx512 if rows * cols < (1 << 31) => {
+        KernelPath::Avx512 => {
             // SAFETY: the path is AVX-512 only on a CPU found to support AVX-512F, and both
             // slices hold rows·cols values.
             unsafe { avx512::transpose(rows, cols, src, dst) }
@@ -496,7 +500,7 @@ pub fn transpose(rows: usize, cols: usize, src: &[f32], dst: &mut [f32]) {
             }
         }
         _ => transpose_blocks(rows, cols, src, dst),
-    }
+    })
 }
 
 #[cfg(test)]

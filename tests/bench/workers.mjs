@@ -1,0 +1,125 @@
+// `make bench-browser`, second half: how training scales with workers on this machine, in the
+// playground as a person uses it (headless Chromium, 1366 × 768). With one worker the page's own
+// run trains (the Train button, every setting at its default but the method); with n ≥ 2 the
+// compare section trains n runs of the method, one worker each, while the page's own worker
+// watches the pretrained agent it autoplays. After a warm-up, every worker's cumulative env steps
+// and updates (its STATS events) are read at the start and the end of a timed window, and the
+// page's frames per second are the requestAnimationFrame callbacks in that window. The in-page
+// learner's rate for the method's learner (`benchLearn` on a page's main thread) is measured in
+// the same run, so one worker's updates/s is reported as a ratio of it.
+// Prints one JSON object (and writes it to the output file when given).
+// Usage: node tests/bench/workers.mjs [seconds] [method] [output file]
+import { writeFileSync } from "node:fs";
+import { cpus } from "node:os";
+import { inFacadePage, startBrowser, startServer } from "../e2e/harness.mjs";
+import { workerLimit } from "../../www/compare.js";
+import { machine } from "./machine.mjs";
+
+const seconds = Number(process.argv[2] ?? 20);
+const method = process.argv[3] ?? "sensor";
+const output = process.argv[4];
+if (!(seconds > 0) || !/^[a-z0-9-]+$/.test(method)) {
+  console.error("usage: node tests/bench/workers.mjs [seconds > 0] [method] [output file]");
+  process.exit(2);
+}
+const WARM_UP_MS = 8_000; // the replay's warm-up steps and the JIT, before the window opens
+const VIEWPORT = { width: 1366, height: 768 };
+// The in-page learner of each method's backbone, as `benchLearn` names its rates.
+const LEARNER = { sensor: "ddpg_updates_per_s", bootstrap: "ddpg_updates_per_s", multistage: "ddpg_updates_per_s",
+  ensemble: "ensemble5_updates_per_s", laps: "laps_td3_updates_per_s", cnn: "cnn_updates_per_s" };
+if (!LEARNER[method]) {
+  console.error(`no in-page learner rate for method ${method}: one of ${Object.keys(LEARNER).join(", ")}`);
+  process.exit(2);
+}
+
+/** Records every worker's latest STATS event and counts animation frames (from page load on). */
+function hooks() {
+  window.benchStats = [];
+  const Original = window.Worker;
+  window.Worker = class extends Original {
+    constructor(...args) {
+      super(...args);
+      const slot = window.benchStats.push(null) - 1;
+      this.addEventListener("message", (event) => {
+        if (event.data?.type === "stats") window.benchStats[slot] = { ...event.data, at: performance.now() };
+      });
+    }
+  };
+  window.benchFrames = 0;
+  const tick = () => {
+    window.benchFrames++;
+    requestAnimationFrame(tick);
+  };
+  requestAnimationFrame(tick);
+}
+
+/** What the page's training workers have done so far: [{ steps, updates, at }] and the frame count. */
+const reading = (page) => page.evaluate(() => ({
+  frames: window.benchFrames, at: performance.now(),
+  workers: window.benchStats.map((s) => s && s.training ? { steps: s.steps, updates: s.updates, at: s.at } : null),
+}));
+
+/** Trains `n` workers of `method` for the window and returns their rates and the page's frames/s. */
+async function scaling(browser, server, n) {
+  const page = await browser.newPage();
+  try {
+    await page.setViewportSize(VIEWPORT);
+    await page.addInitScript(hooks);
+    const runs = Array.from({ length: n }, (_, i) => `${method}:${i}`).join(",");
+    await page.goto(`${server.url}#method=${method}${n >= 2 ? `&compare=${runs}` : ""}`);
+    await page.waitForSelector(".er-root[data-ready=track]", { timeout: 30_000 });
+    await page.click(n >= 2 ? "[data-action=compare-start]" : "[data-action=play]");
+    await page.waitForTimeout(WARM_UP_MS);
+    const start = await reading(page);
+    await page.waitForTimeout(seconds * 1000);
+    const end = await reading(page);
+    const rates = end.workers.map((e, i) => {
+      const s = start.workers[i];
+      if (!e || !s || e.at <= s.at) return null;
+      const dt = (e.at - s.at) / 1000;
+      return { steps_per_s: (e.steps - s.steps) / dt, updates_per_s: (e.updates - s.updates) / dt };
+    }).filter(Boolean);
+    if (rates.length !== n) throw new Error(`${n} workers should train, ${rates.length} reported through the window`);
+    const sum = (key) => rates.reduce((t, r) => t + r[key], 0);
+    return {
+      workers: n,
+      steps_per_s: Math.round(sum("steps_per_s")),
+      updates_per_s: Math.round(sum("updates_per_s")),
+      per_worker_updates_per_s: rates.map((r) => Math.round(r.updates_per_s)),
+      page_frames_per_s: Math.round((10 * (end.frames - start.frames)) / ((end.at - start.at) / 1000)) / 10,
+    };
+  } finally {
+    await page.close();
+  }
+}
+
+const server = await startServer();
+const browser = await startBrowser();
+try {
+  const learner = LEARNER[method];
+  const inPage = await inFacadePage(browser, server, (wasm, { seconds }) => ({
+    learn: JSON.parse(wasm.benchLearn(seconds)),
+    constants: JSON.parse(wasm.catalogue()).constants,
+    chrome: navigator.userAgent.match(/Chrome\/[\d.]+/)?.[0],
+  }), { seconds: 4 });
+  // 1, 2, … workers, up to as many as the compare section trains on this machine (compare.js).
+  const most = workerLimit(inPage.constants, cpus().length);
+  const rows = [];
+  for (let n = 1; n <= most; n++) rows.push(await scaling(browser, server, n));
+  const one = rows[0];
+  const result = {
+    method,
+    window_s: seconds,
+    in_page_learner: { name: learner, updates_per_s: Math.round(inPage.learn[learner]) },
+    one_worker_vs_in_page: Math.round((1000 * one.updates_per_s) / inPage.learn[learner]) / 1000,
+    rows: rows.map((r) => ({ ...r, steps_vs_one_worker: Math.round((1000 * r.steps_per_s) / one.steps_per_s) / 1000 })),
+    machine: { ...machine(), browser: inPage.chrome },
+  };
+  const line = JSON.stringify(result, null, 2);
+  console.log(line);
+  if (output) writeFileSync(output, `${line}\n`);
+  if (browser.errors.length) throw new Error(browser.errors.join("\n"));
+} finally {
+  await browser.close();
+  server.close();
+}
