@@ -22,6 +22,7 @@ pub mod config;
 pub mod env;
 pub mod experiment;
 pub mod files;
+pub mod json;
 pub mod nn;
 pub mod report;
 pub mod rl;

@@ -6,7 +6,7 @@ use rand::RngCore;
 
 /// xoshiro256++ with a SplitMix64 seeder. Cheap to clone, so a copy can be split off for a
 /// sub-task (e.g. one stream for the track, one for the start grid).
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, Eq, crate::json::ToJson, crate::json::FromJson)]
 pub struct Rng {
     s: [u64; 4],
 }

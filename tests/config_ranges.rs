@@ -1,16 +1,14 @@
-//! Every number of the training configuration has a declared range: the configuration's serde
-//! fields, traced from its `Deserialize` (so a field added to any config struct is seen), each
-//! name a path in `config::schema::FIELDS` or `config::schema::LIMITS`, with matching kind (whole
+//! Every number of the training configuration has a declared range: the configuration's
+//! fields, found in every preset as written and each probed through the reader (so a field added
+//! to any config struct is seen), each name a path in `config::schema::FIELDS` or `config::schema::LIMITS`, with matching kind (whole
 //! numbers as integers, optional as `Option`, lists as lists).
 #![cfg(not(target_arch = "wasm32"))]
 
-use ensemble_racer::config::features::FeatureSet;
-use ensemble_racer::config::preset::{Backbone, EnsembleWeights};
-use ensemble_racer::config::schema::{FieldSpec, FIELDS, LIMITS};
-use ensemble_racer::config::stages::StageReward;
+use ensemble_racer::config::json::read_value;
+use ensemble_racer::config::schema::{set_at, FieldSpec, FIELDS, LIMITS};
 use ensemble_racer::config::{Method, TrainConfig};
-use ensemble_racer::env::reward::AngleTerm;
-use serde_reflection::{ContainerFormat, Format, Registry, Tracer, TracerConfig};
+use ensemble_racer::json::to_value;
+use serde_json::{json, Value};
 
 /// A number the configuration holds: its path and what kind it is.
 #[derive(Debug)]
@@ -21,60 +19,55 @@ struct Number {
     list: bool,
 }
 
-fn numbers(format: &Format, registry: &Registry, path: &mut Vec<String>, out: &mut Vec<Number>) {
-    let int = |f: &Format| {
-        matches!(
-            f,
-            Format::I8
-                | Format::I16
-                | Format::I32
-                | Format::I64
-                | Format::U8
-                | Format::U16
-                | Format::U32
-                | Format::U64
-        )
-    };
-    let number = |f: &Format| int(f) || matches!(f, Format::F32 | Format::F64);
-    let (inner, optional, list) = match format {
-        Format::Option(f) => (f.as_ref(), true, false),
-        Format::Seq(f) => (f.as_ref(), false, true),
-        f => (f, false, false),
-    };
-    if number(inner) {
-        out.push(Number {
-            path: path.clone(),
-            int: int(inner),
-            optional,
-            list,
-        });
+/// Whether the configuration `v` with the node at `path` set to `x` reads as a [`TrainConfig`].
+fn reads(v: &Value, path: &[String], x: Value) -> bool {
+    let mut v = v.clone();
+    let keys: Vec<&str> = path.iter().map(String::as_str).collect();
+    set_at(&mut v, &keys, x);
+    read_value::<TrainConfig>(&v).is_ok()
+}
+
+/// The numbers under `v` (a preset as JSON, every field written), each probed through the
+/// reader: a node is a number if it reads as `1`, a list of numbers if as `[1]`, whole if it
+/// refuses `0.5`, optional if it takes `null`.
+fn numbers(preset: &Value, v: &Value, path: &mut Vec<String>, out: &mut Vec<Number>) {
+    if let Value::Object(m) = v {
+        for (k, x) in m {
+            path.push(k.clone());
+            numbers(preset, x, path, out);
+            path.pop();
+        }
         return;
     }
-    if let Format::TypeName(name) = inner {
-        if let Some(ContainerFormat::Struct(fields)) = registry.get(name) {
-            for field in fields {
-                path.push(field.name.clone());
-                numbers(&field.value, registry, path, out);
-                path.pop();
+    let (list, one, half) = if reads(preset, path, json!(1)) {
+        (false, json!(1), json!(0.5))
+    } else if reads(preset, path, json!([1])) {
+        (true, json!([1]), json!([0.5]))
+    } else {
+        return;
+    };
+    assert!(reads(preset, path, one), "{path:?}");
+    out.push(Number {
+        path: path.clone(),
+        int: !reads(preset, path, half),
+        optional: reads(preset, path, Value::Null),
+        list,
+    });
+}
+
+/// Every number of every method's configuration, once.
+fn traced() -> Vec<Number> {
+    let mut out: Vec<Number> = Vec::new();
+    for m in Method::ALL {
+        let preset = to_value(&TrainConfig::preset(m));
+        let mut found = Vec::new();
+        numbers(&preset, &preset, &mut Vec::new(), &mut found);
+        for n in found {
+            if !out.iter().any(|o| o.path == n.path) {
+                out.push(n);
             }
         }
     }
-}
-
-fn traced() -> Vec<Number> {
-    let mut tracer = Tracer::new(TracerConfig::default());
-    // The enums first, each traced through all its variants (a new enum in the configuration
-    // fails below with `MissingVariants` naming it: add it here).
-    tracer.trace_simple_type::<AngleTerm>().unwrap();
-    tracer.trace_simple_type::<Backbone>().unwrap();
-    tracer.trace_simple_type::<EnsembleWeights>().unwrap();
-    tracer.trace_simple_type::<FeatureSet>().unwrap();
-    tracer.trace_simple_type::<Method>().unwrap();
-    tracer.trace_simple_type::<StageReward>().unwrap();
-    let (format, _) = tracer.trace_simple_type::<TrainConfig>().unwrap();
-    let registry = tracer.registry().unwrap();
-    let mut out = Vec::new();
-    numbers(&format, &registry, &mut Vec::new(), &mut out);
     out
 }
 

@@ -173,7 +173,7 @@ fn a_short_run_is_deterministic_and_its_agent_drives_with_the_same_repeat() {
     assert!((a.updates() as f64 - decisions).abs() <= cfg.episodes as f64 + 1.0);
 
     let file = a.agent_file().unwrap();
-    let (file, policy) = AgentFile::from_json(&serde_json::to_string(&file).unwrap()).unwrap();
+    let (file, policy) = AgentFile::from_json(&ensemble_racer::json::to_string(&file)).unwrap();
     let mut driver = Driver::from_file(&file, policy);
     assert_eq!(driver.action_repeat, 2);
     let mut env = Env::new(EnvConfig::default()).unwrap();

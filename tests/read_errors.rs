@@ -4,7 +4,10 @@
 //! one recorded in `tests/data/read_errors.jsonl`. The record was made by serde's derived readers
 //! (checked then against `serde_path_to_error`), before the project's own reader replaced them;
 //! `RECORD_READ_ERRORS=1 cargo test --test read_errors` writes it again, which only a deliberate
-//! change of wording should need.
+//! change of wording should need. The one change so far: inside an agent file's weights, serde
+//! read a struct from an array (`[1]` as the first field's value, through its buffered copy of
+//! the tagged weights); the project's reader refuses a struct given as an array there as it
+//! does everywhere else ("invalid type: sequence, expected struct …").
 #![cfg(not(target_arch = "wasm32"))]
 
 use ensemble_racer::agent::AgentFile;
@@ -52,7 +55,9 @@ fn mutated(good: &Value, path: &[Value], wrong: Option<&Value>) -> Value {
         (Some(w), Value::Number(i)) => at[i.as_u64().unwrap() as usize] = w.clone(),
         (Some(w), k) => at[k.as_str().unwrap()] = w.clone(),
         (None, Value::Number(i)) => {
-            at.as_array_mut().unwrap().remove(i.as_u64().unwrap() as usize);
+            at.as_array_mut()
+                .unwrap()
+                .remove(i.as_u64().unwrap() as usize);
         }
         (None, k) => {
             at.as_object_mut().unwrap().remove(k.as_str().unwrap());
@@ -74,7 +79,7 @@ fn cases() -> Vec<Value> {
     let mut sources: Vec<(String, Value, bool)> = Method::ALL
         .iter()
         .map(|&m| {
-            let good = serde_json::to_value(TrainConfig::preset(m)).unwrap();
+            let good = ensemble_racer::json::to_value(&TrainConfig::preset(m));
             (format!("config {}", m.name()), good, false)
         })
         .collect();
@@ -91,7 +96,9 @@ fn cases() -> Vec<Value> {
             for wrong in wrongs.iter().map(Some).chain([None]) {
                 let v = mutated(good, &path, wrong);
                 let got = if *is_agent {
-                    AgentFile::from_json(&v.to_string()).map(|_| ()).map_err(|e| e.to_string())
+                    AgentFile::from_json(&v.to_string())
+                        .map(|_| ())
+                        .map_err(|e| e.to_string())
                 } else {
                     read_value::<TrainConfig>(&v).map(|_| ())
                 };

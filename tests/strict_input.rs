@@ -205,7 +205,7 @@ proptest! {
         match config_from_json(&partial.to_string(), Some(method)) {
             Ok(cfg) => {
                 prop_assert!(inside, "{:?} = {x} accepted", f.path);
-                let back = serde_json::to_value(&cfg).unwrap();
+                let back = ensemble_racer::json::to_value(&cfg);
                 let mut at = &back;
                 for k in f.path { at = &at[*k]; }
                 if !f.each && f.int {
@@ -228,7 +228,7 @@ proptest! {
     #[test]
     fn a_repeated_or_misspelt_key_is_refused_by_name(pick in 0usize..200, extra in "[a-z]{1,3}", m in 0usize..7) {
         let method = Method::ALL[m % Method::ALL.len()];
-        let cfg = serde_json::to_value(ensemble_racer::config::TrainConfig::preset(method)).unwrap();
+        let cfg = ensemble_racer::json::to_value(&ensemble_racer::config::TrainConfig::preset(method));
         let text = cfg.to_string();
         // The `pick`-th key of the text (every `"name":`).
         let keys: Vec<(usize, usize)> = text.match_indices("\":").map(|(end, _)| {

@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 
 use super::frame::PixelObserver;
 use super::insight::Insight;
@@ -94,7 +94,7 @@ impl Driver {
 }
 
 /// A run of consecutive track seeds: episode i drives the track of `seed_start + i`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ToJson)]
 pub struct TrackSet {
     /// Seed of the first track.
     pub seed_start: u64,
@@ -136,9 +136,9 @@ pub const TEST_SET: TrackSet = TrackSet {
 };
 
 /// Where and how long to evaluate.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct EvalConfig {
     /// Episodes (one track each).
     pub episodes: u32,
@@ -193,8 +193,8 @@ impl EvalConfig {
 }
 
 /// One evaluated episode.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct EvalEpisode {
     /// Track seed.
     pub seed: u64,
@@ -209,15 +209,15 @@ pub struct EvalEpisode {
     /// Every tile visited.
     pub lap_completed: bool,
     /// Share of the track's tiles visited.
-    #[serde(default)]
+    #[json(default)]
     pub tiles_fraction: f64,
     /// Why it ended.
     pub termination: Termination,
 }
 
 /// The Table V metrics and their companions.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct EvalReport {
     /// Mean over episodes of the f1 sum (the paper's "average reward").
     pub avg_reward: f64,

@@ -2,7 +2,7 @@
 //! agent did after training (its configuration, feature normalisation and weights) and a summary
 //! of the run that produced it. The CLI and the browser read and write the same files.
 
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 
 use super::compact::{Parts, COMPACT_FORMAT};
 use super::eval::{Driver, EvalReport};
@@ -12,8 +12,8 @@ use crate::config::features::Normalisation;
 use crate::config::preset::{Method, TrainConfig};
 
 /// What the file says about the run that produced it.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, Default, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct TrainingSummary {
     /// Episodes trained.
     pub episodes: u32,
@@ -28,7 +28,7 @@ pub struct TrainingSummary {
     /// Mean gym score of the last (up to) 20 episodes.
     pub last20_gym_score: f64,
     /// Evaluation metrics, when the file was evaluated after training.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[json(default, skip_serializing_if = "Option::is_none")]
     pub evaluation: Option<EvalReport>,
 }
 
@@ -38,8 +38,8 @@ pub const AGENT_FORMAT: &str = "ensemble-racer-agent";
 pub const AGENT_VERSION: u32 = 1;
 
 /// A saved agent: everything needed to drive exactly as it did after training.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct AgentFile {
     /// Always [`AGENT_FORMAT`].
     pub format: String,
@@ -75,7 +75,7 @@ impl AgentFile {
 
     /// Serialises to JSON.
     pub fn to_json(&self) -> Result<String, TrainError> {
-        serde_json::to_string(self).map_err(|e| TrainError::AgentFile(e.to_string()))
+        Ok(crate::json::to_string(self))
     }
 
     /// Parses and checks a file: format, version, configuration, normalisation and every
@@ -116,12 +116,7 @@ impl AgentFile {
         }
         // The header first, every other field skipped unread: a file that is not ours says so
         // before anything large is built.
-        #[derive(Deserialize)]
-        struct Header {
-            format: Option<serde_json::Value>,
-            version: Option<serde_json::Value>,
-        }
-        let header: Header = serde_json::from_str(json)
+        let header = serde_json::from_str::<Header>(json)
             .map_err(|e| TrainError::AgentFile(format!("not valid JSON: {e}")))?;
         let format = header.format.as_ref().and_then(|f| f.as_str());
         let compact = format == Some(COMPACT_FORMAT);
@@ -176,7 +171,7 @@ impl AgentFile {
     /// The file in the compact layout ([`super::compact`]), holding `parts`.
     pub fn to_compact_json(&self, parts: Parts) -> Result<String, TrainError> {
         let bad = |e: String| TrainError::AgentFile(e);
-        let value = serde_json::to_value(self).map_err(|e| bad(e.to_string()))?;
+        let value = crate::json::to_value(self);
         Ok(super::compact::compact(value, parts)
             .map_err(bad)?
             .to_string())
@@ -265,6 +260,52 @@ fn check_version(version: Option<serde_json::Value>) -> Result<(), TrainError> {
     }
 }
 
+/// An agent file's `format` and `version`, whatever their type, read from the text with every
+/// other key skipped unparsed (as serde reads a struct of the two: either given twice is refused).
+struct Header {
+    format: Option<serde_json::Value>,
+    version: Option<serde_json::Value>,
+}
+
+impl<'de> serde::Deserialize<'de> for Header {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Header, D::Error> {
+        struct Keys;
+        impl<'de> serde::de::Visitor<'de> for Keys {
+            type Value = Header;
+
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("struct Header")
+            }
+
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<Header, A::Error> {
+                let mut header = Header {
+                    format: None,
+                    version: None,
+                };
+                while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
+                    let (slot, name) = match &*key {
+                        "format" => (&mut header.format, "format"),
+                        "version" => (&mut header.version, "version"),
+                        _ => {
+                            map.next_value::<serde::de::IgnoredAny>()?;
+                            continue;
+                        }
+                    };
+                    if slot.is_some() {
+                        return Err(serde::de::Error::duplicate_field(name));
+                    }
+                    *slot = map.next_value()?;
+                }
+                Ok(header)
+            }
+        }
+        d.deserialize_struct("Header", &["format", "version"], Keys)
+    }
+}
+
 /// An actor-only file's left-out nets from a fresh learner of the shape its configuration
 /// gives. A configuration that does not read or validate is left for the full read to report.
 fn fill_from_fresh_learner(value: &mut serde_json::Value) -> Result<(), TrainError> {
@@ -274,9 +315,7 @@ fn fill_from_fresh_learner(value: &mut serde_json::Value) -> Result<(), TrainErr
     cfg.validate()?;
     let fresh = Policy::new(&cfg.policy, cfg.method, cfg.features.dim(), 0)?.weights()?;
     // Through text, as agent files are written and read: no second serializer in the module.
-    let fresh = serde_json::to_string(&fresh)
-        .map_err(|e| e.to_string())
-        .and_then(|text| crate::config::json::strict_value(&text))
+    let fresh = crate::config::json::strict_value(&crate::json::to_string(&fresh))
         .map_err(TrainError::AgentFile)?;
     if let Some(weights) = value.get_mut("weights") {
         super::compact::fill_left_out(weights, &fresh);

@@ -2,12 +2,12 @@
 //! variable is binned and the mean of the action taken in each bin is kept.
 //! speed → gas/brake axis, angle_difference → steer, margin (right − left) → steer.
 
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 
 /// Mean of `y` over equal-width bins of `x` in [lo, hi); values outside are clamped into the
 /// end bins so that nothing recorded is lost.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct Binned {
     /// Lower edge of the first bin.
     pub lo: f64,
@@ -74,8 +74,8 @@ impl Binned {
 }
 
 /// The three panels of Fig. 4.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct Insight {
     /// Speed (m/s) → mean gas/brake axis (+1 full gas, −1 full brake).
     pub speed_vs_gas: Binned,

@@ -3,7 +3,7 @@
 //! weights as agent files store them ([`PolicyWeights`]; the file itself is
 //! [`crate::agent::file`]).
 
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 
 use crate::config::error::TrainError;
 use crate::config::preset::{Backbone, EnsembleWeights, Method, PolicyConfig, MAX_ENSEMBLE};
@@ -40,8 +40,8 @@ pub enum Policy {
 }
 
 /// The learner's weights, as stored in agent files.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase")]
+#[derive(Clone, Debug, ToJson, FromJson)]
+#[json(tag = "kind", rename_all = "lowercase")]
 pub enum PolicyWeights {
     /// One DDPG pair.
     Ddpg(crate::rl::ddpg::DdpgWeights),

@@ -7,7 +7,7 @@
 //! its lap drives on. The race goes on until every car's run has ended or the tick limit, and
 //! [`Race::results`] ranks the cars by what they achieved, not by a shaped reward.
 
-use serde::Serialize;
+use crate::json::ToJson;
 
 use super::eval::Driver;
 use crate::config::error::TrainError;
@@ -25,7 +25,7 @@ pub enum Seat {
 }
 
 /// How one car's run ended, or that it goes on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ToJson)]
 pub enum Ending {
     /// Every tile visited.
     Lap,
@@ -53,8 +53,8 @@ impl Ending {
 }
 
 /// How one car's run ended (or stands, while it goes on).
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(rename_all = "camelCase")]
+#[derive(Clone, Debug, PartialEq, ToJson)]
+#[json(rename_all = "camelCase")]
 pub struct CarResult {
     /// Index of the car (its seat and colour).
     pub car: usize,

@@ -5,12 +5,12 @@
 //! ([`crate::config::stages::StageConfig`]) and acts in
 //! [`crate::config::features::speed_capped`].
 
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 
 /// How much of a crash is replayed.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct CrashReplay {
     /// Ticks before the crash that are stored again (paper: 50; 0 = off).
     pub crash_replay_ticks: usize,

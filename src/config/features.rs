@@ -3,15 +3,15 @@
 //! [`observe`] and normalised by [`Normalisation`], and the mapping from the actor's two outputs
 //! to the environment's [steer, gas, brake].
 
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 
 use crate::env::consts::TRACK_WIDTH;
 use crate::env::sensors::{wrap_pi, Lookahead};
 use crate::env::{Action, Env};
 
 /// Which sensors feed the nets.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ToJson, FromJson)]
+#[json(rename_all = "lowercase")]
 pub enum FeatureSet {
     /// The paper's 7 sensors (§III-A).
     Paper,
@@ -82,8 +82,8 @@ impl FeatureSet {
 
 /// Fixed per-feature affine normalisation `(x − offset) · scale`, stored in agent files so a
 /// loaded agent sees exactly what it was trained on.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct Normalisation {
     /// Subtracted first.
     pub offset: Vec<f32>,

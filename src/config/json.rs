@@ -10,7 +10,6 @@ use serde_json::Value;
 
 use super::error::TrainError;
 
-pub mod path;
 use super::preset::{Method, TrainConfig};
 use super::stages::StageConfig;
 
@@ -204,13 +203,13 @@ pub fn strict_fields(text: &str) -> Result<Value, String> {
 /// Reads `text` as a `T`, strictly: a key given twice at any depth is refused ([`strict_value`]),
 /// and every struct it reaches refuses unknown fields (`deny_unknown_fields`), which this names
 /// with the nearest known one. The error names the field's path.
-pub fn read_strict<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+pub fn read_strict<T: crate::json::FromJson>(text: &str) -> Result<T, String> {
     read_value(&strict_fields(text)?)
 }
 
 /// [`read_strict`] for a value already parsed.
-pub fn read_value<T: serde::de::DeserializeOwned>(value: &Value) -> Result<T, String> {
-    path::from_value(value).map_err(|e| {
+pub fn read_value<T: crate::json::FromJson>(value: &Value) -> Result<T, String> {
+    crate::json::from_value(value).map_err(|e| {
         if let Some(hint) = did_you_mean(&e.message, &e.path) {
             return hint;
         }
@@ -302,7 +301,7 @@ pub fn config_from_value(
     };
     let named = match given.get("method") {
         None => None,
-        Some(m) => Some(path::from_value::<Method>(m).map_err(|_| {
+        Some(m) => Some(crate::json::from_value::<Method>(m).map_err(|_| {
             TrainError::Config(format!(
                 "'method' must be one of {}, got {m}",
                 Method::ALL.map(Method::name).join(", ")
@@ -324,16 +323,14 @@ pub fn config_from_value(
             ))
         }
     };
-    let preset = serde_json::to_value(TrainConfig::preset(method))
-        .map_err(|e| TrainError::Config(e.to_string()))?;
+    let preset = crate::json::to_value(&TrainConfig::preset(method));
     if let Value::Object(known) = &preset {
         check_keys(given, known, "")?;
     }
     merge(&mut value, &preset);
-    value["method"] =
-        serde_json::to_value(method).map_err(|e| TrainError::Config(e.to_string()))?;
+    value["method"] = crate::json::to_value(&method);
     // The path names the field a wrong type or an out-of-range integer is in.
-    let cfg: TrainConfig = path::from_value(&value)
+    let cfg: TrainConfig = crate::json::from_value(&value)
         .map_err(|e| TrainError::Config(format!("{}: {}", e.path, e.message)))?;
     cfg.validate()?;
     Ok(cfg)
@@ -345,7 +342,7 @@ pub fn config_from_value(
 pub fn stages_from_json(current: &StageConfig, text: &str) -> Result<StageConfig, TrainError> {
     let bad = |m: String| TrainError::Config(format!("stage configuration: {m}"));
     let mut given = strict_value(text).map_err(|e| bad(format!("not valid JSON: {e}")))?;
-    let known = serde_json::to_value(current).map_err(|e| bad(e.to_string()))?;
+    let known = crate::json::to_value(current);
     let (Value::Object(g), Value::Object(k)) = (&given, &known) else {
         return Err(bad(format!("must be a JSON object, got {}", kind(&given))));
     };
@@ -354,7 +351,7 @@ pub fn stages_from_json(current: &StageConfig, text: &str) -> Result<StageConfig
         other => other,
     })?;
     merge(&mut given, &known);
-    path::from_value(&given).map_err(|e| bad(format!("{}: {}", e.path, e.message)))
+    crate::json::from_value(&given).map_err(|e| bad(format!("{}: {}", e.path, e.message)))
 }
 
 /// Fills in the settings of a partial configuration whose defaults follow other settings: the

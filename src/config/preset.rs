@@ -5,7 +5,7 @@
 //! settings is a new arm of [`TrainConfig::preset`]. Reading a configuration from JSON lives in
 //! [`crate::config::json`].
 
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 
 use super::bootstrap::CrashReplay;
 use super::budget::{self, MemoryEstimate};
@@ -18,8 +18,8 @@ use crate::rl::pixel_replay::DEFAULT_PIXEL_REPLAY_CAPACITY;
 use crate::rl::DdpgConfig;
 
 /// The methods of the paper's Table V, and the project's own lap-driving recipe.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ToJson, FromJson)]
+#[json(rename_all = "lowercase")]
 pub enum Method {
     /// Sensor-net DDPG baseline (§III-A).
     Sensor,
@@ -122,8 +122,8 @@ impl std::str::FromStr for Backbone {
 }
 
 /// How the ensemble combines its members' actions.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ToJson, FromJson)]
+#[json(rename_all = "lowercase")]
 pub enum EnsembleWeights {
     /// The paper's plain mean.
     Mean,
@@ -163,9 +163,9 @@ impl std::str::FromStr for EnsembleWeights {
 }
 
 /// The learner's settings.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct PolicyConfig {
     /// DDPG or TD3.
     pub backbone: Backbone,
@@ -205,9 +205,9 @@ impl PolicyConfig {
 }
 
 /// The settings only pixel training has. One-line doc per field.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct PixelConfig {
     /// Transitions the pixel replay holds (memory ≈ 25.7 KB each: 10,000 ≈ 257 MB).
     pub replay_capacity: usize,
@@ -245,9 +245,9 @@ impl PixelConfig {
 
 /// Everything that defines a training run. One-line doc per field; `racer train --config FILE`
 /// reads this as JSON (missing fields take the method's preset).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct TrainConfig {
     /// The paper's method this run reproduces.
     pub method: Method,
@@ -396,7 +396,7 @@ impl TrainConfig {
     /// Rejects what cannot train: zero episodes, bad rewards or caps, bad net settings.
     pub fn validate(&self) -> Result<(), TrainError> {
         // Every number in the range the schema gives it (the page's fields share it) first.
-        let json = serde_json::to_value(self).map_err(|e| TrainError::Config(e.to_string()))?;
+        let json = crate::json::to_value(self);
         super::schema::check(&json).map_err(TrainError::Config)?;
         self.stages
             .validate(self.episodes)

@@ -5,13 +5,13 @@
 //! exports the list as `configSchema()`, from which the page builds its fields and their
 //! validation, so no range is written twice.
 
-use serde::Serialize;
+use crate::json::ToJson;
 use serde_json::Value;
 
 use crate::rl::ddpg::MAX_LAYER_WIDTH;
 
 /// One tunable number of the configuration.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, ToJson)]
 pub struct FieldSpec {
     /// The page's and the link's name for it.
     pub key: &'static str,
@@ -34,7 +34,7 @@ pub struct FieldSpec {
     /// Takes effect on the running trainer's next tick (a stage setting).
     pub live: bool,
     /// The configuration holds a list of such numbers (layer widths): the range is each one's.
-    #[serde(skip)]
+    #[json(skip)]
     pub each: bool,
 }
 
@@ -587,7 +587,7 @@ impl FieldSpec {
 
 /// The list as JSON, for `configSchema()`.
 pub fn schema_json() -> Value {
-    serde_json::to_value(FIELDS).unwrap_or(Value::Null)
+    crate::json::to_value(FIELDS)
 }
 
 #[cfg(test)]
@@ -598,7 +598,7 @@ mod tests {
     #[test]
     fn every_field_is_in_every_preset_and_every_preset_is_in_range() {
         for m in Method::ALL {
-            let v = serde_json::to_value(TrainConfig::preset(m)).unwrap();
+            let v = crate::json::to_value(&TrainConfig::preset(m));
             for f in FIELDS {
                 assert!(at(&v, f.path).is_some(), "{m:?}: {}", f.key);
             }
@@ -608,7 +608,7 @@ mod tests {
 
     #[test]
     fn out_of_range_values_are_named_by_path() {
-        let mut v = serde_json::to_value(TrainConfig::preset(Method::Bootstrap)).unwrap();
+        let mut v = crate::json::to_value(&TrainConfig::preset(Method::Bootstrap));
         v["stages"]["speed_cap"] = 150.0.into();
         assert!(check(&v)
             .unwrap_err()

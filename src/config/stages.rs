@@ -2,14 +2,14 @@
 //! which episode. Stage 1 trains on f1 (speed, heading, margin, grass) with cap 60; stage 2 on
 //! f2 (steering only) with cap 40. A single-stage method is stage 1 for ever.
 
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 
 use crate::env::reward::{F1Weights, F2Weights, ProgressWeights};
 
 /// The reward schedule and speed caps of a training run; every number can change at run time.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, Default, PartialEq, ToJson, FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct StageConfig {
     /// Weights of f1, the stage-1 reward and the evaluation reward.
     pub f1: F1Weights,
@@ -29,7 +29,7 @@ pub struct StageConfig {
 }
 
 /// Which shaped reward a stage pays.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ToJson, FromJson)]
 pub enum StageReward {
     /// The paper's f1.
     #[default]
@@ -68,7 +68,7 @@ impl StageReward {
 }
 
 /// What applies during one episode.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, ToJson)]
 pub struct Stage {
     /// 1 or 2.
     pub number: u8,

@@ -4,7 +4,7 @@
 /// One car's controls, gym's `[steer, gas, brake]` (§4.3). Nominal ranges are steer −1..1
 /// (+1 = right), gas 0..1 and brake 0..1, but like gym the env does not clip them: gas is
 /// clipped by the car, steer saturates through the joint limit, brake ≥ 0.9 locks the wheels.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, crate::json::ToJson, crate::json::FromJson)]
 pub struct Action {
     /// Steering, +1 = full right.
     pub steer: f64,

@@ -14,9 +14,9 @@ use super::error::EnvError;
 use super::outcome::{Rewards, StepOutcome, Termination};
 
 /// What kind of episode the env runs.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, crate::json::ToJson, crate::json::FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct EnvConfig {
     /// Cars on the track, 1..=8. One car is CarRacing-v0; more is MultiCarRacing-v0 (§8).
     pub num_cars: usize,

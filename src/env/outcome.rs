@@ -5,7 +5,7 @@ use core::ops::Deref;
 use super::consts::MAX_CARS;
 
 /// Why an episode ended (or `Running`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, crate::json::ToJson, crate::json::FromJson)]
 pub enum Termination {
     /// Not ended.
     Running,

@@ -119,9 +119,9 @@ fn check(field: &'static str, value: f64) -> Result<(), InvalidWeight> {
 /// by cutting a corner costs its share, as it costs the lap in gym) and, on top, `lap` per lap
 /// continuously in proportion to the progress along the centre line each tick (negative when
 /// driving backwards), a dense signal without the tiles' 3.5 m steps.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, PartialEq, crate::json::ToJson, crate::json::FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct ProgressWeights {
     /// Paid over one whole lap along the centre line.
     pub lap: f64,
@@ -205,7 +205,9 @@ pub fn progress_reward(
 }
 
 /// Which angle f1 penalises.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, crate::json::ToJson, crate::json::FromJson,
+)]
 pub enum AngleTerm {
     /// The paper, read literally: the global heading `car_angle` (wrapped to (−π, π]), which
     /// rewards pointing north rather than along the road.
@@ -217,9 +219,9 @@ pub enum AngleTerm {
 
 /// Weights of the paper's first shaped reward
 /// f1 = speed·v − angle·|ψ| − margin·|right − left| − grass·on_grass.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, PartialEq, crate::json::ToJson, crate::json::FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct F1Weights {
     /// Per m/s of speed (paper: 5).
     pub speed: f64,
@@ -257,9 +259,9 @@ impl F1Weights {
 
 /// Weights of the paper's second shaped reward
 /// f2 = a·(π/4 − |angle_difference|) + b·(c − |right − left|) − grass·on_grass.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, PartialEq, crate::json::ToJson, crate::json::FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct F2Weights {
     /// Heading weight a (paper: 10).
     pub a: f64,
@@ -294,7 +296,7 @@ impl F2Weights {
 
 /// The signed terms of f1 and their sum (each term is already multiplied by its weight and
 /// carries its sign, so `total` = the sum of the four).
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, crate::json::ToJson, crate::json::FromJson)]
 pub struct F1Terms {
     /// +speed·v.
     pub speed: f64,
@@ -309,7 +311,7 @@ pub struct F1Terms {
 }
 
 /// The signed terms of f2 and their sum.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, crate::json::ToJson, crate::json::FromJson)]
 pub struct F2Terms {
     /// a·(π/4 − |angle_difference|).
     pub heading: f64,
@@ -420,11 +422,11 @@ mod tests {
 
     #[test]
     fn weights_round_trip_through_json_and_fill_defaults() {
-        let w: F1Weights = serde_json::from_str(r#"{"speed": 2.0}"#).unwrap();
+        let w: F1Weights = crate::config::json::read_strict(r#"{"speed": 2.0}"#).unwrap();
         assert_eq!(w.speed, 2.0);
         assert_eq!(w.margin, 20.0);
-        let json = serde_json::to_string(&F2Weights::default()).unwrap();
-        let back: F2Weights = serde_json::from_str(&json).unwrap();
+        let json = crate::json::to_string(&F2Weights::default());
+        let back: F2Weights = crate::config::json::read_strict(&json).unwrap();
         assert_eq!(back, F2Weights::default());
     }
 

@@ -57,7 +57,7 @@ pub fn on_grass(track: &Track, p: DVec2) -> bool {
 }
 
 /// The post-step sensor reading of one car.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, crate::json::ToJson)]
 pub struct Sensors {
     /// s1, global heading ψ, rad in [0, 2π), 0 = north, CCW: the COM velocity's direction above
     /// 0.5 m/s, else the hull angle (as \[MCR\]).
@@ -79,7 +79,7 @@ pub struct Sensors {
     pub nearest_point: usize,
     /// Hull origin, m (what the nearest-point and grass tests use). Not serialised (glam has no
     /// serde here); [`Car::position`] has it too.
-    #[serde(skip)]
+    #[json(skip)]
     pub position: DVec2,
     /// Hull angle, rad, unwrapped (the nose direction, unlike `car_angle`).
     pub hull_angle: f64,
@@ -204,7 +204,7 @@ impl Sensors {
 }
 
 /// One look-ahead sample (see [`Sensors::lookahead`]; not in the paper).
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, crate::json::ToJson)]
 pub struct Lookahead {
     /// Centre-line direction there minus the hull heading, wrapped into (−π, π]; positive = the
     /// road bends left.

@@ -16,7 +16,7 @@ use lookup::Grid;
 
 /// One centre-line point: polar angle about the origin (as the walk stored it), heading β
 /// (gym convention, 0 = north, CCW) and position. Point `i` is the forward end of tile `i`.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, crate::json::ToJson)]
 pub struct TrackPoint {
     /// Polar angle of the walk when the point was recorded (may be negative near the start).
     pub alpha: f64,

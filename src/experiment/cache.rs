@@ -46,18 +46,18 @@ pub fn agent_path(record: &Path) -> PathBuf {
 }
 
 /// A record as it is written: the format, the hashes and the configuration, then the run.
-#[derive(serde::Serialize)]
+#[derive(crate::json::ToJson)]
 struct RecordOut<'a> {
     format: u32,
     record_sha256: &'a str,
     agent_sha256: String,
     config: &'a TrainConfig,
-    #[serde(flatten)]
+    #[json(flatten)]
     run: &'a Run,
 }
 
 /// The fields of a record beside the run's own (all absent in a first-format record).
-#[derive(serde::Deserialize)]
+#[derive(crate::json::FromJson)]
 struct RecordHead {
     format: Option<u32>,
     record_sha256: Option<String>,
@@ -90,9 +90,8 @@ pub fn agent_hash(agent_json: &str) -> String {
 }
 
 /// A parse error as one line, quoting at most 60 characters of what it read.
-fn unreadable(e: serde_json::Error) -> String {
+fn unreadable(e: &str) -> String {
     let said: String = e
-        .to_string()
         .chars()
         .map(|c| if c.is_control() { ' ' } else { c })
         .collect();
@@ -144,7 +143,8 @@ fn read_record(
     want: &TrainConfig,
     eval: &EvalConfig,
 ) -> Result<(Run, String), String> {
-    let head: RecordHead = serde_json::from_str(text).map_err(unreadable)?;
+    let value = crate::config::json::strict_fields(text).map_err(|e| unreadable(&e))?;
+    let head: RecordHead = crate::json::from_value(&value).map_err(|e| unreadable(&e.message))?;
     match head.format {
         Some(RECORD_FORMAT) => {}
         None => {
@@ -166,7 +166,7 @@ fn read_record(
     if record_hash(text).as_deref() != Some(own.as_str()) {
         return Err("damaged: its content does not match its record_sha256".into());
     }
-    let run: Run = serde_json::from_str(text).map_err(unreadable)?;
+    let run: Run = crate::json::from_value(&value).map_err(|e| unreadable(&e.message))?;
     if run.seed != seed {
         return Err(format!("a record of seed {}, not {seed}", run.seed));
     }
@@ -228,14 +228,13 @@ pub fn load_cached_run(
 /// The record of `run` as [`save_run`] writes it, for its agent file `run.agent_json` trained
 /// with `config`.
 pub fn record_text(run: &Run, config: &TrainConfig) -> Result<String, String> {
-    let unsealed = serde_json::to_string(&RecordOut {
+    let unsealed = crate::json::to_string(&RecordOut {
         format: RECORD_FORMAT,
         record_sha256: ZERO_HASH,
         agent_sha256: agent_hash(&run.agent_json),
         config,
         run,
-    })
-    .map_err(|e| e.to_string())?;
+    });
     let (Some(own), Some(range)) = (record_hash(&unsealed), own_hash_range(&unsealed)) else {
         return Err("a record without its record_sha256".into());
     };

@@ -27,7 +27,7 @@ pub struct Variant {
 }
 
 /// `racer train --keep-best E --validate-episodes V --validate-seed S` as a table row's setting.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, crate::json::ToJson, crate::json::FromJson)]
 pub struct KeepBest {
     /// Validate every this many episodes.
     pub every: u32,
@@ -139,7 +139,7 @@ pub fn variants(episodes: u32) -> Vec<Variant> {
 }
 
 /// One trained and evaluated agent.
-#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, crate::json::ToJson, crate::json::FromJson)]
 pub struct Run {
     /// Training seed.
     pub seed: u64,
@@ -151,14 +151,14 @@ pub struct Run {
     pub train_s: f64,
     /// The evaluation settings the run was evaluated with (runs cached before this field was
     /// recorded used the default: 100 tracks from seed 0 with grass termination).
-    #[serde(default)]
+    #[json(default)]
     pub eval_config: EvalConfig,
     /// The validation the agent was kept by, if the row keeps the best (`None` in runs cached
     /// before this field was recorded: those rows kept none).
-    #[serde(default)]
+    #[json(default)]
     pub keep_best: Option<KeepBest>,
     /// The trained agent file (JSON), so the best runs can be shipped as pretrained agents.
-    #[serde(skip)]
+    #[json(skip)]
     pub agent_json: String,
 }
 

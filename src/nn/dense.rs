@@ -7,11 +7,11 @@
 
 use super::matmul::{gemm_acc, gemm_tn_acc, multiversion, transpose};
 use super::{check_len, NnError};
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 use std::ops::Range;
 
 /// The non-linearity applied after a layer's affine map.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ToJson, FromJson)]
 pub enum Activation {
     /// No non-linearity (the critic's Q output).
     Identity,

@@ -5,11 +5,11 @@
 use super::dense::{Activation, Dense};
 use super::matmul::multiversion;
 use super::{check_len, NnError};
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 
 /// An input fed into a later layer: layer `layer` sees `[previous output, extra]`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct ExtraInput {
     /// Index of the layer whose input gets the extra values appended (0 = the first layer).
     pub layer: usize,
@@ -18,8 +18,8 @@ pub struct ExtraInput {
 }
 
 /// The architecture of an [`Mlp`].
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, Eq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct MlpSpec {
     /// Number of inputs of the first layer (the state dimension).
     pub input_dim: usize,
@@ -30,8 +30,8 @@ pub struct MlpSpec {
 }
 
 /// One layer's parameters as stored in agent files.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct DenseParams {
     /// Number of inputs.
     pub in_dim: usize,
@@ -47,8 +47,8 @@ pub struct DenseParams {
 
 /// A network's parameters as stored in agent files, validated on load against the network
 /// they are loaded into.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct MlpParams {
     /// The layers, first to last.
     pub layers: Vec<DenseParams>,

@@ -93,7 +93,7 @@ mod tests {
             gym_score: 300.0,
             laps_completed: 0.5,
         };
-        let written = crate::train::progress::validation_line(&point, 12.0).unwrap();
+        let written = crate::train::progress::validation_line(&point, 12.0);
         let read = read_validations(&written.to_string()).unwrap();
         assert_eq!(
             read,

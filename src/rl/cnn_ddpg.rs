@@ -26,12 +26,12 @@
 
 use super::pixel_replay::PixelBatch;
 use super::{DdpgConfig, UpdateStats};
+use crate::json::{FromJson, ToJson};
 use crate::nn::cnn::{
     CnnActor, CnnCritic, CnnWeights, ACTION_DIM, CRITIC_ACTION_INPUTS, FRAME_LEN,
 };
 use crate::nn::{check_len, mse_loss, Adam, NnError};
 use crate::rng::Rng;
-use serde::{Deserialize, Serialize};
 
 /// A pixel DDPG learner: CNN actor μ and critic Q, their targets μ' and Q', and one Adam per
 /// trained net.
@@ -57,8 +57,8 @@ pub struct CnnDdpg {
 }
 
 /// Everything needed to rebuild a trained pixel DDPG agent (the weights of an agent file).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct CnnDdpgWeights {
     /// The configuration it was trained with.
     pub config: DdpgConfig,
@@ -380,8 +380,8 @@ mod tests {
             fill_bandit(&mut b, &pool, &mut rng);
             d.update(&b).unwrap();
         }
-        let json = serde_json::to_string(&d.weights()).unwrap();
-        let w: CnnDdpgWeights = serde_json::from_str(&json).unwrap();
+        let json = crate::json::to_string(&d.weights());
+        let w: CnnDdpgWeights = crate::config::json::read_strict(&json).unwrap();
         let mut e = CnnDdpg::from_weights(&w).unwrap();
         assert_eq!(e.weights(), d.weights());
         for (_, f) in &pool {

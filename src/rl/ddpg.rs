@@ -13,9 +13,9 @@
 use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
 use super::replay::Batch;
 use super::UpdateStats;
+use crate::json::{FromJson, ToJson};
 use crate::nn::{mse_loss, NnError};
 use crate::rng::Rng;
-use serde::{Deserialize, Serialize};
 
 /// Largest minibatch.
 pub const MAX_BATCH: usize = 4096;
@@ -25,9 +25,9 @@ pub const MAX_LAYER_WIDTH: usize = 2048;
 pub const MAX_LAYERS: usize = 8;
 
 /// Every hyper-parameter of DDPG. Defaults are Lillicrap et al.'s and the paper's nets.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct DdpgConfig {
     /// Adam step size of the actor.
     pub actor_lr: f32,
@@ -141,8 +141,8 @@ pub struct Ddpg {
 }
 
 /// Everything needed to rebuild a trained DDPG agent (an agent file).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct DdpgWeights {
     /// The configuration it was trained with (it fixes the architecture).
     pub config: DdpgConfig,

@@ -16,7 +16,7 @@ pub use noise::{Gaussian, OrnsteinUhlenbeck, OuConfig};
 pub use replay::{Batch, ReplayBuffer};
 pub use td3::{Td3, Td3Config, Td3Params, Td3Weights};
 
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 
 /// What one gradient update reports, for training curves.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -29,16 +29,16 @@ pub struct UpdateStats {
 
 /// The single-agent algorithm a learner runs: the one learner of a sensor method, or every
 /// member of the ensemble.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ToJson, FromJson)]
+#[json(rename_all = "lowercase")]
 pub enum Backbone {
     /// DDPG, the paper's choice: one critic, the actor updated every step.
     // Older agent files spell the ensemble's backbone capitalised (www/agents/ensemble.json,
     // gym-best.json); the aliases keep them loading.
-    #[serde(alias = "Ddpg")]
+    #[json(alias = "Ddpg")]
     Ddpg,
     /// TD3 (twin critics, target smoothing, delayed actor updates): the paper's §VII question 1.
-    #[serde(alias = "Td3")]
+    #[json(alias = "Td3")]
     Td3,
 }
 

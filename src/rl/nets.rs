@@ -1,11 +1,11 @@
 //! The sensor-net actor (Table III) and critic (Table IV) architectures, and a network bundled
 //! with its target copy and optimiser — the unit DDPG, TD3 and the ensemble are built from.
 
+use crate::json::{FromJson, ToJson};
 use crate::nn::init::lillicrap;
 use crate::nn::mlp::ExtraInput;
 use crate::nn::{Activation, Adam, Mlp, MlpParams, MlpSpec, NnError};
 use crate::rng::Rng;
-use serde::{Deserialize, Serialize};
 
 /// Actor μ(s): `state → hidden… (ReLU) → action (tanh)`. Table III: 7 → 64 → 2, 642 params.
 pub fn actor_spec(state_dim: usize, action_dim: usize, hidden: &[usize]) -> MlpSpec {
@@ -57,8 +57,8 @@ pub struct Tracked {
 }
 
 /// The serialised form of a [`Tracked`] network (the optimiser state is not saved).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct TrackedParams {
     /// θ.
     pub net: MlpParams,

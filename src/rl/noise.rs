@@ -2,12 +2,12 @@
 //! (θ = 0.15, σ = 0.2, dt = 1), with an optional per-episode decay of σ ("exponentially
 //! decaying OU noise", §II), and plain Gaussian noise as used by TD3.
 
+use crate::json::{FromJson, ToJson};
 use crate::rng::Rng;
-use serde::{Deserialize, Serialize};
 
 /// Parameters of the Ornstein–Uhlenbeck process.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct OuConfig {
     /// Mean-reversion rate θ.
     pub theta: f64,
@@ -78,7 +78,7 @@ impl OrnsteinUhlenbeck {
 }
 
 /// Independent N(0, σ²) noise per action dimension.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
 pub struct Gaussian {
     /// Standard deviation σ.
     pub sigma: f64,

@@ -15,14 +15,14 @@ use super::ddpg::DdpgConfig;
 use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
 use super::replay::Batch;
 use super::UpdateStats;
+use crate::json::{FromJson, ToJson};
 use crate::nn::{check_len, mse_loss, NnError};
 use crate::rng::Rng;
-use serde::{Deserialize, Serialize};
 
 /// The TD3-specific hyper-parameters.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct Td3Params {
     /// Standard deviation of the target policy smoothing noise.
     pub policy_noise: f32,
@@ -65,9 +65,9 @@ impl Td3Params {
 }
 
 /// Every hyper-parameter of TD3: DDPG's plus the TD3 extras.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, Default, PartialEq, ToJson, FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct Td3Config {
     /// Learning rates, γ, τ, batch, buffer and net sizes, as for DDPG.
     pub ddpg: DdpgConfig,
@@ -104,8 +104,8 @@ pub struct Td3 {
 }
 
 /// Everything needed to rebuild a trained TD3 agent.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct Td3Weights {
     /// The configuration it was trained with.
     pub config: Td3Config,
@@ -338,8 +338,8 @@ mod tests {
         for _ in 0..4 {
             t.update(&b).unwrap();
         }
-        let json = serde_json::to_string(&t.weights()).unwrap();
-        let mut u = Td3::from_weights(&serde_json::from_str(&json).unwrap()).unwrap();
+        let json = crate::json::to_string(&t.weights());
+        let mut u = Td3::from_weights(&crate::config::json::read_strict(&json).unwrap()).unwrap();
         let s = [0.1, 0.2, -0.3, 0.4, 0.5, -0.6, 0.7];
         assert_eq!(
             bandit::act(|a| t.act_into(&s, a)).map(f32::to_bits),

@@ -12,13 +12,13 @@ use super::trainer::Trainer;
 use crate::agent::eval::{evaluate, EvalConfig};
 use crate::agent::file::AgentFile;
 use crate::config::error::TrainError;
-use serde::Serialize;
+use crate::json::ToJson;
 
 /// Where validation tracks start unless told otherwise: far from the 100 evaluation tracks.
 pub const DEFAULT_VALIDATION_SEED: u64 = 1_000_000;
 
 /// One validation: after how many episodes, and how the learner drove.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, ToJson)]
 pub struct ValidationPoint {
     /// Episodes trained when the learner was validated.
     pub episodes: u32,

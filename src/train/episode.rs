@@ -3,7 +3,7 @@
 //! log the learning curves plot ([`EpisodeLog`]) and the summary an agent file keeps of them
 //! ([`training_summary`]).
 
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 
 use crate::agent::file::TrainingSummary;
 use crate::config::stages::{StageConfig, StageReward};
@@ -19,8 +19,8 @@ pub fn train_track_seed(track_seed: u64, episode: u32) -> u64 {
 }
 
 /// One finished training episode, as the learning curves plot it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct EpisodeLog {
     /// 0-based episode index.
     pub episode: u32,

@@ -10,25 +10,21 @@ use super::trainer::Trainer;
 
 /// The log line of an episode that has just ended: its [`EpisodeLog`] plus where the run
 /// stood, `total_steps` (env steps), `updates` and `wall_s` (seconds since training started).
-pub fn episode_line(
-    log: &EpisodeLog,
-    training: &Trainer,
-    wall_s: f64,
-) -> Result<Value, serde_json::Error> {
-    let mut line = serde_json::to_value(log)?;
+pub fn episode_line(log: &EpisodeLog, training: &Trainer, wall_s: f64) -> Value {
+    let mut line = crate::json::to_value(log);
     line["total_steps"] = training.total_steps().into();
     line["updates"] = training.updates().into();
     line["wall_s"] = wall_s.into();
-    Ok(line)
+    line
 }
 
 /// The log line of a validation made `wall_s` seconds after training started:
 /// `{"validation": {...}, "wall_s": …}`.
-pub fn validation_line(point: &ValidationPoint, wall_s: f64) -> Result<Value, serde_json::Error> {
+pub fn validation_line(point: &ValidationPoint, wall_s: f64) -> Value {
     let mut line = serde_json::Map::new();
-    line.insert("validation".into(), serde_json::to_value(point)?);
+    line.insert("validation".into(), crate::json::to_value(point));
     line.insert("wall_s".into(), wall_s.into());
-    Ok(Value::Object(line))
+    Value::Object(line)
 }
 
 /// Mean stage reward and mean length of the last `n` episodes of `history` up to and including
@@ -69,7 +65,7 @@ mod tests {
     fn an_episode_line_is_its_log_and_where_the_run_stood() {
         let mut t = Trainer::new(TrainConfig::preset(Method::Sensor)).unwrap();
         t.run(5).unwrap();
-        let line = episode_line(&log(3, 10.0, 7), &t, 2.5).unwrap();
+        let line = episode_line(&log(3, 10.0, 7), &t, 2.5);
         assert_eq!(line["episode"], 3);
         assert_eq!(line["length"], 7);
         assert_eq!(line["total_steps"], 5);
@@ -81,7 +77,7 @@ mod tests {
             laps_completed: 0.25,
         };
         assert_eq!(
-            validation_line(&point, 3.0).unwrap().to_string(),
+            validation_line(&point, 3.0).to_string(),
             r#"{"validation":{"episodes":1,"gym_score":-80.5,"laps_completed":0.25},"wall_s":3.0}"#
         );
     }

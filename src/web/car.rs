@@ -5,7 +5,7 @@ use wasm_bindgen::prelude::*;
 /// What the page needs to draw a car, all from `env::consts` so that no dimension is repeated in
 /// JavaScript: hull polygons and wheel boxes in the hull frame (metres, forward = +y) and the
 /// hull colour of each car id (0..1 RGB).
-#[derive(serde::Serialize)]
+#[derive(crate::json::ToJson)]
 struct CarShape {
     hull: Vec<Vec<[f64; 2]>>,
     wheels: Vec<[[f64; 2]; 4]>,
@@ -40,7 +40,8 @@ fn car_shape_value() -> CarShape {
 /// The car's drawing: `{ hull: [[[x, y], …], …], wheels: [[[x, y] ×4], …], colors: [[r, g, b], …] }`.
 #[wasm_bindgen(js_name = carShape)]
 pub fn car_shape() -> Result<JsValue, JsError> {
-    Ok(serde_wasm_bindgen::to_value(&car_shape_value())?)
+    js_sys::JSON::parse(&crate::json::to_string(&car_shape_value()))
+        .map_err(|_| JsError::new("carShape: not JSON"))
 }
 
 #[cfg(test)]

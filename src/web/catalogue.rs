@@ -6,7 +6,7 @@
 //! variant exists in one place: its enum. Each list walks the enum's `ALL`, and each label is an
 //! exhaustive `match`, so a new variant does not compile until it is named here.
 
-use serde::Serialize;
+use crate::json::ToJson;
 use wasm_bindgen::prelude::*;
 
 use super::compare::{MAX_COMPARED_RUNS, MIN_COMPARED_RUNS};
@@ -24,7 +24,7 @@ use crate::env::consts::FPS;
 use crate::rl::Backbone;
 
 /// One value of an enum as a menu offers it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, ToJson)]
 pub struct Choice {
     /// The name in configurations, files and links (`"td3"`).
     pub name: &'static str,
@@ -35,21 +35,21 @@ pub struct Choice {
 }
 
 /// A method: its choice and the settings that mean nothing for it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(rename_all = "camelCase")]
+#[derive(Clone, Debug, PartialEq, ToJson)]
+#[json(rename_all = "camelCase")]
 pub struct MethodEntry {
     /// Name, label and help.
-    #[serde(flatten)]
+    #[json(flatten)]
     pub choice: Choice,
     /// The page's keys it hides ([`Method::unused_settings`]).
     pub unused_settings: &'static [&'static str],
 }
 
 /// A stage reward: its choice and where its weights are.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, ToJson)]
 pub struct RewardEntry {
     /// Name (as `stages.stage1_reward` spells it), label and help.
-    #[serde(flatten)]
+    #[json(flatten)]
     pub choice: Choice,
     /// The key of its weights under `stages` ([`StageReward::weights_key`]).
     pub weights: &'static str,
@@ -58,8 +58,8 @@ pub struct RewardEntry {
 }
 
 /// The numbers JavaScript must agree with Rust on.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(rename_all = "camelCase")]
+#[derive(Clone, Debug, PartialEq, ToJson)]
+#[json(rename_all = "camelCase")]
 pub struct Constants {
     /// Env ticks per simulated second (gym's FPS).
     pub ticks_per_s: f64,
@@ -78,7 +78,7 @@ pub struct Constants {
 }
 
 /// The tracks the page evaluates on: the development tracks (`agent::DEVELOPMENT_TRACKS`).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, ToJson)]
 pub struct TestTracks {
     /// Seed of the first track.
     pub seed_start: u64,
@@ -89,8 +89,8 @@ pub struct TestTracks {
 }
 
 /// Everything `catalogue()` returns.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(rename_all = "camelCase")]
+#[derive(Clone, Debug, PartialEq, ToJson)]
+#[json(rename_all = "camelCase")]
 pub struct Catalogue {
     /// `Method::ALL`, in its order (the page's menu order).
     pub methods: Vec<MethodEntry>,
@@ -314,19 +314,15 @@ mod tests {
     use crate::config::stages::StageConfig;
     use std::collections::HashSet;
 
-    /// The names of `choices`, and that each is what serde writes and reads for its variant.
-    fn names_match_serde<T>(choices: &[Choice], all: &[T]) -> Vec<&'static str>
+    /// The names of `choices`, and that each is what files write and read for its variant.
+    fn names_match_files<T>(choices: &[Choice], all: &[T]) -> Vec<&'static str>
     where
-        T: Serialize + serde::de::DeserializeOwned + PartialEq + std::fmt::Debug,
+        T: ToJson + crate::json::FromJson + PartialEq + std::fmt::Debug,
     {
         assert_eq!(choices.len(), all.len());
         for (choice, value) in choices.iter().zip(all) {
-            assert_eq!(
-                serde_json::to_value(value).unwrap(),
-                choice.name,
-                "{value:?}"
-            );
-            let back: T = serde_json::from_value(choice.name.into()).unwrap();
+            assert_eq!(crate::json::to_value(value), choice.name, "{value:?}");
+            let back: T = crate::json::from_value(&choice.name.into()).unwrap();
             assert_eq!(&back, value);
             assert!(
                 !choice.label.is_empty() && !choice.help.is_empty(),
@@ -344,10 +340,10 @@ mod tests {
     }
 
     #[test]
-    fn every_variant_is_listed_once_under_its_serde_name_with_a_label() {
+    fn every_variant_is_listed_once_under_its_file_name_with_a_label() {
         let c = catalogue_of_library();
         let methods: Vec<Choice> = c.methods.iter().map(|m| m.choice.clone()).collect();
-        let names = names_match_serde(&methods, &Method::ALL);
+        let names = names_match_files(&methods, &Method::ALL);
         assert_eq!(
             names,
             [
@@ -363,22 +359,22 @@ mod tests {
             assert_eq!(entry.choice.name.parse::<Method>(), Ok(m));
             assert_eq!(entry.unused_settings, m.unused_settings());
         }
-        let sets = names_match_serde(&c.feature_sets, &FeatureSet::ALL);
+        let sets = names_match_files(&c.feature_sets, &FeatureSet::ALL);
         assert_eq!(sets, ["paper", "lookahead", "track"]);
         for set in sets {
             assert!(set.parse::<FeatureSet>().is_ok(), "{set}");
         }
         assert_eq!(
-            names_match_serde(&c.backbones, &Backbone::ALL),
+            names_match_files(&c.backbones, &Backbone::ALL),
             ["ddpg", "td3"]
         );
         assert_eq!(
-            names_match_serde(&c.ensemble_weights, &EnsembleWeights::ALL),
+            names_match_files(&c.ensemble_weights, &EnsembleWeights::ALL),
             ["mean", "learned"]
         );
         let rewards: Vec<Choice> = c.stage_rewards.iter().map(|r| r.choice.clone()).collect();
         assert_eq!(
-            names_match_serde(&rewards, &StageReward::ALL),
+            names_match_files(&rewards, &StageReward::ALL),
             ["F1", "F2", "Progress"]
         );
     }
@@ -386,7 +382,7 @@ mod tests {
     #[test]
     fn each_reward_names_its_weights_and_the_live_fields_are_the_schemas() {
         let c = catalogue_of_library();
-        let stages = serde_json::to_value(StageConfig::default()).unwrap();
+        let stages = crate::json::to_value(&StageConfig::default());
         let mut reward_keys = HashSet::new();
         for r in &c.stage_rewards {
             assert!(
@@ -427,7 +423,7 @@ mod tests {
         assert_eq!(c.scene_len, 84 * 96 * 3);
         assert_eq!(c.max_race_cars, MAX_RACE_CARS);
         assert_eq!(c.max_exact_seed, 2f64.powi(53) - 1.0);
-        let json = serde_json::to_value(catalogue_of_library()).unwrap();
+        let json = crate::json::to_value(&catalogue_of_library());
         assert_eq!(json["constants"]["sceneLen"], 84 * 96 * 3);
         assert_eq!(json["methods"][5]["unusedSettings"][0], "members");
         assert_eq!(json["testTracks"]["episodes"], DEVELOPMENT_TRACKS.episodes);

@@ -3,7 +3,7 @@
 //! [`compare_budget`] before it starts any worker, so a comparison that cannot fit is refused
 //! with the number of its runs that would.
 
-use serde::Serialize;
+use crate::json::ToJson;
 use wasm_bindgen::prelude::*;
 
 use super::{js_error, text_arg, to_json};
@@ -17,8 +17,8 @@ pub const MIN_COMPARED_RUNS: usize = 2;
 pub const MAX_COMPARED_RUNS: usize = 4;
 
 /// What [`compare_budget`] answers.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "camelCase")]
+#[derive(Clone, Debug, PartialEq, Eq, ToJson)]
+#[json(rename_all = "camelCase")]
 pub struct CompareFit {
     /// How many runs were asked for.
     pub runs: usize,

@@ -2,7 +2,7 @@
 //! advanced in chunks for a progress bar), and the check an uploaded agent file passes before
 //! anything on the page changes.
 
-use serde::Serialize;
+use crate::json::ToJson;
 use wasm_bindgen::prelude::*;
 
 use super::args::{count_arg, flag_arg, seed_arg};
@@ -11,7 +11,7 @@ use crate::agent::{AgentFile, Driver, EvalConfig, Evaluator, Policy};
 use crate::config::Method;
 
 /// What the page shows about an agent file before using it.
-#[derive(Serialize)]
+#[derive(ToJson)]
 struct AgentInfo {
     method: Method,
     backbone: crate::config::preset::Backbone,

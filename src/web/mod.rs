@@ -76,10 +76,10 @@ pub(crate) fn js_error(e: impl std::fmt::Display) -> JsError {
     JsError::new(&e.to_string())
 }
 
-/// Serialises a library value as JSON text for JavaScript's `JSON.parse` (JSON rather than
-/// serde-wasm-bindgen so that u64 seeds and `None` arrive as plain numbers and `null`).
-pub(crate) fn to_json<T: serde::Serialize>(value: &T) -> Result<String, JsError> {
-    serde_json::to_string(value).map_err(js_error)
+/// A library value as JSON text for JavaScript's `JSON.parse` (so that u64 seeds and `None`
+/// arrive as plain numbers and `null`).
+pub(crate) fn to_json<T: crate::json::ToJson>(value: &T) -> Result<String, JsError> {
+    Ok(crate::json::to_string(value))
 }
 
 /// A value from JavaScript that the library cannot accept; the message says what was expected.

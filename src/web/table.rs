@@ -1,14 +1,14 @@
 //! The paper's Table V rows for the page's results table, from the one place the Rust report
 //! keeps them ([`crate::experiment::variants`], the rows docs/table5.md prints beside ours).
 
-use serde::Serialize;
+use crate::json::ToJson;
 use wasm_bindgen::prelude::*;
 
 use super::to_json;
 use crate::config::Method;
 
 /// One row of the paper's Table V.
-#[derive(Debug, PartialEq, Serialize)]
+#[derive(Debug, PartialEq, ToJson)]
 pub struct PaperRow {
     /// The row's key in `racer table5` (`cnn`, `sensor`, …).
     pub key: String,
@@ -72,6 +72,6 @@ mod tests {
             (rows[0].reward, rows[0].length, rows[0].speed),
             (23313.0, 104.0, 25.6)
         );
-        assert!(serde_json::to_string(&rows).is_ok_and(|j| j.contains("\"method\":\"ensemble\"")));
+        assert!(crate::json::to_string(&rows).contains("\"method\":\"ensemble\""));
     }
 }

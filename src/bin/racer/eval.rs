@@ -27,7 +27,7 @@ pub fn run(m: &ArgMatches) -> Result<(), CliError> {
     let report = evaluate(&mut driver, &cfg)?;
     if m.get_flag("per-episode") {
         for e in &report.per_episode {
-            out!("{}", serde_json::to_string(e)?);
+            out!("{}", ensemble_racer::json::to_string(e));
         }
     }
     let summary = serde_json::json!({

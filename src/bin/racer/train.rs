@@ -69,13 +69,13 @@ pub fn run(m: &ArgMatches) -> Result<(), CliError> {
     let trained = train_to_end(&mut trainer, keeper.as_mut(), |trainer, log, validation| {
         progress(log, trainer.history(), total, now_s() - start);
         if let Some(f) = log_file.as_mut() {
-            writeln!(f, "{}", episode_line(log, trainer, now_s() - start)?)?;
+            writeln!(f, "{}", episode_line(log, trainer, now_s() - start))?;
             f.flush()?;
         }
         if let Some(p) = validation {
             eprintln!("\nvalidation after {} episodes: {}", p.episodes, scores(p));
             if let Some(f) = log_file.as_mut() {
-                writeln!(f, "{}", validation_line(p, now_s() - start)?)?;
+                writeln!(f, "{}", validation_line(p, now_s() - start))?;
                 f.flush()?;
             }
         }

@@ -61,18 +61,18 @@ pub fn config(m: &ArgMatches) -> Result<TrainConfig, CliError> {
         schema::set_at(
             &mut partial,
             &["policy", "backbone"],
-            serde_json::to_value(b)?,
+            ensemble_racer::json::to_value(&b),
         );
     }
     if let Some(w) = value::<EnsembleWeights>(m, "ensemble-weights")? {
         schema::set_at(
             &mut partial,
             &["policy", "ensemble_weights"],
-            serde_json::to_value(w)?,
+            ensemble_racer::json::to_value(&w),
         );
     }
     if let Some(f) = value::<FeatureSet>(m, "features")? {
-        partial["features"] = serde_json::to_value(f)?;
+        partial["features"] = ensemble_racer::json::to_value(&f);
     }
     fill_dependent_defaults(&mut partial, method);
     config_from_value(partial, Some(method)).map_err(|e| match &file {

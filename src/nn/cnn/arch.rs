@@ -1,7 +1,7 @@
 //! The two nets' fixed shapes (Tables I and II), the frame they read and the layout of their
 //! weights in agent files.
 
-use serde::{Deserialize, Serialize};
+use crate::json::{FromJson, ToJson};
 
 use crate::nn::conv::ConvShape;
 use crate::nn::dense::Activation;
@@ -92,8 +92,8 @@ pub struct LayerInfo {
 }
 
 /// The weights of one layer as stored in agent files.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct CnnLayerWeights {
     /// Layer name as in [`LayerInfo::name`].
     pub name: String,
@@ -107,8 +107,8 @@ pub struct CnnLayerWeights {
 
 /// A network's weights as stored in agent files, validated against the architecture on load
 /// ([`CnnActor::load_weights`], [`CnnCritic::load_weights`]).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct CnnWeights {
     /// `"CnnActor"` or `"CnnCritic"`.
     pub net: String,

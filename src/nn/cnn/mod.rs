@@ -30,8 +30,8 @@ pub use self::arch::{
 use self::arch::{ACTOR_ARCH, CRITIC_ARCH};
 use self::net::{batch_of, Backprop, CnnNet};
 use super::{check_len, NnError};
+use crate::json::{At, FromJson, ReadError, ToJson, Writer};
 use crate::rng::Rng;
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// The methods both nets share, delegated to their [`CnnNet`].
 macro_rules! shared_net_methods {
@@ -214,27 +214,27 @@ impl CnnCritic {
 }
 
 /// Serde for both nets through [`CnnWeights`], validated on load.
-macro_rules! serde_through_weights {
+macro_rules! json_through_weights {
     ($net:ident) => {
-        impl Serialize for $net {
-            fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-                self.weights().serialize(s)
+        impl ToJson for $net {
+            fn write(&self, w: &mut Writer) {
+                self.weights().write(w);
             }
         }
 
-        impl<'de> Deserialize<'de> for $net {
-            fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-                let w = CnnWeights::deserialize(d)?;
+        impl FromJson for $net {
+            fn read(at: At<'_>) -> Result<Self, ReadError> {
+                let w = CnnWeights::read(at)?;
                 let mut net = $net::new(&mut Rng::new(0));
-                net.load_weights(&w).map_err(serde::de::Error::custom)?;
+                net.load_weights(&w).map_err(|e| at.fail(e.to_string()))?;
                 Ok(net)
             }
         }
     };
 }
 
-serde_through_weights!(CnnActor);
-serde_through_weights!(CnnCritic);
+json_through_weights!(CnnActor);
+json_through_weights!(CnnCritic);
 
 #[cfg(test)]
 mod tests;

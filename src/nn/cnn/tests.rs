@@ -266,8 +266,8 @@ fn soft_update_interpolates() {
 fn weights_round_trip_through_json() {
     let mut rng = Rng::new(8);
     let mut critic = CnnCritic::new(&mut rng);
-    let json = serde_json::to_string(&critic).unwrap();
-    let mut back: CnnCritic = serde_json::from_str(&json).unwrap();
+    let json = crate::json::to_string(&critic);
+    let mut back: CnnCritic = crate::config::json::read_strict(&json).unwrap();
     assert_eq!(back.params(), critic.params());
     let (p, c) = (frames(1, &mut rng), frames(1, &mut rng));
     let q1 = critic
@@ -276,18 +276,18 @@ fn weights_round_trip_through_json() {
         .to_vec();
     assert_eq!(back.forward(&p, &c, &[0.1, 0.2, 0.3, 0.4]).unwrap(), q1);
     let actor = CnnActor::new(&mut rng);
-    let json = serde_json::to_string(&actor).unwrap();
-    let back: CnnActor = serde_json::from_str(&json).unwrap();
+    let json = crate::json::to_string(&actor);
+    let back: CnnActor = crate::config::json::read_strict(&json).unwrap();
     assert_eq!(back.params(), actor.params());
 }
 
 #[test]
 fn wrong_weights_are_refused_with_the_layer_named() {
     let actor = CnnActor::new(&mut Rng::new(9));
-    let good = serde_json::to_value(&actor).unwrap();
+    let good = crate::json::to_value(&actor);
     let mut bad = good.clone();
     bad["layers"][1]["kernel_shape"] = serde_json::json!([3, 3, 16, 31]);
-    let err = serde_json::from_value::<CnnActor>(bad)
+    let err = crate::config::json::read_value::<CnnActor>(&bad)
         .unwrap_err()
         .to_string();
     assert!(
@@ -296,17 +296,17 @@ fn wrong_weights_are_refused_with_the_layer_named() {
     );
     let mut bad = good.clone();
     bad["layers"][3]["bias"] = serde_json::json!([0.0]);
-    let err = serde_json::from_value::<CnnActor>(bad)
+    let err = crate::config::json::read_value::<CnnActor>(&bad)
         .unwrap_err()
         .to_string();
     assert!(err.contains("layer dense1 bias"), "{err}");
     let mut bad = good.clone();
     bad["layers"][4]["kernel"] = serde_json::json!([1.0, 2.0]);
-    let err = serde_json::from_value::<CnnActor>(bad)
+    let err = crate::config::json::read_value::<CnnActor>(&bad)
         .unwrap_err()
         .to_string();
     assert!(err.contains("layer dense2 kernel"), "{err}");
-    let err = serde_json::from_value::<CnnCritic>(good)
+    let err = crate::config::json::read_value::<CnnCritic>(&good)
         .unwrap_err()
         .to_string();
     assert!(err.contains("expected CnnCritic"), "{err}");

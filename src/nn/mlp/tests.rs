@@ -57,8 +57,8 @@ fn params_round_trip_and_wrong_shapes_are_named_errors() {
     let mut net = random_net(&small_spec(), 7);
     lillicrap(&mut net, &mut Rng::new(8));
     let p = net.to_params();
-    let json = serde_json::to_string(&p).unwrap();
-    let back: MlpParams = serde_json::from_str(&json).unwrap();
+    let json = crate::json::to_string(&p);
+    let back: MlpParams = crate::config::json::read_strict(&json).unwrap();
     let mut other = Mlp::new(&small_spec()).unwrap();
     other.load_params("critic", &back).unwrap();
     assert_eq!(other.params(), net.params());

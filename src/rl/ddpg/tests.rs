@@ -66,8 +66,8 @@ fn save_load_round_trip_gives_bit_identical_actions() {
         bandit::fill(&mut b, &mut rng, 0);
         d.update(&b).unwrap();
     }
-    let json = serde_json::to_string(&d.weights()).unwrap();
-    let mut e = Ddpg::from_weights(&serde_json::from_str(&json).unwrap()).unwrap();
+    let json = crate::json::to_string(&d.weights());
+    let mut e = Ddpg::from_weights(&crate::config::json::read_strict(&json).unwrap()).unwrap();
     for k in 0..50 {
         let s: Vec<f32> = (0..7).map(|i| ((k * 7 + i) as f32 * 0.37).sin()).collect();
         let x = bandit::act(|a| d.act_into(&s, a));

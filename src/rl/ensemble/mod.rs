@@ -37,9 +37,9 @@ use super::nets::{actor_spec, critic_spec, ensure_len, Tracked, TrackedParams};
 use super::replay::Batch;
 use super::td3::{smooth_target_actions, Td3Params};
 use super::{Backbone, UpdateStats};
+use crate::json::{FromJson, ToJson};
 use crate::nn::{check_len, copy_row, mse_loss, Adam, NnError};
 use crate::rng::Rng;
-use serde::{Deserialize, Serialize};
 
 /// Width of one member's action (steer, gas/brake).
 pub const ACTION_DIM: usize = 2;
@@ -47,9 +47,9 @@ pub const ACTION_DIM: usize = 2;
 pub const MAX_MEMBERS: usize = 8;
 
 /// Every hyper-parameter of the ensemble.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(default)]
+#[json(deny_unknown_fields)]
 pub struct EnsembleConfig {
     /// Number of members K, 1–8.
     pub members: usize,
@@ -116,8 +116,8 @@ struct Member {
 }
 
 /// A saved member.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct MemberParams {
     /// Actor and its target.
     pub actor: TrackedParams,
@@ -126,8 +126,8 @@ pub struct MemberParams {
 }
 
 /// Everything needed to rebuild a trained ensemble (an agent file).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, ToJson, FromJson)]
+#[json(deny_unknown_fields)]
 pub struct EnsembleParams {
     /// The configuration it was trained with.
     pub config: EnsembleConfig,

@@ -167,8 +167,8 @@ fn save_load_round_trip_gives_bit_identical_actions() {
         fill(&mut b, &mut rng, 2);
         e.update(&b).unwrap();
     }
-    let json = serde_json::to_string(&e.weights()).unwrap();
-    let mut f = Ensemble::from_weights(&serde_json::from_str(&json).unwrap()).unwrap();
+    let json = crate::json::to_string(&e.weights());
+    let mut f = Ensemble::from_weights(&crate::config::json::read_strict(&json).unwrap()).unwrap();
     let s = [0.1, 0.2, -0.3, 0.4, 0.5, -0.6, 0.7];
     assert_eq!(
         act(&mut e, &s).map(f32::to_bits),
