@@ -786,3 +786,131 @@ fn results_md_quotes_table5s_ordering_and_laps_row() {
     let quoted = format!("({} gym score, {} laps)", cells[8], cells[9]);
     assert!(results.contains(&quoted), "results.md lacks '{quoted}'");
 }
+
+#[test]
+fn performance_md_is_the_committed_benchmark_runs() {
+    let doc = read("docs/performance.md");
+    let flat = flat("docs/performance.md");
+    let json = |path: &str| -> Value { serde_json::from_str(&read(path)).unwrap() };
+    let percent = |x: f64| format!("{:.0} %", x * 100.0);
+
+    // The ceiling table: native medians of bench-table's rounds.
+    let bench = json("docs/bench/bench-table.json");
+    let native = bench["runs"]["native"].as_array().unwrap();
+    let med = |key: &str| median(native.iter().map(|r| r[key].as_f64().unwrap()).collect());
+    for (label, key, digits) in [
+        ("DDPG, batch 64", "ddpg", 0),
+        ("5-member ensemble", "ensemble5", 0),
+        ("laps TD3, batch 128", "laps_td3", 0),
+        ("CNN, batch 64", "cnn", 2),
+    ] {
+        let line = format!(
+            "| {label} | {} | {} | {} |",
+            grouped(med(&format!("{key}_updates_per_s")), digits),
+            grouped(
+                native[0][format!("{key}_macs_per_update")]
+                    .as_f64()
+                    .unwrap(),
+                0
+            ),
+            percent(med(&format!("{key}_of_peak")))
+        );
+        assert!(
+            doc.lines().any(|l| l == line),
+            "performance.md lacks '{line}'"
+        );
+    }
+    let ceiling = format!("ceiling {:.1} GMAC/s", med("peak_gmac_per_s"));
+    assert!(flat.contains(&ceiling), "performance.md lacks '{ceiling}'");
+    assert!(flat.contains(&machine_phrase(&bench["machine"])));
+
+    // The profile: each part's share of the update, and the run's rates.
+    let profile = json("docs/bench/profile.json");
+    let learners = ["ddpg", "ensemble5", "laps_td3"];
+    let share = |learner: &str, part: &str| {
+        profile[learner]["parts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["part"] == part)
+            .map_or("—".to_string(), |p| {
+                format!("{:.1} %", p["share"].as_f64().unwrap() * 100.0)
+            })
+    };
+    for part in profile["ddpg"]["parts"].as_array().unwrap() {
+        let part = part["part"].as_str().unwrap();
+        let shares: Vec<String> = learners.iter().map(|l| share(l, part)).collect();
+        let line = format!("| {part} | {} |", shares.join(" | "));
+        assert!(
+            doc.lines().any(|l| l == line),
+            "performance.md lacks '{line}'"
+        );
+    }
+    let rate = |l: &str| {
+        (
+            grouped(profile[l]["updates_per_s"].as_f64().unwrap(), 0),
+            percent(profile[l]["of_peak"].as_f64().unwrap()),
+        )
+    };
+    let [(d, dp), (e, ep), (t, tp)] = learners.map(rate);
+    let quoted = format!(
+        "In that run DDPG made {d} updates/s ({dp} of the ceiling), the ensemble {e} ({ep}) and laps TD3 {t} ({tp}), against a ceiling of {:.1} GMAC/s",
+        profile["peak_gmac_per_s"].as_f64().unwrap()
+    );
+    assert!(flat.contains(&quoted), "performance.md lacks '{quoted}'");
+
+    // Training on workers.
+    let workers = json("docs/bench/workers.json");
+    for row in workers["rows"].as_array().unwrap() {
+        let each: Vec<String> = row["per_worker_updates_per_s"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| grouped(x.as_f64().unwrap(), 0))
+            .collect();
+        let line = format!(
+            "| {} | {} | {} | {} | {:.0} | {:.2} |",
+            row["workers"],
+            grouped(row["steps_per_s"].as_f64().unwrap(), 0),
+            grouped(row["updates_per_s"].as_f64().unwrap(), 0),
+            each.join(", "),
+            row["page_frames_per_s"].as_f64().unwrap(),
+            row["steps_vs_one_worker"].as_f64().unwrap()
+        );
+        assert!(
+            doc.lines().any(|l| l == line),
+            "performance.md lacks '{line}'"
+        );
+    }
+    let one = format!(
+        "one worker trains at {:.2} of the in-page learner's {} updates/s",
+        workers["one_worker_vs_in_page"].as_f64().unwrap(),
+        grouped(
+            workers["in_page_learner"]["updates_per_s"]
+                .as_f64()
+                .unwrap(),
+            0
+        )
+    );
+    assert!(flat.contains(&one), "performance.md lacks '{one}'");
+
+    // Sizes, as bench-table measured them.
+    let size = |file: &str| {
+        let s = bench["sizes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["file"] == file)
+            .unwrap_or_else(|| panic!("bench-table.json sizes {file}"));
+        (
+            grouped(s["bytes"].as_f64().unwrap(), 0),
+            grouped(s["gzip"].as_f64().unwrap(), 0),
+        )
+    };
+    let ((wb, wg), (ab, ag)) = (
+        size("www/pkg/ensemble_racer_bg.wasm"),
+        size("www/agents/laps.actor.json"),
+    );
+    let quoted = format!("The page's .wasm is {wb} bytes, {wg} gzipped; the laps actor file it watches first {ab} bytes, {ag} gzipped");
+    assert!(flat.contains(&quoted), "performance.md lacks '{quoted}'");
+}

@@ -75,19 +75,22 @@ pub fn gemm_gmac_per_s(
     products_per_s * (m * k * n) as f64 * 1e-9
 }
 
-/// Rounds of [`mul_add_peak`] between two readings of the clock.
-const PEAK_ROUNDS: u64 = 200_000;
+/// Rounds of [`mul_add_peak`] between two readings of the clock: short, so that a wasm engine
+/// that compiles it first with its baseline compiler runs its optimised code soon after.
+const PEAK_ROUNDS: u64 = 20_000;
 
 /// This core's most multiply-adds per second (in billions) with the products' instructions on
 /// the kernel path taken: separate multiplies and adds on twelve independent vectors in
 /// registers ([`mul_add_peak`]).
 pub fn peak_gmac_per_s(seconds: f64, now: &dyn Fn() -> f64) -> f64 {
     let mut sink = 0f32;
-    let Ok(rounds_per_s) = per_second(seconds, now, || -> Result<u64, std::convert::Infallible> {
+    let mut round = || -> Result<u64, std::convert::Infallible> {
         let (_, v) = mul_add_peak(std::hint::black_box(PEAK_ROUNDS));
         sink += v;
         Ok(PEAK_ROUNDS)
-    });
+    };
+    let Ok(()) = warm_up(now, 10, || round().map(drop));
+    let Ok(rounds_per_s) = per_second(seconds, now, round);
     std::hint::black_box(sink);
     let (macs_per_round, _) = mul_add_peak(1);
     rounds_per_s * macs_per_round as f64 * 1e-9

@@ -7,7 +7,8 @@
 // JSON object (`make bench-table` keeps it in docs/bench/, where the README's table comes from).
 // Usage: node tests/bench/table.mjs <racer binary> <nodejs pkg dir> [seconds] [rounds] [output file]
 import { execFileSync } from "node:child_process";
-import { writeFileSync } from "node:fs";
+import { readFileSync, writeFileSync } from "node:fs";
+import { gzipSync } from "node:zlib";
 import { createRequire } from "node:module";
 import path from "node:path";
 import { inFacadePage, startBrowser, startServer } from "../e2e/harness.mjs";
@@ -74,7 +75,16 @@ for (const [label, key, digits] of ROWS) {
 }
 const caption = `medians of ${rounds} rounds of ${seconds} s per measurement`;
 console.log(`\n${table.join("\n")}\n\n${caption}`);
+// What the page loads beside these speeds: its .wasm and the pretrained actor it watches first,
+// as built and as gzip (level 6, as a static server compresses) sends them (`make bench-load`
+// measures the whole first load).
+const SIZED = [["the page's .wasm", "www/pkg/ensemble_racer_bg.wasm"], ["the laps actor file", "www/agents/laps.actor.json"]];
+const sizes = SIZED.map(([label, file]) => {
+  const body = readFileSync(new URL(`../../${file}`, import.meta.url));
+  return { label, file, bytes: body.length, gzip: gzipSync(body, { level: 6 }).length };
+});
+for (const s of sizes) console.log(`${s.label} (${s.file}): ${fmt(s.bytes, 0)} bytes, ${fmt(s.gzip, 0)} gzipped`);
 if (output) {
   const rows = ROWS.map(([label, key, digits]) => ({ label, key, digits }));
-  writeFileSync(output, `${JSON.stringify({ machine: { ...machine(), browser: runs.chromium[0]?.browser }, seconds, rounds, rows, runs, medians, table }, null, 1)}\n`);
+  writeFileSync(output, `${JSON.stringify({ machine: { ...machine(), browser: runs.chromium[0]?.browser }, seconds, rounds, rows, runs, medians, table, sizes }, null, 1)}\n`);
 }

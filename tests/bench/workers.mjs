@@ -6,7 +6,8 @@
 // and updates (its STATS events) are read at the start and the end of a timed window, and the
 // page's frames per second are the requestAnimationFrame callbacks in that window. The in-page
 // learner's rate for the method's learner (`benchLearn` on a page's main thread) is measured in
-// the same run, so one worker's updates/s is reported as a ratio of it.
+// the same run, so one worker's updates/s is reported as a ratio of it. Every run is given more
+// episodes than the window can train.
 // Prints one JSON object (and writes it to the output file when given).
 // Usage: node tests/bench/workers.mjs [seconds] [method] [output file]
 import { writeFileSync } from "node:fs";
@@ -24,6 +25,7 @@ if (!(seconds > 0) || !/^[a-z0-9-]+$/.test(method)) {
 }
 const WARM_UP_MS = 8_000; // the replay's warm-up steps and the JIT, before the window opens
 const VIEWPORT = { width: 1366, height: 768 };
+const EPISODES = 100_000; // more than any window trains, so no run finishes inside it
 // The in-page learner of each method's backbone, as `benchLearn` names its rates.
 const LEARNER = { sensor: "ddpg_updates_per_s", bootstrap: "ddpg_updates_per_s", multistage: "ddpg_updates_per_s",
   ensemble: "ensemble5_updates_per_s", laps: "laps_td3_updates_per_s", cnn: "cnn_updates_per_s" };
@@ -66,7 +68,7 @@ async function scaling(browser, server, n) {
     await page.setViewportSize(VIEWPORT);
     await page.addInitScript(hooks);
     const runs = Array.from({ length: n }, (_, i) => `${method}:${i}`).join(",");
-    await page.goto(`${server.url}#method=${method}${n >= 2 ? `&compare=${runs}` : ""}`);
+    await page.goto(`${server.url}#method=${method}&episodes=${EPISODES}${n >= 2 ? `&compare=${runs}` : ""}`);
     await page.waitForSelector(".er-root[data-ready=track]", { timeout: 30_000 });
     await page.click(n >= 2 ? "[data-action=compare-start]" : "[data-action=play]");
     await page.waitForTimeout(WARM_UP_MS);
