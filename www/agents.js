@@ -50,11 +50,23 @@ function pretrainedLabel(name, entry, grassEnds) {
 export function agentList(run, agentsBase, grassEnds) {
   const files = new Map(); // name → the fetched agent file
 
-  /** Adds agent `name` to the list, or updates it. */
+  /**
+   * Adds agent `name` to the list, or updates it. A new agent with an `order` (a number) goes
+   * before the first listed agent of a higher order, so such agents keep their order whenever
+   * each is added; the others go last.
+   */
   function add(name, agent) {
-    const agents = new Map(run.get().agents);
-    agents.set(name, { ...agents.get(name), ...agent });
-    run.set({ agents });
+    const listed = run.get().agents;
+    if (listed.has(name) || !Number.isFinite(agent.order)) {
+      const agents = new Map(listed);
+      agents.set(name, { ...agents.get(name), ...agent });
+      run.set({ agents });
+      return;
+    }
+    const entries = [...listed];
+    const at = entries.findIndex(([, a]) => Number.isFinite(a.order) && a.order > agent.order);
+    entries.splice(at < 0 ? entries.length : at, 0, [name, agent]);
+    run.set({ agents: new Map(entries) });
   }
 
   /**

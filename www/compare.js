@@ -55,7 +55,8 @@ function runEvents(agents, { update, runOf, post, fail }) {
     [EVENT.AGENT](id, msg) {
       const r = runOf(id);
       const name = `compared ${r.tag}: ${r.label}, ${r.logs.length} episodes`;
-      agents.add(comparedAgent(id), { label: `${name} (compared here)`, name, json: msg.json, source: "compared", method: r.method });
+      // In the menu in the runs' order, whichever finishes first.
+      agents.add(comparedAgent(id), { label: `${name} (compared here)`, name, json: msg.json, source: "compared", method: r.method, order: id });
     },
     [EVENT.ERROR](id, msg) {
       fail(id, msg.message);
@@ -93,11 +94,15 @@ export function comparison(pg, newWorker) {
   function spawn(runs, configs) {
     const used = new Set(store.get().runs.filter((r) => LIVE.has(r.status)).map((r) => r.style));
     const styles = [0, 1, 2, 3].filter((k) => !used.has(k));
-    const fresh = runs.map((r, i) => ({
-      id: ++serial, method: r.method, seed: r.seed, label: `${METHODS[r.method]?.label ?? r.method} · seed ${r.seed}`,
-      tag: String(styles[i] + 1), style: styles[i], config: configs[i], status: "starting", message: "", logs: [],
-      fingerprint: "",
-    }));
+    // A run's number (its tag on the charts, the list and its agent's name) is never reused, so
+    // two runs of one comparison's life never share a name; its colour and dash are a free slot's.
+    const fresh = runs.map((r, i) => {
+      const id = ++serial;
+      return {
+        id, method: r.method, seed: r.seed, label: `${METHODS[r.method]?.label ?? r.method} · seed ${r.seed}`,
+        tag: String(id), style: styles[i], config: configs[i], status: "starting", message: "", logs: [], fingerprint: "",
+      };
+    });
     store.set({ runs: store.get().runs.concat(fresh), checking: null, refusal: "" });
     for (const r of fresh) {
       const worker = newWorker();

@@ -103,8 +103,8 @@ test("the runs start together, their curves overlay, their agents join the menu,
 
   // The agents: in the menu and the race list, raced, and evaluated into the page's Table V.
   const options = await page.$$eval("select[data-key=agent] option", (os) => os.map((o) => [o.value, o.textContent]));
-  // Each joins when it finishes, whichever first.
-  assert.deepEqual(options.filter(([v]) => v.startsWith("compared-")).sort(), [
+  // Each joins when it finishes, in the runs' order whichever finished first.
+  assert.deepEqual(options.filter(([v]) => v.startsWith("compared-")), [
     ["compared-1", "compared 1: Sensor DDPG · seed 1, 12 episodes (compared here)"],
     ["compared-2", "compared 2: Sensor DDPG · seed 2, 12 episodes (compared here)"]]);
   for (const box of await page.$$("[data-race] input[type=checkbox]:checked")) await box.uncheck();
@@ -195,6 +195,12 @@ test("a worker that fails ends its own run with its message; stopping or removin
   await page.click(".er-compare-run[data-run='1'] [data-action=compare-resume]");
   await grows(page, 1, stopped);
   await page.click(".er-compare-run[data-run='1'] [data-action=compare-remove]");
+  // Runs started next take new numbers: their agents' names cannot repeat an earlier run's.
+  await page.click(".er-compare-run[data-run='2'] [data-action=compare-remove]");
+  await page.click("[data-action=compare-start]");
+  await page.waitForSelector(".er-compare-run[data-run='6']");
+  assert.deepEqual(await page.$$eval(".er-compare-run", (ls) => ls.map((l) => [l.dataset.run, l.dataset.tag])),
+    [["4", "4"], ["5", "5"], ["6", "6"]]);
   assert.deepEqual(ctx.browser.errors, []);
   await page.close();
 });
