@@ -63,16 +63,22 @@ function raceAndSave(run, actions) {
   return { raceList, saveButtons };
 }
 
-/** The agent menu `agentPick`: the agents to pick from (options are only ever added or renamed) and the one picked. */
+/**
+ * The agent menu `agentPick`: the agents to pick from, in the list's order (options are only ever
+ * added, in their place, or renamed), and the one picked.
+ */
 function showAgents(agentPick, { agents, agent }) {
+  let previous = null;
   for (const [name, a] of agents) {
     let option = [...agentPick.options].find((o) => o.value === name);
     if (!option) {
       option = el("option", { value: name });
-      agentPick.append(option);
+      if (previous) previous.after(option);
+      else agentPick.prepend(option);
     }
     option.textContent = a.label;
     if (a.title) option.title = a.title;
+    previous = option;
   }
   agentPick.value = agent;
 }
