@@ -862,18 +862,11 @@ fn performance_md_is_the_committed_benchmark_runs() {
     // Training on workers.
     let workers = json("docs/bench/workers.json");
     for row in workers["rows"].as_array().unwrap() {
-        let each: Vec<String> = row["per_worker_updates_per_s"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| grouped(x.as_f64().unwrap(), 0))
-            .collect();
         let line = format!(
-            "| {} | {} | {} | {} | {:.0} | {:.2} |",
+            "| {} | {} | {} | {:.0} | {:.2} |",
             row["workers"],
             grouped(row["steps_per_s"].as_f64().unwrap(), 0),
             grouped(row["updates_per_s"].as_f64().unwrap(), 0),
-            each.join(", "),
             row["page_frames_per_s"].as_f64().unwrap(),
             row["steps_vs_one_worker"].as_f64().unwrap()
         );
@@ -882,15 +875,20 @@ fn performance_md_is_the_committed_benchmark_runs() {
             "performance.md lacks '{line}'"
         );
     }
+    let rounds = workers["runs"].as_array().unwrap();
+    assert_eq!(rounds.len() as u64, workers["rounds"].as_u64().unwrap());
+    let per_round: Vec<String> = rounds
+        .iter()
+        .map(|r| {
+            let one = r["rows"][0]["updates_per_s"].as_f64().unwrap();
+            format!("{:.2}", one / r["in_page_updates_per_s"].as_f64().unwrap())
+        })
+        .collect();
     let one = format!(
-        "one worker trains at {:.2} of the in-page learner's {} updates/s",
+        "One worker trains at {:.2} of the in-page learner's rate (the median of the rounds' {}; the learner's median {} updates/s)",
         workers["one_worker_vs_in_page"].as_f64().unwrap(),
-        grouped(
-            workers["in_page_learner"]["updates_per_s"]
-                .as_f64()
-                .unwrap(),
-            0
-        )
+        per_round.join(", "),
+        grouped(workers["in_page_learner"]["updates_per_s"].as_f64().unwrap(), 0)
     );
     assert!(flat.contains(&one), "performance.md lacks '{one}'");
 

@@ -3,10 +3,10 @@
 // charts' legend too: each run's colour, dash pattern and number), and one chart per metric with
 // every run's curve overlaid (charts.js `drawCompare`). The comparison itself is compare.js's.
 import { COMPARE_STYLES, drawCompare, summarise } from "./charts.js";
+import { coreUse } from "./compare.js";
 import { button, el } from "./controls.js";
 import { COMPARE_KEY, METHODS, compareRuns, compareText } from "./state.js";
 
-const TRAINING = new Set(["starting", "training"]);
 const STATUS = {
   starting: "starting", training: "training", paused: "stopped", finished: "finished", failed: "failed",
 };
@@ -141,14 +141,13 @@ export function compareView(root, { settings, compare, run }) {
   details.addEventListener("toggle", () => (dirty = true));
   new ResizeObserver(() => (dirty = true)).observe(canvas);
 
-  function showRuns({ runs, refusal: why, checking, cores: n }) {
+  function showRuns({ runs, refusal: why, checking, cores: n, stoppedWatch }) {
     refusal.textContent = why;
     refusal.hidden = !why;
-    // The runs that take a core: the compared ones starting or training, and the page's own run while it trains.
-    const live = runs.filter((r) => TRAINING.has(r.status)).length + (run.get().running === "train" ? 1 : 0);
-    const free = Math.max(1, n - 1);
+    const { live, free } = coreUse(runs, n, run.get().running);
+    const stopped = stoppedWatch && run.get().running === "idle" ? " Watching stopped so that they train faster; Watch starts it again." : "";
     cores.textContent = checking ? "Checking that the runs fit in memory together…"
-      : live > free ? `${live} runs share ${free} core${free === 1 ? "" : "s"} (one is kept for the page): each trains slower than alone, with the same results.` : "";
+      : live > free ? `${live} runs share ${free} core${free === 1 ? "" : "s"} (one is kept for the page): each trains slower than alone, with the same results.${stopped}` : "";
     shape = listRuns(list, runs, compare, shape);
     list.hidden = !runs.length;
     canvas.hidden = !runs.length;
@@ -159,7 +158,12 @@ export function compareView(root, { settings, compare, run }) {
     if (changed.includes("runs")) dirty = true;
     showRuns(state);
   });
-  run.subscribe((_, changed) => changed.includes("running") && showRuns(compare.store.get()));
+  run.subscribe(({ running }, changed) => {
+    if (!changed.includes("running")) return;
+    // The note on a stopped watch holds until the page's worker runs anything again.
+    if (running !== "idle" && compare.store.get().stoppedWatch) compare.store.set({ stoppedWatch: false });
+    else showRuns(compare.store.get());
+  });
   showRuns(compare.store.get());
   editor.show();
   if (settings.get()[COMPARE_KEY]) details.open = true;

@@ -11,6 +11,17 @@ import { COMPARE_KEY, METHODS, compareConfig, compareText, createCompareStore } 
 /** A run whose worker is still there. */
 export const LIVE = new Set(["starting", "training", "paused", "finished"]);
 
+/** A run that takes a core. */
+const TRAINING = new Set(["starting", "training"]);
+
+/**
+ * The runs that take a core (the compared ones starting or training, and the page's own run while
+ * it trains: `running` is the page's) and the cores they have (all of `cores` but the page's).
+ */
+export function coreUse(runs, cores, running) {
+  return { live: runs.filter((r) => TRAINING.has(r.status)).length + (running === "train" ? 1 : 0), free: Math.max(1, cores - 1) };
+}
+
 /**
  * How many runs this machine compares at once: a worker per core but the page's own, at least the
  * library's fewest and at most its most (`catalogue().constants`).
@@ -104,6 +115,15 @@ export function comparison(pg, newWorker) {
       };
     });
     store.set({ runs: store.get().runs.concat(fresh), checking: null, refusal: "" });
+    // A watch takes much of the core kept for the page (its car drawn 60 times a second, and its
+    // worker driving it): where the runs share cores it stops, so that they train faster
+    // (docs/performance.md measures them). Watch starts it again.
+    const { live, free } = coreUse(store.get().runs, store.get().cores, pg.run.get().running);
+    if (live > free && pg.run.get().running === "watch") {
+      pg.send({ type: COMMAND.STOP });
+      pg.setRunning("idle");
+      store.set({ stoppedWatch: true });
+    }
     for (const r of fresh) {
       const worker = newWorker();
       workers.set(r.id, worker);

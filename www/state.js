@@ -368,6 +368,8 @@ export function createCompareStore(cores) {
     refusal: "",
     /** The machine's logical cores (navigator.hardwareConcurrency). */
     cores,
+    /** Whether starting the runs stopped the page's watch (they share cores), until it runs again. */
+    stoppedWatch: false,
   });
 }
 

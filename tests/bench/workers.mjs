@@ -6,8 +6,8 @@
 // and updates (its STATS events) are read at the start and the end of a timed window, and the
 // page's frames per second are the requestAnimationFrame callbacks in that window. The in-page
 // learner's rate for the method's learner (`benchLearn` on a page's main thread) is measured in
-// the same run, so one worker's updates/s is reported as a ratio of it. Every run is given more
-// episodes than the window can train.
+// the same round, so one worker's updates/s is reported as a ratio of it. Every run is given more
+// episodes than the window can train. Three rounds; the medians of their rates and ratios.
 // Prints one JSON object (and writes it to the output file when given).
 // Usage: node tests/bench/workers.mjs [seconds] [method] [output file]
 import { writeFileSync } from "node:fs";
@@ -24,6 +24,7 @@ if (!(seconds > 0) || !/^[a-z0-9-]+$/.test(method)) {
   process.exit(2);
 }
 const WARM_UP_MS = 8_000; // the replay's warm-up steps and the JIT, before the window opens
+const ROUNDS = 3;
 const VIEWPORT = { width: 1366, height: 768 };
 const EPISODES = 100_000; // more than any window trains, so no run finishes inside it
 // The in-page learner of each method's backbone, as `benchLearn` names its rates.
@@ -95,27 +96,53 @@ async function scaling(browser, server, n) {
   }
 }
 
+const median = (xs) => {
+  const s = [...xs].sort((a, b) => a - b);
+  return s.length % 2 ? s[(s.length - 1) / 2] : (s[s.length / 2 - 1] + s[s.length / 2]) / 2;
+};
+const round3 = (x) => Math.round(1000 * x) / 1000;
+
 const server = await startServer();
 const browser = await startBrowser();
 try {
   const learner = LEARNER[method];
-  const inPage = await inFacadePage(browser, server, (wasm, { seconds }) => ({
+  const inPageRate = () => inFacadePage(browser, server, (wasm, { seconds }) => ({
     learn: JSON.parse(wasm.benchLearn(seconds)),
     constants: JSON.parse(wasm.catalogue()).constants,
     chrome: navigator.userAgent.match(/Chrome\/[\d.]+/)?.[0],
   }), { seconds: 4 });
-  // 1, 2, … workers, up to as many as the compare section trains on this machine (compare.js).
-  const most = workerLimit(inPage.constants, cpus().length);
-  const rows = [];
-  for (let n = 1; n <= most; n++) rows.push(await scaling(browser, server, n));
-  const one = rows[0];
+  // Rounds of: the in-page learner, then 1, 2, … workers (up to as many as the compare section
+  // trains on this machine, compare.js), so that a drift in the machine's speed touches each alike;
+  // every ratio is taken within its round, and the medians over the rounds are reported.
+  const first = await inPageRate();
+  const most = workerLimit(first.constants, cpus().length);
+  const rounds = [];
+  for (let r = 0; r < ROUNDS; r++) {
+    const inPage = r === 0 ? first : await inPageRate();
+    const rows = [];
+    for (let n = 1; n <= most; n++) rows.push(await scaling(browser, server, n));
+    rounds.push({ in_page_updates_per_s: Math.round(inPage.learn[learner]), rows });
+    console.error(JSON.stringify(rounds.at(-1)));
+  }
+  const rows = Array.from({ length: most }, (_, i) => {
+    const of = (key) => rounds.map((r) => r.rows[i][key]);
+    return {
+      workers: i + 1,
+      steps_per_s: median(of("steps_per_s")),
+      updates_per_s: median(of("updates_per_s")),
+      page_frames_per_s: median(of("page_frames_per_s")),
+      steps_vs_one_worker: round3(median(rounds.map((r) => r.rows[i].steps_per_s / r.rows[0].steps_per_s))),
+    };
+  });
   const result = {
     method,
     window_s: seconds,
-    in_page_learner: { name: learner, updates_per_s: Math.round(inPage.learn[learner]) },
-    one_worker_vs_in_page: Math.round((1000 * one.updates_per_s) / inPage.learn[learner]) / 1000,
-    rows: rows.map((r) => ({ ...r, steps_vs_one_worker: Math.round((1000 * r.steps_per_s) / one.steps_per_s) / 1000 })),
-    machine: { ...machine(), browser: inPage.chrome },
+    rounds: ROUNDS,
+    in_page_learner: { name: learner, updates_per_s: median(rounds.map((r) => r.in_page_updates_per_s)) },
+    one_worker_vs_in_page: round3(median(rounds.map((r) => r.rows[0].updates_per_s / r.in_page_updates_per_s))),
+    rows,
+    runs: rounds,
+    machine: { ...machine(), browser: first.chrome },
   };
   const line = JSON.stringify(result, null, 2);
   console.log(line);

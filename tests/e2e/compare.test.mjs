@@ -72,11 +72,15 @@ test("the runs start together, their curves overlay, their agents join the menu,
   assert.equal(await page.$eval(".er-compare details", (d) => d.open), true, "a link with runs opens the section");
   assert.deepEqual(await page.$$eval("[data-compare=seed]", (fields) => fields.map((f) => f.value)), ["1", "2"]);
   assert.equal(await page.evaluate(() => window.workersStarted), 1);
+  await page.waitForSelector(".er-root[data-running=watch]"); // the autoplayed pretrained agent
   await page.click("[data-action=compare-start]");
-  // Two workers on one press, and the page says they share the one core it does not keep.
+  // Two workers on one press, and the page says they share the one core it does not keep; its
+  // watch stops so that they train faster, and it says so.
   await page.waitForSelector(".er-compare-run[data-run='2']");
   assert.equal(await page.evaluate(() => window.workersStarted), 3);
-  assert.match(await page.textContent("[data-out=compare-cores]"), /^2 runs share 1 core \(one is kept for the page\)/);
+  await page.waitForSelector(".er-root[data-running=idle]");
+  assert.match(await page.textContent("[data-out=compare-cores]"),
+    /^2 runs share 1 core \(one is kept for the page\): .* Watching stopped so that they train faster; Watch starts it again\.$/);
   // Both train at once: each has episodes while neither has finished.
   await waitFor(page, () => [...document.querySelectorAll(".er-compare-run")].every((l) => Number(l.dataset.episodes) >= 1));
   assert.ok((await runs(page)).every((r) => r.status === "training"), JSON.stringify(await runs(page)));
@@ -168,10 +172,12 @@ test("a compared run trains the pinned reference run's bits, as the same run alo
 
 test("a worker that fails ends its own run with its message; stopping or removing one run leaves the others training", async () => {
   const page = await open("#method=sensor&episodes=60&compare=sensor:1,sensor:2,sensor:3", { cores: 8, failSeed: 2 });
+  await page.waitForSelector(".er-root[data-running=watch]");
   await page.click("[data-action=compare-start]");
   await page.waitForSelector(".er-compare-run[data-run='2'][data-status=failed]", { timeout: 30_000 });
   assert.match((await runs(page))[1].text, /failed: .*episodes must be a whole number from 1/);
   assert.equal(await page.textContent("[data-out=compare-cores]"), "", "two runs on seven free cores share none");
+  assert.equal(await page.$eval(".er-root", (r) => r.dataset.running), "watch", "runs that share no core leave the watch on");
   // The other two train on.
   const [one, three] = [await episodesOf(page, 1), await episodesOf(page, 3)];
   await grows(page, 1, one);
