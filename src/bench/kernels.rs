@@ -4,7 +4,7 @@
 
 use serde_json::{json, Map, Value};
 
-use super::{per_second, warm_up};
+use super::{per_second, round3, warm_up};
 use crate::nn::adam::Adam;
 use crate::nn::matmul::{gemm_acc, gemm_tn_acc, mul_add_peak};
 use crate::nn::NnError;
@@ -118,10 +118,6 @@ pub fn bench_kernels(seconds: f64, now: &dyn Fn() -> f64) -> Result<Value, NnErr
         out.insert(name, json!(round3(gemm_gmac_per_s(shape, slice, now))));
     }
     Ok(Value::Object(out))
-}
-
-fn round3(x: f64) -> f64 {
-    (x * 1000.0).round() / 1000.0
 }
 
 #[cfg(test)]

@@ -65,7 +65,7 @@ pub fn bench_env(seconds: f64, now: &dyn Fn() -> f64) -> Value {
     json!({
         "env_sensor_steps_per_s": env::sensor_steps_per_s(third, now).round(),
         "env_pixel_steps_per_s": env::pixel_steps_per_s(third, now).round(),
-        "reset_ms": (env::reset_ms(third, now) * 1000.0).round() / 1000.0,
+        "reset_ms": round3(env::reset_ms(third, now)),
     })
 }
 
@@ -97,10 +97,7 @@ pub fn bench_learn(seconds: f64, now: &dyn Fn() -> f64) -> Result<Value, NnError
             json!(r.macs_per_update.round() as u64),
         );
         let share = r.updates_per_s * r.macs_per_update * 1e-9 / peak;
-        out.insert(
-            format!("{name}_of_peak"),
-            json!((share * 1000.0).round() / 1000.0),
-        );
+        out.insert(format!("{name}_of_peak"), json!(round3(share)));
     }
     out.insert(
         "peak_gmac_per_s".into(),
@@ -123,6 +120,11 @@ const LEARNERS: [Learner; 4] = [
     ("laps_td3", 0.15, learn::laps_td3_updates_per_s),
     ("cnn", 0.2, learn::cnn_updates_per_s),
 ];
+
+/// `x` to three decimals, as every benchmark prints its fractions.
+pub(crate) fn round3(x: f64) -> f64 {
+    (x * 1000.0).round() / 1000.0
+}
 
 /// A clock for tests that advances by `step` seconds at every reading.
 #[cfg(test)]

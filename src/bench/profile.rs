@@ -6,7 +6,7 @@
 
 use serde_json::{json, Map, Value};
 
-use super::{kernels, LEARNERS};
+use super::{kernels, round3, LEARNERS};
 use crate::nn::profile::{self, SpanTotal};
 use crate::nn::NnError;
 
@@ -70,10 +70,6 @@ fn parts(spans: &[SpanTotal], us_per_tick: f64) -> Value {
         .collect();
     rows.push(row("rest", update.ticks.saturating_sub(covered), None));
     Value::Array(rows)
-}
-
-fn round3(x: f64) -> f64 {
-    (x * 1000.0).round() / 1000.0
 }
 
 #[cfg(test)]

@@ -13,6 +13,7 @@ import { createRequire } from "node:module";
 import path from "node:path";
 import { inFacadePage, startBrowser, startServer } from "../e2e/harness.mjs";
 import { machine } from "./machine.mjs";
+import { median } from "./median.mjs";
 
 const [racer, pkgDir, secondsArg, roundsArg, output] = process.argv.slice(2);
 if (!racer || !pkgDir) {
@@ -61,10 +62,6 @@ try {
   server.close();
 }
 
-const median = (xs) => {
-  const s = [...xs].sort((a, b) => a - b);
-  return s.length % 2 ? s[(s.length - 1) / 2] : (s[s.length / 2 - 1] + s[s.length / 2]) / 2;
-};
 const fmt = (x, digits) => x.toLocaleString("en-US", { minimumFractionDigits: digits, maximumFractionDigits: digits });
 const table = [`| metric | native | node | Chromium | node / native | Chromium / native |`, `| --- | --- | --- | --- | --- | --- |`];
 const medians = {};

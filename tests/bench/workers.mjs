@@ -15,6 +15,7 @@ import { cpus } from "node:os";
 import { inFacadePage, startBrowser, startServer } from "../e2e/harness.mjs";
 import { workerLimit } from "../../www/compare.js";
 import { machine } from "./machine.mjs";
+import { median } from "./median.mjs";
 
 const seconds = Number(process.argv[2] ?? 20);
 const method = process.argv[3] ?? "sensor";
@@ -96,10 +97,6 @@ async function scaling(browser, server, n) {
   }
 }
 
-const median = (xs) => {
-  const s = [...xs].sort((a, b) => a - b);
-  return s.length % 2 ? s[(s.length - 1) / 2] : (s[s.length / 2 - 1] + s[s.length / 2]) / 2;
-};
 const round3 = (x) => Math.round(1000 * x) / 1000;
 
 const server = await startServer();
