@@ -57,16 +57,22 @@ pub struct LearnerRate {
     pub macs_per_update: f64,
 }
 
+impl LearnerRate {
+    /// The share of a ceiling of `peak_gmac_per_s` this rate reaches, counting every term.
+    pub fn of_peak(&self, peak_gmac_per_s: f64) -> f64 {
+        self.updates_per_s * self.macs_per_update * 1e-9 / peak_gmac_per_s
+    }
+}
+
 /// Times `round` (which returns the updates it ran) for `seconds` and counts the products'
 /// multiply-adds meanwhile.
 fn rate<E>(
     seconds: f64,
     now: &dyn Fn() -> f64,
-    round: impl FnMut() -> Result<u64, E>,
+    mut round: impl FnMut() -> Result<u64, E>,
 ) -> Result<LearnerRate, E> {
     let before = requested_macs();
     let mut updates = 0;
-    let mut round = round;
     let updates_per_s = per_second(seconds, now, || {
         let n = round()?;
         updates += n;

@@ -75,15 +75,9 @@ pub fn bench_env(seconds: f64, now: &dyn Fn() -> f64) -> Value {
 /// kernel path taken (measured in the same call) and the share of it each learner reaches,
 /// counting the zero terms the kernels skip as done.
 pub fn bench_learn(seconds: f64, now: &dyn Fn() -> f64) -> Result<Value, NnError> {
-    // The ceiling is read before each learner and after the last, and the highest reading
-    // kept: a busy machine only lowers a reading, so each learner's share errs low.
-    let peak_slice = seconds * 0.01;
-    let mut peak = kernels::peak_gmac_per_s(peak_slice, now);
-    let mut rows = Vec::new();
-    for (name, share, learner) in LEARNERS {
-        rows.push((name, learner(seconds * share, now)?));
-        peak = peak.max(kernels::peak_gmac_per_s(peak_slice, now));
-    }
+    let (rows, peak) = with_ceiling(seconds, now, &LEARNERS, |&(_, share, learner)| {
+        learner(seconds * share, now)
+    })?;
     let mut out = serde_json::Map::new();
     for (name, r) in rows {
         let per_s = if name == "cnn" {
@@ -96,14 +90,35 @@ pub fn bench_learn(seconds: f64, now: &dyn Fn() -> f64) -> Result<Value, NnError
             format!("{name}_macs_per_update"),
             json!(r.macs_per_update.round() as u64),
         );
-        let share = r.updates_per_s * r.macs_per_update * 1e-9 / peak;
-        out.insert(format!("{name}_of_peak"), json!(round3(share)));
+        out.insert(format!("{name}_of_peak"), json!(round3(r.of_peak(peak))));
     }
     out.insert(
         "peak_gmac_per_s".into(),
         json!((peak * 100.0).round() / 100.0),
     );
     Ok(Value::Object(out))
+}
+
+/// Each learner's name and result, and the ceiling in GMAC/s ([`with_ceiling`]).
+type WithCeiling<T> = (Vec<(&'static str, T)>, f64);
+
+/// Runs `run` on each of `learners` in turn, and reads this core's multiply-add ceiling
+/// (`seconds`/100 a reading) before the first and after each: returns each learner's name and
+/// result, and the highest reading (a busy machine only lowers one, so a share errs low).
+fn with_ceiling<T>(
+    seconds: f64,
+    now: &dyn Fn() -> f64,
+    learners: &[Learner],
+    mut run: impl FnMut(&Learner) -> Result<T, NnError>,
+) -> Result<WithCeiling<T>, NnError> {
+    let reading = || kernels::peak_gmac_per_s(seconds * 0.01, now);
+    let mut peak = reading();
+    let mut rows = Vec::new();
+    for learner in learners {
+        rows.push((learner.0, run(learner)?));
+        peak = peak.max(reading());
+    }
+    Ok((rows, peak))
 }
 
 /// A learner's benchmark: its name in [`bench_learn`]'s keys, its share of the time, and it.

@@ -6,7 +6,7 @@
 
 use serde_json::{json, Map, Value};
 
-use super::{kernels, round3, LEARNERS};
+use super::{round3, with_ceiling, Learner, LEARNERS};
 use crate::nn::profile::{self, SpanTotal};
 use crate::nn::NnError;
 
@@ -15,28 +15,23 @@ const UPDATE: &str = "update";
 
 /// The profile of every state-vector learner of [`LEARNERS`], `seconds` in all.
 pub fn bench_profile(seconds: f64, now: &dyn Fn() -> f64) -> Result<Value, NnError> {
-    let peak_slice = seconds * 0.01;
-    let mut peak = kernels::peak_gmac_per_s(peak_slice, now);
-    let mut learners = Vec::new();
-    for &(name, share, learner) in LEARNERS.iter().filter(|l| l.0 != "cnn") {
+    let state_vector: Vec<Learner> = LEARNERS.into_iter().filter(|l| l.0 != "cnn").collect();
+    let (learners, peak) = with_ceiling(seconds, now, &state_vector, |&(_, share, learner)| {
         profile::take();
         let (t0, k0) = (now(), profile::ticks_now());
         let rate = learner(seconds * share, now)?;
         let (t1, k1) = (now(), profile::ticks_now());
-        let spans = profile::take();
-        peak = peak.max(kernels::peak_gmac_per_s(peak_slice, now));
         let us_per_tick = (t1 - t0) * 1e6 / (k1.saturating_sub(k0)).max(1) as f64;
-        learners.push((name, rate, parts(&spans, us_per_tick)));
-    }
+        Ok((rate, parts(&profile::take(), us_per_tick)))
+    })?;
     let mut out = Map::new();
-    for (name, rate, parts) in learners {
-        let of_peak = rate.updates_per_s * rate.macs_per_update * 1e-9 / peak;
+    for (name, (rate, parts)) in learners {
         out.insert(
             name.into(),
             json!({
                 "updates_per_s": rate.updates_per_s.round(),
                 "macs_per_update": rate.macs_per_update.round() as u64,
-                "of_peak": round3(of_peak),
+                "of_peak": round3(rate.of_peak(peak)),
                 "parts": parts,
             }),
         );
